@@ -1,0 +1,1 @@
+"""The gymnasium environment; importing explorenav registers ExploreNav-v0."""

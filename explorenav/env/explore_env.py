@@ -1,0 +1,193 @@
+"""ExploreNav-v0: the gymnasium environment of the paper's exploration task.
+
+The env owns the world only: house, body, camera, odometry, and the two
+occupancy maps (the agent's, built from estimated poses, which gives the
+reward; and the true one, built from true poses, which scores coverage).
+Agents and training live outside.
+
+Observation (Dict):
+  rgb           (H, W, 3) uint8
+  coarse_map    (80, 80, 3) uint8, 40 m around the agent, heading up
+  fine_map      (80, 80, 3) uint8, 4 m around the agent, heading up
+  bump          (1,) float32, 1 if the last action collided
+  depth         (H, W, 1) float32 metres, clipped at 3 m (for map-building agents)
+  pose_estimate (3,) float32 (x_m, y_m, yaw_rad) dead-reckoned, world frame
+Action: Discrete(6), see explorenav.sim.actions.
+Reward: alpha * (newly covered cells of the agent's map) - beta * bump.
+Episodes are truncated at max_steps and never terminate.
+info: coverage_m2 (agent's map), true_coverage_m2, collisions, pose (true),
+house_id, step.
+
+reset(options=...) accepts "house" (a path or index into the house list)
+and "start_pose" (x_m, y_m, yaw_rad); otherwise both are drawn from the
+env's seeded RNG, the start uniformly over the largest reachable region.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from explorenav.camera import CameraModel
+from explorenav.config import EnvConfig, validated
+from explorenav.constants import CROP_SIZE_PX, DEPTH_CLIP_M, MAP_RES_M
+from explorenav.houses.raster import house_raster
+from explorenav.houses.schema import House, house_files, load_house
+from explorenav.mapping.egocentric import coarse_crop, fine_crop
+from explorenav.mapping.grid import GridSpec
+from explorenav.mapping.occupancy import OccupancyMap
+from explorenav.sim.actions import NUM_ACTIONS
+from explorenav.sim.odometry import NoisyOdometry
+from explorenav.sim.pose import Pose2
+from explorenav.sim.simulator import Simulator
+
+MAP_MARGIN_M = 5.0  # room for dead-reckoning drift beyond the walls
+POSE_LIMIT_M = 1000.0
+
+
+def start_cells(house: House, door_mode: str) -> tuple[GridSpec, np.ndarray]:
+    """Grid and (N, 2) (row, col) cells of the largest region the agent's centre fits in."""
+    raster = house_raster(house, door_mode)
+    rows, cols = np.nonzero(raster.reachable())
+    return raster.spec, np.stack([rows, cols], axis=1).astype(np.int32)
+
+
+class ExploreNavEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, render_mode: str | None = None, **settings: Any):
+        self.config: EnvConfig = validated(EnvConfig, settings, "ExploreNav-v0 settings")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        cfg = self.config
+        if cfg.houses:
+            self.house_paths = [Path(h) for h in cfg.houses]
+        else:
+            self.house_paths = house_files(Path(cfg.house_dir) / cfg.split)
+        self.camera = CameraModel(cfg.image_size)
+        s = cfg.image_size
+        self.observation_space = spaces.Dict(
+            {
+                "rgb": spaces.Box(0, 255, (s, s, 3), np.uint8),
+                "coarse_map": spaces.Box(0, 255, (CROP_SIZE_PX, CROP_SIZE_PX, 3), np.uint8),
+                "fine_map": spaces.Box(0, 255, (CROP_SIZE_PX, CROP_SIZE_PX, 3), np.uint8),
+                "bump": spaces.Box(0.0, 1.0, (1,), np.float32),
+                "depth": spaces.Box(0.0, DEPTH_CLIP_M, (s, s, 1), np.float32),
+                "pose_estimate": spaces.Box(
+                    np.array([-POSE_LIMIT_M, -POSE_LIMIT_M, -math.pi], np.float32),
+                    np.array([POSE_LIMIT_M, POSE_LIMIT_M, math.pi], np.float32),
+                ),
+            }
+        )
+        self.action_space = spaces.Discrete(NUM_ACTIONS)
+        self._house_cache: dict[Path, tuple[House, GridSpec, np.ndarray]] = {}
+        self.sim: Simulator | None = None
+        self.house_path: Path | None = None
+        self._last: dict[str, Any] = {}
+
+    # -- world set-up -------------------------------------------------------------------------
+    def _house(self, path: Path) -> tuple[House, GridSpec, np.ndarray]:
+        if path not in self._house_cache:
+            house = load_house(path)
+            self._house_cache[path] = (house, *start_cells(house, self.config.door_mode))
+        return self._house_cache[path]
+
+    def _select_house(self, choice: Any) -> Path:
+        if choice is None:
+            return self.house_paths[int(self.np_random.integers(len(self.house_paths)))]
+        if isinstance(choice, (int, np.integer)):
+            return self.house_paths[int(choice)]
+        return Path(choice)
+
+    def _sample_start(self, spec: GridSpec, cells: np.ndarray) -> Pose2:
+        for _ in range(100):
+            r, c = cells[int(self.np_random.integers(len(cells)))]
+            x, y = spec.cell_center(int(r), int(c))
+            x += float(self.np_random.uniform(-0.5, 0.5)) * spec.res_m
+            y += float(self.np_random.uniform(-0.5, 0.5)) * spec.res_m
+            if self.sim.collider.is_free(x, y):
+                return Pose2(x, y, float(self.np_random.uniform(-math.pi, math.pi)))
+        raise RuntimeError(f"{self.house_path}: found no collision-free start pose")
+
+    # -- gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        path = self._select_house(options.get("house"))
+        house, spec, cells = self._house(path)
+        if self.sim is None or path != self.house_path:
+            if self.sim is not None:
+                self.sim.close()
+            self.sim = Simulator(house, self.config.door_mode, self.camera)
+            map_spec = GridSpec.covering(house.meta.bounds, MAP_RES_M, MAP_MARGIN_M)
+            self.true_map = OccupancyMap(map_spec, self.camera)
+            self.agent_map = OccupancyMap(map_spec, self.camera) if self.config.noise_eta > 0 else self.true_map
+            self.house_path = path
+        start = Pose2(*options["start_pose"]) if "start_pose" in options else self._sample_start(spec, cells)
+        self.sim.reset(start)
+        self.odometry = NoisyOdometry(self.config.noise_eta, self.np_random)
+        self.estimate = self.sim.pose  # x_hat_0 = x_0: the estimate starts exact
+        self.true_map.reset()
+        self.agent_map.reset()
+        self.steps = 0
+        self.collisions = 0
+        obs, _ = self._observe(bump=False)
+        return obs, self._info()
+
+    def step(self, action):
+        if not self.action_space.contains(action):
+            raise ValueError(f"invalid action {action!r}")
+        bump, motion = self.sim.step(int(action))
+        self.estimate = self.odometry.step(self.estimate, *motion)
+        self.steps += 1
+        self.collisions += int(bump)
+        obs, gained = self._observe(bump)
+        reward = self.config.reward_alpha * gained - self.config.reward_beta * float(bump)
+        truncated = self.steps >= self.config.max_steps
+        return obs, float(reward), False, truncated, self._info()
+
+    def _observe(self, bump: bool) -> tuple[dict, int]:
+        rgb, depth = self.sim.render()
+        est = self.estimate
+        gained = self.agent_map.update(depth, *est)
+        if self.true_map is not self.agent_map:
+            self.true_map.update(depth, *self.sim.pose)
+        obs = {
+            "rgb": rgb,
+            "coarse_map": coarse_crop(self.agent_map, *est),
+            "fine_map": fine_crop(self.agent_map, *est),
+            "bump": np.array([float(bump)], np.float32),
+            "depth": depth[..., None],
+            "pose_estimate": np.array(est, np.float32),
+        }
+        self._last = obs
+        return obs, gained
+
+    def _info(self) -> dict:
+        return {
+            "coverage_m2": self.agent_map.coverage_m2,
+            "true_coverage_m2": self.true_map.coverage_m2,
+            "collisions": self.collisions,
+            "pose": tuple(self.sim.pose),
+            "house_id": self.sim.house.id,
+            "step": self.steps,
+        }
+
+    def render(self):
+        if self.render_mode != "rgb_array" or not self._last:
+            return None
+        import cv2
+
+        rgb = cv2.resize(self._last["rgb"], (CROP_SIZE_PX, CROP_SIZE_PX), interpolation=cv2.INTER_AREA)
+        return np.concatenate([rgb, self._last["fine_map"], self._last["coarse_map"]], axis=1)
+
+    def close(self):
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None

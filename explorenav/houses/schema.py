@@ -1,0 +1,185 @@
+"""The house file format, version 1 (JSON, one house per file).
+
+Coordinates are metres in a right-handed world frame: x east, y north, z up;
+yaw is radians counter-clockwise from +x. Walls are centre-line segments of
+thickness `wall_thickness_m`; `rooms[0]` of a wall is the room on the left of
+start→end, `rooms[1]` the one on the right (-1 means outside the house).
+Openings are intervals along the wall in metres from `start`. Room polygons
+follow wall centre lines, counter-clockwise.
+
+    {
+      "schema": "explorenav.house", "version": 1, "id": "train_000",
+      "meta": {"seed": 123, "split": "train", "generator": "...",
+               "traversable_area_m2": 287.1, "bounds": [xmin, ymin, xmax, ymax]},
+      "wall_height_m": 2.5, "wall_thickness_m": 0.1,
+      "rooms": [{"id": 0, "type": "living_room", "polygon": [[x, y], ...],
+                 "floor_rgb": [r, g, b], "wall_rgb": [r, g, b]}],
+      "walls": [{"id": 0, "start": [x, y], "end": [x, y], "rooms": [0, -1],
+                 "openings": [{"door": 0, "from_m": 1.2, "to_m": 2.1}]}],
+      "doors": [{"id": 0, "wall": 0, "rooms": [0, 1], "center": [x, y],
+                 "width_m": 0.9, "yaw_rad": 0.0, "rgb": [r, g, b]}],
+      "furniture": [{"id": 0, "room": 0, "category": "sofa", "center": [x, y],
+                     "size_m": [sx, sy, sz], "yaw_rad": 0.0, "rgb": [r, g, b]}]
+    }
+
+Colours are floats in [0, 1]. Furniture stands on the floor; `size_m` is the
+full box size (x and y in the piece's own frame before `yaw_rad`, z height).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from explorenav.errors import ExploreNavError, describe_validation_error
+
+SCHEMA_NAME = "explorenav.house"
+SCHEMA_VERSION = 1
+
+RoomType = Literal["living_room", "kitchen", "bedroom", "bathroom", "hallway", "dining_room", "office"]
+Split = Literal["train", "test", "custom"]
+Vec2 = tuple[float, float]
+RGB = tuple[float, float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Room(_Strict):
+    id: int
+    type: RoomType
+    polygon: list[Vec2] = Field(min_length=3)
+    floor_rgb: RGB
+    wall_rgb: RGB
+
+
+class Opening(_Strict):
+    door: int
+    from_m: float = Field(ge=0)
+    to_m: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Opening":
+        if self.to_m <= self.from_m:
+            raise ValueError(f"opening of door {self.door} has to_m <= from_m")
+        return self
+
+
+class Wall(_Strict):
+    id: int
+    start: Vec2
+    end: Vec2
+    rooms: tuple[int, int]
+    openings: list[Opening] = []
+
+
+class Door(_Strict):
+    id: int
+    wall: int
+    rooms: tuple[int, int]
+    center: Vec2
+    width_m: float = Field(gt=0)
+    yaw_rad: float
+    rgb: RGB
+
+
+class Furniture(_Strict):
+    id: int
+    room: int
+    category: str
+    center: Vec2
+    size_m: tuple[float, float, float]
+    yaw_rad: float
+    rgb: RGB
+
+
+class Meta(_Strict):
+    seed: int
+    split: Split
+    generator: str
+    traversable_area_m2: float
+    bounds: tuple[float, float, float, float]
+
+
+class House(_Strict):
+    schema_: Literal["explorenav.house"] = Field(alias="schema")
+    version: int
+    id: str
+    meta: Meta
+    wall_height_m: float = Field(gt=0)
+    wall_thickness_m: float = Field(gt=0)
+    rooms: list[Room] = Field(min_length=1)
+    walls: list[Wall]
+    doors: list[Door]
+    furniture: list[Furniture]
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+    @model_validator(mode="after")
+    def _references(self) -> "House":
+        room_ids = {r.id for r in self.rooms}
+        wall_ids = {w.id for w in self.walls}
+        door_ids = {d.id for d in self.doors}
+        for w in self.walls:
+            for rid in w.rooms:
+                if rid != -1 and rid not in room_ids:
+                    raise ValueError(f"wall {w.id} names unknown room {rid}")
+            for o in w.openings:
+                if o.door not in door_ids:
+                    raise ValueError(f"wall {w.id} has an opening for unknown door {o.door}")
+        for d in self.doors:
+            if d.wall not in wall_ids:
+                raise ValueError(f"door {d.id} names unknown wall {d.wall}")
+        for f in self.furniture:
+            if f.room not in room_ids:
+                raise ValueError(f"furniture {f.id} names unknown room {f.room}")
+        return self
+
+    def to_json_dict(self) -> dict:
+        return self.model_dump(mode="json", by_alias=True)
+
+
+def parse_house(data: object, source: str = "<house>") -> House:
+    """Validate a decoded JSON object as a house; errors name `source`."""
+    if not isinstance(data, dict):
+        raise ExploreNavError(f"{source}: not a house file (top level is not a JSON object)")
+    if data.get("schema") != SCHEMA_NAME:
+        raise ExploreNavError(f"{source}: not a house file (schema is {data.get('schema')!r}, want {SCHEMA_NAME!r})")
+    if data.get("version") != SCHEMA_VERSION:
+        raise ExploreNavError(
+            f"{source}: unsupported house schema version {data.get('version')!r} (this ExploreNav reads {SCHEMA_VERSION})"
+        )
+    try:
+        return House.model_validate(data)
+    except ValidationError as err:
+        raise ExploreNavError(f"{source}: invalid house: {describe_validation_error(err)}") from None
+
+
+def load_house(path: str | Path) -> House:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ExploreNavError(f"{path}: house file not found") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as err:
+        raise ExploreNavError(f"{path}: cannot read house file ({err.__class__.__name__})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno} column {err.colno}: {err.msg}") from None
+    return parse_house(data, str(path))
+
+
+def house_files(directory: str | Path) -> list[Path]:
+    """The house files of a split directory, in id order."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ExploreNavError(f"{directory}: no such house directory (run `explorenav houses generate`)")
+    files = sorted(directory.glob("*.json"))
+    if not files:
+        raise ExploreNavError(f"{directory}: contains no house files (run `explorenav houses generate`)")
+    return files

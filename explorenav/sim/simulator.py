@@ -1,0 +1,47 @@
+"""The agent in a house: true pose, motion primitives with collision, and the camera."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from explorenav.camera import CameraModel
+from explorenav.constants import AGENT_RADIUS_M
+from explorenav.houses.geometry import DoorMode, collision_boxes
+from explorenav.houses.schema import House
+from explorenav.sim.actions import MOTION, Action
+from explorenav.sim.collision import Collider
+from explorenav.sim.pose import Pose2
+from explorenav.sim.scene import Scene
+
+
+class Simulator:
+    """One house, one agent. `step` applies a primitive; a blocked translation leaves the pose unchanged."""
+
+    def __init__(self, house: House, door_mode: DoorMode = "open", camera: CameraModel | None = None, radius_m: float = AGENT_RADIUS_M):
+        self.house = house
+        self.door_mode = door_mode
+        self.camera = camera or CameraModel()
+        self.collider = Collider(collision_boxes(house, door_mode), radius_m)
+        self.scene = Scene(house, door_mode, self.camera)
+        self.pose = Pose2(0.0, 0.0, 0.0)
+
+    def reset(self, pose: Pose2) -> None:
+        if not self.collider.is_free(pose.x_m, pose.y_m):
+            raise ValueError(f"start pose {tuple(round(v, 3) for v in pose)} collides with the house")
+        self.pose = Pose2(*map(float, pose))
+
+    def step(self, action: Action) -> tuple[bool, tuple[float, float, float]]:
+        """Apply `action`; returns (bump, executed robot-frame motion (forward_m, left_m, dyaw_rad))."""
+        forward_m, left_m, dyaw_rad = MOTION[Action(action)]
+        target = self.pose.moved(forward_m, left_m, dyaw_rad)
+        if (forward_m or left_m) and not self.collider.path_is_free(self.pose.x_m, self.pose.y_m, target.x_m, target.y_m):
+            return True, (0.0, 0.0, 0.0)
+        self.pose = target
+        return False, (forward_m, left_m, dyaw_rad)
+
+    def render(self) -> tuple[np.ndarray, np.ndarray]:
+        """RGB (H, W, 3) uint8 and depth (H, W) float32 metres at the true pose."""
+        return self.scene.render(*self.pose)
+
+    def close(self) -> None:
+        self.scene.close()
