@@ -16,11 +16,14 @@ from explorenav.mapping.grid import GridSpec
 
 
 def rasterize_boxes(spec: GridSpec, boxes: Boxes) -> np.ndarray:
-    """(rows, cols) bool: cells whose centre lies inside any box footprint."""
+    """(rows, cols) bool: cells whose centre lies inside any box footprint.
+
+    Boxes thinner than a cell (door panels) are widened to one cell so they still block.
+    """
     out = np.zeros(spec.shape, dtype=bool)
     for i in range(len(boxes)):
         cx, cy = boxes.center_xy[i]
-        hx, hy = boxes.half_xy[i]
+        hx, hy = np.maximum(boxes.half_xy[i], spec.res_m / 2)
         c, s = math.cos(boxes.yaw_rad[i]), math.sin(boxes.yaw_rad[i])
         ex, ey = abs(c) * hx + abs(s) * hy, abs(s) * hx + abs(c) * hy
         r0, c0 = spec.world_to_cell(cx - ex, cy - ey)

@@ -65,14 +65,9 @@ def coarse_crop(occ: OccupancyMap, x_m: float, y_m: float, yaw_rad: float) -> np
     px = (x_m - spec.origin_x_m) / block_m - 0.5
     py = (y_m - spec.origin_y_m) / block_m - 0.5
     m = _ego_affine(px, py, yaw_rad, block_m, COARSE_EXTENT_M / CROP_SIZE_PX, CROP_SIZE_PX)
-    fractions = np.dstack([occ.coarse_free, occ.coarse_occ])
-    out = cv2.warpAffine(
-        fractions, m, (CROP_SIZE_PX, CROP_SIZE_PX), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT, borderValue=0.0
+    return cv2.warpAffine(
+        occ.coarse_rgb, m, (CROP_SIZE_PX, CROP_SIZE_PX), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT, borderValue=UNKNOWN_RGB
     )
-    f_free, f_occ = out[..., 0:1], out[..., 1:2]
-    f_unk = np.clip(1.0 - f_free - f_occ, 0.0, 1.0)
-    rgb = f_unk * np.array(UNKNOWN_RGB, np.float32) + f_free * np.array(FREE_RGB, np.float32) + f_occ * np.array(OCCUPIED_RGB, np.float32)
-    return np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
 
 
 def topdown_rgb(labels: np.ndarray) -> np.ndarray:

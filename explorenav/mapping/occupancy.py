@@ -8,8 +8,9 @@ and obstacle layers are closed with 3x3 and 5x5 kernels (as exp4nav does),
 then written over the map, obstacles last: the newest frame wins.
 
 Only the frame's bounding window of the map is touched, so an update costs
-the same in a small room as in a 40 m house. A coarse 10x10-cell summary
-(free and occupied counts) is kept alongside for the 40 m policy crop.
+the same in a small room as in a 40 m house. A coarse colour image with one
+pixel per 10x10-cell block (the area-averaged map colours) is kept alongside
+for the 40 m policy crop.
 """
 
 from __future__ import annotations
@@ -44,14 +45,12 @@ class OccupancyMap:
         self.camera = camera
         self.labels = np.zeros(self.spec.shape, dtype=np.uint8)
         crows, ccols = self.spec.rows // COARSE_FACTOR, self.spec.cols // COARSE_FACTOR
-        self.coarse_free = np.zeros((crows, ccols), dtype=np.float32)  # fraction of each block
-        self.coarse_occ = np.zeros((crows, ccols), dtype=np.float32)
+        self.coarse_rgb = np.full((crows, ccols, 3), 255, dtype=np.uint8)  # all unknown (white)
         self.known_cells = 0
 
     def reset(self) -> None:
         self.labels.fill(UNKNOWN)
-        self.coarse_free.fill(0.0)
-        self.coarse_occ.fill(0.0)
+        self.coarse_rgb.fill(255)
         self.known_cells = 0
 
     @property
@@ -101,6 +100,12 @@ class OccupancyMap:
         br1, bc1 = -(-r1 // f), -(-c1 // f)
         block = self.labels[br0 * f : br1 * f, bc0 * f : bc1 * f]
         shaped = block.reshape(br1 - br0, f, bc1 - bc0, f)
-        inv = 1.0 / (f * f)
-        self.coarse_free[br0:br1, bc0:bc1] = (shaped == FREE).sum(axis=(1, 3)) * inv
-        self.coarse_occ[br0:br1, bc0:bc1] = (shaped == OCCUPIED).sum(axis=(1, 3)) * inv
+        n_free = (shaped == FREE).sum(axis=(1, 3))
+        n_occ = (shaped == OCCUPIED).sum(axis=(1, 3))
+        n_unk = f * f - n_free - n_occ
+        # White unknown, green free, blue occupied, mixed by area.
+        scale = 255.0 / (f * f)
+        out = self.coarse_rgb[br0:br1, bc0:bc1]
+        out[..., 0] = np.rint(n_unk * scale)
+        out[..., 1] = np.rint((n_unk + n_free) * scale)
+        out[..., 2] = np.rint((n_unk + n_occ) * scale)

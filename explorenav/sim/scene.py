@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as pb
+from explorenav.sim.quiet_pybullet import pb
 
 from explorenav.camera import CameraModel
 from explorenav.constants import DEPTH_CLIP_M

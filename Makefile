@@ -1,0 +1,38 @@
+# Two entry points for a fresh Debian machine with Python 3.11:
+#   make run   - set up, generate the default houses, run a short random-agent episode
+#   make test  - set up, run the test suite
+VENV ?= .venv
+PY := $(VENV)/bin/python
+EXPLORENAV := $(VENV)/bin/explorenav
+
+.PHONY: setup run test bench
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	@# open3d links against libusb-1.0 (Debian package libusb-1.0-0)
+	@if ! ldconfig -p | grep -q 'libusb-1.0.so.0'; then \
+		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+		$$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq libusb-1.0-0; \
+	fi
+	python3 -m venv $(VENV)
+	@# torch first, pinned: this exact version is a CPU build on local disk; a looser spec pulls CUDA
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e '.[test]'
+	touch $@
+
+data/houses/train/train_019.json: | setup
+	$(EXPLORENAV) houses generate --split train --count 20 --seed 0
+data/houses/test/test_019.json: | setup
+	$(EXPLORENAV) houses generate --split test --count 20 --seed 0
+
+run: setup data/houses/train/train_019.json data/houses/test/test_019.json
+	$(EXPLORENAV) houses stats data/houses/train
+	$(EXPLORENAV) houses stats data/houses/test
+	$(EXPLORENAV) rollout --agent random --house data/houses/test/test_000.json --steps 500 --seed 0 --out runs/random_rollout
+
+test: setup
+	$(PY) -m pytest
+
+bench: setup data/houses/test/test_019.json
+	$(EXPLORENAV) bench env

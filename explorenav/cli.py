@@ -1,0 +1,254 @@
+"""The `explorenav` command line."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from explorenav.config import DEFAULT_HOUSE_ROOT
+from explorenav.errors import ExploreNavError
+
+app = typer.Typer(no_args_is_help=True, add_completion=False, help="ExploreNav: learned exploration for indoor navigation.")
+houses_app = typer.Typer(no_args_is_help=True, help="Generate, summarise and draw procedural houses.")
+bench_app = typer.Typer(no_args_is_help=True, help="Measure throughput (benchmarks, not tests).")
+app.add_typer(houses_app, name="houses")
+app.add_typer(bench_app, name="bench")
+console = Console()
+
+
+def _fail(msg: str) -> None:
+    raise ExploreNavError(msg)
+
+
+# -- houses ----------------------------------------------------------------------------------------
+@houses_app.command("generate")
+def houses_generate(
+    split: str = typer.Option(..., help="train or test"),
+    count: int = typer.Option(20, help="number of houses"),
+    seed: int = typer.Option(0, help="base seed; house k of a split always gets the same house"),
+    out: Optional[Path] = typer.Option(None, help=f"output folder [default: {DEFAULT_HOUSE_ROOT}/SPLIT]"),
+) -> None:
+    """Write one JSON file per house; the same arguments always give byte-identical files."""
+    from rich.progress import track
+
+    from explorenav.houses.generate import SPLITS, generate_house
+    from explorenav.io import canonical_json, write_text_atomic
+
+    if split not in SPLITS:
+        _fail(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
+    if count < 1:
+        _fail(f"--count must be at least 1, got {count}")
+    out = out or Path(DEFAULT_HOUSE_ROOT) / split
+    areas = []
+    for i in track(range(count), description=f"generating {split} houses", console=console, transient=True):
+        house = generate_house(split, i, seed)
+        write_text_atomic(out / f"{house.id}.json", canonical_json(house.to_json_dict()))
+        areas.append(house.meta.traversable_area_m2)
+    console.print(f"wrote {count} {split} houses to {out} (mean traversable area {sum(areas) / count:.1f} m²)")
+
+
+def _house_stats(directory: Path) -> dict:
+    from explorenav.houses.schema import house_files, load_house
+
+    houses = [load_house(p) for p in house_files(directory)]
+    areas = [h.meta.traversable_area_m2 for h in houses]
+    rooms = [len(h.rooms) for h in houses]
+    return {
+        "dir": str(directory),
+        "count": len(houses),
+        "area_mean_m2": round(sum(areas) / len(areas), 2),
+        "area_min_m2": min(areas),
+        "area_max_m2": max(areas),
+        "rooms_mean": round(sum(rooms) / len(rooms), 2),
+        "rooms_min": min(rooms),
+        "rooms_max": max(rooms),
+        "houses": {h.id: {"area_m2": h.meta.traversable_area_m2, "rooms": len(h.rooms), "furniture": len(h.furniture)} for h in houses},
+    }
+
+
+@houses_app.command("stats")
+def houses_stats(directory: Path = typer.Argument(..., help="folder of house files"), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
+    """Count, traversable area and rooms per house of a folder."""
+    stats = _house_stats(directory)
+    if as_json:
+        print(json.dumps(stats, indent=1))
+        return
+    t = Table(title=f"houses in {directory}")
+    for col in ("count", "mean area m²", "min area m²", "max area m²", "rooms (mean, min–max)"):
+        t.add_column(col)
+    t.add_row(
+        str(stats["count"]),
+        f"{stats['area_mean_m2']:.1f}",
+        f"{stats['area_min_m2']:.1f}",
+        f"{stats['area_max_m2']:.1f}",
+        f"{stats['rooms_mean']:.1f} ({stats['rooms_min']}–{stats['rooms_max']})",
+    )
+    console.print(t)
+
+
+@houses_app.command("show")
+def houses_show(house: Path = typer.Argument(..., help="house file"), out: Path = typer.Option(..., help="PNG to write")) -> None:
+    """Draw the top-down layout: white traversable, black occupied."""
+    from explorenav.houses.draw import layout_image, write_png
+    from explorenav.houses.schema import load_house
+
+    write_png(out, layout_image(load_house(house)))
+    console.print(f"wrote {out}")
+
+
+# -- rollout ---------------------------------------------------------------------------------------
+@app.command("rollout")
+def rollout(
+    house: Path = typer.Option(..., help="house file"),
+    agent: str = typer.Option("random", help="agent name"),
+    steps: int = typer.Option(500, help="episode length"),
+    seed: int = typer.Option(0, help="seed of the start pose, the agent and the noise"),
+    noise: float = typer.Option(0.0, help="odometry noise eta (0.1 = 10%)"),
+    door_mode: str = typer.Option("open", help="open, passable or closed"),
+    out: Path = typer.Option(Path("runs/rollout"), help="output folder"),
+) -> None:
+    """Run one episode; write trajectory.csv, map.png and summary.json."""
+    from explorenav.agents import make_agent
+    from explorenav.config import EnvConfig, validated
+    from explorenav.env.explore_env import ExploreNavEnv
+    from explorenav.houses.schema import load_house
+    from explorenav.tasks.rollout import run_episode, write_rollout
+
+    if steps < 1:
+        _fail(f"--steps must be at least 1, got {steps}")
+    load_house(house)  # a bad file fails here, before anything is written
+    cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
+    the_agent = make_agent(agent, seed)
+    env = ExploreNavEnv(**cfg.model_dump())
+    record = run_episode(env, the_agent, steps, seed)
+    final = record.final
+    summary = {
+        "house": str(house),
+        "house_id": record.house_id,
+        "agent": agent,
+        "steps": steps,
+        "seed": seed,
+        "noise_eta": noise,
+        "door_mode": door_mode,
+        "true_coverage_m2": round(final["true_coverage_m2"], 4),
+        "coverage_m2": round(final["coverage_m2"], 4),
+        "collisions": sum(r[8] for r in record.rows),
+    }
+    write_rollout(out, env, record, summary)
+    env.close()
+    console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['collisions']} collisions → {out}")
+
+
+# -- eval ----------------------------------------------------------------------------------------
+TASK_DOORS = {"coverage": "open", "noise": "open", "affordance": "passable"}
+DEFAULT_NOISE = "0,0.02,0.04,0.06,0.08,0.10"
+
+
+def _parse_noise(text: str) -> tuple[float, ...]:
+    etas = []
+    for part in text.split(","):
+        try:
+            eta = float(part)
+        except ValueError:
+            _fail(f"--noise: {part.strip()!r} is not a number (expected a comma-separated list such as {DEFAULT_NOISE})")
+        if not 0.0 <= eta <= 1.0:
+            _fail(f"--noise: {eta} is outside [0, 1] (0.1 means 10% noise)")
+        etas.append(eta)
+    if len(set(etas)) != len(etas):
+        _fail(f"--noise: {text!r} repeats a value")
+    return tuple(etas)
+
+
+@app.command("eval")
+def evaluate(
+    task: str = typer.Option(..., help="coverage, noise or affordance"),
+    agent: str = typer.Option(..., help="baseline name (random, straight, frontier, oracle)"),
+    steps: int = typer.Option(1000, help="steps per episode"),
+    runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
+    noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),
+    episodes: Optional[int] = typer.Option(None, help="use only the first N episodes of the set"),
+    workers: int = typer.Option(2, help="worker processes"),
+    out: Optional[Path] = typer.Option(None, help="results folder [default: results/TASK/AGENT]"),
+    episodes_file: Path = typer.Option(Path("data/episodes/test_coverage.json"), help="benchmark episode set (made on first use)"),
+    house_dir: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT) / "test", help="test houses, used when the episode set is made"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
+) -> None:
+    """Coverage of an agent on the benchmark episodes; resumes a killed run."""
+    from explorenav.agents import check_agent_spec
+    from explorenav.tasks.episodes import ensure_episode_set
+    from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
+
+    if task not in TASK_DOORS:
+        _fail(f"--task must be one of {', '.join(TASK_DOORS)}, got {task!r}")
+    if noise is not None and task != "noise":
+        _fail("--noise applies to --task noise only")
+    for name, value in (("--steps", steps), ("--runs", runs), ("--workers", workers), ("--episodes", episodes if episodes is not None else 1)):
+        if value < 1:
+            _fail(f"{name} must be at least 1, got {value}")
+    check_agent_spec(agent)
+    etas = _parse_noise(noise or DEFAULT_NOISE) if task == "noise" else (0.0,)
+    eps = ensure_episode_set(episodes_file, house_dir)
+    eps = eps[:episodes] if episodes else eps
+    out = out or Path("results") / task / agent
+    jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task])
+    ran = run_jobs(jobs, workers, f"{task}: {agent}", console)
+    summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
+    if as_json:
+        slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
+        print(json.dumps(slim, indent=1))
+        return
+    t = Table(title=f"{task} — {agent}: {summary['episodes']} episodes × {runs} runs × {steps} steps ({ran} run now) → {out}")
+    t.add_column("η")
+    checkpoints = [s for s in ("500", "1000") if s in next(iter(summary["by_eta"].values()))["at"]]
+    for s in checkpoints:
+        t.add_column(f"coverage@{s} m², mean (min–max)")
+    t.add_column(f"final @{steps} m²")
+    t.add_column("collisions")
+    for eta, v in summary["by_eta"].items():
+        cells = [f"{v['at'][s]['mean']:.1f} ({v['at'][s]['min']:.1f}–{v['at'][s]['max']:.1f})" for s in checkpoints]
+        f = v["final"]
+        t.add_row(eta, *cells, f"{f['mean']:.1f} ({f['min']:.1f}–{f['max']:.1f})", f"{v['collisions_mean']:.1f}")
+    console.print(t)
+
+
+# -- bench -----------------------------------------------------------------------------------------
+@bench_app.command("env")
+def bench_env_cmd(
+    house: Optional[Path] = typer.Option(None, help=f"house file [default: first of {DEFAULT_HOUSE_ROOT}/test]"),
+    steps: int = typer.Option(2000, help="timed steps"),
+    image_size: int = typer.Option(80, help="image resolution"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """Render frames/s, full env steps/s and their ratio, on one core."""
+    from explorenav.bench import bench_env
+    from explorenav.houses.schema import house_files, load_house
+
+    house = house or house_files(Path(DEFAULT_HOUSE_ROOT) / "test")[0]
+    load_house(house)
+    result = bench_env(house, steps, image_size)
+    if as_json:
+        print(json.dumps(result))
+        return
+    t = Table(title=f"env benchmark on {house.name} ({image_size}×{image_size}, {steps} steps)")
+    for col in ("render fps", "env steps/s", "ratio", "non-render ms/step"):
+        t.add_column(col)
+    t.add_row(f"{result['render_fps']:.0f}", f"{result['env_steps_per_s']:.0f}", f"{result['ratio']:.2f}", f"{result['non_render_ms_per_step']:.2f}")
+    console.print(t)
+
+
+def main() -> None:
+    try:
+        app()
+    except ExploreNavError as err:
+        Console(stderr=True).print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Evaluation tasks: single rollouts, coverage, noise, affordance, downstream navigation."""

@@ -1,0 +1,73 @@
+"""The benchmark episode set: the same houses and start poses for every agent.
+
+20 test houses x 5 seeded start poses = 100 episodes (paper §4.2). The set is
+written once to a JSON file and reused; each entry pins the house file's
+SHA-256, so a regenerated or edited house is caught instead of silently
+changing the benchmark.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from explorenav.errors import ExploreNavError
+from explorenav.houses.schema import house_files
+from explorenav.io import write_json_atomic
+
+EPISODES_SCHEMA = "explorenav.episodes"
+EPISODES_VERSION = 1
+DEFAULT_EPISODES_FILE = Path("data/episodes/test_coverage.json")
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def make_episode_set(house_dir: Path, starts_per_house: int = 5, seed: int = 0) -> dict:
+    """Draw `starts_per_house` start poses per house with the env's own start sampler."""
+    from explorenav.env.explore_env import ExploreNavEnv
+
+    episodes = []
+    for h, path in enumerate(house_files(house_dir)):
+        env = ExploreNavEnv(houses=(str(path),))
+        for j in range(starts_per_house):
+            _, info = env.reset(seed=seed * 1_000_003 + h * 1000 + j)
+            episodes.append(
+                {
+                    "index": len(episodes),
+                    "house_id": info["house_id"],
+                    "house_file": str(path),
+                    "house_sha256": file_sha256(path),
+                    "start_pose": [round(v, 6) for v in info["pose"]],
+                }
+            )
+        env.close()
+    return {"schema": EPISODES_SCHEMA, "version": EPISODES_VERSION, "seed": seed, "house_dir": str(house_dir), "episodes": episodes}
+
+
+def load_episode_set(path: Path) -> list[dict]:
+    """Read and check an episode set; every house must still match its recorded hash."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ExploreNavError(f"{path}: episode set not found") from None
+    except json.JSONDecodeError as err:
+        raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno}: {err.msg}") from None
+    if not isinstance(data, dict) or data.get("schema") != EPISODES_SCHEMA or data.get("version") != EPISODES_VERSION:
+        raise ExploreNavError(f"{path}: not an ExploreNav episode set (schema {EPISODES_SCHEMA} v{EPISODES_VERSION})")
+    for ep in data["episodes"]:
+        house = Path(ep["house_file"])
+        if not house.exists():
+            raise ExploreNavError(f"{path}: episode {ep['index']} needs {house}, which is missing (run `explorenav houses generate`)")
+        if file_sha256(house) != ep["house_sha256"]:
+            raise ExploreNavError(f"{path}: {house} changed since the episode set was made; delete the set to rebuild it")
+    return data["episodes"]
+
+
+def ensure_episode_set(path: Path, house_dir: Path) -> list[dict]:
+    """Load the set at `path`, creating it from `house_dir` the first time."""
+    if not Path(path).exists():
+        write_json_atomic(path, make_episode_set(house_dir))
+    return load_episode_set(path)

@@ -1,0 +1,183 @@
+"""Coverage evaluation (`explorenav eval --task coverage|noise|affordance`).
+
+Protocol (paper §4.2): every agent runs the same benchmark episodes (20 test
+houses x 5 starts), `runs` times with different seeds; a run is one pass over
+the episodes. Coverage is always scored on the true map (true poses); under
+noise the agent acts on its own estimated map.
+
+Results directory layout (all JSON/CSV, written atomically):
+
+  OUT/eta_0.00/run0/ep000.json   one episode: per-step arrays
+        {"house_id", "start_pose", "seed", "steps", "noise_eta", "door_mode",
+         "true_coverage_m2": [steps+1], "coverage_m2": [steps+1],
+         "collisions": [steps+1] (cumulative), "trajectory": [[x, y, yaw], ...] (true)}
+  OUT/summary.json               per eta: final and checkpoint coverage, mean
+                                 with min-max over runs, and the mean curve
+  OUT/curve.csv                  eta, step, mean, min, max (m², over runs)
+
+A re-run skips episode files that already exist, so a killed evaluation
+resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from explorenav.io import write_json_atomic, write_text_atomic
+
+CHECKPOINT_STEPS = (500, 1000)
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    agent: str
+    house_file: str
+    start_pose: tuple[float, float, float]
+    house_id: str
+    index: int
+    run: int
+    seed: int
+    steps: int
+    noise_eta: float
+    door_mode: str
+    path: str
+
+
+def episode_seed(run: int, index: int) -> int:
+    """The same for every agent and noise level, so comparisons are paired."""
+    return 10_000 * (run + 1) + index
+
+
+def episode_file(out: Path, eta: float, run: int, index: int) -> Path:
+    return out / f"eta_{eta:.2f}" / f"run{run}" / f"ep{index:03d}.json"
+
+
+def plan_jobs(agent: str, episodes: list[dict], out: Path, runs: int, steps: int, etas: tuple[float, ...], door_mode: str) -> list[EvalJob]:
+    return [
+        EvalJob(
+            agent=agent,
+            house_file=ep["house_file"],
+            start_pose=tuple(ep["start_pose"]),
+            house_id=ep["house_id"],
+            index=ep["index"],
+            run=run,
+            seed=episode_seed(run, ep["index"]),
+            steps=steps,
+            noise_eta=eta,
+            door_mode=door_mode,
+            path=str(episode_file(out, eta, run, ep["index"])),
+        )
+        for eta in etas
+        for run in range(runs)
+        for ep in episodes
+    ]
+
+
+_ENVS: dict = {}  # per worker process: one env per (house, door mode, eta)
+
+
+def run_job(job: EvalJob) -> str:
+    """Run one episode in this process and write its file; returns the path."""
+    from explorenav.agents import make_agent
+    from explorenav.env.explore_env import ExploreNavEnv
+    from explorenav.tasks.rollout import run_episode
+
+    key = (job.house_file, job.door_mode, job.noise_eta)
+    if key not in _ENVS:
+        for env in _ENVS.values():
+            env.close()
+        _ENVS.clear()
+        _ENVS[key] = ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps)
+    env = _ENVS[key]
+    house = env._house(Path(job.house_file))[0]
+    agent = make_agent(job.agent, seed=job.seed, house=house)
+    record = run_episode(env, agent, job.steps, job.seed, options={"start_pose": job.start_pose})
+    rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
+    result = {
+        "house_id": job.house_id,
+        "index": job.index,
+        "run": job.run,
+        "start_pose": list(job.start_pose),
+        "seed": job.seed,
+        "steps": job.steps,
+        "noise_eta": job.noise_eta,
+        "door_mode": job.door_mode,
+        "agent": job.agent,
+        "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
+        "coverage_m2": np.round(rows[:, 4], 4).tolist(),
+        "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
+        "trajectory": np.round(rows[:, 0:3], 4).tolist(),
+    }
+    write_json_atomic(job.path, result)
+    return job.path
+
+
+def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) -> int:
+    """Run the jobs whose files are missing, in `workers` processes; returns how many ran."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    todo = [j for j in jobs if not os.path.exists(j.path)]
+    if not todo:
+        return 0
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as progress:
+        bar = progress.add_task(progress_label, total=len(jobs), completed=len(jobs) - len(todo))
+        if workers <= 1:
+            for job in todo:
+                run_job(job)
+                progress.advance(bar)
+        else:
+            # Jobs of one house run back to back so each worker reuses its scene.
+            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+                futures = [pool.submit(run_job, j) for j in todo]
+                for f in as_completed(futures):
+                    f.result()
+                    progress.advance(bar)
+    return len(todo)
+
+
+def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
+    """Aggregate episode files into summary.json and curve.csv."""
+    etas = sorted({j.noise_eta for j in jobs})
+    runs = sorted({j.run for j in jobs})
+    steps = jobs[0].steps
+    by_eta, csv_rows = {}, []
+    for eta in etas:
+        per_run = []  # (runs, steps+1): mean over episodes
+        collisions = []
+        for run in runs:
+            files = [j.path for j in jobs if j.noise_eta == eta and j.run == run]
+            curves = [json.loads(Path(p).read_text()) for p in files]
+            per_run.append(np.mean([c["true_coverage_m2"] for c in curves], axis=0))
+            collisions.append(np.mean([c["collisions"][-1] for c in curves]))
+        per_run = np.array(per_run)
+        mean, lo, hi = per_run.mean(axis=0), per_run.min(axis=0), per_run.max(axis=0)
+
+        def at(step: int) -> dict:
+            s = min(step, steps)
+            return {"mean": round(float(mean[s]), 2), "min": round(float(lo[s]), 2), "max": round(float(hi[s]), 2)}
+
+        by_eta[f"{eta:.2f}"] = {
+            "final": at(steps),
+            "at": {str(s): at(s) for s in CHECKPOINT_STEPS if s <= steps},
+            "collisions_mean": round(float(np.mean(collisions)), 2),
+            "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},
+        }
+        csv_rows += [(f"{eta:.2f}", s, f"{mean[s]:.3f}", f"{lo[s]:.3f}", f"{hi[s]:.3f}") for s in range(steps + 1)]
+    summary = {**meta, "runs": len(runs), "steps": steps, "episodes": len({j.index for j in jobs}), "by_eta": by_eta}
+    write_json_atomic(out / "summary.json", summary)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(("eta", "step", "mean_m2", "min_m2", "max_m2"))
+    w.writerows(csv_rows)
+    write_text_atomic(out / "curve.csv", buf.getvalue())
+    return summary

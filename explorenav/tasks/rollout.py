@@ -1,0 +1,76 @@
+"""One agent, one episode: the loop every task shares, and what it records."""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from explorenav.agents.base import Agent
+from explorenav.env.explore_env import ExploreNavEnv
+from explorenav.houses.draw import write_png
+from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.mapping.egocentric import topdown_rgb
+from explorenav.sim.actions import ACTION_NAMES
+
+TRAJECTORY_FIELDS = ("step", "action", "x_m", "y_m", "yaw_rad", "est_x_m", "est_y_m", "est_yaw_rad", "bump", "coverage_m2", "true_coverage_m2")
+
+
+@dataclass
+class EpisodeRecord:
+    """Per-step rows; row 0 is the start (no action yet)."""
+
+    house_id: str
+    rows: list[tuple] = field(default_factory=list)
+
+    @property
+    def final(self) -> dict:
+        return dict(zip(TRAJECTORY_FIELDS, self.rows[-1]))
+
+    def trajectory_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(TRAJECTORY_FIELDS)
+        for r in self.rows:
+            w.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in r])
+        return buf.getvalue()
+
+
+def _row(step: int, action: str, info: dict, obs: dict, bump: bool) -> tuple:
+    x, y, yaw = info["pose"]
+    ex, ey, eyaw = (float(v) for v in obs["pose_estimate"])
+    return (step, action, x, y, yaw, ex, ey, eyaw, int(bump), info["coverage_m2"], info["true_coverage_m2"])
+
+
+def run_episode(env: ExploreNavEnv, agent: Agent, steps: int, seed: int, options: dict | None = None) -> EpisodeRecord:
+    """Reset with `seed` (and `options`), then let `agent` act for `steps` steps."""
+    obs, info = env.reset(seed=seed, options=options)
+    agent.reset(obs, info)
+    record = EpisodeRecord(info["house_id"], [_row(0, "", info, obs, False)])
+    for t in range(1, steps + 1):
+        action = agent.act(obs)
+        obs, _, _, _, info = env.step(action)
+        record.rows.append(_row(t, ACTION_NAMES[action], info, obs, bool(obs["bump"][0])))
+    return record
+
+
+def map_with_path(env: ExploreNavEnv, record: EpisodeRecord) -> np.ndarray:
+    """The true map, north up, with the true path in red."""
+    occ = env.true_map
+    img = np.ascontiguousarray(topdown_rgb(occ.labels))
+    xy = np.array([(r[2], r[3]) for r in record.rows])
+    row, col = occ.spec.world_to_cell(xy[:, 0], xy[:, 1])
+    pts = np.stack([col, occ.spec.rows - 1 - row], axis=1).astype(np.int32)
+    cv2.polylines(img, [pts], False, (255, 0, 0), 1)
+    return img
+
+
+def write_rollout(out_dir: Path, env: ExploreNavEnv, record: EpisodeRecord, summary: dict) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out_dir / "trajectory.csv", record.trajectory_csv())
+    write_png(out_dir / "map.png", map_with_path(env, record))
+    write_json_atomic(out_dir / "summary.json", summary)

@@ -1,0 +1,47 @@
+"""Tiny hand-built houses for fast, exact tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from explorenav.houses.build import RoomRect, add_door, assemble_house, walls_from_rects
+from explorenav.io import canonical_json, write_text_atomic
+
+GREY = (0.7, 0.7, 0.7)
+WHITE = (0.9, 0.9, 0.9)
+
+
+def box_room(width_m: float = 4.0, depth_m: float = 4.0, furniture: list[dict] | None = None):
+    """One room [0, width] x [0, depth]; walls 0.1 m thick on the boundary (inner faces 0.05 m inside)."""
+    rects = [RoomRect(0, "living_room", 0.0, 0.0, width_m, depth_m, GREY, WHITE)]
+    return assemble_house("box", 0, "custom", "test", rects, walls_from_rects(rects), furniture or [])
+
+
+def two_rooms():
+    """Rooms [0,4]x[0,3] and [4,8]x[0,3] joined by a 0.9 m door centred at (4, 1.5)."""
+    rects = [
+        RoomRect(0, "living_room", 0.0, 0.0, 4.0, 3.0, GREY, WHITE),
+        RoomRect(1, "bedroom", 4.0, 0.0, 8.0, 3.0, (0.5, 0.4, 0.3), (0.6, 0.7, 0.9)),
+    ]
+    walls = walls_from_rects(rects)
+    shared = next(i for i, w in enumerate(walls) if min(w.rooms) >= 0)
+    add_door(walls, shared, 1.5, door_id=0)
+    return assemble_house("two_rooms", 0, "custom", "test", rects, walls, [])
+
+
+def save(house, directory: Path) -> Path:
+    path = directory / f"{house.id}.json"
+    write_text_atomic(path, canonical_json(house.to_json_dict()))
+    return path
+
+
+@pytest.fixture
+def box_path(tmp_path) -> Path:
+    return save(box_room(), tmp_path)
+
+
+@pytest.fixture
+def two_rooms_path(tmp_path) -> Path:
+    return save(two_rooms(), tmp_path)

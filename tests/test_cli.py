@@ -1,0 +1,92 @@
+"""The command line: outputs, and one-line errors that leave nothing behind."""
+
+from __future__ import annotations
+
+import json
+
+from conftest import save, two_rooms
+from typer.testing import CliRunner
+
+from explorenav.cli import app
+from explorenav.errors import ExploreNavError
+
+runner = CliRunner()
+
+
+def run(*args):
+    """Invoke the CLI; ExploreNavError surfaces as the exception, as main() would print it."""
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_help_lists_subcommands():
+    r = run("--help")
+    assert r.exit_code == 0
+    for cmd in ("houses", "rollout", "bench"):
+        assert cmd in r.output
+
+
+def test_rollout_writes_outputs(two_rooms_path, tmp_path):
+    out = tmp_path / "ro"
+    r = run("rollout", "--house", two_rooms_path, "--steps", 30, "--out", out, "--seed", 1)
+    assert r.exit_code == 0, r.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] == 30 and summary["true_coverage_m2"] > 0
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    assert len(lines) == 32 and lines[0].startswith("step,action,x_m")
+    assert (out / "map.png").stat().st_size > 100
+
+
+def test_malformed_house_is_one_line_error_and_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"schema": "explorenav.house", "version": 1, "id": ')
+    out = tmp_path / "ro"
+    r = run("rollout", "--house", bad, "--out", out)
+    assert isinstance(r.exception, ExploreNavError)
+    msg = str(r.exception)
+    assert "bad.json" in msg and "malformed JSON" in msg and "\n" not in msg
+    assert not out.exists()
+
+
+def test_invalid_and_future_house_files(tmp_path):
+    data = two_rooms().to_json_dict()
+    data["rooms"][0]["polygon"] = [[0, 0]]
+    bad = tmp_path / "short.json"
+    bad.write_text(json.dumps(data))
+    r = run("houses", "show", bad, "--out", tmp_path / "x.png")
+    assert "rooms.0.polygon" in str(r.exception)
+    assert not (tmp_path / "x.png").exists()
+    data = two_rooms().to_json_dict()
+    data["version"] = 99
+    future = tmp_path / "future.json"
+    future.write_text(json.dumps(data))
+    r = run("houses", "show", future, "--out", tmp_path / "x.png")
+    assert "unsupported house schema version 99" in str(r.exception)
+
+
+def test_houses_show_and_stats(tmp_path):
+    path = save(two_rooms(), tmp_path)
+    r = run("houses", "show", path, "--out", tmp_path / "layout.png")
+    assert r.exit_code == 0
+    import cv2
+
+    img = cv2.imread(str(tmp_path / "layout.png"), cv2.IMREAD_GRAYSCALE)
+    assert set(img.ravel().tolist()) == {0, 255}
+    r = run("houses", "stats", tmp_path, "--json")
+    stats = json.loads(r.output)
+    assert stats["count"] == 1 and stats["rooms_mean"] == 2
+    assert 20.0 < stats["area_mean_m2"] < 24.0  # 8 m x 3 m less the walls
+
+
+def test_main_prints_one_line(monkeypatch, capsys, tmp_path):
+    import sys
+
+    import pytest
+
+    from explorenav import cli
+
+    monkeypatch.setattr(sys, "argv", ["explorenav", "rollout", "--house", str(tmp_path / "missing.json")])
+    with pytest.raises(SystemExit) as e:
+        cli.main()
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error:") and "missing.json: house file not found" in err and "\n" not in err
