@@ -217,6 +217,24 @@ def evaluate(
     console.print(t)
 
 
+# -- figures -------------------------------------------------------------------------------------
+@app.command("figures")
+def figures(
+    results: Path = typer.Option(Path("results"), help="results root (results/TASK/AGENT)"),
+    houses: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT), help="house root with train/ and test/"),
+    out: Path = typer.Option(Path("paper_figures"), help="output folder"),
+) -> None:
+    """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
+    from explorenav.figures.paper import make_all
+
+    t = Table(title=f"figures → {out}")
+    t.add_column("figure")
+    t.add_column("status")
+    for name, result in make_all(results, houses, out).items():
+        t.add_row(name, f"[yellow]skipped:[/] {result}" if isinstance(result, str) else f"[green]written[/] ({len(result)} files)")
+    console.print(t)
+
+
 # -- bench -----------------------------------------------------------------------------------------
 @bench_app.command("env")
 def bench_env_cmd(

@@ -1,0 +1,1 @@
+"""`explorenav figures`: every paper figure, drawn from measured results."""

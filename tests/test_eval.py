@@ -1,0 +1,98 @@
+"""The coverage evaluation harness and the figures drawn from its results."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from conftest import box_room, save, two_rooms
+from typer.testing import CliRunner
+
+from explorenav.cli import app
+from explorenav.errors import ExploreNavError
+from explorenav.tasks.episodes import ensure_episode_set, load_episode_set
+from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
+
+runner = CliRunner()
+
+
+@pytest.fixture
+def bench_set(tmp_path):
+    houses = tmp_path / "houses" / "test"
+    houses.mkdir(parents=True)
+    save(two_rooms(), houses)
+    save(box_room(), houses)
+    episodes = ensure_episode_set(tmp_path / "episodes.json", houses)
+    return tmp_path, episodes
+
+
+def test_episode_set_is_fixed_and_checked(bench_set):
+    root, episodes = bench_set
+    assert len(episodes) == 10  # 2 houses x 5 starts
+    assert load_episode_set(root / "episodes.json") == episodes
+    # a changed house invalidates the set instead of silently changing the benchmark
+    path = episodes[0]["house_file"]
+    with open(path, "a") as f:
+        f.write(" ")
+    with pytest.raises(ExploreNavError, match="changed since the episode set was made"):
+        load_episode_set(root / "episodes.json")
+
+
+def test_results_resume_after_interruption(bench_set):
+    from rich.console import Console
+
+    root, episodes = bench_set
+    out = root / "res"
+    jobs = plan_jobs("random", episodes[:4], out, runs=2, steps=15, etas=(0.0,), door_mode="open")
+    console = Console(quiet=True)
+    assert run_jobs(jobs[:5], 1, "x", console) == 5  # "killed" after 5 of 8
+    stamps = {j.path: os.stat(j.path).st_mtime_ns for j in jobs[:5]}
+    assert run_jobs(jobs, 1, "x", console) == 3  # only the missing ones run
+    assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
+    summary = summarise(out, jobs, {"task": "coverage", "agent": "random"})
+    ep = json.loads(open(jobs[0].path).read())
+    assert len(ep["true_coverage_m2"]) == 16 and len(ep["trajectory"]) == 16
+    assert summary["episodes"] == 4 and summary["runs"] == 2
+    f = summary["by_eta"]["0.00"]["final"]
+    assert f["min"] <= f["mean"] <= f["max"] and f["mean"] > 0
+
+
+def test_eval_cli_and_figures(bench_set):
+    root, _ = bench_set
+    base = ["--episodes-file", str(root / "episodes.json"), "--steps", "12", "--runs", "1", "--episodes", "2", "--workers", "1"]
+    for task, agent in (("coverage", "random"), ("affordance", "random")):
+        r = runner.invoke(app, ["eval", "--task", task, "--agent", agent, "--out", str(root / "results" / task / agent), *base])
+        assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["eval", "--task", "noise", "--agent", "random", "--noise", "0,0.1", "--out", str(root / "results" / "noise" / "random"), "--json", *base])
+    summary = json.loads(r.output[r.output.index("{") :])
+    assert set(summary["by_eta"]) == {"0.00", "0.10"}
+    out = root / "figs"
+    r = runner.invoke(app, ["figures", "--results", str(root / "results"), "--houses", str(root / "houses"), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    for name in ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch"):
+        for ext in ("png", "pdf", "csv"):
+            assert (out / f"{name}.{ext}").stat().st_size > 0
+    assert "skipped" in r.output  # house layouts need 3+3 houses: named, not faked
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--agent", "nobody"], "unknown agent 'nobody'"),
+        (["--task", "noise", "--noise", "0,abc"], "'abc' is not a number"),
+        (["--task", "noise", "--noise", "0,2"], "outside [0, 1]"),
+        (["--noise", "0.1"], "--noise applies to --task noise only"),
+        (["--steps", "0"], "--steps must be at least 1"),
+    ],
+)
+def test_eval_bad_arguments(args, message, tmp_path):
+    full = ["eval", "--task", "coverage", "--agent", "random", "--out", str(tmp_path / "r")]
+    for i in range(0, len(args), 2):
+        if args[i] in full:
+            full[full.index(args[i]) + 1] = args[i + 1]
+        else:
+            full += args[i : i + 2]
+    r = runner.invoke(app, full)
+    assert isinstance(r.exception, ExploreNavError) and message in str(r.exception)
+    assert not (tmp_path / "r").exists()
