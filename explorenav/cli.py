@@ -168,7 +168,7 @@ def _parse_noise(text: str) -> tuple[float, ...]:
 @app.command("eval")
 def evaluate(
     task: str = typer.Option(..., help="coverage, noise or affordance"),
-    agent: str = typer.Option(..., help="baseline name (random, straight, frontier, oracle)"),
+    agent: str = typer.Option(..., help="baseline name (random, straight, frontier, oracle) or a checkpoint .pt"),
     steps: int = typer.Option(1000, help="steps per episode"),
     runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
     noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),
@@ -180,7 +180,7 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
     """Coverage of an agent on the benchmark episodes; resumes a killed run."""
-    from explorenav.agents import check_agent_spec
+    from explorenav.agents import agent_label, check_agent_spec
     from explorenav.tasks.episodes import ensure_episode_set
     from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
 
@@ -195,7 +195,7 @@ def evaluate(
     etas = _parse_noise(noise or DEFAULT_NOISE) if task == "noise" else (0.0,)
     eps = ensure_episode_set(episodes_file, house_dir)
     eps = eps[:episodes] if episodes else eps
-    out = out or Path("results") / task / agent
+    out = out or Path("results") / task / agent_label(agent)
     jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task])
     ran = run_jobs(jobs, workers, f"{task}: {agent}", console)
     summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
@@ -215,6 +215,24 @@ def evaluate(
         f = v["final"]
         t.add_row(eta, *cells, f"{f['mean']:.1f} ({f['min']:.1f}–{f['max']:.1f})", f"{v['collisions_mean']:.1f}")
     console.print(t)
+
+
+# -- train ---------------------------------------------------------------------------------------
+@app.command("train")
+def train_cmd(
+    recipe: Path = typer.Option(..., help="YAML recipe (see recipes/)"),
+    set_: list[str] = typer.Option([], "--set", help="override a recipe key: section.key=value (repeatable)"),
+    out: Optional[Path] = typer.Option(None, help="run folder [default: runs/RECIPE_NAME]"),
+    resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
+    device: Optional[str] = typer.Option(None, help="cpu or cuda [default: the recipe's]"),
+) -> None:
+    """Behavioural cloning and/or PPO as a recipe says; checkpoints resume after a kill."""
+    from explorenav.learn.train import train
+
+    if device not in (None, "cpu", "cuda"):
+        _fail(f"--device must be cpu or cuda, got {device!r}")
+    summary = train(recipe, set_, out, resume, device)
+    console.print_json(data=summary)
 
 
 # -- figures -------------------------------------------------------------------------------------
@@ -258,6 +276,24 @@ def bench_env_cmd(
         t.add_column(col)
     t.add_row(f"{result['render_fps']:.0f}", f"{result['env_steps_per_s']:.0f}", f"{result['ratio']:.2f}", f"{result['non_render_ms_per_step']:.2f}")
     console.print(t)
+
+
+@bench_app.command("train")
+def bench_train_cmd(
+    recipe: Path = typer.Option(..., help="YAML recipe with a ppo stage"),
+    set_: list[str] = typer.Option([], "--set", help="override a recipe key (repeatable)"),
+    steps: int = typer.Option(4000, help="env steps to time (whole PPO iterations)"),
+    device: Optional[str] = typer.Option(None, help="cpu or cuda"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """End-to-end PPO env-steps/s (rollout and update together) and where the time goes."""
+    from explorenav.learn.train import bench_train
+
+    result = bench_train(recipe, set_, steps, device)
+    if as_json:
+        print(json.dumps(result))
+        return
+    console.print_json(data=result)
 
 
 def main() -> None:

@@ -1,0 +1,285 @@
+"""Replay demos in ExploreNav-v0 and store what behavioural cloning needs (the dataset of explorenav.demos.dataset).
+
+Each demo is re-simulated from its start pose in the real environment
+(odometry noise 0, the door mode the demo was made in), and for every step the
+policy inputs of the observation BEFORE the action (rgb, coarse_map, fine_map,
+bump) are stored with the demonstrated action, the true pose and the true
+coverage. Every replayed true pose is compared with the demo's recorded pose:
+a demo whose replay strays more than `tolerance_m` (position) or
+`tolerance_rad` (heading) is dropped and reported with the step where it
+diverged (EmbodiedQA's original pipeline never checked this). Oracle and
+recorded demos replay bit-exactly; the tolerances are for imported data.
+
+Output is atomic: everything is written into a hidden temporary folder beside
+`out_dir`, index.json last, and the folder is renamed to `out_dir` only when
+the replay has finished; an interrupted replay leaves no dataset (at worst a
+`.NAME.partial-*` folder, never an index that names missing chunks).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import time
+import uuid
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from explorenav.demos.dataset import DATASET_SCHEMA, DATASET_VERSION, INDEX_FILE, split_of
+from explorenav.demos.schema import house_index, pose_error, read_demo_lines
+from explorenav.errors import ExploreNavError
+from explorenav.io import write_json_atomic
+from explorenav.sim.actions import NUM_ACTIONS, action_from_name
+
+CHUNK_STEPS = 100
+JOB_DEMOS = 8
+COVERAGE_AT = (100, 250, 500, 1000)
+DEFAULT_TOLERANCE_M = 0.01
+DEFAULT_TOLERANCE_RAD = math.radians(1.0)
+
+ProgressFn = Callable[[int, int], None]
+
+_ENV: dict = {}  # per process: the env of the house being replayed
+
+
+def _env(house_file: str, door_mode: str, max_steps: int):
+    from explorenav.env.explore_env import ExploreNavEnv
+
+    key = (house_file, door_mode)
+    env = _ENV.get(key)
+    if env is None or env.config.max_steps < max_steps:
+        for e in _ENV.values():
+            e.close()
+        _ENV.clear()
+        env = _ENV[key] = ExploreNavEnv(houses=(house_file,), door_mode=door_mode, noise_eta=0.0, max_steps=max(max_steps, 1))
+    return env
+
+
+def _write_chunk(path: Path, buf: dict[str, list]) -> None:
+    np.savez_compressed(
+        path,
+        rgb=np.stack(buf["rgb"]),
+        coarse_map=np.stack(buf["coarse_map"]),
+        fine_map=np.stack(buf["fine_map"]),
+        bump=np.asarray(buf["bump"], np.uint8),
+        action=np.asarray(buf["action"], np.uint8),
+        pose=np.asarray(buf["pose"], np.float64),
+        true_coverage_m2=np.asarray(buf["true_coverage_m2"], np.float32),
+    )
+
+
+def replay_one(demo: dict, house_file: str, root: Path, demo_id: str, tolerance_m: float, tolerance_rad: float, chunk_steps: int = CHUNK_STEPS) -> dict:
+    """Replay one demo (a JSON dict in our schema) into root/chunks/demo_id/; returns its index entry or {"dropped": reason}."""
+    actions = [int(action_from_name(a)) for a in demo["actions"]]
+    poses = demo["poses"]
+    door_mode = str(demo.get("meta", {}).get("door_mode", "open"))
+    try:
+        env = _env(house_file, door_mode, len(actions))
+    except ExploreNavError as err:
+        return {"dropped": f"cannot set up the environment: {err}"}
+    try:
+        obs, info = env.reset(seed=0, options={"house": house_file, "start_pose": tuple(demo["start_pose"])})
+    except ValueError as err:
+        return {"dropped": f"start pose not usable: {err}"}
+    rel_dir = Path("chunks") / demo_id
+    out_dir = root / rel_dir
+    out_dir.mkdir(parents=True, exist_ok=True)
+    keys = ("rgb", "coarse_map", "fine_map", "bump", "action", "pose", "true_coverage_m2")
+    buf: dict[str, list] = {k: [] for k in keys}
+    chunks: list[str] = []
+    counts = np.zeros(NUM_ACTIONS, np.int64)
+    coverage_at: dict[str, float] = {}
+    worst_m = worst_rad = 0.0
+    for t, a in enumerate(actions):
+        buf["rgb"].append(obs["rgb"])
+        buf["coarse_map"].append(obs["coarse_map"])
+        buf["fine_map"].append(obs["fine_map"])
+        buf["bump"].append(int(obs["bump"][0] > 0.5))
+        buf["action"].append(a)
+        buf["pose"].append(info["pose"])
+        buf["true_coverage_m2"].append(info["true_coverage_m2"])
+        counts[a] += 1
+        obs, _, _, _, info = env.step(a)
+        err_m, err_rad = pose_error(info["pose"], poses[t + 1])
+        worst_m, worst_rad = max(worst_m, err_m), max(worst_rad, err_rad)
+        if err_m > tolerance_m or err_rad > tolerance_rad:
+            shutil.rmtree(out_dir, ignore_errors=True)
+            return {"dropped": f"replay diverged at step {t + 1}: {err_m:.4f} m / {math.degrees(err_rad):.2f}° from the recorded pose (tolerance {tolerance_m} m / {math.degrees(tolerance_rad):.2f}°)"}
+        if t + 1 in COVERAGE_AT:
+            coverage_at[str(t + 1)] = round(float(info["true_coverage_m2"]), 4)
+        if len(buf["action"]) == chunk_steps or t == len(actions) - 1:
+            name = f"{len(chunks):03d}.npz"
+            _write_chunk(out_dir / name, buf)
+            chunks.append(str(rel_dir / name))
+            buf = {k: [] for k in keys}
+    return {
+        "length": len(actions),
+        "chunks": chunks,
+        "final_pose": list(info["pose"]),
+        "collisions": int(info["collisions"]),
+        "true_coverage_m2": {"final": round(float(info["true_coverage_m2"]), 4), "at": coverage_at},
+        "max_divergence_m": worst_m,
+        "max_divergence_rad": worst_rad,
+        "action_counts": counts.tolist(),
+    }
+
+
+def _job(items: list[tuple[str, dict]], house_file: str, root: str, tolerance_m: float, tolerance_rad: float, chunk_steps: int) -> list[tuple[str, dict]]:
+    return [(demo_id, replay_one(d, house_file, Path(root), demo_id, tolerance_m, tolerance_rad, chunk_steps)) for demo_id, d in items]
+
+
+def _image_size(chunk: Path) -> int:
+    with np.load(chunk) as z:
+        return int(z["rgb"].shape[1])
+
+
+def _dir_size(path: Path) -> int:
+    return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
+
+
+def replay_demos(
+    demo_file: str | Path,
+    house_dir: str | Path,
+    out_dir: str | Path,
+    workers: int = 2,
+    tolerance_m: float = DEFAULT_TOLERANCE_M,
+    progress: ProgressFn | None = None,
+    tolerance_rad: float = DEFAULT_TOLERANCE_RAD,
+    val_fraction: float = 0.1,
+    split_seed: int = 0,
+    limit: int | None = None,
+    overwrite: bool = False,
+    chunk_steps: int = CHUNK_STEPS,
+) -> dict:
+    """Replay every demo of `demo_file` (the first `limit` only, if given) into the dataset folder `out_dir`.
+
+    Returns the report: {"demo_file", "out", "demos", "kept", "dropped": [{"index",
+    "line", "house_id", "reason"}], "splits", "steps", "size_bytes",
+    "bytes_per_step", "seconds", "workers", "max_divergence_m"}.
+    """
+    from explorenav.tasks.episodes import file_sha256
+
+    t0 = time.perf_counter()
+    demo_file, out_dir = Path(demo_file), Path(out_dir)
+    if tolerance_m < 0 or tolerance_rad < 0:
+        raise ExploreNavError(f"tolerances must be >= 0, got {tolerance_m} m / {tolerance_rad} rad")
+    if not 0.0 <= val_fraction < 1.0:
+        raise ExploreNavError(f"val_fraction must be in [0, 1), got {val_fraction}")
+    if chunk_steps < 1:
+        raise ExploreNavError(f"chunk_steps must be at least 1, got {chunk_steps}")
+    if out_dir.exists() and not overwrite:
+        raise ExploreNavError(f"{out_dir}: already exists; delete it or choose another output folder")
+    if out_dir.exists() and not (out_dir / INDEX_FILE).is_file() and any(out_dir.iterdir()):
+        raise ExploreNavError(f"{out_dir}: exists and is not a demo dataset; refusing to replace it")
+    lines = read_demo_lines(demo_file)
+    if limit is not None:
+        lines = lines[:limit]
+    houses = house_index(house_dir)
+    sha = {hid: file_sha256(p) for hid, p in houses.items()}
+
+    dropped: list[dict] = []
+    by_house: dict[str, list[tuple[str, dict]]] = {}
+    meta_of: dict[str, dict] = {}
+    for i, (lineno, demo) in enumerate(lines):
+        demo_id = f"d{i:05d}"
+        meta_of[demo_id] = {"id": demo_id, "index": i, "line": lineno, "key": demo.key(), "house_id": demo.house_id, "source": demo.source}
+        if demo.house_id not in houses:
+            dropped.append({"index": i, "line": lineno, "house_id": demo.house_id, "reason": f"unknown house {demo.house_id!r} (not in {house_dir})"})
+        elif sha[demo.house_id] != demo.house_sha256:
+            dropped.append({"index": i, "line": lineno, "house_id": demo.house_id, "reason": f"house {demo.house_id!r} changed since the demo was made (SHA-256 differs)"})
+        else:
+            by_house.setdefault(str(houses[demo.house_id]), []).append((demo_id, demo.to_json_dict()))
+
+    tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir(parents=True)
+    try:
+        jobs = [(items[k : k + JOB_DEMOS], house) for house, items in by_house.items() for k in range(0, len(items), JOB_DEMOS)]
+        results: dict[str, dict] = {}
+        done, total = len(dropped), len(lines)
+        if progress:
+            progress(done, total)
+        args = (str(tmp), tolerance_m, tolerance_rad, chunk_steps)
+        if workers <= 1 or len(jobs) <= 1:
+            for items, house in jobs:
+                results.update(_job(items, house, *args))
+                done += len(items)
+                if progress:
+                    progress(done, total)
+        else:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+                futures = {pool.submit(_job, items, house, *args): len(items) for items, house in jobs}
+                for f in as_completed(futures):
+                    results.update(f.result())
+                    done += futures[f]
+                    if progress:
+                        progress(done, total)
+
+        entries = []
+        for demo_id in sorted(results):
+            r, m = results[demo_id], meta_of[demo_id]
+            if "dropped" in r:
+                dropped.append({"index": m["index"], "line": m["line"], "house_id": m["house_id"], "reason": r["dropped"]})
+                continue
+            entries.append({**m, **r, "split": split_of(m["key"], split_seed, val_fraction)})
+        dropped.sort(key=lambda d: d["index"])
+        if not entries:
+            raise ExploreNavError(f"{demo_file}: no demo could be replayed ({len(dropped)} dropped; first: {dropped[0]['reason'] if dropped else 'none'})")
+        size = _dir_size(tmp)
+        steps = sum(e["length"] for e in entries)
+        splits = Counter(e["split"] for e in entries)
+        stats = {
+            "demos": len(entries),
+            "steps": steps,
+            "splits": {s: {"demos": splits.get(s, 0), "steps": sum(e["length"] for e in entries if e["split"] == s)} for s in ("train", "val")},
+            "size_bytes": size,
+            "bytes_per_step": round(size / steps, 1),
+            "mean_true_coverage_m2_final": round(float(np.mean([e["true_coverage_m2"]["final"] for e in entries])), 3),
+        }
+        index = {
+            "schema": DATASET_SCHEMA,
+            "version": DATASET_VERSION,
+            "chunk_steps": chunk_steps,
+            "image_size": _image_size(tmp / entries[0]["chunks"][0]) if entries[0]["chunks"] else None,
+            "demo_file": str(demo_file),
+            "demo_file_sha256": file_sha256(demo_file),
+            "house_dir": str(house_dir),
+            "val_fraction": val_fraction,
+            "split_seed": split_seed,
+            "tolerance_m": tolerance_m,
+            "tolerance_rad": tolerance_rad,
+            "demos": entries,
+            "dropped": dropped,
+            "stats": stats,
+        }
+        write_json_atomic(tmp / INDEX_FILE, index)
+        if out_dir.exists():  # overwrite: swap the old dataset out, the new one in, then delete the old
+            old = out_dir.parent / f".{out_dir.name}.old-{uuid.uuid4().hex[:8]}"
+            os.rename(out_dir, old)
+            os.rename(tmp, out_dir)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {
+        "demo_file": str(demo_file),
+        "out": str(out_dir),
+        "demos": len(lines),
+        "kept": len(entries),
+        "dropped": dropped,
+        "splits": stats["splits"],
+        "steps": steps,
+        "size_bytes": size,
+        "bytes_per_step": stats["bytes_per_step"],
+        "seconds": round(time.perf_counter() - t0, 2),
+        "workers": workers,
+        "max_divergence_m": max(e["max_divergence_m"] for e in entries),
+        "mean_true_coverage_m2_final": stats["mean_true_coverage_m2_final"],
+    }

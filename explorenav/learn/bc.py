@@ -1,0 +1,273 @@
+"""Behavioural cloning with truncated BPTT (paper §3.4, App. C.5; exp4nav: Adam 2.5e-4, ~50-64 sequences).
+
+Data: `explorenav.demos.dataset.DemoDataset(path)`, whose
+``windows(split, window_segments, seq_len, rng)`` yields, per window of K
+consecutive seq_len-step segments of one demonstration, numpy arrays
+
+  rgb, coarse_map, fine_map  (K, T, 80, 80, 3) uint8
+  bump                       (K, T, 1) float32
+  action                     (K, T) int64
+  mask                       (K, T) bool, False on padding past the demo's end
+
+One epoch = one pass of `windows("train", ...)` (its order drawn from an RNG seeded
+by (seed, epoch)), decoded in `loader_workers` processes (shards of the same order,
+so the stream does not depend on their number). `batch_windows` windows are stacked; for k = 0..K-1 the GRU runs
+over segment k of all windows, masked cross-entropy on the demonstrated actions,
+one Adam step, and the hidden state is carried to segment k + 1 detached (zero at
+the window's start). After each epoch: accuracy on `windows("val", ...)`;
+bc/best.pt keeps the best validation accuracy (the last epoch's when there is no
+validation split), bc/last.pt the latest epoch for resume. Checkpoints are
+written atomically at epoch boundaries only; a resumed run redoes the epoch that
+was interrupted, from the same RNG stream, so no window is lost or repeated.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from explorenav.errors import ExploreNavError
+from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from explorenav.learn.demo_stream import WindowStream, open_demo_dataset
+from explorenav.learn.metrics import LiveProgress, MetricsLog
+from explorenav.learn.policy import PolicyNet
+from explorenav.learn.ppo import TrainingDiverged, make_adam, set_threads, stream_seed
+from explorenav.learn.recipe import BCStage, Recipe, recipe_dict
+
+STREAM_BC_TRAIN, STREAM_BC_VAL = 11, 12
+
+
+def collate(windows: list[dict], keys: Iterable[str]) -> dict[str, np.ndarray]:
+    """Stack windows into (K, T, B, ...) arrays, padding shorter windows (mask False) to the longest K."""
+    K = max(w["action"].shape[0] for w in windows)
+    out: dict[str, np.ndarray] = {}
+    for key in (*keys, "action", "mask"):
+        first = windows[0][key]
+        arr = np.zeros((K, first.shape[1], len(windows), *first.shape[2:]), dtype=first.dtype)
+        for b, w in enumerate(windows):
+            arr[: w[key].shape[0], :, b] = w[key]
+        out[key] = arr
+    return out
+
+
+class BCTrainer:
+    """Runs the bc stage of a recipe in `out_dir` (bc/best.pt, bc/last.pt, bc/metrics.{csv,jsonl})."""
+
+    def __init__(
+        self,
+        recipe: Recipe,
+        out_dir: str | Path,
+        device: str = "cpu",
+        resume: bool = False,
+        dataset: Any = None,
+        progress: bool = False,
+        hooks: dict[str, Callable] | None = None,
+        code_version: str = "",
+        on_checkpoint: Callable[[dict], None] | None = None,
+    ):
+        self.recipe = recipe
+        self.cfg: BCStage = recipe.stage("bc")
+        if self.cfg is None:
+            raise ExploreNavError("recipe has no bc stage")
+        self.dir = Path(out_dir)
+        self.last_path, self.best_path = self.dir / "last.pt", self.dir / "best.pt"
+        self.device = torch.device(device)
+        self.hooks = hooks or {}
+        self.code_version = code_version
+        self.on_checkpoint = on_checkpoint
+        self.progress_enabled = progress
+        set_threads(self.cfg.torch_threads)
+        self.injected = dataset
+        self.dataset = dataset if dataset is not None else open_demo_dataset(self.cfg.demos)
+        resumed = resume and self.last_path.is_file()
+        torch.manual_seed(recipe.seed)
+        self.net = PolicyNet(recipe.model, rgb_size=recipe.env.image_size, load_pretrained=not resumed).to(self.device)
+        self.opt = make_adam(self.net.parameters(), self.cfg.lr, self.cfg.adam_eps)
+        self.epoch = 0  # epochs completed
+        self.updates = 0
+        self.best_val = -math.inf
+        self.best_epoch = 0
+        self.elapsed_s = 0.0
+        if resumed:
+            data = load_checkpoint(self.last_path, "bc checkpoint")
+            self.net.load_state_dict(data["model"])
+            self.opt.load_state_dict(data["optimizer"])
+            c = data["counters"]
+            self.epoch, self.updates, self.best_val, self.best_epoch, self.elapsed_s = (
+                c["epoch"], c["updates"], c["best_val_accuracy"], c["best_epoch"], c["elapsed_s"]
+            )
+            set_rng_state(data["rng"])
+        self.metrics = MetricsLog(self.dir, "epoch", resume_upto=self.epoch if resumed else None)
+        self.keys = tuple(k for k in self.net.obs_keys)
+
+    # -- checkpoints ---------------------------------------------------------------------------------
+    def _payload(self, with_optimizer: bool) -> dict:
+        return {
+            "stage": "bc",
+            "model_config": self.recipe.model.model_dump(mode="json"),
+            "rgb_size": self.recipe.env.image_size,
+            "model": self.net.state_dict(),
+            "optimizer": self.opt.state_dict() if with_optimizer else None,
+            "counters": {"epoch": self.epoch, "updates": self.updates, "best_val_accuracy": self.best_val,
+                         "best_epoch": self.best_epoch, "elapsed_s": self.elapsed_s},  # fmt: skip
+            "rng": rng_state(),
+            "extra": {"data_rule": "epoch e reads windows('train', ...) with rng = default_rng(stream_seed(seed, 11, e))"},
+            "recipe": recipe_dict(self.recipe),
+            "code_version": self.code_version,
+            "seed": self.recipe.seed,
+        }
+
+    def done(self) -> bool:
+        return self.epoch >= self.cfg.epochs or (self.cfg.max_updates is not None and self.updates >= self.cfg.max_updates)
+
+    # -- one optimiser step per segment --------------------------------------------------------------
+    def _tensors(self, batch: dict[str, np.ndarray], k: int) -> tuple[dict, torch.Tensor, torch.Tensor]:
+        obs = {key: torch.from_numpy(np.ascontiguousarray(batch[key][k])).to(self.device) for key in self.keys}
+        return obs, torch.from_numpy(batch["action"][k]).to(self.device), torch.from_numpy(batch["mask"][k]).to(self.device)
+
+    def train_batch(self, windows: list[dict]) -> tuple[int, int, float]:
+        """Truncated BPTT over the K segments of a batch of windows; returns (correct, counted, loss sum)."""
+        batch = collate(windows, self.keys)
+        K, T, B = batch["action"].shape[:3]
+        hidden = self.net.initial_state(B, self.device)
+        starts = torch.zeros(T, B, dtype=torch.bool, device=self.device)
+        correct = counted = 0
+        loss_sum = 0.0
+        self.net.train()
+        for k in range(K):
+            obs, actions, mask = self._tensors(batch, k)
+            n = int(mask.sum())
+            if n == 0:
+                continue
+            logits, _, hidden = self.net.forward_sequence(obs, hidden, starts)
+            ce = F.cross_entropy(logits.reshape(T * B, -1), actions.reshape(-1), reduction="none").view(T, B)
+            loss = (ce * mask).sum() / n
+            if not torch.isfinite(loss):
+                raise TrainingDiverged(
+                    f"bc: the loss became {loss.item()} in epoch {self.epoch + 1} (update {self.updates + 1}); "
+                    f"stopped; the last good checkpoint {self.last_path} (after epoch {self.epoch}) is kept"
+                )
+            self.opt.zero_grad(set_to_none=True)
+            loss.backward()
+            if self.cfg.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.cfg.max_grad_norm)
+            self.opt.step()
+            self.updates += 1
+            hidden = hidden.detach()
+            with torch.no_grad():
+                correct += int(((logits.argmax(-1) == actions) & mask).sum())
+            counted += n
+            loss_sum += loss.item() * n
+            if self.cfg.max_updates is not None and self.updates >= self.cfg.max_updates:
+                break
+        return correct, counted, loss_sum
+
+    @torch.no_grad()
+    def evaluate(self) -> tuple[float, int]:
+        """(action accuracy, counted steps) on the validation windows; (nan, 0) when there are none."""
+        self.net.eval()
+        correct = counted = 0
+        batch: list[dict] = []
+        seen = 0
+
+        def flush():
+            nonlocal correct, counted
+            b = collate(batch, self.keys)
+            K, T, B = b["action"].shape[:3]
+            hidden = self.net.initial_state(B, self.device)
+            starts = torch.zeros(T, B, dtype=torch.bool, device=self.device)
+            for k in range(K):
+                obs, actions, mask = self._tensors(b, k)
+                logits, _, hidden = self.net.forward_sequence(obs, hidden, starts)
+                correct += int(((logits.argmax(-1) == actions) & mask).sum())
+                counted += int(mask.sum())
+
+        for w in self._stream("val", stream_seed(self.recipe.seed, STREAM_BC_VAL)):
+            batch.append(w)
+            seen += 1
+            if len(batch) == self.cfg.batch_windows:
+                flush()
+                batch = []
+            if self.cfg.max_val_windows is not None and seen >= self.cfg.max_val_windows:
+                break
+        if batch:
+            flush()
+        return (correct / counted if counted else float("nan")), counted
+
+    # -- the loop ------------------------------------------------------------------------------------
+    def run(self) -> dict:
+        cfg = self.cfg
+        progress = LiveProgress("bc", cfg.epochs, self.epoch, self.progress_enabled, unit="epochs") if self.progress_enabled else None
+        row: dict = {}
+        try:
+            if self.epoch == 0 and not self.last_path.is_file():
+                save_checkpoint(self.last_path, self._payload(True))
+            while not self.done():
+                t0 = time.perf_counter()
+                correct = counted = 0
+                loss_sum = 0.0
+                batch: list[dict] = []
+                seen = 0
+                for w in self._stream("train", stream_seed(self.recipe.seed, STREAM_BC_TRAIN, self.epoch)):
+                    batch.append(w)
+                    seen += 1
+                    if len(batch) == cfg.batch_windows:
+                        c, n, ls = self.train_batch(batch)
+                        correct, counted, loss_sum, batch = correct + c, counted + n, loss_sum + ls, []
+                    if (cfg.max_windows_per_epoch is not None and seen >= cfg.max_windows_per_epoch) or self.done_updates():
+                        break
+                if batch and not self.done_updates():
+                    c, n, ls = self.train_batch(batch)
+                    correct, counted, loss_sum = correct + c, counted + n, loss_sum + ls
+                if seen == 0:
+                    raise ExploreNavError(f"bc: demo dataset {cfg.demos} has no training windows")
+                val_acc, val_n = self.evaluate()
+                self.epoch += 1
+                self.elapsed_s += time.perf_counter() - t0
+                improved = (not math.isnan(val_acc) and val_acc > self.best_val) or (math.isnan(val_acc))
+                if improved:
+                    self.best_val = val_acc if not math.isnan(val_acc) else self.best_val
+                    self.best_epoch = self.epoch
+                row = {
+                    "epoch": self.epoch,
+                    "updates": self.updates,
+                    "windows": seen,
+                    "time_s": round(self.elapsed_s, 3),
+                    "train_loss": round(loss_sum / counted, 6) if counted else float("nan"),
+                    "train_accuracy": round(correct / counted, 6) if counted else float("nan"),
+                    "val_accuracy": round(val_acc, 6) if not math.isnan(val_acc) else float("nan"),
+                    "val_steps": val_n,
+                    "best_val_accuracy": round(self.best_val, 6) if math.isfinite(self.best_val) else float("nan"),
+                    "best_epoch": self.best_epoch,
+                }
+                self.metrics.append(row)
+                if improved:
+                    save_checkpoint(self.best_path, self._payload(False))
+                save_checkpoint(self.last_path, self._payload(True))
+                if self.on_checkpoint is not None:
+                    self.on_checkpoint({"epoch": self.epoch, "updates": self.updates, "best_val_accuracy": row["best_val_accuracy"], "best_epoch": self.best_epoch})
+                if progress is not None:
+                    progress.update(self.epoch, f"loss {row['train_loss']:.3f} acc {row['train_accuracy']:.3f} val {row['val_accuracy']:.3f}")
+                if "after_epoch" in self.hooks:
+                    self.hooks["after_epoch"](self)
+            if not self.best_path.is_file():  # resumed after the last epoch, or a zero-epoch budget
+                save_checkpoint(self.best_path, self._payload(False))
+        finally:
+            if progress is not None:
+                progress.close()
+            self.metrics.close()
+        return row
+
+    def _stream(self, split: str, seed: int) -> WindowStream:
+        # validation is a small split read once an epoch: decoded here, sparing process start-ups
+        workers = self.cfg.loader_workers if self.injected is None and split == "train" else 0
+        return WindowStream(self.dataset, self.cfg.demos, split, self.cfg.window_segments, self.cfg.seq_len, seed, workers)
+
+    def done_updates(self) -> bool:
+        return self.cfg.max_updates is not None and self.updates >= self.cfg.max_updates

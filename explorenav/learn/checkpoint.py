@@ -1,0 +1,121 @@
+"""Checkpoints: atomic torch files holding everything a run needs to continue.
+
+A checkpoint is a dict (loadable with ``torch.load(..., weights_only=True)``):
+
+  format        CHECKPOINT_FORMAT
+  stage         "bc" or "ppo"
+  model_config  ModelConfig as a dict; rgb_size: the RGB input resolution
+  model         the PolicyNet state dict
+  optimizer     the optimiser state dict
+  counters      stage counters (iteration / epoch, env steps, updates, best score, ...)
+  rng           python / numpy / torch RNG states (numpy state as lists, so weights_only works)
+  extra         stage extras (curiosity forward model, reward normaliser, env seed rule)
+  recipe        the fully resolved recipe; code_version; seed
+
+Writes go through explorenav.io.atomic_path: a reader (or a resumed run)
+never sees a half-written file.
+"""
+
+from __future__ import annotations
+
+import random
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from explorenav.errors import ExploreNavError
+from explorenav.io import atomic_path
+
+CHECKPOINT_FORMAT = "explorenav-policy/1"
+
+
+def code_version() -> str:
+    """`git describe --always --dirty` of the source tree, else the package version."""
+    import explorenav
+
+    root = Path(explorenav.__file__).resolve().parent.parent
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(root), "describe", "--always", "--dirty", "--tags"],
+            capture_output=True, text=True, timeout=5, check=True,
+        )  # fmt: skip
+        if out.stdout.strip():
+            return f"git:{out.stdout.strip()}"
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return f"explorenav {explorenav.__version__}"
+
+
+def rng_state() -> dict:
+    """The global python, numpy and torch RNG states, in weights_only-safe types."""
+    kind, keys, pos, has_gauss, gauss = np.random.get_state()
+    return {
+        "python": _tuples_to_lists(random.getstate()),
+        "numpy": {"kind": kind, "keys": keys.tolist(), "pos": int(pos), "has_gauss": int(has_gauss), "gauss": float(gauss)},
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+    }
+
+
+def set_rng_state(state: dict) -> None:
+    random.setstate(_lists_to_tuples(state["python"]))
+    n = state["numpy"]
+    np.random.set_state((n["kind"], np.asarray(n["keys"], dtype=np.uint32), n["pos"], n["has_gauss"], n["gauss"]))
+    torch.set_rng_state(state["torch"])
+    if state.get("cuda") and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def _tuples_to_lists(x: Any) -> Any:
+    return [_tuples_to_lists(v) for v in x] if isinstance(x, (tuple, list)) else x
+
+
+def _lists_to_tuples(x: Any) -> Any:
+    return tuple(_lists_to_tuples(v) for v in x) if isinstance(x, list) else x
+
+
+def save_checkpoint(path: str | Path, payload: dict) -> None:
+    """Write `payload` (see the module docstring) atomically to `path`."""
+    payload = {"format": CHECKPOINT_FORMAT, **payload}
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
+
+
+def load_checkpoint(path: str | Path, what: str = "checkpoint") -> dict:
+    """Read a checkpoint on the CPU; one-line ExploreNavError when missing, unreadable or foreign."""
+    path = Path(path)
+    if not path.is_file():
+        raise ExploreNavError(f"{what} {path}: no such file")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - corrupt or truncated files, foreign pickles
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ExploreNavError(f"{what} {path}: not a readable checkpoint ({first[:160]})") from None
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise ExploreNavError(f"{what} {path}: not an ExploreNav policy checkpoint (format {CHECKPOINT_FORMAT} expected)")
+    for key in ("model_config", "model"):
+        if key not in data:
+            raise ExploreNavError(f"{what} {path}: checkpoint lacks {key!r}")
+    return data
+
+
+def build_policy(data: dict, path: str | Path = "checkpoint"):
+    """A PolicyNet (CPU, eval mode) from a loaded checkpoint dict."""
+    from pydantic import ValidationError
+
+    from explorenav.learn.policy import PolicyNet
+    from explorenav.learn.recipe import ModelConfig
+
+    try:
+        cfg = ModelConfig.model_validate(data["model_config"])
+    except ValidationError as err:
+        raise ExploreNavError(f"checkpoint {path}: bad model_config ({err.errors()[0]['msg']})") from None
+    net = PolicyNet(cfg, rgb_size=int(data.get("rgb_size", 80)), load_pretrained=False)
+    try:
+        net.load_state_dict(data["model"])
+    except RuntimeError as err:
+        raise ExploreNavError(f"checkpoint {path}: weights do not fit its model_config ({str(err).splitlines()[0][:160]})") from None
+    return net.eval()

@@ -1,0 +1,97 @@
+"""Streaming demo windows for behavioural cloning, optionally decoded in reader processes.
+
+No torch here: reader processes (spawned) import only numpy and the dataset module.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from explorenav.errors import ExploreNavError
+
+
+def open_demo_dataset(path: str | Path):
+    """explorenav.demos.dataset.DemoDataset over `path`; a one-line error when it cannot be opened."""
+    try:
+        from explorenav.demos.dataset import DemoDataset
+    except ImportError as err:
+        raise ExploreNavError(f"bc: demo datasets are not available in this build ({err})") from None
+    if not Path(path).exists():
+        raise ExploreNavError(f"bc: demo dataset {path}: no such file or folder (record or convert demonstrations first)")
+    return DemoDataset(path)
+
+
+def _put(queue, item, parent: int) -> bool:
+    """Put, waiting while the trainer is alive; False once it is gone (this process is then orphaned)."""
+    import queue as queue_mod
+
+    while True:
+        try:
+            queue.put(item, timeout=2.0)
+            return True
+        except queue_mod.Full:
+            if os.getppid() != parent:
+                return False
+
+
+def _reader(path: str, split: str, window_segments: int, seq_len: int, seed: int, shard: tuple[int, int], queue, parent: int) -> None:
+    """Loader process: windows of one shard of the split, in the shared shuffled order, then None."""
+    try:
+        ds = open_demo_dataset(path)
+        for w in ds.windows(split, window_segments=window_segments, seq_len=seq_len, rng=np.random.default_rng(seed), shard=shard):
+            if not _put(queue, w, parent):
+                return
+        _put(queue, None, parent)
+    except BaseException as err:  # noqa: BLE001 - reported by the trainer
+        _put(queue, ("error", f"{type(err).__name__}: {err}".splitlines()[0]), parent)
+
+
+class WindowStream:
+    """Iterate `dataset.windows(split, ...)` in the order an rng seeded with `seed` gives, decoding in
+    `workers` processes (0 = here). Worker i reads shard (i, n); taking one window from each worker in
+    turn restores the unsharded order exactly, so the stream is the same for any number of workers."""
+
+    def __init__(self, dataset: Any, path: str, split: str, window_segments: int, seq_len: int, seed: int, workers: int):
+        self.args = (split, window_segments, seq_len, seed)
+        self.dataset, self.path, self.workers = dataset, path, workers
+        self.procs: list = []
+
+    def __iter__(self):
+        split, K, T, seed = self.args
+        if self.workers == 0:
+            yield from self.dataset.windows(split, window_segments=K, seq_len=T, rng=np.random.default_rng(seed))
+            return
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        queues = [ctx.Queue(maxsize=4) for _ in range(self.workers)]
+        self.procs = [
+            ctx.Process(target=_reader, args=(self.path, split, K, T, seed, (i, self.workers), q, os.getpid()), daemon=True)
+            for i, q in enumerate(queues)
+        ]
+        for p in self.procs:
+            p.start()
+        try:
+            live = list(range(self.workers))
+            while live:
+                for i in list(live):
+                    item = queues[i].get()
+                    if item is None:
+                        live.remove(i)
+                    elif isinstance(item, tuple):
+                        raise ExploreNavError(f"bc: demo reader failed: {item[1]}")
+                    else:
+                        yield item
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        for p in self.procs:
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=5)
+        self.procs = []

@@ -1,0 +1,184 @@
+"""Lock-step ExploreNav-v0 environments for training, in worker processes or in this process.
+
+All envs share one episode length and never terminate early, so they are
+reset together and stepped together: one `reset(seeds)` then `max_steps`
+calls of `step(actions)`. Each worker process hosts a contiguous slice of the
+envs and answers each command for its whole slice at once over a pipe, so the
+per-step cost in the trainer is one send and one receive per worker.
+
+Only the observation keys the learner needs travel back (uint8 images stay
+uint8), with the reward and a few info scalars:
+  obs      dict key -> (E, ...) numpy array
+  rewards  (E,) float32
+  infos    list of E dicts: coverage_m2, true_coverage_m2, collisions (+ extrinsic_* when used)
+
+No torch is imported here, so the workers (spawned, not forked) start fast
+and never compete with the learner's thread pool.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import traceback
+from typing import Any
+
+import numpy as np
+
+from explorenav.errors import ExploreNavError
+
+INFO_KEYS = ("coverage_m2", "true_coverage_m2", "collisions", "extrinsic_collected", "extrinsic_locations")
+
+
+def make_env(env_kwargs: dict, extrinsic: dict | None):
+    """One ExploreNav-v0 env, wrapped with the extrinsic reward when `extrinsic` is given."""
+    from explorenav.env.explore_env import ExploreNavEnv
+
+    env = ExploreNavEnv(**env_kwargs)
+    if extrinsic is not None:
+        from explorenav.learn.rewards import ExtrinsicReward
+
+        env = ExtrinsicReward(env, **extrinsic)
+    return env
+
+
+class _EnvSlice:
+    """A few envs stepped together; the unit both the in-process pool and each worker run."""
+
+    def __init__(self, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...]):
+        self.envs = [make_env(env_kwargs, extrinsic) for _ in range(n)]
+        self.keys = keys
+
+    def _pack(self, results: list[tuple[dict, float, dict]]):
+        obs = {k: np.stack([r[0][k] for r in results]) for k in self.keys}
+        rewards = np.array([r[1] for r in results], dtype=np.float32)
+        infos = [{k: float(r[2][k]) for k in INFO_KEYS if k in r[2]} for r in results]
+        return obs, rewards, infos
+
+    def reset(self, seeds: list[int]):
+        out = []
+        for env, s in zip(self.envs, seeds):
+            obs, info = env.reset(seed=int(s))
+            out.append((obs, 0.0, info))
+        return self._pack(out)
+
+    def step(self, actions: list[int]):
+        out = []
+        for env, a in zip(self.envs, actions):
+            obs, r, _, _, info = env.step(int(a))
+            out.append((obs, r, info))
+        return self._pack(out)
+
+    def close(self):
+        for env in self.envs:
+            env.close()
+
+
+def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...]) -> None:
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)  # one core per worker; no hidden thread pools
+        envs = _EnvSlice(env_kwargs, n, extrinsic, keys)
+        conn.send(("ok", None))
+    except BaseException:  # noqa: BLE001 - report any start-up failure to the trainer
+        conn.send(("error", traceback.format_exc()))
+        return
+    while True:
+        try:
+            cmd, arg = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        try:
+            if cmd == "reset":
+                conn.send(("ok", envs.reset(arg)))
+            elif cmd == "step":
+                conn.send(("ok", envs.step(arg)))
+            elif cmd == "close":
+                envs.close()
+                conn.send(("ok", None))
+                break
+        except BaseException:  # noqa: BLE001
+            conn.send(("error", traceback.format_exc()))
+    conn.close()
+
+
+class EnvPool:
+    """`n_envs` envs in `workers` processes (0 = all in this process), reset and stepped in lock-step."""
+
+    def __init__(self, env_kwargs: dict, n_envs: int, workers: int | None = None, extrinsic: dict | None = None,
+                 keys: tuple[str, ...] = ("rgb", "coarse_map", "fine_map", "bump")):  # fmt: skip
+        self.n_envs = n_envs
+        self.keys = tuple(keys)
+        workers = n_envs if workers is None else min(workers, n_envs)
+        self.local: _EnvSlice | None = None
+        self.conns: list = []
+        self.procs: list = []
+        if workers == 0:
+            self.local = _EnvSlice(env_kwargs, n_envs, extrinsic, self.keys)
+            return
+        ctx = mp.get_context("spawn")
+        sizes = [n_envs // workers + (1 if i < n_envs % workers else 0) for i in range(workers)]
+        self.slices = np.cumsum([0, *sizes])
+        for size in sizes:
+            parent, child = ctx.Pipe()
+            p = ctx.Process(target=_worker, args=(child, env_kwargs, size, extrinsic, self.keys), daemon=True)
+            p.start()
+            child.close()
+            self.conns.append(parent)
+            self.procs.append(p)
+        for conn in self.conns:
+            self._recv(conn)
+
+    def _recv(self, conn) -> Any:
+        try:
+            status, payload = conn.recv()
+        except EOFError:
+            self.close()
+            raise ExploreNavError("an env worker process died (see its output above)") from None
+        if status == "error":
+            self.close()
+            last = payload.strip().splitlines()[-1]
+            raise ExploreNavError(f"env worker failed: {last}")
+        return payload
+
+    def _broadcast(self, cmd: str, per_env: list):
+        if self.local is not None:
+            return getattr(self.local, cmd)(per_env)
+        for i, conn in enumerate(self.conns):
+            conn.send((cmd, list(per_env[self.slices[i] : self.slices[i + 1]])))
+        parts = [self._recv(conn) for conn in self.conns]
+        obs = {k: np.concatenate([p[0][k] for p in parts]) for k in self.keys}
+        rewards = np.concatenate([p[1] for p in parts])
+        infos = [info for p in parts for info in p[2]]
+        return obs, rewards, infos
+
+    def reset(self, seeds: list[int]) -> tuple[dict[str, np.ndarray], np.ndarray, list[dict]]:
+        """Reset every env with its seed; returns (obs, zero rewards, infos)."""
+        return self._broadcast("reset", [int(s) for s in seeds])
+
+    def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, list[dict]]:
+        return self._broadcast("step", [int(a) for a in actions])
+
+    def close(self) -> None:
+        if self.local is not None:
+            self.local.close()
+            self.local = None
+        for conn in self.conns:
+            try:
+                conn.send(("close", None))
+                if conn.poll(10):
+                    conn.recv()
+            except (OSError, EOFError, BrokenPipeError):
+                pass
+            conn.close()
+        for p in self.procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.terminate()
+        self.conns, self.procs = [], []
+
+    def __enter__(self) -> "EnvPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,108 @@
+"""Training logs and the live progress display.
+
+MetricsLog keeps one row per iteration (PPO) or epoch (BC) and rewrites
+`metrics.csv` and `metrics.jsonl` atomically after every row, so a reader (or
+a resumed run) never sees a torn file; on resume the rows after the
+checkpoint being resumed from are dropped, so no row is ever repeated.
+TensorBoard event files are written too when `torch.utils.tensorboard` (and
+the tensorboard package) can be imported; otherwise silently skipped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from explorenav.io import write_text_atomic
+
+
+class MetricsLog:
+    """Rows of scalars keyed by `step_key` (e.g. "iteration"), mirrored to CSV, JSONL and TensorBoard."""
+
+    def __init__(self, directory: str | Path, step_key: str, resume_upto: int | None = None, tensorboard: bool = True):
+        self.dir = Path(directory)
+        self.step_key = step_key
+        self.rows: list[dict[str, Any]] = []
+        jsonl = self.dir / "metrics.jsonl"
+        if resume_upto is not None and jsonl.is_file():
+            for line in jsonl.read_text().splitlines():
+                if line.strip():
+                    row = json.loads(line)
+                    if row.get(step_key, math.inf) <= resume_upto:
+                        self.rows.append(row)
+        self.tb = None
+        if tensorboard:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+
+                self.tb = SummaryWriter(str(self.dir / "tb"), purge_step=(resume_upto + 1) if resume_upto is not None else None)
+            except Exception:  # noqa: BLE001 - tensorboard is optional
+                self.tb = None
+
+    def append(self, row: dict[str, Any]) -> None:
+        self.rows.append(row)
+        self.flush()
+        if self.tb is not None:
+            step = int(row[self.step_key])
+            for k, v in row.items():
+                if isinstance(v, (int, float)) and k != self.step_key and math.isfinite(v):
+                    self.tb.add_scalar(k, v, step)
+            self.tb.flush()
+
+    def flush(self) -> None:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.dir / "metrics.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in self.rows))
+        columns: list[str] = []
+        for r in self.rows:
+            columns.extend(k for k in r if k not in columns)
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(self.rows)
+        write_text_atomic(self.dir / "metrics.csv", buf.getvalue())
+
+    def close(self) -> None:
+        if self.tb is not None:
+            self.tb.close()
+
+
+class LiveProgress:
+    """A rich progress bar: steps done / total, steps/s, ETA, and a line of the latest metrics."""
+
+    def __init__(self, title: str, total: int, done: int = 0, enabled: bool = True, unit: str = "steps"):
+        self.enabled = enabled
+        self.total = total
+        self.unit = unit
+        self.start_done = done
+        self.t0 = time.perf_counter()
+        self.progress = None
+        if enabled:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+            self.progress = Progress(
+                TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                TextColumn("{task.fields[info]}"), transient=False,
+            )  # fmt: skip
+            self.progress.start()
+            self.task = self.progress.add_task(title, total=total, completed=done, rate="", info="")
+
+    def update(self, done: int, info: str | None = None) -> None:
+        if not self.enabled:
+            return
+        dt = time.perf_counter() - self.t0
+        rate = (done - self.start_done) / dt if dt > 0 else 0.0
+        fields = {"rate": f"{rate:,.0f} {self.unit}/s"}
+        if info is not None:
+            fields["info"] = info
+        self.progress.update(self.task, completed=done, **fields)
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+            self.progress = None

@@ -1,0 +1,476 @@
+"""Recurrent PPO for the exploration policy (paper §3.4 / App. C.3, exp4nav's settings).
+
+Every hyperparameter is a field of `explorenav.learn.recipe.PPOStage`, defaulted to
+the paper / exp4nav value and explained there. One ITERATION reads top to bottom:
+
+  1. rollout   every env plays `rollouts_per_env` full episodes of T = env.max_steps steps
+               (exp4nav: 8 envs x 2 = 16 episodes x 500 steps = 8000 steps), the policy batched
+               over envs, actions sampled from its softmax. The buffer is time-major:
+               obs (T+1, N, ...) uint8, actions/logp/rewards (T, N), values (T+1, N);
+               N = n_envs * rollouts_per_env episodes, one per column.
+  2. reward    coverage: the env reward as is; extrinsic: computed in the env workers
+               (explorenav.learn.rewards); curiosity: forward-model error over the whole
+               batch, then the forward model is trained on it (explorenav.learn.curiosity).
+  3. GAE       gamma 0.999, lambda 0.95; the 500-step time limit is bootstrapped with V(s_T)
+               (`bootstrap_truncated`), since the episode is cut, not over.
+  4. update    `epochs` passes; each pass walks the episodes in seq_len-step chunks
+               (T/seq_len = 25 chunks of (20, N)), one Adam step per chunk, the GRU state
+               carried across chunks (detached) and zeroed at episode starts; advantages
+               normalised within the chunk; clipped surrogate + value_coef * Huber value loss
+               - entropy_coef * entropy; no gradient clipping unless max_grad_norm is set.
+  5. log, checkpoint (atomically, at iteration boundaries only).
+
+Determinism and resume: the random streams of iteration i (env reset seeds, action
+sampling, curiosity minibatch order) are derived from (seed, i) alone, so a run resumed
+from the checkpoint written after iteration k replays iterations k+1.. exactly as an
+uninterrupted run would (on the CPU, with the same thread count): no step is lost or
+repeated. A non-finite loss stops the run with a one-line error and keeps the last
+good checkpoint (one is written before the first iteration).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from explorenav.errors import ExploreNavError
+from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from explorenav.learn.envpool import EnvPool
+from explorenav.learn.metrics import LiveProgress, MetricsLog
+from explorenav.learn.policy import PolicyNet
+from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
+
+# Stream tags for np.random.SeedSequence([seed, TAG, iteration, ...]).
+STREAM_ENV, STREAM_ACTIONS, STREAM_CURIOSITY = 1, 2, 3
+
+
+class TrainingDiverged(ExploreNavError):
+    """The loss became NaN or infinite."""
+
+
+def stream_seed(*entropy: int) -> int:
+    """A 63-bit seed derived from integers (seed, stream tag, iteration, ...)."""
+    return int(np.random.SeedSequence([int(e) for e in entropy]).generate_state(2, np.uint64)[0] >> np.uint64(1))
+
+
+def episode_seeds(seed: int, iteration: int, rollout: int, n_envs: int) -> list[int]:
+    """Reset seeds of the envs' episodes in rollout `rollout` of iteration `iteration` (< 2**32)."""
+    return [stream_seed(seed, STREAM_ENV, iteration, rollout, e) % (2**32) for e in range(n_envs)]
+
+
+def make_adam(params, lr: float, eps: float) -> torch.optim.Adam:
+    """Adam with the fused kernel (one op for all parameters; same maths, ~3x cheaper steps on a CPU)."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, eps=eps, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr, eps=eps)
+
+
+def set_threads(n: int | None) -> int:
+    n = n or os.cpu_count() or 1
+    torch.set_num_threads(n)
+    return n
+
+
+# -- rollout buffer ---------------------------------------------------------------------------------
+@dataclass
+class RolloutBuffer:
+    """One iteration's experience, time-major; column j = episode j (rollout j // E, env j % E).
+
+    obs[k]      (T+1, N, ...) as the env gives it (uint8 images, float32 bump); row T = final obs
+    actions     (T, N) int64      logp (T, N) float32: log pi_old(a_t | history)
+    values      (T+1, N) float32: V_old(s_t); row T = V(s_T), the bootstrap value
+    rewards     (T, N) float32    starts (T, N) bool: True at t = 0 (episode start)
+    advantages, returns (T, N) float32, filled by compute_gae
+    """
+
+    obs: dict[str, torch.Tensor]
+    actions: torch.Tensor
+    logp: torch.Tensor
+    values: torch.Tensor
+    rewards: torch.Tensor
+    starts: torch.Tensor
+    advantages: torch.Tensor | None = None
+    returns: torch.Tensor | None = None
+    episode_stats: list[dict] = field(default_factory=list)
+
+    @classmethod
+    def allocate(cls, T: int, N: int, obs_space: dict[str, tuple[tuple[int, ...], torch.dtype]], device) -> "RolloutBuffer":
+        starts = torch.zeros(T, N, dtype=torch.bool, device=device)
+        starts[0] = True
+        return cls(
+            obs={k: torch.zeros(T + 1, N, *shape, dtype=dtype, device=device) for k, (shape, dtype) in obs_space.items()},
+            actions=torch.zeros(T, N, dtype=torch.int64, device=device),
+            logp=torch.zeros(T, N, device=device),
+            values=torch.zeros(T + 1, N, device=device),
+            rewards=torch.zeros(T, N, device=device),
+            starts=starts,
+        )
+
+
+def compute_gae(rewards: torch.Tensor, values: torch.Tensor, gamma: float, lam: float, bootstrap: bool):
+    """Generalised advantage estimation over whole episodes, one per column.
+
+    rewards (T, N), values (T+1, N) (row T: V(s_T)) -> advantages (T, N), returns = advantages + V (T, N).
+    With bootstrap=False the episode end is treated as terminal (V(s_T) = 0).
+    """
+    T = rewards.shape[0]
+    adv = torch.zeros_like(rewards)
+    next_adv = torch.zeros_like(rewards[0])
+    next_value = values[T] if bootstrap else torch.zeros_like(values[T])
+    for t in reversed(range(T)):
+        delta = rewards[t] + gamma * next_value - values[t]
+        next_adv = delta + gamma * lam * next_adv
+        adv[t] = next_adv
+        next_value = values[t]
+    return adv, adv + values[:T]
+
+
+def ppo_loss(logits, values, actions, old_logp, advantages, returns, cfg: PPOStage):
+    """Clipped-surrogate PPO loss of one chunk; all inputs (Tc, N[, 6]). Returns (loss, stats dict of floats)."""
+    if cfg.normalize_advantages and advantages.numel() > 1:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    logp_all = torch.log_softmax(logits, dim=-1)
+    logp = logp_all.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+    ratio = torch.exp(logp - old_logp)
+    pg_loss = -torch.min(ratio * advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * advantages).mean()
+    if cfg.value_loss == "huber":
+        v_loss = F.smooth_l1_loss(values, returns)
+    else:
+        v_loss = F.mse_loss(values, returns)
+    entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
+    loss = pg_loss + cfg.value_coef * v_loss - cfg.entropy_coef * entropy
+    with torch.no_grad():
+        log_ratio = logp - old_logp
+        stats = {
+            "pg_loss": pg_loss.item(),
+            "value_loss": v_loss.item(),
+            "entropy": entropy.item(),
+            "approx_kl": ((ratio - 1) - log_ratio).mean().item(),
+            "clip_frac": ((ratio - 1).abs() > cfg.clip).float().mean().item(),
+        }
+    return loss, stats
+
+
+# -- the trainer ------------------------------------------------------------------------------------
+class PPOTrainer:
+    """Runs one PPO stage of a recipe in `out_dir` (ppo/last.pt, ppo/metrics.{csv,jsonl})."""
+
+    def __init__(
+        self,
+        recipe: Recipe,
+        out_dir: str | Path,
+        device: str = "cpu",
+        resume: bool = False,
+        init_checkpoint: str | Path | None = None,
+        progress: bool = False,
+        hooks: dict[str, Callable] | None = None,
+        code_version: str = "",
+        on_checkpoint: Callable[[dict], None] | None = None,
+    ):
+        self.recipe = recipe
+        self.cfg: PPOStage = recipe.stage("ppo")
+        if self.cfg is None:
+            raise ExploreNavError("recipe has no ppo stage")
+        self.dir = Path(out_dir)
+        self.ckpt_path = self.dir / "last.pt"
+        self.device = torch.device(device)
+        self.hooks = hooks or {}
+        self.code_version = code_version
+        self.on_checkpoint = on_checkpoint
+        self.progress_enabled = progress
+        self.threads = set_threads(self.cfg.torch_threads)
+        env = recipe.env
+        self.T = env.max_steps
+        self.E = self.cfg.n_envs
+        self.N = self.E * self.cfg.rollouts_per_env
+        self.iter_steps = self.T * self.N
+        self.n_iterations = max(1, math.ceil(self.cfg.total_steps / self.iter_steps))
+        self.total_steps = self.n_iterations * self.iter_steps
+
+        resumed = resume and self.ckpt_path.is_file()
+        torch.manual_seed(recipe.seed)
+        fresh = not resumed and init_checkpoint is None  # otherwise the weights come from a checkpoint
+        self.net = PolicyNet(recipe.model, rgb_size=env.image_size, load_pretrained=fresh).to(self.device).eval()
+        self.opt = make_adam(self.net.parameters(), self.cfg.lr, self.cfg.adam_eps)
+        self.curiosity = None
+        if self.cfg.reward.kind == "curiosity":
+            from explorenav.learn.curiosity import Curiosity
+
+            self.curiosity = Curiosity(self.cfg.reward.curiosity, self.cfg.gamma, self.device, env.image_size)
+        self.iteration = 0  # iterations completed
+        self.steps = 0  # env steps completed
+        self.updates = 0  # optimiser steps completed
+        self.elapsed_s = 0.0  # training wall time, summed over resumed sessions
+        if resumed:
+            self._load(self.ckpt_path)
+        elif init_checkpoint is not None:
+            data = load_checkpoint(init_checkpoint, "init checkpoint")
+            try:
+                self.net.load_state_dict(data["model"])
+            except RuntimeError as err:
+                raise ExploreNavError(f"init checkpoint {init_checkpoint}: does not fit this recipe's model ({str(err).splitlines()[0][:120]})") from None
+        self.metrics = MetricsLog(self.dir, "iteration", resume_upto=self.iteration if resumed else None)
+        if not resumed:
+            self.metrics.flush()
+        keys = set(self.net.obs_keys) | {"bump"}
+        if self.curiosity is not None:
+            keys.add("rgb")
+        self.keys = tuple(sorted(keys))
+        s = env.image_size
+        space = {"rgb": ((s, s, 3), torch.uint8), "coarse_map": ((80, 80, 3), torch.uint8), "fine_map": ((80, 80, 3), torch.uint8), "bump": ((1,), torch.float32)}
+        self.buf = RolloutBuffer.allocate(self.T, self.N, {k: space[k] for k in self.keys}, self.device)
+        self.timers = dict.fromkeys(("env_s", "policy_s", "rollout_s", "reward_s", "update_s", "checkpoint_s"), 0.0)
+        self.pool: EnvPool | None = None
+        self.progress: LiveProgress | None = None
+        if not resumed:
+            self.save()  # the "last good checkpoint" exists from the start
+
+    # -- checkpoints ---------------------------------------------------------------------------------
+    def _counters(self) -> dict:
+        return {"iteration": self.iteration, "steps": self.steps, "updates": self.updates, "elapsed_s": self.elapsed_s,
+                "n_iterations": self.n_iterations, "total_steps": self.total_steps}  # fmt: skip
+
+    def save(self) -> None:
+        t0 = time.perf_counter()
+        payload = {
+            "stage": "ppo",
+            "model_config": self.recipe.model.model_dump(mode="json"),
+            "rgb_size": self.recipe.env.image_size,
+            "model": self.net.state_dict(),
+            "optimizer": self.opt.state_dict(),
+            "counters": self._counters(),
+            "rng": rng_state(),
+            "extra": {
+                "curiosity": self.curiosity.state_dict() if self.curiosity is not None else None,
+                "env_seed_rule": "reset seed of env e, rollout r, iteration i = SeedSequence([seed, 1, i, r, e]) mod 2**32",
+                "next_env_seeds": [episode_seeds(self.recipe.seed, self.iteration, r, self.E) for r in range(self.cfg.rollouts_per_env)],
+            },
+            "recipe": recipe_dict(self.recipe),
+            "code_version": self.code_version,
+            "seed": self.recipe.seed,
+        }
+        save_checkpoint(self.ckpt_path, payload)
+        self.timers["checkpoint_s"] += time.perf_counter() - t0
+        if self.on_checkpoint is not None:
+            self.on_checkpoint(self._counters())
+
+    def _load(self, path: Path) -> None:
+        data = load_checkpoint(path, "ppo checkpoint")
+        if data.get("stage") != "ppo":
+            raise ExploreNavError(f"ppo checkpoint {path}: written by stage {data.get('stage')!r}")
+        self.net.load_state_dict(data["model"])
+        self.opt.load_state_dict(data["optimizer"])
+        c = data["counters"]
+        self.iteration, self.steps, self.updates, self.elapsed_s = c["iteration"], c["steps"], c["updates"], c["elapsed_s"]
+        if self.curiosity is not None and data["extra"].get("curiosity"):
+            self.curiosity.load_state_dict(data["extra"]["curiosity"])
+        set_rng_state(data["rng"])
+
+    # -- 1. rollout ----------------------------------------------------------------------------------
+    @torch.no_grad()
+    def collect(self, iteration: int) -> None:
+        """Fill self.buf with this iteration's episodes (see RolloutBuffer)."""
+        if self.device.type != "cpu":
+            return self._collect(iteration)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the flags context warns about TF32 on Intel GPUs
+            # a batch of a few frames: PyTorch's own conv kernels beat oneDNN's per-call set-up (~13%)
+            with torch.backends.mkldnn.flags(enabled=False):
+                return self._collect(iteration)
+
+    def _collect(self, iteration: int) -> None:
+        cfg, buf, T, E = self.cfg, self.buf, self.T, self.E
+        gen = torch.Generator().manual_seed(stream_seed(self.recipe.seed, STREAM_ACTIONS, iteration))
+        buf.episode_stats = []
+        is_start = torch.ones(E, dtype=torch.bool, device=self.device)
+        not_start = torch.zeros(E, dtype=torch.bool, device=self.device)
+        t_start = time.perf_counter()
+        env_s = 0.0
+        for r in range(cfg.rollouts_per_env):
+            cols = slice(r * E, (r + 1) * E)
+            t0 = time.perf_counter()
+            obs, _, _ = self.pool.reset(episode_seeds(self.recipe.seed, iteration, r, E))
+            env_s += time.perf_counter() - t0
+            hidden = self.net.initial_state(E, self.device)
+            episode_return = np.zeros(E)
+            for t in range(T + 1):
+                for k in self.keys:
+                    buf.obs[k][t, cols] = torch.from_numpy(obs[k])
+                step_obs = {k: buf.obs[k][t, cols] for k in self.net.obs_keys}
+                logits, value, hidden = self.net.forward_step(step_obs, hidden, is_start if t == 0 else not_start)
+                buf.values[t, cols] = value
+                if t == T:
+                    break
+                probs = torch.softmax(logits.float(), dim=-1).cpu()
+                actions = torch.multinomial(probs, 1, generator=gen).squeeze(1)
+                buf.actions[t, cols] = actions.to(self.device)
+                buf.logp[t, cols] = torch.log(probs.gather(1, actions.unsqueeze(1)).squeeze(1).clamp_min(1e-12)).to(self.device)
+                t0 = time.perf_counter()
+                obs, rewards, infos = self.pool.step(actions.numpy())
+                env_s += time.perf_counter() - t0
+                buf.rewards[t, cols] = torch.from_numpy(rewards).to(self.device)
+                episode_return += rewards
+                if self.progress is not None and t % 50 == 49:
+                    self.progress.update(self.steps + (r * E) * T + (t + 1) * E)
+            for e in range(E):
+                buf.episode_stats.append({"env_return": float(episode_return[e]), **infos[e]})
+        total = time.perf_counter() - t_start
+        self.timers["env_s"] += env_s
+        self.timers["policy_s"] += total - env_s
+        self.timers["rollout_s"] += total
+
+    # -- 2. reward -----------------------------------------------------------------------------------
+    def shape_rewards(self, iteration: int) -> dict:
+        """Replace the env reward when the recipe asks for curiosity. Returns stats for the log."""
+        if self.curiosity is None:
+            return {}
+        t0 = time.perf_counter()
+        buf = self.buf
+        r, feats = self.curiosity.rewards(buf.obs["rgb"], buf.actions)
+        if self.cfg.reward.bump_penalty:
+            r = r - self.recipe.env.reward_beta * buf.obs["bump"][1:, :, 0]
+        buf.rewards.copy_(r)
+        gen = torch.Generator().manual_seed(stream_seed(self.recipe.seed, STREAM_CURIOSITY, iteration))
+        fm_loss = self.curiosity.update(feats, buf.actions, gen)
+        self.timers["reward_s"] += time.perf_counter() - t0
+        return {"curiosity_reward_mean": float(r.mean()), "forward_model_loss": fm_loss}
+
+    # -- 4. update -----------------------------------------------------------------------------------
+    def update(self, iteration: int) -> dict:
+        """GAE, then `epochs` passes of one Adam step per seq_len chunk (module docstring, step 4)."""
+        cfg = self.cfg
+        t_start = time.perf_counter()
+        if cfg.update_threads is not None:
+            torch.set_num_threads(cfg.update_threads)
+        try:
+            return self._update(iteration)
+        finally:
+            if cfg.update_threads is not None:
+                torch.set_num_threads(self.threads)
+            self.timers["update_s"] += time.perf_counter() - t_start
+
+    def _update(self, iteration: int) -> dict:
+        cfg, buf = self.cfg, self.buf
+        buf.advantages, buf.returns = compute_gae(buf.rewards, buf.values, cfg.gamma, cfg.gae_lambda, cfg.bootstrap_truncated)
+        self.net.train()
+        sums: dict[str, float] = {}
+        n = 0
+        for epoch in range(cfg.epochs):
+            hidden = self.net.initial_state(self.N, self.device)
+            for c, t0 in enumerate(range(0, self.T, cfg.seq_len)):
+                t1 = min(t0 + cfg.seq_len, self.T)
+                obs = {k: buf.obs[k][t0:t1] for k in self.net.obs_keys}
+                logits, values, hidden = self.net.forward_sequence(obs, hidden, buf.starts[t0:t1])
+                loss, stats = ppo_loss(logits, values, buf.actions[t0:t1], buf.logp[t0:t1], buf.advantages[t0:t1], buf.returns[t0:t1], cfg)
+                if not torch.isfinite(loss):
+                    raise TrainingDiverged(
+                        f"ppo: the loss became {loss.item()} at iteration {iteration + 1}, epoch {epoch + 1}, chunk {c + 1}; "
+                        f"stopped; the last good checkpoint {self.ckpt_path} (after iteration {self.iteration}) is kept"
+                    )
+                self.opt.zero_grad(set_to_none=True)
+                loss.backward()
+                if cfg.max_grad_norm is not None:
+                    torch.nn.utils.clip_grad_norm_(self.net.parameters(), cfg.max_grad_norm)
+                self.opt.step()
+                self.updates += 1
+                hidden = hidden.detach()
+                for k, v in stats.items():
+                    sums[k] = sums.get(k, 0.0) + v
+                n += 1
+        self.net.eval()
+        with torch.no_grad():
+            v, ret = buf.values[: self.T], buf.returns
+            var = ret.var()
+            explained = float(1 - (ret - v).var() / var) if var > 0 else float("nan")
+        return {**{k: s / max(n, 1) for k, s in sums.items()}, "explained_variance": explained}
+
+    def open_pool(self) -> None:
+        """Start the env workers (spawned processes; a second or two) unless they are running."""
+        if self.pool is not None:
+            return
+        extrinsic = None
+        if self.cfg.reward.kind == "extrinsic":
+            x = self.cfg.reward.extrinsic
+            extrinsic = {"density_per_m2": x.density_per_m2, "radius_m": x.radius_m, "value": x.value, "bump_penalty": self.cfg.reward.bump_penalty}
+        self.pool = EnvPool(self.recipe.env.model_dump(), self.E, self.cfg.workers, extrinsic, self.keys)
+
+    # -- the loop ------------------------------------------------------------------------------------
+    def run(self, max_iterations: int | None = None) -> dict:
+        """Train until n_iterations (or `max_iterations` more); returns the last metrics row."""
+        self.progress = LiveProgress("ppo", self.total_steps, self.steps, self.progress_enabled) if self.progress_enabled else None
+        row: dict = {}
+        stop = self.n_iterations if max_iterations is None else min(self.n_iterations, self.iteration + max_iterations)
+        try:
+            if self.iteration < stop:
+                self.open_pool()
+            while self.iteration < stop:
+                i = self.iteration
+                t0 = time.perf_counter()
+                self.collect(i)
+                shaped = self.shape_rewards(i)
+                losses = self.update(i)
+                dt = time.perf_counter() - t0
+                self.iteration += 1
+                self.steps += self.iter_steps
+                self.elapsed_s += dt
+                row = self._row(dt, shaped, losses)
+                self.metrics.append(row)
+                if self.iteration % self.cfg.checkpoint_every == 0 or self.iteration == self.n_iterations:
+                    self.save()
+                if self.progress is not None:
+                    self.progress.update(self.steps, self._summary(row))
+                if "after_iteration" in self.hooks:
+                    self.hooks["after_iteration"](self)
+        finally:
+            self.close()
+        return row
+
+    def _row(self, dt: float, shaped: dict, losses: dict) -> dict:
+        eps = self.buf.episode_stats
+        mean = lambda k: float(np.mean([e[k] for e in eps])) if eps and k in eps[0] else float("nan")  # noqa: E731
+        row = {
+            "iteration": self.iteration,
+            "steps": self.steps,
+            "updates": self.updates,
+            "episodes": self.iteration * self.N,
+            "time_s": round(self.elapsed_s, 3),
+            "steps_per_s": round(self.iter_steps / dt, 2),
+            "reward_mean": round(float(self.buf.rewards.sum(0).mean()), 5),
+            "env_return_mean": round(mean("env_return"), 5),
+            "true_coverage_m2": round(mean("true_coverage_m2"), 3),
+            "coverage_m2": round(mean("coverage_m2"), 3),
+            "collisions": round(mean("collisions"), 2),
+        }
+        if self.cfg.reward.kind == "extrinsic":
+            row["extrinsic_collected"] = round(mean("extrinsic_collected"), 2)
+            row["extrinsic_locations"] = round(mean("extrinsic_locations"), 2)
+        row.update({k: round(v, 6) for k, v in shaped.items()})
+        row.update({k: round(v, 6) for k, v in losses.items()})
+        return row
+
+    @staticmethod
+    def _summary(row: dict) -> str:
+        return (
+            f"R {row['reward_mean']:.3f}  cov {row['true_coverage_m2']:.1f} m²  "
+            f"pg {row['pg_loss']:.3f} v {row['value_loss']:.4f} H {row['entropy']:.2f}"
+        )
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.close()
+            self.progress = None
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
+        self.metrics.close()

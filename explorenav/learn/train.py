@@ -1,0 +1,338 @@
+"""Run a recipe: its stages in order, into one output folder; and the training benchmark.
+
+Output folder layout::
+
+    OUT/recipe.resolved.yaml     the recipe with every default and --set applied
+    OUT/meta.json                code version, seed, device, per-stage status and counters
+    OUT/bc/best.pt  bc/last.pt   best-by-validation-accuracy and latest BC checkpoints
+    OUT/bc/metrics.{csv,jsonl}   one row per epoch
+    OUT/ppo/last.pt              latest PPO checkpoint (written every ppo.checkpoint_every iterations)
+    OUT/ppo/metrics.{csv,jsonl}  one row per iteration
+
+Every file is written atomically. `train(..., resume=True)` continues a run
+from its checkpoints (stages marked done are skipped) and refuses a recipe
+that differs from the saved one (the device may change).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from explorenav.config import validated
+from explorenav.errors import ExploreNavError
+from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.learn.recipe import Recipe, load_recipe, recipe_dict, recipe_yaml
+
+DEFAULT_RUNS_ROOT = "runs"
+
+
+def resolve_recipe(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), device: str | None = None) -> Recipe:
+    """Load + override + validate; `device` (cpu|cuda) replaces the recipe's."""
+    recipe = load_recipe(recipe_path, list(sets or ()))
+    if device is not None:
+        recipe = validated(Recipe, {**recipe_dict(recipe), "device": device}, "--device")
+    if recipe.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise ExploreNavError("device cuda: no CUDA device is available to torch here (use --device cpu)")
+    return recipe
+
+
+def preflight(recipe: Recipe, need_demos: bool = True) -> None:
+    """Fail before anything is written when a file the recipe names is missing."""
+    from explorenav.houses.schema import house_files
+
+    cfg = recipe.env
+    if cfg.houses:
+        missing = [h for h in cfg.houses if not Path(h).is_file()]
+        if missing:
+            raise ExploreNavError(f"env.houses: {missing[0]} not found")
+    else:
+        house_files(Path(cfg.house_dir) / cfg.split)  # one-line error when the split is missing or empty
+    weights = [("model.imagenet_weights", recipe.model.imagenet_weights)]
+    ppo = recipe.stage("ppo")
+    if ppo is not None and ppo.reward.kind == "curiosity":
+        weights.append(("ppo.reward.curiosity.weights", ppo.reward.curiosity.weights))
+    for key, path in weights:
+        if path is not None and not Path(path).is_file():
+            raise ExploreNavError(
+                f"{key}: {path} not found (save torchvision's resnet18 ImageNet state dict there, or --set {key}=null)"
+            )
+    bc = recipe.stage("bc")
+    if bc is not None and need_demos and not Path(bc.demos).exists():
+        raise ExploreNavError(f"bc.demos: demo dataset {bc.demos} not found")
+
+
+def _first_difference(a: Any, b: Any, where: str = "") -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in list(a) + [k for k in b if k not in a]:
+            d = _first_difference(a.get(k), b.get(k), f"{where}.{k}" if where else str(k))
+            if d:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            d = _first_difference(x, y, f"{where}.{i}")
+            if d:
+                return d
+        return None
+    return where or "<top level>" if a != b else None
+
+
+class RunMeta:
+    """OUT/meta.json: what produced the run and where each stage stands."""
+
+    def __init__(self, path: Path, data: dict):
+        self.path, self.data = path, data
+
+    @classmethod
+    def create(cls, path: Path, recipe: Recipe, code_version: str) -> "RunMeta":
+        data = {
+            "code_version": code_version,
+            "seed": recipe.seed,
+            "device": recipe.device,
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "stages": {s.kind: {"status": "pending"} for s in recipe.stages},
+        }
+        meta = cls(path, data)
+        meta.write()
+        return meta
+
+    def write(self) -> None:
+        write_json_atomic(self.path, self.data)
+
+    def stage(self, kind: str, **fields: Any) -> None:
+        self.data["stages"].setdefault(kind, {}).update(fields)
+        self.data["updated"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        self.write()
+
+
+def train(
+    recipe_path: str | Path,
+    sets: list[str] | tuple[str, ...] = (),
+    out_dir: str | Path | None = None,
+    resume: bool = False,
+    device: str | None = None,
+    progress: bool | None = None,
+    demo_dataset: Any = None,
+    hooks: dict[str, Callable] | None = None,
+) -> dict:
+    """Run the recipe's stages in order into `out_dir` (default runs/RECIPE_STEM); returns a summary dict.
+
+    resume=True continues the run in out_dir (a fresh start when out_dir holds none).
+    progress: rich display (default: when stdout is a terminal). demo_dataset: a
+    DemoDataset-like object to use instead of opening the bc stage's `demos` path.
+    hooks: test hooks ("after_iteration", "after_epoch"), called with the trainer.
+    Bad input of any kind raises a one-line ExploreNavError.
+    """
+    import sys
+
+    from explorenav.learn.checkpoint import code_version
+
+    recipe = resolve_recipe(recipe_path, sets, device)
+    preflight(recipe, need_demos=demo_dataset is None)
+    out = Path(out_dir) if out_dir is not None else Path(DEFAULT_RUNS_ROOT) / Path(recipe_path).stem
+    if progress is None:
+        progress = sys.stdout.isatty()
+    meta_path = out / "meta.json"
+    saved_recipe = out / "recipe.resolved.yaml"
+    version = code_version()
+    if meta_path.is_file() and not resume:
+        raise ExploreNavError(f"{out} already holds a run (meta.json); pass --resume to continue it, or choose another --out")
+    if resume and meta_path.is_file():
+        try:
+            old = yaml.safe_load(saved_recipe.read_text())
+            import json
+
+            meta = RunMeta(meta_path, json.loads(meta_path.read_text()))
+        except (OSError, ValueError, yaml.YAMLError) as err:
+            raise ExploreNavError(f"{out}: cannot resume, run files unreadable ({type(err).__name__})") from None
+        new = recipe_dict(recipe)
+        diff = _first_difference({**old, "device": None}, {**new, "device": None})
+        if diff:
+            raise ExploreNavError(f"--resume: the recipe differs from the one {out} was started with, at {diff}")
+        meta.data["device"] = recipe.device
+        meta.data.setdefault("resumed", []).append({"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version})
+        meta.write()
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(saved_recipe, recipe_yaml(recipe))
+        meta = RunMeta.create(meta_path, recipe, version)
+
+    summary: dict[str, Any] = {"out_dir": str(out), "stages": {}}
+    previous_ckpt: Path | None = None
+    for stage in recipe.stages:
+        kind = stage.kind
+        status = meta.data["stages"].get(kind, {}).get("status")
+        stage_dir = out / kind
+        if status == "done":
+            previous_ckpt = stage_dir / ("best.pt" if kind == "bc" else "last.pt")
+            summary["stages"][kind] = {"status": "done (earlier)"}
+            continue
+        meta.stage(kind, status="running", started=meta.data["stages"][kind].get("started") or datetime.now(timezone.utc).isoformat(timespec="seconds"))
+        on_ckpt = lambda counters, kind=kind: meta.stage(kind, **counters)  # noqa: E731
+        try:
+            if kind == "bc":
+                from explorenav.learn.bc import BCTrainer
+
+                trainer = BCTrainer(recipe, stage_dir, recipe.device, resume, demo_dataset, progress, hooks, version, on_ckpt)
+                row = trainer.run()
+                previous_ckpt = trainer.best_path
+            else:
+                from explorenav.learn.ppo import PPOTrainer
+
+                init = _ppo_init(stage.init, previous_ckpt)
+                trainer = PPOTrainer(recipe, stage_dir, recipe.device, resume, init, progress, hooks, version, on_ckpt)
+                row = trainer.run()
+                previous_ckpt = trainer.ckpt_path
+        except ExploreNavError as err:
+            meta.stage(kind, status="failed", error=str(err))
+            raise
+        except KeyboardInterrupt:
+            meta.stage(kind, status="interrupted")
+            raise
+        meta.stage(kind, status="done", finished=datetime.now(timezone.utc).isoformat(timespec="seconds"), last=row)
+        summary["stages"][kind] = {"status": "done", "checkpoint": str(previous_ckpt), "last": row}
+    return summary
+
+
+def _ppo_init(init: str, previous: Path | None) -> Path | None:
+    if init == "previous":
+        return previous
+    if init == "scratch":
+        return None
+    path = Path(init)
+    if not path.is_file():
+        raise ExploreNavError(f"ppo.init: checkpoint {path} not found (or use previous / scratch)")
+    return path
+
+
+def _env_steps_per_s(recipe: Recipe, steps: int = 300) -> float:
+    """One env, this process, random actions: a gauge of how busy the machine is (cf. `explorenav bench env`)."""
+    import numpy as np
+
+    from explorenav.env.explore_env import ExploreNavEnv
+
+    env = ExploreNavEnv(**{**recipe.env.model_dump(), "max_steps": steps + 10})
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(int(rng.integers(6)))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(int(rng.integers(6)))
+    dt = time.perf_counter() - t0
+    env.close()
+    return round(steps / dt, 1)
+
+
+def _cpu_timed(fn: Callable, acc: dict, key: str) -> Callable:
+    def wrapped(*args, **kwargs):
+        c0 = time.process_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            acc[key] += time.process_time() - c0
+
+    return wrapped
+
+
+def _workers_cpu(trainer) -> dict[int, float]:
+    """CPU seconds (user + system) used so far by each env worker process, from /proc (Linux)."""
+    out = {}
+    ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    for p in getattr(trainer.pool, "procs", []) if trainer.pool is not None else []:
+        try:
+            fields = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            out[p.pid] = (int(fields[11]) + int(fields[12])) / ticks
+        except (OSError, IndexError, ValueError):
+            pass
+    return out
+
+
+def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), steps: int = 4000, device: str | None = None) -> dict:
+    """End-to-end PPO env-steps/s of a recipe's ppo stage (rollout + reward + update), with a time breakdown.
+
+    Runs whole iterations (at least one) until `steps` env steps are done, from a fresh
+    model, in a temporary folder. Worker start-up is timed separately and excluded.
+    Breakdown: rollout_s = env_s (waiting on the env workers: simulation, mapping, IPC)
+    + policy_s (batched policy forward, sampling, buffer writes); reward_s (curiosity
+    only); update_s (GAE + PPO epochs); checkpoint_s. env_alone_steps_per_s: one env stepped
+    alone in this process first, to tell a busy machine from a slow trainer.
+    idle_estimate_steps_per_s: what the same loop would do on otherwise idle cores, from CPU
+    time instead of wall time (trainer CPU + the slowest worker's CPU per step; Linux /proc).
+    """
+    from explorenav.learn.ppo import PPOTrainer
+
+    if steps < 1:
+        raise ExploreNavError(f"bench train: steps must be at least 1, got {steps}")
+    recipe = resolve_recipe(recipe_path, sets, device)
+    preflight(recipe, need_demos=False)
+    if recipe.stage("ppo") is None:
+        raise ExploreNavError(f"recipe {recipe_path}: has no ppo stage to benchmark")
+    cfg = recipe.stage("ppo")
+    env_alone = _env_steps_per_s(recipe)
+    with tempfile.TemporaryDirectory(prefix="explorenav-bench-") as tmp:
+        tr = PPOTrainer(recipe, Path(tmp) / "ppo", recipe.device, init_checkpoint=None)
+        iters = max(1, math.ceil(steps / tr.iter_steps))
+        t0 = time.perf_counter()
+        tr.open_pool()
+        startup = time.perf_counter() - t0
+        for k in tr.timers:
+            tr.timers[k] = 0.0
+        cpu = {"rollout": 0.0, "reward": 0.0, "update": 0.0}
+        for phase, method in (("rollout", "collect"), ("reward", "shape_rewards"), ("update", "update")):
+            tr.__dict__[method] = _cpu_timed(getattr(tr, method), cpu, phase)
+        workers_cpu0 = _workers_cpu(tr)
+        workers_cpu = {}
+        hooks = {"after_iteration": lambda t: workers_cpu.update(_workers_cpu(t)) if t.iteration == iters else None}
+        tr.hooks = hooks
+        load_before = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        tr.run(max_iterations=iters)
+        wall = time.perf_counter() - t0
+        timers = dict(tr.timers)
+        done = iters * tr.iter_steps
+        updates = tr.updates
+    worker_cpu = max((workers_cpu.get(k, 0.0) - v for k, v in workers_cpu0.items()), default=0.0)
+    # synchronous loop on otherwise idle cores: trainer CPU (policy, update) + the slowest worker's CPU
+    idle_estimate = done / (sum(cpu.values()) + worker_cpu) if workers_cpu0 else None
+    r = lambda x: round(x, 3)  # noqa: E731
+    return {
+        "recipe": str(recipe_path),
+        "device": recipe.device,
+        "encoder": recipe.model.encoder,
+        "variant": recipe.model.variant,
+        "reward": cfg.reward.kind,
+        "n_envs": cfg.n_envs,
+        "workers": cfg.n_envs if cfg.workers is None else cfg.workers,
+        "torch_threads": tr.threads,
+        "cpus": os.cpu_count(),
+        "load_avg_1m_before": round(load_before, 2),
+        "env_alone_steps_per_s": env_alone,
+        "load_avg_1m_after": round(os.getloadavg()[0], 2),
+        "iterations": iters,
+        "steps": done,
+        "optimizer_steps": updates,
+        "startup_s": r(startup),
+        "wall_s": r(wall),
+        "steps_per_s": round(done / wall, 1),
+        "rollout_steps_per_s": round(done / timers["rollout_s"], 1) if timers["rollout_s"] else None,
+        "update_samples_per_s": round(done * cfg.epochs / timers["update_s"], 1) if timers["update_s"] else None,
+        "breakdown_s": {k.removesuffix("_s"): r(v) for k, v in timers.items()},
+        "breakdown_frac": {k.removesuffix("_s"): round(v / wall, 3) for k, v in timers.items() if k not in ("env_s", "policy_s")},
+        "rollout_frac": {"env": round(timers["env_s"] / timers["rollout_s"], 3), "policy": round(timers["policy_s"] / timers["rollout_s"], 3)} if timers["rollout_s"] else {},
+        "ms_per_step": {k.removesuffix("_s"): round(1000 * v / done, 3) for k, v in timers.items()},
+        "cpu_ms_per_step": {**{f"trainer_{k}": round(1000 * v / done, 3) for k, v in cpu.items()},
+                            "slowest_worker": round(1000 * worker_cpu / done, 3)},  # fmt: skip
+        "idle_estimate_steps_per_s": round(idle_estimate, 1) if idle_estimate else None,
+    }

@@ -1,0 +1,62 @@
+"""Behavioural cloning on a real (tiny) replayed demo dataset, with and without loader processes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from conftest import save, two_rooms
+
+from explorenav.demos.dataset import DemoDataset
+from explorenav.demos.generate import generate_demos
+from explorenav.demos.replay import replay_demos
+from explorenav.demos.schema import write_demos
+from explorenav.learn.demo_stream import WindowStream
+from explorenav.learn.train import train
+
+torch.set_num_threads(1)
+
+RECIPE = """
+seed: 1
+env: {max_steps: 40}
+model: {variant: map_rgb, encoder: small, use_bump: true}
+stages:
+  - {kind: bc, epochs: 2, batch_windows: 2, window_segments: 2, torch_threads: 1}
+"""
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bcdemos")
+    houses = root / "houses"
+    save(two_rooms(), houses)
+    demos = generate_demos(houses, count=3, seed=0, workers=1, max_steps=110)
+    write_demos(root / "demos.jsonl", demos)
+    replay_demos(root / "demos.jsonl", houses, root / "dataset", workers=1, val_fraction=0.4)
+    return root / "dataset", houses / "two_rooms.json"
+
+
+def test_window_stream_order_does_not_depend_on_loader_workers(dataset):
+    path, _ = dataset
+    ds = DemoDataset(path)
+    ref = [w["action"].tolist() for w in WindowStream(ds, str(path), "train", 2, 20, seed=5, workers=0)]
+    assert len(ref) == ds.num_windows("train", 2, 20) > 2
+    for workers in (2, 3):
+        got = [w["action"].tolist() for w in WindowStream(ds, str(path), "train", 2, 20, seed=5, workers=workers)]
+        assert got == ref
+
+
+def test_bc_on_replayed_demos(dataset, tmp_path):
+    path, house = dataset
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    sets = [f"env.houses=[{house}]", f"bc.demos={path}"]
+    train(recipe, sets, tmp_path / "a", progress=False)
+    train(recipe, sets + ["bc.loader_workers=2"], tmp_path / "b", progress=False)
+    rows = [json.loads(x) for x in (tmp_path / "a/bc/metrics.jsonl").read_text().splitlines()]
+    assert [r["epoch"] for r in rows] == [1, 2]
+    assert rows[-1]["val_steps"] > 0 and 0 <= rows[-1]["val_accuracy"] <= 1 and rows[-1]["train_loss"] > 0
+    a = torch.load(tmp_path / "a/bc/last.pt", weights_only=True)["model"]
+    b = torch.load(tmp_path / "b/bc/last.pt", weights_only=True)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)  # loader processes change nothing but speed

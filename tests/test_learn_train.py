@@ -1,0 +1,312 @@
+"""Training: smoke runs of every recipe, resume after a kill, NaN stops, rewards, env workers, bench."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from test_learn_helpers import FakeDemoDataset, tiny_sets
+
+import explorenav.learn.ppo as ppo_mod
+from explorenav.env.explore_env import ExploreNavEnv
+from explorenav.errors import ExploreNavError
+from explorenav.houses.raster import house_raster
+from explorenav.houses.schema import load_house
+from explorenav.learn.agent import PolicyAgent
+from explorenav.learn.envpool import EnvPool
+from explorenav.learn.rewards import ExtrinsicReward
+from explorenav.learn.train import bench_train, train
+
+torch.set_num_threads(1)  # the learner's setting on small machines; 2 threads on a busy 2-core box crawl
+
+ROOT = Path(__file__).resolve().parent.parent
+RECIPES = sorted((ROOT / "recipes").rglob("*.yaml"))
+
+
+def _kinds(path: Path) -> list[str]:
+    return [s["kind"] for s in yaml.safe_load(path.read_text())["stages"]]
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return FakeDemoDataset(n_demos=4, demo_len=30)
+
+
+@pytest.mark.parametrize("recipe", RECIPES, ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_recipe_smoke_run(recipe, two_rooms_path, tmp_path, demos):
+    kinds = _kinds(recipe)
+    out = tmp_path / "run"
+    summary = train(recipe, tiny_sets(two_rooms_path, bc="bc" in kinds, ppo="ppo" in kinds), out, demo_dataset=demos, progress=False)
+    meta = json.loads((out / "meta.json").read_text())
+    assert list(meta["stages"]) == kinds and all(s["status"] == "done" for s in meta["stages"].values())
+    assert meta["seed"] == 0 and meta["code_version"]
+    resolved = yaml.safe_load((out / "recipe.resolved.yaml").read_text())
+    assert resolved["env"]["houses"] == [str(two_rooms_path)] and resolved["model"]["encoder"] == "small"
+    if "bc" in kinds:
+        rows = [json.loads(x) for x in (out / "bc/metrics.jsonl").read_text().splitlines()]
+        assert rows and {"train_accuracy", "val_accuracy", "best_val_accuracy"} <= set(rows[-1])
+        assert (out / "bc/metrics.csv").read_text().startswith("epoch,")
+        assert (out / "bc/best.pt").is_file()
+    if "ppo" in kinds:
+        rows = [json.loads(x) for x in (out / "ppo/metrics.jsonl").read_text().splitlines()]
+        assert [r["iteration"] for r in rows] == [1] and rows[0]["steps"] == 160
+        assert all(np.isfinite(rows[0][k]) for k in ("pg_loss", "value_loss", "entropy", "true_coverage_m2", "reward_mean"))
+        assert rows[0]["true_coverage_m2"] > 0
+    ckpt = out / ("ppo/last.pt" if "ppo" in kinds else "bc/best.pt")
+    assert summary["stages"][kinds[-1]]["checkpoint"] == str(ckpt)
+    agent = PolicyAgent(ckpt, seed=0)
+    env = ExploreNavEnv(houses=(str(two_rooms_path),), max_steps=3)
+    obs, info = env.reset(seed=0)
+    agent.reset(obs, info)
+    assert 0 <= agent.act(obs) < 6
+
+
+def test_resnet18_paper_recipe_runs_a_few_steps(two_rooms_path, tmp_path):
+    sets = tiny_sets(two_rooms_path, steps=20, rollouts=1, bc=False)
+    sets = [s for s in sets if not s.startswith("model.encoder")] + ["ppo.epochs=1", "ppo.init=scratch"]
+    train(ROOT / "recipes/paper/rl_rgb.yaml", sets, tmp_path / "run", progress=False)
+    data = torch.load(tmp_path / "run/ppo/last.pt", weights_only=True)
+    assert data["model_config"]["encoder"] == "resnet18" and "encoders.rgb.net.layer4.1.conv2.weight" in data["model"] and data["counters"]["steps"] == 20
+
+
+# -- resume -----------------------------------------------------------------------------------------
+RESUME_RECIPE = """
+seed: 3
+env: {max_steps: 40}
+model: {variant: map_rgb, encoder: small, use_bump: true}
+stages:
+  - {kind: bc, epochs: 2, batch_windows: 2, window_segments: 2, torch_threads: 1}
+  - kind: ppo
+    total_steps: 160
+    n_envs: 1
+    rollouts_per_env: 1
+    workers: 0
+    epochs: 2
+    checkpoint_every: 2
+    torch_threads: 1
+"""
+
+
+class Killed(Exception):
+    """Stands for SIGKILL: nothing after the raise point runs, and train() records nothing."""
+
+
+def _kill_at(counter: str, when: int):
+    def hook(trainer):
+        if getattr(trainer, counter) == when:
+            raise Killed()
+
+    return hook
+
+
+def _state(path):
+    return torch.load(path, weights_only=True)["model"]
+
+
+def _rows(path):
+    drop = {"time_s", "steps_per_s"}
+    return [{k: v for k, v in json.loads(x).items() if k not in drop} for x in Path(path).read_text().splitlines()]
+
+
+def test_resume_after_kill_equals_uninterrupted_run(two_rooms_path, tmp_path):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RESUME_RECIPE)
+    sets = [f"env.houses=[{two_rooms_path}]"]
+    ds = FakeDemoDataset(n_demos=4, demo_len=30)
+    train(recipe, sets, tmp_path / "a", demo_dataset=ds, progress=False)
+
+    b = tmp_path / "b"
+    with pytest.raises(Killed):  # killed after bc epoch 1 (its checkpoint is on disk)
+        train(recipe, sets, b, demo_dataset=ds, progress=False, hooks={"after_epoch": _kill_at("epoch", 1)})
+    with pytest.raises(ExploreNavError, match="already holds a run"):
+        train(recipe, sets, b, demo_dataset=ds, progress=False)
+    with pytest.raises(ExploreNavError, match="differs from the one .* at stages.1.lr"):
+        train(recipe, sets + ["ppo.lr=0.1"], b, resume=True, demo_dataset=ds, progress=False)
+    with pytest.raises(Killed):  # killed after ppo iteration 3: the last checkpoint is iteration 2's
+        train(recipe, sets, b, resume=True, demo_dataset=ds, progress=False, hooks={"after_iteration": _kill_at("iteration", 3)})
+    assert torch.load(b / "ppo/last.pt", weights_only=True)["counters"]["iteration"] == 2
+    assert [r["iteration"] for r in _rows(b / "ppo/metrics.jsonl")] == [1, 2, 3]
+    meta = json.loads((b / "meta.json").read_text())
+    assert meta["stages"]["bc"]["status"] == "done" and meta["stages"]["ppo"]["status"] == "running"
+    train(recipe, sets, b, resume=True, demo_dataset=ds, progress=False)
+
+    for name in ("bc/best.pt", "bc/last.pt", "ppo/last.pt"):
+        sa, sb = _state(tmp_path / "a" / name), _state(b / name)
+        assert sa.keys() == sb.keys()
+        for k in sa:
+            assert torch.equal(sa[k], sb[k]), (name, k)
+    assert _rows(tmp_path / "a/ppo/metrics.jsonl") == _rows(b / "ppo/metrics.jsonl")  # no iteration lost or repeated
+    assert _rows(tmp_path / "a/bc/metrics.jsonl") == _rows(b / "bc/metrics.jsonl")
+    ca = torch.load(tmp_path / "a/ppo/last.pt", weights_only=True)
+    cb = torch.load(b / "ppo/last.pt", weights_only=True)
+    assert ca["counters"]["steps"] == cb["counters"]["steps"] == 160
+    assert all(torch.equal(ca["optimizer"]["state"][i]["exp_avg"], cb["optimizer"]["state"][i]["exp_avg"]) for i in ca["optimizer"]["state"])
+    assert json.loads((b / "meta.json").read_text())["stages"]["ppo"]["status"] == "done"
+
+
+def test_nan_loss_stops_and_keeps_last_good_checkpoint(two_rooms_path, tmp_path, monkeypatch):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RESUME_RECIPE)
+    calls = {"n": 0}
+    real = ppo_mod.ppo_loss
+
+    def poisoned(*args, **kw):
+        loss, stats = real(*args, **kw)
+        calls["n"] += 1
+        return (loss * float("nan") if calls["n"] > 4 else loss), stats  # iteration 1 = 2 chunks x 2 epochs
+
+    monkeypatch.setattr(ppo_mod, "ppo_loss", poisoned)
+    out = tmp_path / "run"
+    sets = [f"env.houses=[{two_rooms_path}]", "ppo.checkpoint_every=1", "bc.max_updates=2"]
+    with pytest.raises(ExploreNavError) as err:
+        train(recipe, sets, out, demo_dataset=FakeDemoDataset(n_demos=3, demo_len=20), progress=False)
+    msg = str(err.value)
+    assert "nan" in msg and "iteration 2" in msg and "last good checkpoint" in msg and "\n" not in msg
+    data = torch.load(out / "ppo/last.pt", weights_only=True)
+    assert data["counters"]["iteration"] == 1
+    assert all(torch.isfinite(v).all() for v in data["model"].values() if v.is_floating_point())
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["stages"]["ppo"]["status"] == "failed" and "nan" in meta["stages"]["ppo"]["error"]
+    PolicyAgent(out / "ppo/last.pt")  # the kept checkpoint is usable
+
+
+def test_ppo_init_from_bc_checkpoint(two_rooms_path, tmp_path, monkeypatch):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RESUME_RECIPE)
+    seen = {}
+    real = ppo_mod.PPOTrainer.collect
+
+    def spy(self, iteration):
+        if iteration == 0:
+            seen["w"] = self.net.fuse[0].weight.detach().clone()
+        return real(self, iteration)
+
+    monkeypatch.setattr(ppo_mod.PPOTrainer, "collect", spy)
+    sets = [f"env.houses=[{two_rooms_path}]", "ppo.total_steps=40", "bc.max_updates=3"]
+    train(recipe, sets, tmp_path / "run", demo_dataset=FakeDemoDataset(n_demos=3, demo_len=20), progress=False)
+    assert torch.equal(seen["w"], _state(tmp_path / "run/bc/best.pt")["fuse.0.weight"])
+
+
+def test_bc_keeps_the_best_validation_checkpoint(two_rooms_path, tmp_path, monkeypatch):
+    import explorenav.learn.bc as bc_mod
+
+    scores = iter([0.3, 0.6, 0.5])
+    monkeypatch.setattr(bc_mod.BCTrainer, "evaluate", lambda self: (next(scores), 10))
+    states = {}
+    hook = {"after_epoch": lambda tr: states.__setitem__(tr.epoch, {k: v.clone() for k, v in tr.net.state_dict().items()})}
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RESUME_RECIPE)
+    out = tmp_path / "run"
+    sets = [f"env.houses=[{two_rooms_path}]", "bc.epochs=3", "ppo.total_steps=40"]
+    train(recipe, sets, out, demo_dataset=FakeDemoDataset(n_demos=3, demo_len=20), progress=False, hooks=hook)
+    best = torch.load(out / "bc/best.pt", weights_only=True)
+    assert best["counters"]["best_epoch"] == 2 and best["counters"]["best_val_accuracy"] == 0.6
+    assert all(torch.equal(best["model"][k], states[2][k]) for k in best["model"])
+    assert not all(torch.equal(best["model"][k], states[3][k]) for k in best["model"])
+    rows = _rows(out / "bc/metrics.jsonl")
+    assert [r["val_accuracy"] for r in rows] == [0.3, 0.6, 0.5] and rows[-1]["best_epoch"] == 2
+    assert all(0 <= r["train_accuracy"] <= 1 for r in rows)
+
+
+# -- rewards ----------------------------------------------------------------------------------------
+def test_extrinsic_locations_spread_evenly_and_pay_once(two_rooms_path):
+    house = load_house(two_rooms_path)
+    free_m2 = house_raster(house).traversable_area_m2()
+    for density in (1.0, 4.0):
+        env = ExtrinsicReward(ExploreNavEnv(houses=(str(two_rooms_path),), max_steps=200), density, 0.5, None, bump_penalty=True)
+        obs, info = env.reset(seed=1)
+        n = info["extrinsic_locations"]
+        assert abs(n - density * free_m2) <= 0.25 * density * free_m2 + 2
+        rng = np.random.default_rng(0)
+        total, collected0 = 0.0, info["extrinsic_collected"]
+        for _ in range(200):
+            obs, r, _, _, info = env.step(int(rng.choice([0, 0, 0, 4, 5, 2, 3])))
+            total += r
+        gained = info["extrinsic_collected"] - collected0
+        assert gained > 0 and info["extrinsic_collected"] <= n
+        assert total == pytest.approx(gained * 0.2 / density - 0.006 * info["collisions"], abs=1e-6)
+
+
+def test_curiosity_rewards_and_forward_model_learns():
+    from explorenav.learn.curiosity import Curiosity
+    from explorenav.learn.recipe import CuriosityConfig
+
+    torch.manual_seed(0)
+    cur = Curiosity(CuriosityConfig(feature_size=32, hidden=64, lr=1e-3, batch_size=64), 0.99, torch.device("cpu"), 80)
+    rgb = torch.randint(0, 256, (21, 2, 80, 80, 3), dtype=torch.uint8)
+    actions = torch.randint(0, 6, (20, 2))
+    r, feats = cur.rewards(rgb, actions)
+    assert r.shape == (20, 2) and torch.isfinite(r).all() and (r >= 0).all()
+    frozen = [p.clone() for p in cur.phi.parameters()]
+    losses = [cur.update(feats, actions, torch.Generator().manual_seed(i)) for i in range(30)]
+    assert losses[-1] < losses[0]
+    assert all(torch.equal(a, b) for a, b in zip(frozen, cur.phi.parameters()))  # the feature space is fixed
+    r2, _ = cur.rewards(rgb, actions)
+    assert float(r2.mean()) < float(r.mean())  # seen transitions become less surprising
+
+
+# -- env workers ------------------------------------------------------------------------------------
+def test_worker_processes_match_in_process_envs(two_rooms_path):
+    kwargs = {"houses": (str(two_rooms_path),), "max_steps": 15}
+    keys = ("coarse_map", "fine_map", "rgb", "bump")
+    runs = []
+    for workers in (0, 2):
+        with EnvPool(kwargs, 2, workers, keys=keys) as pool:
+            obs, _, infos = pool.reset([5, 6])
+            trace = [obs]
+            for t in range(15):
+                obs, rewards, infos = pool.step([t % 6, (t * 5) % 6])
+                trace.append({**obs, "r": rewards})
+            runs.append((trace, infos))
+    (ta, ia), (tb, ib) = runs
+    assert ia == ib
+    for a, b in zip(ta, tb):
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    assert ta[0]["rgb"].shape == (2, 80, 80, 3) and ta[0]["rgb"].dtype == np.uint8
+
+
+def test_worker_failure_is_one_line_error(tmp_path):
+    with pytest.raises(ExploreNavError) as err:
+        EnvPool({"houses": (str(tmp_path / "missing.json"),), "max_steps": 5}, 1, 1).reset([0])
+    assert "env worker failed" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_bench_train_reports_throughput_and_breakdown(two_rooms_path):
+    sets = tiny_sets(two_rooms_path, steps=40, rollouts=1, bc=False)
+    out = bench_train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", sets, steps=40)
+    assert out["steps"] == 40 and out["steps_per_s"] > 0
+    b = out["breakdown_s"]
+    assert b["rollout"] > 0 and b["update"] > 0 and b["env"] > 0 and b["policy"] > 0
+    assert abs(b["env"] + b["policy"] - b["rollout"]) < 1e-2
+    assert set(out["rollout_frac"]) == {"env", "policy"}
+    with pytest.raises(ExploreNavError, match="no ppo stage"):
+        bench_train(ROOT / "recipes/cpu/il_map_rgb.yaml", [], steps=10)
+
+
+def test_cuda_request_without_cuda_is_one_line_error(tmp_path, two_rooms_path):
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    with pytest.raises(ExploreNavError, match="no CUDA device"):
+        train(ROOT / "recipes/paper/rl_map_rgb.yaml", [], tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(
+    "sets, msg",
+    [
+        (["model.encoder=resnet18", "model.imagenet_weights=nowhere.pth"], "model.imagenet_weights: nowhere.pth not found"),
+        (["env.houses=[nowhere.json]"], "env.houses: nowhere.json not found"),
+        (["env.split=nosuchsplit"], "nosuchsplit"),
+        (["bc.demos=nowhere/demos"], "bc.demos: demo dataset nowhere/demos not found"),
+    ],
+)
+def test_missing_inputs_fail_before_anything_is_written(tmp_path, two_rooms_path, sets, msg):
+    base = [] if any(s.startswith("env.") for s in sets) else [f"env.houses=[{two_rooms_path}]"]
+    with pytest.raises(ExploreNavError) as err:
+        train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", base + sets, tmp_path / "out", progress=False)
+    assert msg in str(err.value) and "\n" not in str(err.value)
+    assert not (tmp_path / "out").exists()
