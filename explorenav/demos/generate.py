@@ -38,6 +38,14 @@ rendering), so the recorded true poses are bit-identical to what
 ExploreNav-v0 produces when the demo is replayed from its start pose
 (`explorenav.demos.replay` checks this).
 
+Measured on the 20 default train houses (693 demos, seed 0, 2 workers, a
+shared 2-core machine): 77 s to generate; lengths min 101, median 521, mean
+534, max 1000 (5th-95th percentile 201-933; 22 demos hit the 1000 cap);
+actions 40% forward, 58% turns, 2% strafes, 0.5% backward; about one bump a
+demo; 6.5 rooms toured and 10.3 entered on average. Replayed, they cover
+117 m² at step 500 (the 369 demos that long), against 37 m² for the
+straight baseline and 17 m² for random from the same starts (99-demo sample).
+
 How it differs from human demonstrators:
 
 - It knows the whole floor plan from the first step: it never explores to
