@@ -24,7 +24,7 @@ from explorenav.houses.schema import load_house
 from explorenav.sim.actions import ACTION_NAMES, Action
 from explorenav.sim.collision import Collider
 from explorenav.sim.pose import Pose2
-from explorenav.tasks.episodes import file_sha256
+from explorenav.io import file_sha256
 
 TO_EQA = {"forward": "fwd", "backward": "bwd", "turn_left": "left", "turn_right": "right", "strafe_left": "sleft", "strafe_right": "sright"}
 

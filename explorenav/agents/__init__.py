@@ -41,8 +41,9 @@ def agent_label(spec: str) -> str:
     return f"{run}-{p.parent.name}-{p.stem}" if p.parent.name in ("bc", "ppo") else p.stem
 
 
-def make_agent(name: str, seed: int = 0, house: House | None = None) -> Agent:
-    """An agent by baseline name or checkpoint path; `house` reaches only agents allowed the true layout."""
+def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: str = "open") -> Agent:
+    """An agent by baseline name or checkpoint path; `house` (with the env's door mode) reaches only
+    agents allowed the true layout."""
     check_agent_spec(name)
     if is_checkpoint_spec(name):
         from explorenav.learn.agent import PolicyAgent
@@ -51,7 +52,7 @@ def make_agent(name: str, seed: int = 0, house: House | None = None) -> Agent:
     if name in HOUSE_AWARE:
         if house is None:
             raise ExploreNavError(f"agent {name!r} needs the house")
-        return BASELINES[name](house=house, seed=seed)
+        return BASELINES[name](house=house, seed=seed, door_mode=door_mode)
     return BASELINES[name](seed=seed)
 
 

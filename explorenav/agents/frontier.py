@@ -5,11 +5,12 @@ FrontierAgent, every step:
    (never the true pose) on an 80 m x 80 m, 0.05 m grid centred on the first
    pose estimate, so nothing about the house is assumed; a copy max-pooled to
    0.1 m cells (PLAN_FACTOR) is kept up to date for planning;
-2. replans every REPLAN_EVERY steps, after a bump, when a newly mapped
-   obstacle lies on the path ahead, and when its target is settled: no longer
-   a frontier, or reached (within REACH_M). A plan works on
-   the bounding box of the cells seen so far plus WINDOW_MARGIN_M, so its
-   cost follows the explored area, not the 80 m grid:
+2. replans every REPLAN_EVERY steps, after a bump (which also marks the
+   cell ahead as blocked in its planning layer), when a newly mapped
+   obstacle lies on the path ahead, and when its target is settled: no
+   longer a frontier, or reached (within REACH_M). A plan works on the
+   bounding box of the cells seen so far plus WINDOW_MARGIN_M, so its cost
+   follows the explored area, not the 80 m grid:
    - frontier: FREE cells 4-adjacent to UNKNOWN ones, in 8-connected
      clusters of at least MIN_FRONTIER_CELLS (smaller ones are mapping
      noise), minus cells within BLACKLIST_M of targets already reached;
@@ -19,8 +20,9 @@ FrontierAgent, every step:
      otherwise the reachable frontier cell at least MIN_TARGET_M away with
      the lowest geodesic distance + TURN_COST_M_PER_RAD * |bearing|, from one
      fast-marching field grown from the agent; the path descends that field;
-3. follows the path: turns toward the waypoint LOOKAHEAD_M further along it
-   while the heading error exceeds HEADING_TOL_RAD, else steps forward;
+3. follows the path: aims at the farthest waypoint up to LOOKAHEAD_M further
+   along it that a straight line reaches over traversable cells, turns 9 deg
+   toward it while the heading error exceeds HEADING_TOL_RAD, else steps forward;
 4. with no reachable frontier, turns in place for one revolution, then takes
    uniformly random primitives, until a replan finds a frontier.
 

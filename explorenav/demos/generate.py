@@ -136,7 +136,7 @@ class HousePlan:
 
 
 def plan_house(path: Path, door_mode: DoorMode = "open") -> HousePlan:
-    from explorenav.tasks.episodes import file_sha256
+    from explorenav.io import file_sha256
 
     house = load_house(path)
     raster = house_raster(house, door_mode)

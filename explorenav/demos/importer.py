@@ -139,7 +139,7 @@ def import_demos(files: list[str | Path], house_dir: str | Path, min_steps: int 
     demos are written there atomically at the end (not when none is kept).
     A missing or unreadable input file raises ExploreNavError before anything is written.
     """
-    from explorenav.tasks.episodes import file_sha256
+    from explorenav.io import file_sha256
 
     if not files:
         raise ExploreNavError("no files to import")

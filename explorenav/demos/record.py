@@ -101,7 +101,7 @@ class Recorder:
     def __init__(self, house_path: str | Path, out_file: str | Path, seed: int = 0, start_pose: tuple[float, float, float] | None = None, pixels: int = 40):
         from explorenav.env.explore_env import ExploreNavEnv
         from explorenav.houses.schema import load_house
-        from explorenav.tasks.episodes import file_sha256
+        from explorenav.io import file_sha256
 
         self.house_path = Path(house_path)
         self.out_file = Path(out_file)
@@ -119,7 +119,7 @@ class Recorder:
             options["start_pose"] = tuple(float(v) for v in start_pose)
         try:
             self.obs, self.info = self.env.reset(seed=seed, options=options)
-        except ValueError as err:
+        except ExploreNavError as err:
             raise ExploreNavError(f"{self.house_path}: {err}") from None
         self.start_pose = tuple(self.info["pose"])
         self.actions: list[str] = []

@@ -85,7 +85,7 @@ def replay_one(demo: dict, house_file: str, root: Path, demo_id: str, tolerance_
         return {"dropped": f"cannot set up the environment: {err}"}
     try:
         obs, info = env.reset(seed=0, options={"house": house_file, "start_pose": tuple(demo["start_pose"])})
-    except ValueError as err:
+    except ExploreNavError as err:
         return {"dropped": f"start pose not usable: {err}"}
     rel_dir = Path("chunks") / demo_id
     out_dir = root / rel_dir
@@ -163,7 +163,7 @@ def replay_demos(
     "line", "house_id", "reason"}], "splits", "steps", "size_bytes",
     "bytes_per_step", "seconds", "workers", "max_divergence_m"}.
     """
-    from explorenav.tasks.episodes import file_sha256
+    from explorenav.io import file_sha256
 
     t0 = time.perf_counter()
     demo_file, out_dir = Path(demo_file), Path(out_dir)

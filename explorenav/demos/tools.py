@@ -53,7 +53,7 @@ def draw_demo(file: str | Path, index: int, house_dir: str | Path, out_png: str 
     from explorenav.houses.draw import layout_image, write_png
     from explorenav.houses.raster import house_raster
     from explorenav.houses.schema import load_house
-    from explorenav.tasks.episodes import file_sha256
+    from explorenav.io import file_sha256
 
     demos = read_demos(file)
     if not 0 <= index < len(demos):

@@ -6,6 +6,7 @@ import numpy as np
 
 from explorenav.camera import CameraModel
 from explorenav.constants import AGENT_RADIUS_M
+from explorenav.errors import ExploreNavError
 from explorenav.houses.geometry import DoorMode, collision_boxes
 from explorenav.houses.schema import House
 from explorenav.sim.actions import MOTION, Action
@@ -27,7 +28,7 @@ class Simulator:
 
     def reset(self, pose: Pose2) -> None:
         if not self.collider.is_free(pose.x_m, pose.y_m):
-            raise ValueError(f"start pose {tuple(round(v, 3) for v in pose)} collides with the house")
+            raise ExploreNavError(f"start pose {tuple(round(v, 3) for v in pose)} collides with the house")
         self.pose = Pose2(*map(float, pose))
 
     def step(self, action: Action) -> tuple[bool, tuple[float, float, float]]:

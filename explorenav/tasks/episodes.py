@@ -8,21 +8,16 @@ changing the benchmark.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
 from explorenav.errors import ExploreNavError
 from explorenav.houses.schema import house_files
-from explorenav.io import write_json_atomic
+from explorenav.io import file_sha256, write_json_atomic
 
 EPISODES_SCHEMA = "explorenav.episodes"
 EPISODES_VERSION = 1
 DEFAULT_EPISODES_FILE = Path("data/episodes/test_coverage.json")
-
-
-def file_sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def make_episode_set(house_dir: Path, starts_per_house: int = 5, seed: int = 0) -> dict:

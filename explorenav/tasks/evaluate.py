@@ -99,7 +99,7 @@ def run_job(job: EvalJob) -> str:
         _ENVS[key] = ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps)
     env = _ENVS[key]
     house = env._house(Path(job.house_file))[0]
-    agent = make_agent(job.agent, seed=job.seed, house=house)
+    agent = make_agent(job.agent, seed=job.seed, house=house, door_mode=job.door_mode)
     record = run_episode(env, agent, job.steps, job.seed, options={"start_pose": job.start_pose})
     rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
     result = {
