@@ -360,6 +360,7 @@ def train_cmd(
 def figures(
     results: Path = typer.Option(Path("results"), help="results root (results/TASK/AGENT)"),
     houses: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT), help="house root with train/ and test/"),
+    runs: Path = typer.Option(Path("runs"), help="training runs root (for the training curve)"),
     out: Path = typer.Option(Path("paper_figures"), help="output folder"),
 ) -> None:
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
@@ -368,7 +369,7 @@ def figures(
     t = Table(title=f"figures → {out}")
     t.add_column("figure")
     t.add_column("status")
-    for name, result in make_all(results, houses, out).items():
+    for name, result in make_all(results, houses, runs, out).items():
         t.add_row(name, f"[yellow]skipped:[/] {result}" if isinstance(result, str) else f"[green]written[/] ({len(result)} files)")
     console.print(t)
 

@@ -68,7 +68,7 @@ def test_eval_cli_and_figures(bench_set):
     summary = json.loads(r.output[r.output.index("{") :])
     assert set(summary["by_eta"]) == {"0.00", "0.10"}
     out = root / "figs"
-    r = runner.invoke(app, ["figures", "--results", str(root / "results"), "--houses", str(root / "houses"), "--out", str(out)])
+    r = runner.invoke(app, ["figures", "--results", str(root / "results"), "--houses", str(root / "houses"), "--runs", str(root / "runs"), "--out", str(out)])
     assert r.exit_code == 0, r.output
     for name in ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch"):
         for ext in ("png", "pdf", "csv"):
@@ -96,3 +96,16 @@ def test_eval_bad_arguments(args, message, tmp_path):
     r = runner.invoke(app, full)
     assert isinstance(r.exception, ExploreNavError) and message in str(r.exception)
     assert not (tmp_path / "r").exists()
+
+
+def test_training_curve_from_metrics(tmp_path):
+    from explorenav.figures.paper import training_curves
+
+    m = tmp_path / "runs" / "cpu" / "il_rl_map_rgb" / "ppo"
+    m.mkdir(parents=True)
+    (m / "metrics.csv").write_text("iteration,steps,true_coverage_m2\n1,2000,20.5\n2,4000,24.0\n")
+    paths = training_curves(tmp_path / "runs", tmp_path / "figs")
+    assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
+    rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()
+    assert rows[1:] == ["cpu/il_rl_map_rgb,2000,20.5", "cpu/il_rl_map_rgb,4000,24.0"]
+    assert "no PPO metrics" in training_curves(tmp_path / "nothing", tmp_path / "figs")

@@ -175,15 +175,42 @@ def map_snapshots(houses: Path, out: Path, agent_name: str = "frontier", steps: 
     return paths + _save(fig, out, "policy_inputs", ("step", "input", "known_pixels"), known)
 
 
+def training_curves(runs: Path, out: Path) -> list[Path] | str:
+    """Mean episode true coverage against env steps, one line per PPO run under `runs`."""
+    files = sorted(runs.glob("**/ppo/metrics.csv"))
+    if not files:
+        return f"no PPO metrics under {runs} (run `explorenav train --recipe ...`)"
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    rows = []
+    for f in files:
+        with open(f) as fh:
+            data = [(int(r["steps"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
+        if not data:
+            continue
+        label = str(f.parent.parent.relative_to(runs))
+        ax.plot([d[0] for d in data], [d[1] for d in data], label=label)
+        rows += [(label, st, cov) for st, cov in data]
+    if not rows:
+        plt.close(fig)
+        return f"PPO metrics under {runs} are empty"
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("mean episode coverage (m², 500 steps)")
+    ax.set_title("Training curve")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    return _save(fig, out, "training_curve", ("run", "steps", "true_coverage_m2"), rows)
+
+
 FIGURES: dict[str, Callable] = {
-    "coverage_vs_time": lambda r, h, o: coverage_vs_time(r, o),
-    "coverage_vs_noise": lambda r, h, o: coverage_vs_noise(r, o),
-    "affordance_mismatch": lambda r, h, o: affordance(r, o),
-    "house_layouts": lambda r, h, o: house_layouts(h, o),
-    "map_snapshots": lambda r, h, o: map_snapshots(h, o),
+    "coverage_vs_time": lambda r, h, ru, o: coverage_vs_time(r, o),
+    "coverage_vs_noise": lambda r, h, ru, o: coverage_vs_noise(r, o),
+    "affordance_mismatch": lambda r, h, ru, o: affordance(r, o),
+    "house_layouts": lambda r, h, ru, o: house_layouts(h, o),
+    "map_snapshots": lambda r, h, ru, o: map_snapshots(h, o),
+    "training_curve": lambda r, h, ru, o: training_curves(ru, o),
 }
 
 
-def make_all(results: Path, houses: Path, out: Path) -> dict[str, list[Path] | str]:
+def make_all(results: Path, houses: Path, runs: Path, out: Path) -> dict[str, list[Path] | str]:
     """Draw every figure it can; a string value names what is missing."""
-    return {name: fn(results, houses, out) for name, fn in FIGURES.items()}
+    return {name: fn(results, houses, runs, out) for name, fn in FIGURES.items()}

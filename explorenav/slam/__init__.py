@@ -1,0 +1,13 @@
+"""Offline and online SLAM on recorded ExploreNav episodes.
+
+The paper trusts learning to absorb odometry drift and does no non-linear
+optimisation; this package measures what that costs:
+
+- frames: the recorded-frames format of one episode (`frames.npz`);
+- cloud: depth frames to open3d point clouds (the camera conventions);
+- reconstruct: world point cloud, optional TSDF mesh and 2D map, scored against the house;
+- posegraph: a gtsam Pose2 factor graph with ICP loop closures;
+- agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses.
+
+open3d and gtsam are imported by the modules that need them, not here.
+"""

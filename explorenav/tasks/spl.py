@@ -1,0 +1,305 @@
+"""Point-goal navigation with and without an exploration map, scored by SPL (paper §4.4, App. A).
+
+Both navigators are the same `GoalNavigator`: the frontier agent's mapping,
+bump marking, obstacle-on-path checks and path following
+(explorenav.agents.frontier.FrontierAgent), with the frontier target replaced
+by the goal's true position. It plans with the shared planner
+(explorenav.planning.geodesic) on its own occupancy map, max-pooled to 0.1 m,
+unknown cells counted as free, obstacles grown by the frontier agent's
+INFLATE_M; it keeps fusing depth as it moves and replans after a bump, when a
+newly mapped obstacle lies on the next 2 m of its path, and when it reaches
+the end of a path without being at the goal. It moves with the 6 primitives
+(in practice turns and forward steps), with no pose noise.
+
+- with exploration: its map starts as the map built during the exploration
+  phase (the env's true-pose map of that episode);
+- without exploration: its map starts empty and is built on the fly.
+
+An episode ends when the agent is within `stop_radius_m` of the goal (it
+stops: success) or after `max_steps` primitives (failure). The agent's
+behaviour does not depend on the radius until it stops, so one run gives the
+exact result for every success radius >= stop_radius_m: an agent with a
+larger radius would have stopped at the first step it was that near. Path
+length p counts executed translations (0.25 m each; refused moves and turns
+count 0). The shortest-path distance l is the geodesic from start to goal on
+the TRUE layout: house_raster(...).free with obstacles inflated by the agent's
+radius, measured by the shared planner at 0.05 m.
+
+SPL = (1/N) sum_i S_i * l_i / max(p_i, l_i)   (Anderson et al. 2018).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from explorenav.agents.frontier import INFLATE_M, PLAN_FACTOR, REPLAN_EVERY, WINDOW_MARGIN_M, FrontierAgent
+from explorenav.constants import AGENT_RADIUS_M
+from explorenav.houses.raster import house_raster
+from explorenav.houses.schema import House
+from explorenav.mapping.grid import GridSpec
+from explorenav.mapping.occupancy import OCCUPIED
+from explorenav.planning.geodesic import distance_field, geodesic_distance_m, inflate, path_from_field
+from explorenav.sim.actions import NUM_ACTIONS, Action
+from explorenav.sim.pose import Pose2
+from explorenav.sim.simulator import Simulator
+
+SUCCESS_MARGIN_M = 0.2  # Habitat's 0.2 m success distance, measured from the body's edge
+STOP_RADIUS_M = SUCCESS_MARGIN_M + AGENT_RADIUS_M  # 0.35 m between the agent's centre and the goal
+REPORT_RADII_M = (STOP_RADIUS_M, 0.5, 1.0)
+MAX_NAV_STEPS = 500  # Habitat's PointNav episode limit; the longest test-house geodesics need ~250
+
+
+# -- the metric -----------------------------------------------------------------------------------
+def episode_spl(success: bool, shortest_m: float, path_m: float) -> float:
+    """S * l / max(p, l) of one episode."""
+    if not success:
+        return 0.0
+    if not shortest_m > 0:
+        raise ValueError(f"shortest-path distance must be positive, got {shortest_m}")
+    return float(shortest_m / max(path_m, shortest_m))
+
+
+def spl(successes, shortest_m, path_m) -> float:
+    """SPL over N episodes: (1/N) sum S_i l_i / max(p_i, l_i)."""
+    terms = [episode_spl(bool(s), float(l), float(p)) for s, l, p in zip(successes, shortest_m, path_m, strict=True)]
+    if not terms:
+        raise ValueError("SPL of no episodes")
+    return float(np.mean(terms))
+
+
+# -- the true shortest path -----------------------------------------------------------------------
+def true_traversable(house: House, door_mode: str = "open", radius_m: float = AGENT_RADIUS_M) -> tuple[np.ndarray, GridSpec]:
+    """(traversable, spec): the house's free floor with obstacles grown by the agent's radius, 0.05 m cells."""
+    raster = house_raster(house, door_mode)
+    return ~inflate(raster.occupied, raster.spec, radius_m), raster.spec
+
+
+def shortest_path_m(traversable: np.ndarray, spec: GridSpec, start_xy, goal_xy) -> float:
+    """l: the shared planner's geodesic distance (np.inf if unreachable)."""
+    return geodesic_distance_m(traversable, spec, tuple(start_xy), tuple(goal_xy))
+
+
+# -- the navigator --------------------------------------------------------------------------------
+class GoalNavigator(FrontierAgent):
+    """The frontier agent's machinery driven to a known goal position (see the module docstring).
+
+    `prior_labels` / `prior_spec`: an occupancy map to start from (the
+    exploration map), or None for an empty one. `act` never stops by itself;
+    the caller ends the episode when the agent is near enough (`distance_to_goal`).
+    """
+
+    name = "goal-navigator"
+
+    def __init__(self, goal_xy, prior_labels: np.ndarray | None = None, prior_spec: GridSpec | None = None, seed: int = 0):
+        super().__init__(seed)
+        self.goal = (float(goal_xy[0]), float(goal_xy[1]))
+        if (prior_labels is None) != (prior_spec is None):
+            raise ValueError("prior_labels and prior_spec go together")
+        self.prior_labels, self.prior_spec = prior_labels, prior_spec
+        self.replans = 0
+
+    def reset(self, obs, info) -> None:
+        super().reset(obs, info)
+        self.replans = 0
+        if self.prior_labels is not None:
+            self._paste_prior()
+
+    def _paste_prior(self) -> None:
+        """Copy the prior map into this episode's map (grids share the 0.05 m lattice) and refresh the pooled copy."""
+        src, dst = self.prior_spec, self.map.spec
+        if not math.isclose(src.res_m, dst.res_m):
+            raise ValueError(f"prior map resolution {src.res_m} m differs from the navigator's {dst.res_m} m")
+        dr = int(round((src.origin_y_m - dst.origin_y_m) / dst.res_m))
+        dc = int(round((src.origin_x_m - dst.origin_x_m) / dst.res_m))
+        rows, cols = self.prior_labels.shape
+        r0, c0 = max(dr, 0), max(dc, 0)
+        r1, c1 = min(dr + rows, dst.rows), min(dc + cols, dst.cols)
+        if r1 <= r0 or c1 <= c0:
+            return
+        self.map.labels[r0:r1, c0:c1] = self.prior_labels[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
+        self.map.known_cells = int(np.count_nonzero(self.map.labels))
+        f, s = PLAN_FACTOR, self.plan_spec
+        self.pooled[...] = self.map.labels[: s.rows * f, : s.cols * f].reshape(s.rows, f, s.cols, f).max(axis=(1, 3))
+        seen_r, seen_c = np.flatnonzero(self.pooled.any(axis=1)), np.flatnonzero(self.pooled.any(axis=0))
+        if seen_r.size:
+            self.seen_box = (int(seen_r[0]), int(seen_c[0]), int(seen_r[-1]) + 1, int(seen_c[-1]) + 1)
+
+    def distance_to_goal(self, x_m: float, y_m: float) -> float:
+        return math.dist((x_m, y_m), self.goal)
+
+    def act(self, obs) -> int:
+        x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
+        self._fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        bumped = bool(obs["bump"][0] == 1)
+        if bumped:
+            self._mark_bump(x_m, y_m, yaw_rad)
+        need_plan = self.path is None or bumped or self._path_blocked(x_m, y_m)
+        if not need_plan:
+            d_m = np.hypot(self.path[:, 0] - x_m, self.path[:, 1] - y_m)
+            at_end = self.path_index + int(np.argmin(d_m[self.path_index :])) >= len(self.path) - 1
+            # at the end of a path to a stand-in target (the goal was unreachable): look again now and then
+            need_plan = at_end and self.target != self.goal and self.steps_since_plan >= REPLAN_EVERY
+        if need_plan:
+            self._plan_to_goal(x_m, y_m)
+        self.steps_since_plan += 1
+        if self.path is None:
+            self.last_action = Action(int(self.rng.integers(NUM_ACTIONS)))  # boxed in by bump marks: shake loose
+        else:
+            self.last_action = self._follow(x_m, y_m, yaw_rad)
+        return int(self.last_action)
+
+    def _plan_to_goal(self, x_m: float, y_m: float) -> None:
+        """Plan on the bounding box of the seen cells, the agent and the goal (+ WINDOW_MARGIN_M)."""
+        self.replans += 1
+        self.steps_since_plan = 0
+        s, m = self.plan_spec, int(math.ceil(WINDOW_MARGIN_M / self.plan_spec.res_m))
+        r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
+        gr, gc = (int(v) for v in s.world_to_cell(*self.goal))
+        r0, c0, r1, c1 = self.seen_box or (r, c, r + 1, c + 1)
+        r0, c0, r1, c1 = min(r0, r, gr), min(c0, c, gc), max(r1, r + 1, gr + 1), max(c1, c + 1, gc + 1)
+        r0, c0, r1, c1 = max(r0 - m, 0), max(c0 - m, 0), min(r1 + m, s.rows), min(c1 + m, s.cols)
+        rows, cols = slice(r0, r1), slice(c0, c1)
+        window = GridSpec(s.origin_x_m + c0 * s.res_m, s.origin_y_m + r0 * s.res_m, s.res_m, r1 - r0, c1 - c0)
+        occupied = self._planning_occupied(rows, cols)
+        path = None
+        # Bump marks stand for obstacles the map missed; if they wall the agent in, plan without them.
+        for bumps in (self.bump_marks[rows, cols], np.zeros((r1 - r0, c1 - c0), dtype=bool)):
+            traversable = ~inflate(occupied | bumps, window, INFLATE_M)
+            self._lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+            self._lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
+            traversable[gr - r0, gc - c0] = not occupied[gr - r0, gc - c0]
+            dist_m = distance_field(traversable, window, (x_m, y_m))
+            target = self.goal
+            if not np.isfinite(dist_m[gr - r0, gc - c0]):
+                target = self._nearest_reachable(dist_m, window)
+            if target is not None:
+                path = path_from_field(dist_m, window, target)
+            if path is not None:
+                break
+        if path is None:
+            self.path = self.target = None
+            return
+        self.path, self.path_index = np.asarray(path), 0
+        self.plan_window, self.plan_traversable, self.target = window, traversable, target
+
+    def _nearest_reachable(self, dist_m: np.ndarray, window: GridSpec):
+        """The reachable cell nearest (straight line) to an unreachable goal, or None."""
+        rr, cc = np.nonzero(np.isfinite(dist_m))
+        if rr.size == 0:
+            return None
+        xs, ys = window.cell_centers()
+        k = int(np.argmin(np.hypot(xs[cc] - self.goal[0], ys[rr] - self.goal[1])))
+        return float(xs[cc[k]]), float(ys[rr[k]])
+
+
+@dataclass(frozen=True)
+class NavResult:
+    steps: int
+    path_m: float
+    final_distance_m: float
+    collisions: int
+    replans: int
+    arrivals: dict[str, dict | None]  # radius -> {"step", "path_m"} at the first step within it, or None
+    seconds: float
+
+    def to_json(self) -> dict:
+        return {
+            "steps": self.steps,
+            "path_m": round(self.path_m, 4),
+            "final_distance_m": round(self.final_distance_m, 4),
+            "collisions": self.collisions,
+            "replans": self.replans,
+            "arrivals": self.arrivals,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+def radius_key(r: float) -> str:
+    return f"{r:.2f}"
+
+
+def navigate(
+    sim: Simulator,
+    navigator: GoalNavigator,
+    start_pose,
+    radii_m=REPORT_RADII_M,
+    max_steps: int = MAX_NAV_STEPS,
+) -> NavResult:
+    """Run one episode from `start_pose` until within min(radii_m) of the goal or `max_steps`."""
+    t0 = time.perf_counter()
+    radii = sorted(float(r) for r in radii_m)
+    stop_m = radii[0]
+    sim.reset(Pose2(*start_pose))
+    bump, path_m, collisions = False, 0.0, 0
+    arrivals: dict[str, dict | None] = {radius_key(r): None for r in radii}
+
+    def observe():
+        _, depth = sim.render()
+        return {"pose_estimate": np.array(tuple(sim.pose), np.float32), "depth": depth[..., None], "bump": np.array([float(bump)], np.float32)}
+
+    obs = observe()
+    navigator.reset(obs, {})
+    steps = 0
+    while True:
+        d = navigator.distance_to_goal(sim.pose.x_m, sim.pose.y_m)
+        for r in radii:
+            if arrivals[radius_key(r)] is None and d <= r:
+                arrivals[radius_key(r)] = {"step": steps, "path_m": round(path_m, 4)}
+        if d <= stop_m or steps >= max_steps:
+            break
+        action = navigator.act(obs)
+        bump, motion = sim.step(action)
+        steps += 1
+        collisions += int(bump)
+        path_m += math.hypot(motion[0], motion[1])
+        obs = observe()
+    return NavResult(steps, path_m, d, collisions, navigator.replans, arrivals, time.perf_counter() - t0)
+
+
+def summarise_episodes(episodes: list[dict], radii_m=REPORT_RADII_M) -> dict:
+    """Per success radius: SPL, success rate, mean path ratio p/l over successes; plus step statistics.
+
+    `episodes`: dicts with "geodesic_m" and NavResult.to_json() fields.
+    """
+    out = {}
+    for r in radii_m:
+        key = radius_key(r)
+        arr = [e["arrivals"].get(key) for e in episodes]
+        succ = [a is not None for a in arr]
+        ell = [e["geodesic_m"] for e in episodes]
+        path = [a["path_m"] if a is not None else e["path_m"] for a, e in zip(arr, episodes)]
+        ratios = [p / l for s, p, l in zip(succ, path, ell) if s]
+        out[key] = {
+            "spl": round(spl(succ, ell, path), 4),
+            "success_rate": round(float(np.mean(succ)), 4),
+            "path_ratio_mean": round(float(np.mean(ratios)), 4) if ratios else None,
+            "successes": int(sum(succ)),
+        }
+    return {
+        "episodes": len(episodes),
+        "by_radius": out,
+        "steps_mean": round(float(np.mean([e["steps"] for e in episodes])), 2),
+        "collisions_mean": round(float(np.mean([e["collisions"] for e in episodes])), 2),
+        "geodesic_m_mean": round(float(np.mean([e["geodesic_m"] for e in episodes])), 3),
+        "seconds_per_episode": round(float(np.mean([e["seconds"] for e in episodes])), 3),
+    }
+
+
+__all__ = [
+    "GoalNavigator",
+    "MAX_NAV_STEPS",
+    "NavResult",
+    "REPORT_RADII_M",
+    "STOP_RADIUS_M",
+    "episode_spl",
+    "navigate",
+    "radius_key",
+    "shortest_path_m",
+    "spl",
+    "summarise_episodes",
+    "true_traversable",
+]
