@@ -267,6 +267,7 @@ def demos_stats(demo_file: Path = typer.Argument(..., help="demo JSON Lines file
 
 # -- eval ----------------------------------------------------------------------------------------
 TASK_DOORS = {"coverage": "open", "noise": "open", "affordance": "passable"}
+DOWNSTREAM_TASKS = ("localization", "spl")
 DEFAULT_NOISE = "0,0.02,0.04,0.06,0.08,0.10"
 
 
@@ -285,9 +286,28 @@ def _parse_noise(text: str) -> tuple[float, ...]:
     return tuple(etas)
 
 
+def _downstream_table(task: str, agent: str, summary: dict) -> Table:
+    if task == "spl":
+        t = Table(title=f"SPL — {agent}: {summary['houses']} houses × {summary['queries']} queries")
+        for col in ("map", "radius m", "SPL", "success", "path ratio"):
+            t.add_column(col)
+        for key, name in (("no_exploration", "no exploration"), ("with_exploration", "with exploration")):
+            for radius, v in summary[key]["by_radius"].items():
+                t.add_row(name, radius, f"{v['spl']:.3f}", f"{v['success_rate']:.2f}", f"{v['path_ratio_mean']:.2f}")
+        return t
+    t = Table(title=f"localization — {agent}")
+    for col in ("features", "threshold m", "top-1", "top-5"):
+        t.add_column(col)
+    for feat, v in summary["by_features"].items():
+        for thr in ("1.0", "2.0"):
+            if thr in v["at"]:
+                t.add_row(feat, thr, f"{v['at'][thr]['top1']:.3f}", f"{v['at'][thr]['top5']:.3f}")
+    return t
+
+
 @app.command("eval")
 def evaluate(
-    task: str = typer.Option(..., help="coverage, noise or affordance"),
+    task: str = typer.Option(..., help="coverage, noise, affordance, localization or spl"),
     agent: str = typer.Option(..., help="baseline name (random, straight, frontier, oracle) or a checkpoint .pt"),
     steps: int = typer.Option(1000, help="steps per episode"),
     runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
@@ -297,15 +317,36 @@ def evaluate(
     out: Optional[Path] = typer.Option(None, help="results folder [default: results/TASK/AGENT]"),
     episodes_file: Path = typer.Option(Path("data/episodes/test_coverage.json"), help="benchmark episode set (made on first use)"),
     house_dir: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT) / "test", help="test houses, used when the episode set is made"),
+    houses: Optional[int] = typer.Option(None, help="localization/spl: use only the first N test houses"),
+    queries: Optional[int] = typer.Option(None, help="localization/spl: use only the first K queries per house"),
+    features: Optional[str] = typer.Option(None, help="localization: colour-layout (default), resnet18-imagenet or resnet18-random"),
+    weights: Optional[Path] = typer.Option(None, help="localization: torchvision ResNet-18 ImageNet state dict"),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
-    """Coverage of an agent on the benchmark episodes; resumes a killed run."""
+    """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
     from explorenav.agents import agent_label, check_agent_spec
     from explorenav.tasks.episodes import ensure_episode_set
     from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
 
+    if task in DOWNSTREAM_TASKS:
+        from explorenav.tasks.downstream import run_localization, run_spl
+
+        check_agent_spec(agent)
+        if task == "localization":
+            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights, console=console)
+        else:
+            if features or weights:
+                _fail("--features and --weights apply to --task localization only")
+            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=console)
+        if as_json:
+            print(json.dumps(summary, indent=1))
+        else:
+            console.print(_downstream_table(task, agent, summary))
+        return
+    if houses is not None or queries is not None or features or weights:
+        _fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
     if task not in TASK_DOORS:
-        _fail(f"--task must be one of {', '.join(TASK_DOORS)}, got {task!r}")
+        _fail(f"--task must be one of {', '.join((*TASK_DOORS, *DOWNSTREAM_TASKS))}, got {task!r}")
     if noise is not None and task != "noise":
         _fail("--noise applies to --task noise only")
     for name, value in (("--steps", steps), ("--runs", runs), ("--workers", workers), ("--episodes", episodes if episodes is not None else 1)):
@@ -369,7 +410,10 @@ def figures(
     t = Table(title=f"figures → {out}")
     t.add_column("figure")
     t.add_column("status")
-    for name, result in make_all(results, houses, runs, out).items():
+    from explorenav.tasks.downstream import draw_downstream_figures
+
+    drawn = {**make_all(results, houses, runs, out), **draw_downstream_figures(results, out)}
+    for name, result in drawn.items():
         t.add_row(name, f"[yellow]skipped:[/] {result}" if isinstance(result, str) else f"[green]written[/] ({len(result)} files)")
     console.print(t)
 

@@ -61,9 +61,11 @@ def frames_path_for(results_path: str | Path) -> Path:
 def resolve_frames_path(path: str | Path) -> Path:
     """The existing frames file for `path`, or a one-line ExploreNavError saying how to get one."""
     p = Path(path)
+    candidate = frames_path_for(p)
+    if candidate.is_file():
+        return candidate
     if not p.exists():
         raise ExploreNavError(f"{p}: no such episode file or folder")
-    candidate = frames_path_for(p)
     if p.is_dir() and not candidate.exists():
         several = sorted(p.glob("*.frames.npz"))
         if len(several) == 1:
@@ -81,6 +83,11 @@ def depth_to_mm(depth_m: np.ndarray) -> np.ndarray:
     valid = depth_m < DEPTH_CLIP_M - 1e-4
     mm = np.clip(np.rint(depth_m * 1000.0), 1, 65535)
     return np.where(valid, mm, NO_RETURN_MM).astype(np.uint16)
+
+
+def depth_from_mm(depth_mm: np.ndarray) -> np.ndarray:
+    """(H, W) uint16 millimetres -> float32 metres in the env's convention: no return = DEPTH_CLIP_M."""
+    return np.where(depth_mm == NO_RETURN_MM, DEPTH_CLIP_M, depth_mm.astype(np.float32) / 1000.0).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -120,8 +127,7 @@ class Frames:
 
     def depth_m(self, t: int) -> np.ndarray:
         """(H, W) float32 metres of frame t in the env's convention: no return = DEPTH_CLIP_M."""
-        mm = self.depth_mm[t]
-        return np.where(mm == NO_RETURN_MM, DEPTH_CLIP_M, mm.astype(np.float32) / 1000.0).astype(np.float32)
+        return depth_from_mm(self.depth_mm[t])
 
     def poses(self, which: str) -> np.ndarray:
         """(T, 3) the "true" or "estimated" poses."""

@@ -15,13 +15,24 @@ Feature extractors (FEATURES):
   torchvision's ImageNet weights (a file the user gives; never downloaded),
   224x224 input, ImageNet normalisation.
 - "colour-layout" (the offline default): a fixed descriptor, the 64x64 view
-  area-averaged to 8x8 cells in CIE Lab, with the image's mean L removed and
-  scaled per channel; it keeps what this simulator's images carry (per-room
-  colours of walls and floors, furniture colours, and where the floor/wall
-  boundary sits, which encodes distance). Chosen over fixed random ResNet-18
-  features by measurement (see README / the downstream report).
+  area-averaged to 8x8 cells in CIE Lab, with the image's mean L removed; it
+  keeps what this simulator's images carry (per-room colours of walls and
+  floors, furniture colours, and where the floor/wall boundary sits, which
+  encodes distance).
 - "resnet18-random": the same ResNet-18 with a fixed random initialisation
   (seed 0), 128x128 input: fixed random features (Burda et al. 2018).
+
+Why colour-layout: on test houses 0-4 x 50 goals, 1500-step explorations,
+top-1 success at 1 m / 2 m was, for frontier: colour-layout 0.156 / 0.280,
+colour histogram (8^3 bins) 0.160 / 0.304, random ResNet-18 0.136 / 0.248;
+for straight: 0.068 / 0.136 vs histogram 0.052 / 0.112; for random: 0.024 /
+0.048 vs 0.028 / 0.064. Thumbnail sizes 4-16, RGB instead of Lab, and
+chroma weights all fell within +-1.5 points. The descriptors are within
+noise of one another (about +-2.5 points); the limit is the experience set
+itself: only 54% (frontier), 21% (straight), 10% (random) of the goals have
+any experience frame within 1 m. colour-layout is as good as any, needs no
+weights or training, and costs ~2 ms per image to render and embed (the
+random ResNet 30-45 ms at 128 px on this busy 2-core CPU).
 """
 
 from __future__ import annotations

@@ -1,15 +1,19 @@
 """Point-goal navigation with and without an exploration map, scored by SPL (paper §4.4, App. A).
 
-Both navigators are the same `GoalNavigator`: the frontier agent's mapping,
-bump marking, obstacle-on-path checks and path following
-(explorenav.agents.frontier.FrontierAgent), with the frontier target replaced
-by the goal's true position. It plans with the shared planner
-(explorenav.planning.geodesic) on its own occupancy map, max-pooled to 0.1 m,
-unknown cells counted as free, obstacles grown by the frontier agent's
-INFLATE_M; it keeps fusing depth as it moves and replans after a bump, when a
-newly mapped obstacle lies on the next 2 m of its path, and when it reaches
-the end of a path without being at the goal. It moves with the 6 primitives
-(in practice turns and forward steps), with no pose noise.
+Both navigators are the same `GoalNavigator`: FrontierAgent's mapping (its own
+OccupancyMap from depth, max-pooled to 0.1 m for planning), bump marks,
+obstacle-on-path check and path following (explorenav.agents.frontier), with
+the frontier target replaced by the goal's true position. It plans with the
+shared planner (explorenav.planning.geodesic), unknown cells counted as free,
+obstacles grown by FrontierAgent's INFLATE_M (or by the body radius where
+that closes every way), keeps fusing depth as it moves, and replans after a
+bump and when a newly mapped obstacle lies on the next 2 m of its path. It
+differs from FrontierAgent in three small ways, all for tight passages: it
+steps forward only at the best heading the 9 deg turns allow; a bump next to
+a mapped obstacle (a graze) gets a sidestep instead of a bump mark, until it
+recurs; and three refused moves in a row get one random primitive. When the
+goal is unreachable on its map it goes to the nearest reachable cell and looks
+around there (FrontierAgent's fallback), replanning every 8 steps. No pose noise.
 
 - with exploration: its map starts as the map built during the exploration
   phase (the env's true-pose map of that episode);
@@ -26,6 +30,11 @@ the TRUE layout: house_raster(...).free with obstacles inflated by the agent's
 radius, measured by the shared planner at 0.05 m.
 
 SPL = (1/N) sum_i S_i * l_i / max(p_i, l_i)   (Anderson et al. 2018).
+Defaults: success within STOP_RADIUS_M = 0.35 m of the goal (Habitat's 0.2 m
+plus the 0.15 m body radius), also reported at 0.5 m and 1.0 m; MAX_NAV_STEPS
+= 500 primitives (Habitat's PointNav limit; the longest test-house geodesic,
+~34 m, takes ~140 forward steps plus turns). The path ratio is p/l averaged
+over successes (below 1 when stopping short of the goal counts).
 """
 
 from __future__ import annotations
@@ -36,8 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from explorenav.agents.frontier import INFLATE_M, PLAN_FACTOR, REPLAN_EVERY, WINDOW_MARGIN_M, FrontierAgent
-from explorenav.constants import AGENT_RADIUS_M
+from explorenav.agents.frontier import INFLATE_M, LOOKAHEAD_M, PLAN_FACTOR, REPLAN_EVERY, WINDOW_MARGIN_M, FrontierAgent
+from explorenav.constants import AGENT_RADIUS_M, TURN_RAD
 from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import House
 from explorenav.mapping.grid import GridSpec
@@ -50,6 +59,11 @@ from explorenav.sim.simulator import Simulator
 SUCCESS_MARGIN_M = 0.2  # Habitat's 0.2 m success distance, measured from the body's edge
 STOP_RADIUS_M = SUCCESS_MARGIN_M + AGENT_RADIUS_M  # 0.35 m between the agent's centre and the goal
 REPORT_RADII_M = (STOP_RADIUS_M, 0.5, 1.0)
+BUMP_INFLATE_M = AGENT_RADIUS_M  # a bump mark (0.2 m ahead of the refused move) grown by the body radius
+PLAN_INFLATIONS_M = (INFLATE_M, AGENT_RADIUS_M)  # see GoalNavigator._plan_to_goal
+GRAZE_M = AGENT_RADIUS_M + 0.1  # a bump this near a mapped obstacle is a graze, see GoalNavigator._on_bump
+MAX_GRAZES = 3
+SHAKE_AFTER_BUMPS = 3  # this many refused moves in a row: take one random primitive
 MAX_NAV_STEPS = 500  # Habitat's PointNav episode limit; the longest test-house geodesics need ~250
 
 
@@ -105,6 +119,8 @@ class GoalNavigator(FrontierAgent):
     def reset(self, obs, info) -> None:
         super().reset(obs, info)
         self.replans = 0
+        self.bump_streak = 0
+        self.grazes: list[tuple[float, float]] = []
         if self.prior_labels is not None:
             self._paste_prior()
 
@@ -135,25 +151,90 @@ class GoalNavigator(FrontierAgent):
         x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
         self._fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
         bumped = bool(obs["bump"][0] == 1)
-        if bumped:
-            self._mark_bump(x_m, y_m, yaw_rad)
-        need_plan = self.path is None or bumped or self._path_blocked(x_m, y_m)
-        if not need_plan:
-            d_m = np.hypot(self.path[:, 0] - x_m, self.path[:, 1] - y_m)
-            at_end = self.path_index + int(np.argmin(d_m[self.path_index :])) >= len(self.path) - 1
-            # at the end of a path to a stand-in target (the goal was unreachable): look again now and then
-            need_plan = at_end and self.target != self.goal and self.steps_since_plan >= REPLAN_EVERY
+        self.bump_streak = self.bump_streak + 1 if bumped else 0
+        correction = self._on_bump(x_m, y_m, yaw_rad) if bumped else None
+        stuck = self.path is not None and self.target != self.goal and self._at_path_end(x_m, y_m)
+        need_plan = self.path is None or bumped or self._path_blocked(x_m, y_m) or stuck
+        # With no path, or as near as the map allows to a goal it cannot reach, look around
+        # (FrontierAgent's fallback: a full turn, then random primitives) and replan now and then.
+        if need_plan and (self.path is None or stuck) and not bumped and self.steps_since_plan < REPLAN_EVERY:
+            need_plan = False
         if need_plan:
             self._plan_to_goal(x_m, y_m)
+            stuck = self.path is not None and self.target != self.goal and self._at_path_end(x_m, y_m)
         self.steps_since_plan += 1
-        if self.path is None:
-            self.last_action = Action(int(self.rng.integers(NUM_ACTIONS)))  # boxed in by bump marks: shake loose
+        if self.bump_streak >= SHAKE_AFTER_BUMPS:
+            self.last_action = Action(int(self.rng.integers(NUM_ACTIONS)))  # the same move keeps failing
+        elif correction is not None:
+            self.last_action = correction
+        elif self.path is None or stuck:
+            self.last_action = self._fallback()
         else:
             self.last_action = self._follow(x_m, y_m, yaw_rad)
         return int(self.last_action)
 
+    def _on_bump(self, x_m: float, y_m: float, yaw_rad: float) -> Action | None:
+        """React to a refused move; returns a corrective primitive, or None after marking the bump.
+
+        A bump next to a mapped obstacle (within GRAZE_M of the body's centre) is a graze: the
+        path is fine but the body clipped its edge, so step sideways, away from the obstacle,
+        and mark nothing. FrontierAgent marks every bump as an obstacle 0.2 m ahead, which in a
+        passage barely wider than the body closes it for good. A bump with no mapped obstacle
+        near, or the MAX_GRAZES-th graze within 0.5 m, is marked as FrontierAgent does.
+        """
+        s = self.map.spec
+        k = int(math.ceil(GRAZE_M / s.res_m))
+        r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
+        block = self.map.labels[max(r - k, 0) : r + k + 1, max(c - k, 0) : c + k + 1] == OCCUPIED
+        rr, cc = np.nonzero(block)
+        xs = s.origin_x_m + (max(c - k, 0) + cc + 0.5) * s.res_m
+        ys = s.origin_y_m + (max(r - k, 0) + rr + 0.5) * s.res_m
+        d = np.hypot(xs - x_m, ys - y_m)
+        near = d <= GRAZE_M
+        here = sum(math.dist(g, (x_m, y_m)) < 0.5 for g in self.grazes)
+        if not near.any() or here >= MAX_GRAZES - 1:
+            self._mark_bump(x_m, y_m, yaw_rad)
+            return None
+        self.grazes.append((x_m, y_m))
+        j = int(np.argmin(np.where(near, d, np.inf)))
+        side = math.sin(math.atan2(ys[j] - y_m, xs[j] - x_m) - yaw_rad)  # > 0: the obstacle is on the left
+        return Action.STRAFE_RIGHT if side > 0 else Action.STRAFE_LEFT
+
+    def _follow(self, x_m: float, y_m: float, yaw_rad: float) -> Action:
+        """FrontierAgent's path following, but stepping forward only once the heading is the best
+        the 9 deg turns allow (error <= 4.5 deg): on a goal path every 0.25 m step counts in p, and
+        passages barely wider than the body forgive no slant."""
+        action = super()._follow(x_m, y_m, yaw_rad)
+        if action != Action.FORWARD:
+            return action
+        ahead = min(self.path_index + int(round(LOOKAHEAD_M / self.plan_spec.res_m)), len(self.path) - 1)
+        while ahead > self.path_index + 1 and not self._line_clear(x_m, y_m, *self.path[ahead]):
+            ahead -= 1
+        wx, wy = self.path[ahead]
+        error_rad = math.remainder(math.atan2(wy - y_m, wx - x_m) - yaw_rad, 2 * math.pi)
+        if abs(error_rad) > TURN_RAD / 2 + 1e-9:
+            return Action.TURN_LEFT if error_rad > 0 else Action.TURN_RIGHT
+        return Action.FORWARD
+
+    def _at_path_end(self, x_m: float, y_m: float) -> bool:
+        return math.dist((x_m, y_m), tuple(self.path[-1])) <= self.plan_spec.res_m
+
+    def _traversable(self, occupied, bumps, window: GridSpec, x_m: float, y_m: float, inflate_m: float) -> np.ndarray:
+        traversable = ~(inflate(occupied, window, inflate_m) | inflate(bumps, window, min(inflate_m, BUMP_INFLATE_M)))
+        self._lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+        self._lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
+        r, c = (int(v) for v in window.world_to_cell(*self.goal))
+        traversable[r, c] = not occupied[r, c]
+        return traversable
+
     def _plan_to_goal(self, x_m: float, y_m: float) -> None:
-        """Plan on the bounding box of the seen cells, the agent and the goal (+ WINDOW_MARGIN_M)."""
+        """Plan on the bounding box of the seen cells, the agent and the goal (+ WINDOW_MARGIN_M).
+
+        Mapped obstacles are grown by INFLATE_M or, if that closes every way to the goal
+        (mapped obstacles come out a little fat, and some passages are barely wider than the
+        body), by the body radius; bump marks by at most BUMP_INFLATE_M. If the goal stays
+        unreachable, the target is the reachable cell nearest to it under the first inflation.
+        """
         self.replans += 1
         self.steps_since_plan = 0
         s, m = self.plan_spec, int(math.ceil(WINDOW_MARGIN_M / self.plan_spec.res_m))
@@ -164,22 +245,21 @@ class GoalNavigator(FrontierAgent):
         r0, c0, r1, c1 = max(r0 - m, 0), max(c0 - m, 0), min(r1 + m, s.rows), min(c1 + m, s.cols)
         rows, cols = slice(r0, r1), slice(c0, c1)
         window = GridSpec(s.origin_x_m + c0 * s.res_m, s.origin_y_m + r0 * s.res_m, s.res_m, r1 - r0, c1 - c0)
-        occupied = self._planning_occupied(rows, cols)
-        path = None
-        # Bump marks stand for obstacles the map missed; if they wall the agent in, plan without them.
-        for bumps in (self.bump_marks[rows, cols], np.zeros((r1 - r0, c1 - c0), dtype=bool)):
-            traversable = ~inflate(occupied | bumps, window, INFLATE_M)
-            self._lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
-            self._lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
-            traversable[gr - r0, gc - c0] = not occupied[gr - r0, gc - c0]
+        occupied, bumps = self._planning_occupied(rows, cols), self.bump_marks[rows, cols]
+        first = None
+        for inflate_m in PLAN_INFLATIONS_M:
+            traversable = self._traversable(occupied, bumps, window, x_m, y_m, inflate_m)
             dist_m = distance_field(traversable, window, (x_m, y_m))
-            target = self.goal
-            if not np.isfinite(dist_m[gr - r0, gc - c0]):
-                target = self._nearest_reachable(dist_m, window)
-            if target is not None:
-                path = path_from_field(dist_m, window, target)
+            first = first or (traversable, dist_m)
+            path = path_from_field(dist_m, window, self.goal)
             if path is not None:
+                target = self.goal
+                self.idle_steps = 0
                 break
+        else:
+            traversable, dist_m = first
+            target = self._nearest_reachable(dist_m, window)
+            path = None if target is None else path_from_field(dist_m, window, target)
         if path is None:
             self.path = self.target = None
             return

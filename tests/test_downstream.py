@@ -1,0 +1,189 @@
+"""The downstream task: SPL, shortest paths, localisation matching, the query set, the orchestration."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+from conftest import GREY, WHITE, box_room, save
+
+from explorenav.errors import ExploreNavError
+from explorenav.houses.build import RoomRect, add_door, assemble_house, walls_from_rects
+from explorenav.planning.geodesic import geodesic_distance_m, plan_path
+from explorenav.tasks.downstream import (
+    draw_downstream_figures,
+    load_query_set,
+    make_query_set,
+    run_localization,
+    run_spl,
+)
+from explorenav.tasks.localization import localization_errors, make_extractor, nearest_neighbours, success_curve
+from explorenav.tasks.spl import GoalNavigator, episode_spl, navigate, shortest_path_m, spl, summarise_episodes, true_traversable
+
+
+def corner_door_house():
+    """Rooms [0,4]x[0,3] and [4,8]x[0,3]; the 0.9 m door in the wall x = 4 spans y in [1.95, 2.85]."""
+    rects = [
+        RoomRect(0, "living_room", 0.0, 0.0, 4.0, 3.0, GREY, WHITE),
+        RoomRect(1, "bedroom", 4.0, 0.0, 8.0, 3.0, (0.5, 0.4, 0.3), (0.6, 0.7, 0.9)),
+    ]
+    walls = walls_from_rects(rects)
+    shared = next(i for i, w in enumerate(walls) if min(w.rooms) >= 0)
+    add_door(walls, shared, 2.4, door_id=0)
+    return assemble_house("corner_door", 0, "custom", "test", rects, walls, [])
+
+
+# -- SPL ---------------------------------------------------------------------------------------------
+def test_spl_by_hand():
+    # l / max(p, l): a detour is penalised, a path shorter than l (stopping short) is not rewarded
+    assert episode_spl(True, 2.0, 2.5) == pytest.approx(0.8)
+    assert episode_spl(True, 2.0, 1.75) == 1.0
+    assert episode_spl(False, 2.0, 2.0) == 0.0  # a failure contributes 0, however short its path
+    assert spl([1, 1, 0], [2.0, 4.0, 3.0], [2.5, 4.0, 0.5]) == pytest.approx((0.8 + 1.0 + 0.0) / 3)
+    with pytest.raises(ValueError):
+        spl([], [], [])
+
+
+def test_straight_line_episode_spl_matches_hand_computation():
+    from explorenav.camera import CameraModel
+    from explorenav.sim.simulator import Simulator
+
+    house = box_room()
+    start, goal = (0.8, 2.0, 0.0), (3.0, 2.0)
+    trav, spec = true_traversable(house)
+    ell = shortest_path_m(trav, spec, start[:2], goal)
+    assert ell == pytest.approx(2.2, abs=0.03)  # straight line between the two cells' centres
+    sim = Simulator(house, "open", CameraModel())
+    try:
+        r = navigate(sim, GoalNavigator(goal), start, radii_m=(0.35, 0.5, 1.0), max_steps=50)
+        # facing the goal: forward steps of 0.25 m until within 0.35 m: 2.2 - 0.25 k <= 0.35 -> k = 8
+        # (turns, if any, to line up with the 0.1 m planning cells add steps but no path)
+        assert r.path_m == pytest.approx(2.0) and r.collisions == 0 and r.steps <= 10
+        assert r.final_distance_m == pytest.approx(0.2, abs=0.05)
+        assert r.arrivals["0.50"]["path_m"] == 1.75 and r.arrivals["1.00"]["path_m"] == 1.25
+        ep = {"geodesic_m": ell, **r.to_json()}
+        s = summarise_episodes([ep], (0.35, 0.5, 1.0))["by_radius"]
+        assert s["0.35"]["spl"] == pytest.approx(round(ell / max(2.0, ell), 4))
+        assert s["0.35"]["path_ratio_mean"] == pytest.approx(2.0 / ell, abs=1e-4)
+        # the same episode cut off after 3 steps fails and contributes 0
+        failed = navigate(sim, GoalNavigator(goal), start, radii_m=(0.35,), max_steps=3)
+        assert failed.steps == 3 and failed.arrivals["0.35"] is None
+        both = summarise_episodes([ep, {"geodesic_m": ell, **failed.to_json()}], (0.35,))["by_radius"]["0.35"]
+        assert both["success_rate"] == 0.5 and both["spl"] == pytest.approx(s["0.35"]["spl"] / 2, abs=1e-4)
+    finally:
+        sim.close()
+
+
+def test_geodesic_around_a_wall_matches_planner():
+    house = corner_door_house()
+    trav, spec = true_traversable(house)
+    start, goal = (2.0, 0.6), (6.0, 0.6)
+    ell = shortest_path_m(trav, spec, start, goal)
+    assert ell == geodesic_distance_m(trav, spec, start, goal)
+    path = plan_path(trav, spec, start, goal)
+    length = sum(math.dist(a, b) for a, b in zip(path, path[1:]))
+    assert length == pytest.approx(ell, rel=0.05)  # the read-back path is as long as the field says
+    assert max(y for _, y in path) > 1.95  # it goes through the door, not the wall
+    # Analytic: tangent to a 0.15 m circle round each door jamb corner (x = 3.95 and 4.05, y = 1.95).
+    d = math.hypot(1.95, 1.35)
+    phi = math.atan2(1.35, 1.95) + math.asin(0.15 / d)
+    analytic = 2 * (math.sqrt(d * d - 0.15**2) + 0.15 * phi) + 0.1
+    assert ell == pytest.approx(analytic, abs=0.08)
+    assert ell > 4.8  # far longer than the 4 m straight line through the wall
+
+
+# -- localisation ------------------------------------------------------------------------------------
+def test_nearest_neighbour_finds_planted_match():
+    rng = np.random.default_rng(0)
+    db = rng.normal(size=(200, 32))
+    db_xy = rng.uniform(0, 20, size=(200, 2))
+    # top-1: noisy copies of two database rows
+    q = db[[17, 123]] * 3.0 + 0.01 * rng.normal(size=(2, 32))  # scale does not matter to cosine
+    idx, sim = nearest_neighbours(q, db, k=5)
+    assert idx[:, 0].tolist() == [17, 123] and np.all(sim[:, 0] > 0.99) and np.all(np.diff(sim, axis=1) <= 0)
+    err = localization_errors(db_xy[[17, 123]], db_xy, idx)
+    assert np.allclose(err[:, 0], 0.0)
+    # top-5 only: a decoy far away is most similar, the planted match ranks third
+    onehot = np.eye(10)
+    xy = np.array([[10.0 * i, 0.0] for i in range(10)])
+    query = np.zeros((1, 10))
+    query[0, [0, 1, 2, 3, 4, 5]] = [0.9, 0.7, 0.5, 0.3, 0.2, 0.1]
+    idx, _ = nearest_neighbours(query, onehot, k=5)
+    assert idx[0].tolist() == [0, 1, 2, 3, 4]
+    err = localization_errors(xy[[2]], xy, idx)  # the goal is where item 2 is
+    top1, top5 = err[:, 0], err.min(axis=1)
+    assert top1[0] == 20.0 and top5[0] == 0.0
+    assert success_curve(top1, (0.0, 1.0, 25.0)) == [0.0, 0.0, 1.0]
+    assert success_curve(top5, (0.0, 1.0, 25.0)) == [1.0, 1.0, 1.0]
+
+
+def test_missing_imagenet_weights_is_a_clear_error(tmp_path):
+    with pytest.raises(ExploreNavError, match="resnet18-imagenet need ImageNet weights: pass --weights"):
+        make_extractor("resnet18-imagenet")
+    with pytest.raises(ExploreNavError, match="no such file"):
+        make_extractor("resnet18-imagenet", tmp_path / "nope.pth")
+    with pytest.raises(ExploreNavError, match="unknown features"):
+        make_extractor("sift")
+    # the orchestration fails the same way before doing any work
+    with pytest.raises(ExploreNavError, match="need ImageNet weights"):
+        run_localization("random", results=tmp_path, features="resnet18-imagenet", queries_file=tmp_path / "q.json")
+    assert not (tmp_path / "q.json").exists()
+
+
+# -- the query set and the orchestration -------------------------------------------------------------
+@pytest.fixture
+def one_house(tmp_path):
+    houses = tmp_path / "houses"
+    houses.mkdir()
+    save(box_room(), houses)
+    return houses
+
+
+def test_queries_are_identical_across_runs(one_house, tmp_path):
+    a = make_query_set(one_house, queries_per_house=6, seed=3)
+    b = make_query_set(one_house, queries_per_house=6, seed=3)
+    assert a == b
+    assert make_query_set(one_house, queries_per_house=6, seed=4)["houses"][0]["queries"] != a["houses"][0]["queries"]
+    qs = a["houses"][0]["queries"]
+    assert len(qs) == 6 and all(q["geodesic_m"] >= 1.0 for q in qs)
+    assert all(0.2 <= q["goal_pose"][0] <= 3.8 and 0.2 <= q["goal_pose"][1] <= 3.8 for q in qs)  # inside, clear of walls
+    path = tmp_path / "q.json"
+    from explorenav.io import write_json_atomic
+
+    write_json_atomic(path, a)
+    assert load_query_set(path) == a
+
+
+def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
+    root = tmp_path / "results"
+    common = dict(results=root, workers=1, queries=2, queries_file=tmp_path / "q.json", house_dir=one_house, explore_steps=40)
+    loc = run_localization("straight", **common)
+    e = loc["by_features"]["colour-layout"]
+    assert e["houses"] == 1 and e["queries"] == 2 and e["experience_frames_mean"] == 41
+    assert 0.0 <= e["at"]["1.0"]["top1"] <= e["at"]["1.0"]["top5"] <= 1.0
+    assert len(e["curve"]["top1"]) == 51 and e["curve"]["top5"][-1] >= e["curve"]["top1"][-1]
+    explore_file = root / "downstream_explore" / "straight" / "box.npz"
+    house_file = root / "localization" / "straight" / "colour-layout" / "box.json"
+    assert explore_file.exists() and house_file.exists()
+    spl_sum = run_spl("straight", max_steps=150, **common)
+    assert spl_sum["queries"] == 2 and set(spl_sum["with_exploration"]["by_radius"]) == {"0.35", "0.50", "1.00"}
+    w, n = spl_sum["with_exploration"]["by_radius"]["0.35"], spl_sum["no_exploration"]["by_radius"]["0.35"]
+    assert w["success_rate"] == 1.0 and n["success_rate"] == 1.0 and 0.5 < w["spl"] <= 1.0
+    none_file = root / "spl" / "no-exploration" / "box.json"
+    stamps = {p: os.stat(p).st_mtime_ns for p in (explore_file, house_file, none_file)}
+    # a re-run reuses everything (one exploration serves both tasks)
+    assert run_localization("straight", **common)["houses_run_now"] == 0
+    assert run_spl("straight", max_steps=150, **common)["houses_run_now"] == 0
+    assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
+    assert json.loads((root / "spl" / "straight" / "summary.json").read_text())["max_steps"] == 150
+    with pytest.raises(ExploreNavError, match="--queries must be between 1 and 50"):
+        run_spl("straight", **{**common, "queries": 51})
+    with pytest.raises(ExploreNavError, match="unknown agent"):
+        run_spl("nobody", **common)
+    figs = draw_downstream_figures(root, tmp_path / "figs")
+    assert all(isinstance(v, list) for v in figs.values()), figs
+    assert {p.name for v in figs.values() for p in v} >= {"localization_success.png", "localization_success.pdf", "localization_success.csv", "spl_table.png", "spl_table.pdf", "spl_table.csv"}
+    assert isinstance(draw_downstream_figures(tmp_path / "empty", tmp_path / "figs2")["spl_table"], str)

@@ -1,0 +1,223 @@
+"""SLAM on recorded episodes: frames format, open3d conventions, ICP, pose graph, reconstruction, agent."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import box_room, save, two_rooms
+from explorenav.camera import CameraModel
+from explorenav.env.explore_env import ExploreNavEnv
+from explorenav.errors import ExploreNavError
+from explorenav.sim.actions import Action
+from explorenav.sim.odometry import standard_truncated_normal
+from explorenav.sim.simulator import Simulator
+from explorenav.slam.cloud import frame_cloud, world_to_camera
+from explorenav.slam.frames import FrameRecorder, depth_to_mm, load_frames
+from explorenav.slam.posegraph import PoseGraph, ate_rmse, icp_pose2, keyframe_cloud
+from explorenav.slam.se2 import between, compose, integrate
+
+OFFICE_CHAIR = {"room": 0, "category": "cabinet", "center": (3.2, 1.0), "size_m": (0.6, 0.4, 1.0), "yaw_rad": 0.3, "rgb": (0.3, 0.3, 0.6)}
+
+
+def record_turning(house_path, start_pose, turns: int, eta: float = 0.0):
+    """FrameRecorder over an episode that turns left `turns` times in place."""
+    env = ExploreNavEnv(houses=(str(house_path),), noise_eta=eta, max_steps=turns)
+    rec = FrameRecorder(noise_eta=eta, house_file=house_path)
+    obs, info = env.reset(seed=0, options={"start_pose": start_pose})
+    rec.add(obs, info)
+    for _ in range(turns):
+        obs, _, _, _, info = env.step(int(Action.TURN_LEFT))
+        rec.add(obs, info)
+    env.close()
+    return rec
+
+
+# -- open3d conventions --------------------------------------------------------------------------
+def test_extrinsic_is_world_to_camera_known_point():
+    """A pixel right of centre, seen from (1, 2) facing north (+y), lands east (+x) of the camera, at the
+    point CameraModel.backproject puts it; and world_to_camera maps that point back into the camera frame."""
+    cam = CameraModel(80)
+    pose = np.array([1.0, 2.0, math.pi / 2])
+    depth = np.zeros((80, 80), np.uint16)
+    depth[10, 70] = 2000  # 2 m, upper right of the image
+    points = np.asarray(frame_cloud(depth, None, pose, cam).points)
+    assert points.shape == (1, 3)
+    fwd, left, height = cam.backproject(depth / 1000.0)
+    expected = (1.0 - left[10, 70], 2.0 + fwd[10, 70], height[10, 70])  # facing +y: forward = +y, left = -x
+    np.testing.assert_allclose(points[0], expected, atol=1e-9)
+    assert points[0, 0] > 1.0 and points[0, 1] == pytest.approx(4.0) and points[0, 2] > cam.height_m
+    camera_point = world_to_camera(pose, cam.height_m) @ np.append(points[0], 1.0)
+    assert camera_point[2] == pytest.approx(2.0)  # z forward = the depth
+    assert camera_point[0] > 0 and camera_point[1] < 0  # x right, y down
+
+
+# -- frames --------------------------------------------------------------------------------------
+def test_frames_roundtrip_and_odometry(tmp_path, box_path):
+    rec = record_turning(box_path, (2.0, 2.0, 0.0), turns=6, eta=0.05)
+    path = rec.save(tmp_path / "run")
+    assert path.name == "frames.npz"
+    frames = load_frames(tmp_path / "run")
+    assert frames.num_frames == 7 and frames.depth_mm.dtype == np.uint16 and frames.rgb.shape == (7, 80, 80, 3)
+    assert frames.noise_eta == 0.05 and frames.house_id == "box"
+    # The odometry increments integrate back to the estimated poses; the executed ones are pure turns.
+    np.testing.assert_allclose(integrate(frames.est_poses[0], frames.odometry), frames.est_poses, atol=1e-5)
+    np.testing.assert_allclose(frames.executed, [[0.0, 0.0, math.radians(9)]] * 6, atol=1e-9)
+    assert np.all(frames.depth_m(0)[frames.depth_mm[0] == 0] == 3.0)
+
+
+def test_missing_frames_say_save_frames(tmp_path):
+    (tmp_path / "rollout").mkdir()
+    (tmp_path / "rollout" / "summary.json").write_text("{}")
+    (tmp_path / "ep003.json").write_text("{}")
+    for path in (tmp_path / "rollout", tmp_path / "rollout" / "summary.json", tmp_path / "ep003.json"):
+        with pytest.raises(ExploreNavError, match="re-run the episode with --save-frames") as err:
+            load_frames(path)
+        assert "\n" not in str(err.value)
+    with pytest.raises(ExploreNavError, match="no such episode"):
+        load_frames(tmp_path / "nowhere")
+
+
+def test_depth_mm_marks_no_return():
+    mm = depth_to_mm(np.array([[0.5, 2.9994, 3.0]], np.float32))
+    assert mm.tolist() == [[500, 2999, 0]]
+
+
+# -- pose graph ----------------------------------------------------------------------------------
+def square_increments() -> np.ndarray:
+    """A 3 m square driven as 4 x (12 forward steps, 10 left turns of 9 deg): back at the start."""
+    side = [(0.25, 0.0, 0.0)] * 12 + [(0.0, 0.0, math.radians(9))] * 10
+    return np.array(side * 4)
+
+
+def test_square_loop_closure_restores_true_poses():
+    truth_inc = square_increments()
+    start = np.array([1.0, -2.0, 0.5])
+    true_poses = integrate(start, truth_inc)
+    np.testing.assert_allclose(true_poses[-1], start, atol=1e-9)
+    eta = 0.05
+    rng = np.random.default_rng(3)
+    noise = standard_truncated_normal(rng, truth_inc.size).reshape(-1, 3) * eta * np.array([0.25, 0.25, math.radians(9)])
+    pg = PoseGraph(start, eta)
+    for d in truth_inc + noise:
+        pg.add_odometry(d)
+    dead = pg.dead_reckoning()
+    pg.add_closure(0, len(truth_inc), between(true_poses[0], true_poses[-1]))  # back where it started
+    poses = pg.solve(dead)
+    assert ate_rmse(dead, true_poses) > 0.1
+    assert ate_rmse(poses, true_poses) < 0.5 * ate_rmse(dead, true_poses)
+    assert ate_rmse(poses, true_poses) < 0.05
+    np.testing.assert_allclose(poses[-1, :2], start[:2], atol=0.01)
+    assert abs(math.remainder(poses[-1, 2] - start[2], 2 * math.pi)) < math.radians(0.5)
+
+
+def test_icp_recovers_the_offset_between_two_views_of_a_house():
+    """Two keyframe clouds rendered from poses 0.2 m and 6 deg apart; ICP from identity finds the offset."""
+    house = box_room(furniture=[OFFICE_CHAIR])
+    cam = CameraModel(80)
+    sim = Simulator(house, "open", cam)
+
+    def keyframe(pose):
+        poses = [compose(pose, (0.0, 0.0, -math.radians(9) * k)) for k in (4, 3, 2, 1, 0)]
+        depth = np.stack([depth_to_mm(sim.scene.render(*p)[1]) for p in poses])
+        return keyframe_cloud(depth, between(pose, np.array(poses)), cam, 0.05)
+
+    a = np.array([1.2, 1.0, math.radians(40)])
+    b = compose(a, (0.15, 0.12, math.radians(6)))
+    target, source = keyframe(a), keyframe(b)
+    sim.close()
+    result = icp_pose2(source, target, np.zeros(3))
+    err = between(between(a, b), result.rel)
+    assert math.hypot(err[0], err[1]) < 0.03
+    assert abs(math.degrees(err[2])) < 1.0
+    assert result.fitness > 0.6 and result.planar and result.constraint > 0.08
+
+
+# -- reconstruction ------------------------------------------------------------------------------
+def test_reconstruct_box_room_walls_within_a_voxel(tmp_path, box_path):
+    from explorenav.slam.reconstruct import reconstruct
+
+    record_turning(box_path, (2.0, 1.6, 0.0), turns=40).save(tmp_path / "ep")
+    report = reconstruct(tmp_path / "ep", poses="true", out_dir=tmp_path / "out", voxel_m=0.05, tsdf=True)
+    assert report["points"] > report["voxels"] > 1000
+    assert report["mesh"]["triangles"] > 0
+    for name in ("cloud_true.ply", "mesh_true.ply", "map_true.png", "reconstruct_true.json"):
+        assert (tmp_path / "out" / name).is_file()
+    assert json.loads((tmp_path / "out" / "reconstruct_true.json").read_text())["voxels"] == report["voxels"]
+    import open3d as o3d
+
+    pts = np.asarray(o3d.io.read_point_cloud(str(tmp_path / "out" / "cloud_true.ply")).points)
+    walls = pts[(pts[:, 2] > 0.2) & (pts[:, 2] < 1.8)]
+    # Inner wall faces at 0.05 m and 3.95 m on both axes.
+    dist = np.min(np.abs(np.stack([walls[:, 0] - 0.05, walls[:, 0] - 3.95, walls[:, 1] - 0.05, walls[:, 1] - 3.95])), axis=0)
+    assert walls.shape[0] > 500
+    assert np.max(dist) < 0.05
+    # Walls are one or two cells thin, and a face on a cell boundary lands in the free cell half the time.
+    for kind in ("cloud", "occupancy"):
+        assert report["map"][kind]["iou_free"] > 0.85 and report["map"][kind]["iou_occupied"] > 0.4
+    mesh = o3d.io.read_triangle_mesh(str(tmp_path / "out" / "mesh_true.ply"))
+    v = np.asarray(mesh.vertices)
+    v = v[(v[:, 2] > 0.3) & (v[:, 2] < 1.7)]
+    wall_dist = np.min(np.abs(np.stack([v[:, 0] - 0.05, v[:, 0] - 3.95, v[:, 1] - 0.05, v[:, 1] - 3.95])), axis=0)
+    assert v.shape[0] > 500 and np.median(wall_dist) < 0.05
+
+
+# -- agent ---------------------------------------------------------------------------------------
+def test_posegraph_agent_runs_without_the_true_pose(tmp_path):
+    from explorenav.slam.agent import PoseGraphFrontierAgent
+
+    path = save(two_rooms(), tmp_path)
+    env = ExploreNavEnv(houses=(str(path),), noise_eta=0.1, max_steps=45)
+    agent = PoseGraphFrontierAgent(seed=0, every_k=20, keyframe_every=5, min_gap=10)
+    obs, info = env.reset(seed=1, options={"start_pose": (1.5, 1.5, 0.0)})
+    agent.reset(obs, {k: v for k, v in info.items() if k != "pose"})
+    for _ in range(45):
+        obs, *_ = env.step(agent.act(obs))
+    env.close()
+    assert agent.graph.num_poses == 45 and len(agent.graph.keyframes) == 9
+    assert [s["step"] for s in agent.stats] == [20, 40]
+    assert agent.cost_summary()["rounds"] == 2
+
+
+def test_optimize_closes_the_loop_of_two_turns_in_place(tmp_path):
+    """Two full turns at 10% noise: the second revolution sees what the first saw; ICP closures pull the
+    drifted position back and none of them is wrong."""
+    from explorenav.slam.posegraph import optimize
+
+    path = save(box_room(furniture=[OFFICE_CHAIR]), tmp_path)
+    record_turning(path, (1.5, 2.2, 0.3), turns=80, eta=0.1).save(tmp_path / "ep001.frames.npz")
+    poses, report = optimize(tmp_path / "ep001.json", min_gap=30)  # one revolution is 40 turns
+    assert poses.shape == (81, 3)
+    assert report["closures"]["accepted"] >= 1 and report["closures"]["accepted_wrong"] == 0
+    assert report["ate_rmse_m"]["optimized"] < 0.7 * report["ate_rmse_m"]["dead_reckoning"]
+
+
+def test_frames_paths_of_rollouts_and_eval_episodes(tmp_path):
+    from explorenav.slam.frames import frames_path_for, resolve_frames_path
+
+    assert frames_path_for(tmp_path / "run") == tmp_path / "run" / "frames.npz"
+    assert frames_path_for(tmp_path / "run" / "summary.json") == tmp_path / "run" / "frames.npz"
+    assert frames_path_for(tmp_path / "eta_0.10" / "run0" / "ep007.json") == tmp_path / "eta_0.10" / "run0" / "ep007.frames.npz"
+    run = tmp_path / "run0"
+    run.mkdir()
+    (run / "ep000.frames.npz").write_bytes(b"")
+    assert resolve_frames_path(run) == run / "ep000.frames.npz"
+    (run / "ep001.frames.npz").write_bytes(b"")
+    with pytest.raises(ExploreNavError, match="name one episode"):
+        resolve_frames_path(run)
+    with pytest.raises(ExploreNavError, match="unreadable frames file"):
+        load_frames(run / "ep001.json")
+
+
+def test_optimize_to_files_names_outputs_after_the_episode(tmp_path, box_path):
+    from explorenav.slam.posegraph import optimize_to_files
+
+    record_turning(box_path, (2.0, 2.0, 0.0), turns=12, eta=0.02).save(tmp_path / "ep004.frames.npz")
+    report, paths = optimize_to_files(tmp_path / "ep004.json")
+    assert [p.name for p in paths] == ["ep004.posegraph.json", "ep004.poses_optimized.csv"]
+    assert all(p.is_file() for p in paths)
+    assert json.loads(paths[0].read_text())["frames"] == 13 and "closure_list" not in report
+    assert paths[1].read_text().count("\n") == 14
