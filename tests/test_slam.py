@@ -182,6 +182,49 @@ def test_posegraph_agent_runs_without_the_true_pose(tmp_path):
     assert agent.cost_summary()["rounds"] == 2
 
 
+def test_posegraph_agent_rebuilds_its_map_and_moves_its_plan(tmp_path):
+    """A closure round that accepts (here: the true relative pose of the first and latest step) rebuilds the
+    map at the optimised poses and carries the target along with the agent's corrected pose."""
+    from explorenav.slam.agent import PoseGraphFrontierAgent
+
+    path = save(two_rooms(), tmp_path)
+    env = ExploreNavEnv(houses=(str(path),), noise_eta=0.1, max_steps=45)
+    agent = PoseGraphFrontierAgent(seed=0, every_k=20, noise_eta=0.1)
+    true_poses = []
+
+    def accept_truth() -> int:
+        g = agent.graph
+        last = g.num_poses - 1
+        g.add_closure(0, last, between(np.array(true_poses[0]), np.array(true_poses[last])))
+        g._poses = list(g.solve(g.poses))
+        return 1
+
+    obs, info = env.reset(seed=1, options={"start_pose": (1.5, 1.5, 0.0)})
+    agent.reset(obs, info)
+    agent.graph.update = accept_truth
+    true_poses.append(info["pose"])
+    for _ in range(45):
+        obs, _, _, _, info = env.step(agent.act(obs))
+        true_poses.append(info["pose"])
+    env.close()
+    assert [s["accepted"] for s in agent.stats] == [1, 1] and all(s["rebuild_s"] > 0 for s in agent.stats)
+    assert agent.map.known_cells > 0 and agent.seen_box is not None
+    # After the closure to the start, the agent's pose at step 40 matches the truth far better than dead reckoning.
+    own, truth = agent.graph.poses[40], np.array(true_poses[40])
+    assert np.hypot(*(own[:2] - truth[:2])) < 0.02
+
+
+def test_move_plan_keeps_the_target_where_the_agent_sees_it():
+    from explorenav.slam.agent import PoseGraphFrontierAgent
+
+    agent = PoseGraphFrontierAgent(seed=0)
+    agent.target, agent.path = (2.0, 1.0), np.array([[1.0, 0.0], [2.0, 1.0]])
+    before, after = np.array([1.0, 0.0, 0.0]), np.array([1.5, -0.5, math.pi / 2])
+    agent._move_plan(before, after)
+    np.testing.assert_allclose(agent.target, (0.5, 0.5), atol=1e-12)  # 1 m ahead, 1 m left of the agent
+    np.testing.assert_allclose(agent.path, [[1.5, -0.5], [0.5, 0.5]], atol=1e-12)
+
+
 def test_optimize_closes_the_loop_of_two_turns_in_place(tmp_path):
     """Two full turns at 10% noise: the second revolution sees what the first saw; ICP closures pull the
     drifted position back and none of them is wrong."""
@@ -221,3 +264,45 @@ def test_optimize_to_files_names_outputs_after_the_episode(tmp_path, box_path):
     assert all(p.is_file() for p in paths)
     assert json.loads(paths[0].read_text())["frames"] == 13 and "closure_list" not in report
     assert paths[1].read_text().count("\n") == 14
+
+
+def test_aligned_ate_ignores_a_common_rigid_motion():
+    from explorenav.slam.posegraph import aligned_ate_rmse
+
+    truth = integrate(np.zeros(3), square_increments())
+    moved = compose(np.array([2.0, -1.0, 0.4]), truth)  # the whole trajectory turned and shifted
+    assert ate_rmse(moved, truth) > 1.0
+    assert aligned_ate_rmse(moved, truth) < 1e-9
+
+
+def test_posegraph_agent_without_noise_is_the_frontier_agent(tmp_path):
+    from explorenav.agents.frontier import FrontierAgent
+    from explorenav.slam.agent import PoseGraphFrontierAgent
+
+    path = save(two_rooms(), tmp_path)
+    actions = []
+    for agent in (FrontierAgent(seed=3), PoseGraphFrontierAgent(seed=3, noise_eta=0.0, every_k=10)):
+        env = ExploreNavEnv(houses=(str(path),), noise_eta=0.0, max_steps=30)
+        obs, info = env.reset(seed=2, options={"start_pose": (1.5, 1.5, 0.5)})
+        agent.reset(obs, info)
+        taken = []
+        for _ in range(30):
+            taken.append(agent.act(obs))
+            obs, *_ = env.step(taken[-1])
+        env.close()
+        actions.append(taken)
+    assert actions[0] == actions[1]
+
+
+def test_free_space_violation_flags_points_a_frame_saw_through():
+    from explorenav.slam.posegraph import Keyframe, free_space_violation
+
+    cam = CameraModel(80)
+    depth = np.full((1, 80, 80), 2000, np.uint16)  # a wall 2 m ahead fills the view
+    kf = Keyframe(0, None, depth, np.zeros((1, 3)), cam)
+    ys = np.linspace(-0.5, 0.5, 11)
+    on_wall = np.stack([np.full(11, 2.0), ys, np.full(11, 1.2)], axis=1)  # forward, left, up
+    in_front = on_wall * np.array([0.5, 1.0, 1.0])  # 1 m ahead: the camera saw past them
+    assert free_space_violation(on_wall, kf) == 0.0
+    assert free_space_violation(in_front, kf) == 1.0
+    assert free_space_violation(on_wall + np.array([1.0, 0.0, 0.0]), kf) == 0.0  # behind the wall: unseen, no conflict

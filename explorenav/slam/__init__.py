@@ -3,11 +3,18 @@
 The paper trusts learning to absorb odometry drift and does no non-linear
 optimisation; this package measures what that costs:
 
-- frames: the recorded-frames format of one episode (`frames.npz`);
+- frames: the recorded-frames format of one episode (`frames.npz`,
+  FrameRecorder, load_frames);
 - cloud: depth frames to open3d point clouds (the camera conventions);
-- reconstruct: world point cloud, optional TSDF mesh and 2D map, scored against the house;
-- posegraph: a gtsam Pose2 factor graph with ICP loop closures;
-- agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses.
+- reconstruct: world point cloud, optional TSDF mesh and 2D map, scored
+  against the house (`reconstruct`);
+- posegraph: a gtsam Pose2 factor graph with ICP loop closures
+  (`optimize`, `optimize_to_files`);
+- agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses
+  (`PoseGraphFrontierAgent`, baseline "frontier_pg").
 
-open3d and gtsam are imported by the modules that need them, not here.
+Every reader takes an episode as a frames .npz file, a rollout folder (or
+its summary.json), or an eval episode JSON (frames beside it as
+epNNN.frames.npz). open3d and gtsam are imported by the modules that need
+them, not here.
 """

@@ -11,8 +11,10 @@ pose estimate instead of obs["pose_estimate"]:
 - every `every_k` steps a closure round runs over the keyframes so far
   (PoseGraph.update: ICP on the candidate pairs, then Levenberg-Marquardt
   over the whole graph if a closure was accepted). When it accepted one, the
-  occupancy map is rebuilt from every kept frame at its optimised pose, and
-  the current plan is dropped (it was made in the old frame);
+  occupancy map is rebuilt from every kept frame at its optimised pose, the
+  target is moved with the correction of the agent's pose, and the path is
+  replanned (it was made in the old frame); with noise_eta = 0 the odometry
+  is exact and no round runs: the agent is FrontierAgent;
 - the agent's pose is the graph's current estimate: the last solution
   extended by the odometry since, so between optimisations it dead-reckons.
 
@@ -42,7 +44,7 @@ from explorenav.agents.frontier import REPLAN_EVERY, FrontierAgent
 from explorenav.mapping.occupancy import UNKNOWN
 from explorenav.slam.frames import depth_from_mm, depth_to_mm
 from explorenav.slam.posegraph import PoseGraph, PoseGraphParams, keyframe_cloud
-from explorenav.slam.se2 import between
+from explorenav.slam.se2 import between, compose
 
 
 class PoseGraphFrontierAgent(FrontierAgent):
@@ -74,7 +76,7 @@ class PoseGraphFrontierAgent(FrontierAgent):
         p = self.params
         if (t + 1) % p.keyframe_every == 0:
             self._add_keyframe(t)
-        if t > 0 and t % p.every_k == 0:
+        if t > 0 and t % p.every_k == 0 and self.noise_eta > 0:
             self._optimise(t)
         own = dict(obs)
         own["pose_estimate"] = self.graph.last_pose.astype(np.float32)
@@ -84,10 +86,13 @@ class PoseGraphFrontierAgent(FrontierAgent):
     def _add_keyframe(self, t: int) -> None:
         lo = max(t - self.params.span + 1, 0)
         rel = between(self._est[t], np.array(self._est[lo : t + 1]))
-        self.graph.add_keyframe(t, keyframe_cloud(np.stack(self._depth_mm[lo : t + 1]), rel, self.map.camera, self.params.voxel_m))
+        depth = np.stack(self._depth_mm[lo : t + 1])
+        camera = self.map.camera
+        self.graph.add_keyframe(t, keyframe_cloud(depth, rel, camera, self.params.voxel_m), depth, rel, camera)
 
     def _optimise(self, t: int) -> None:
         tried = len(self.graph.closures)
+        before = self.graph.last_pose
         t0 = time.perf_counter()
         accepted = self.graph.update()
         round_s = time.perf_counter() - t0
@@ -95,6 +100,7 @@ class PoseGraphFrontierAgent(FrontierAgent):
         if accepted:
             t0 = time.perf_counter()
             self._rebuild_map(t)
+            self._move_plan(before, self.graph.last_pose)
             rebuild_s = time.perf_counter() - t0
         self.stats.append(
             {
@@ -115,9 +121,21 @@ class PoseGraphFrontierAgent(FrontierAgent):
         self.seen_box = None
         for k in range(t):
             self._fuse(depth_from_mm(self._depth_mm[k]), *poses[k])
-        self.path = None
-        self.target = None
         self.steps_since_plan = REPLAN_EVERY
+
+    def _move_plan(self, before: np.ndarray, after: np.ndarray) -> None:
+        """Carry the target and path along with the correction of the agent's own pose (from `before` to
+        `after`), so the replan that follows a rebuild keeps heading for the target while it is a frontier."""
+
+        def move(xy: np.ndarray) -> np.ndarray:
+            """(..., 2) world points: seen from `before`, put at the same place as seen from `after`."""
+            as_poses = np.concatenate([xy, np.zeros((*xy.shape[:-1], 1))], axis=-1)
+            return compose(after, between(before, as_poses))[..., :2]
+
+        if self.target is not None:
+            self.target = tuple(float(v) for v in move(np.array(self.target)))
+        if self.path is not None:
+            self.path = move(self.path)
 
     def cost_summary(self) -> dict:
         """Mean and max seconds of the closure rounds and map rebuilds so far."""

@@ -19,7 +19,8 @@ frame (forward, left, up), voxel-down-sampled, kept in the obstacle band
 
 Loop closures: candidate pairs are keyframes at least `min_gap` steps apart
 whose current pose estimates lie within `radius_m` and `max_dyaw_deg` of each
-other (the nearest `max_per_keyframe` per keyframe). Each is registered with
+other (the nearest `max_per_keyframe` per keyframe and round,
+`max_total_per_keyframe` per keyframe in all). Each is registered with
 open3d point-to-plane ICP (coarse to fine correspondence distances
 ICP_SCALES_M, initial guess from the current estimate), and accepted when
   fitness >= min_fitness (share of source points with a match within the finest distance),
@@ -35,12 +36,14 @@ ICP_SCALES_M, initial guess from the current estimate), and accepted when
   plus small margins: rectilinear houses alias, and ICP from a coarse
   start can snap a submap onto walls turned by 90 degrees or onto the
   neighbouring room, with good fitness; and
-  the match is unique: ICP restarted from the initial guess shifted by
-  ALIAS_OFFSETS_M along each axis (those within the drift bound) does not
-  converge elsewhere with about as good a fit (fitness within
-  ALIAS_FITNESS_SLACK, RMSE and constraint passing).
-A pair is registered again only when its initial guess has moved by
-retry_m / retry_deg since its last try. After a round with an accepted
+  neither keyframe saw through the other's points: at most max_free_space
+  of a cloud's points, moved by the closure into the other keyframe's
+  frames, lie more than FREE_SPACE_MARGIN_M in front of what those frames
+  measured (free_space_violation). This catches most of what the gate
+  cannot: a U of walls slid along a long wall, a room matched onto its
+  neighbour.
+A pair is registered again (max_tries in all) only when its initial guess
+has moved by retry_m / retry_deg since its last try. After a round with an accepted
 closure the graph is re-solved, and the next round proposes candidates from
 the improved poses. `optimize` replays an episode as the online agent does:
 a round every `every_k` steps over the keyframes seen so far (a revisit is
@@ -50,7 +53,8 @@ the whole episode.
 Scores (true poses as reference; the trajectories start at the same pose,
 so no alignment): ATE RMSE = sqrt(mean_t |p_t - p_true_t|^2) in metres, the
 RMS and the final heading error in degrees (the final one is one sample of
-the drift since the last closure: noisy), and, per accepted closure, whether it was
+the drift since the last closure: noisy), the ATE after the best rigid
+alignment (the trajectory's shape alone), and, per accepted closure, whether it was
 wrong: its relative pose differs from the true one by more than
 WRONG_CLOSURE_M or WRONG_CLOSURE_DEG.
 """
@@ -88,8 +92,6 @@ GATE_SIGMAS = 3.0  # an ICP correction beyond this many odometry stds (plus the 
 GATE_MARGIN_M = 0.1
 GATE_MARGIN_RAD = math.radians(2.0)
 FREE_SPACE_MARGIN_M = 0.15
-ALIAS_OFFSETS_M = (1.0, 2.0)  # restarts of the ambiguity test, nearest first
-ALIAS_FITNESS_SLACK = 0.05
 WRONG_CLOSURE_M = 0.2
 WRONG_CLOSURE_DEG = 3.0
 
@@ -107,7 +109,8 @@ class PoseGraphParams:
     min_gap: int = 60  # steps between the two keyframes of a closure
     radius_m: float = 1.5  # candidate keyframes this close in estimated position ...
     max_dyaw_deg: float = 60.0  # ... and heading
-    max_per_keyframe: int = 2
+    max_per_keyframe: int = 2  # registrations per keyframe and round ...
+    max_total_per_keyframe: int = 4  # ... and over the episode (it is the later keyframe of the pair)
     min_fitness: float = 0.6
     max_rmse_m: float = 0.04
     min_constraint: float = 0.12
@@ -117,6 +120,7 @@ class PoseGraphParams:
     every_k: int = 50  # online pass: look for closures among the keyframes seen so far every every_k steps
     retry_m: float = 0.2  # a rejected pair is registered again once its initial guess moved this much ...
     retry_deg: float = 3.0  # ... or turned this much
+    max_tries: int = 2  # registrations of one pair at most
 
 
 @dataclass
@@ -138,8 +142,7 @@ class Closure:
     constraint: float
     accepted: bool
     reason: str = ""
-    matches: int = 0
-    overlap: float = 1.0
+    matches: int = 0  # diagnostics: ICP correspondences
     free_space: float = 0.0  # share of points the other keyframe saw through (closure_free_space)
     sigmas: np.ndarray = field(default_factory=lambda: CLOSURE_SIGMAS.copy())  # (3,) m, m, rad, inside the Huber kernel
 
@@ -152,7 +155,6 @@ class IcpResult:
     constraint: float
     planar: bool
     matches: int  # source points with a target point within the finest distance
-    overlap: float  # share of the target's points with a source point within the finest distance
 
 
 def keyframe_cloud(depth_mm: np.ndarray, rel_poses: np.ndarray, camera: CameraModel, voxel_m: float) -> o3d.geometry.PointCloud:
@@ -188,13 +190,12 @@ def icp_pose2(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, 
     planar = tilt_deg <= MAX_TILT_DEG
     rel = np.array([t[0, 3], t[1, 3], math.atan2(t[1, 0], t[0, 0])])
     pairs = np.asarray(result.correspondence_set)
-    reverse = o3d.pipelines.registration.evaluate_registration(target, source, ICP_SCALES_M[-1], np.linalg.inv(t))
     constraint = 0.0
     if len(pairs):
         n = np.asarray(target.normals)[pairs[:, 1], :2]
         eig = np.linalg.eigvalsh(n.T @ n / len(n))
         constraint = float(eig[0])
-    return IcpResult(rel, float(result.fitness), float(result.inlier_rmse), constraint, planar, len(pairs), float(reverse.fitness))
+    return IcpResult(rel, float(result.fitness), float(result.inlier_rmse), constraint, planar, len(pairs))
 
 
 def free_space_violation(points: np.ndarray, keyframe: Keyframe, margin_m: float = FREE_SPACE_MARGIN_M) -> float:
@@ -256,7 +257,8 @@ class PoseGraph:
         self._poses: list[np.ndarray] = [self.start]  # current best estimate of every node
         self.keyframes: list[Keyframe] = []
         self.closures: list[Closure] = []  # every registration tried, accepted or not
-        self._tried: dict[tuple[int, int], np.ndarray] = {}  # pair -> initial guess of the last try
+        self._tried: dict[tuple[int, int], tuple[np.ndarray, int]] = {}  # pair -> (initial guess of the last try, tries)
+        self._tries_as_later: dict[int, int] = {}  # keyframe step -> registrations with it as the later keyframe
 
     @property
     def num_poses(self) -> int:
@@ -303,7 +305,8 @@ class PoseGraph:
 
     def add_closure(self, i: int, j: int, rel: np.ndarray, sigmas: np.ndarray = GIVEN_CLOSURE_SIGMAS) -> None:
         """A known loop closure: pose j in the frame of pose i, with its (3,) sigmas (m, m, rad)."""
-        self.closures.append(Closure(i, j, np.asarray(rel, np.float64), 1.0, 0.0, 1.0, True, "given", np.asarray(sigmas, np.float64)))
+        closure = Closure(i, j, np.asarray(rel, np.float64), 1.0, 0.0, 1.0, True, "given", sigmas=np.asarray(sigmas, np.float64))
+        self.closures.append(closure)
 
     def dead_reckoning(self) -> np.ndarray:
         """(T, 3) the odometry integrated from the start."""
@@ -311,13 +314,13 @@ class PoseGraph:
 
     # -- loop closures -------------------------------------------------------------------------
     def _untried(self, i: int, j: int, init: np.ndarray) -> bool:
-        """Whether pair (i, j) was never registered, or only from an initial guess far from `init`."""
+        """Whether pair (i, j) was never registered, or fewer than max_tries times and only from a guess far from `init`."""
         p, last = self.params, self._tried.get((i, j))
         if last is None:
             return True
-        if any(c.accepted for c in self.closures if (c.i, c.j) == (i, j)):
+        if last[1] >= p.max_tries or any(c.accepted for c in self.closures if (c.i, c.j) == (i, j)):
             return False
-        e = between(last, init)
+        e = between(last[0], init)
         return math.hypot(e[0], e[1]) > p.retry_m or abs(math.degrees(e[2])) > p.retry_deg
 
     def candidates(self, poses: np.ndarray) -> list[tuple[Keyframe, Keyframe]]:
@@ -337,7 +340,8 @@ class PoseGraph:
                 if dist_m <= p.radius_m and dyaw <= p.max_dyaw_deg:
                     near.append((dist_m + dyaw / p.max_dyaw_deg, earlier))
             near.sort(key=lambda e: e[0])
-            pairs += [(earlier, later) for _, earlier in near[: p.max_per_keyframe]]
+            budget = p.max_total_per_keyframe - self._tries_as_later.get(later.step, 0)
+            pairs += [(earlier, later) for _, earlier in near[: max(0, min(p.max_per_keyframe, budget))]]
         return pairs
 
     def drift_bounds(self, poses: np.ndarray, i: int, j: int) -> tuple[float, float]:
@@ -353,28 +357,15 @@ class PoseGraph:
         lever2 = float(np.sum((poses[i:j, :2] - poses[j, :2]) ** 2))
         return GATE_SIGMAS * math.sqrt(n * (sx**2 + sy**2) + st**2 * lever2), GATE_SIGMAS * st * math.sqrt(n)
 
-    def _ambiguous(self, source, target, init: np.ndarray, best: IcpResult, bound_m: float) -> bool:
-        """Whether ICP started from `init` shifted by ALIAS_OFFSETS_M (along the target frame's axes, within
-        the drift bound) lands somewhere else at least about as well: a corridor or a row of alike rooms."""
-        p = self.params
-        for offset in ALIAS_OFFSETS_M:
-            if offset > bound_m + GATE_MARGIN_M:
-                break
-            for dx, dy in ((offset, 0.0), (-offset, 0.0), (0.0, offset), (0.0, -offset)):
-                r = icp_pose2(source, target, init + np.array([dx, dy, 0.0]))
-                d = between(best.rel, r.rel)
-                elsewhere = math.hypot(d[0], d[1]) > WRONG_CLOSURE_M or abs(math.degrees(d[2])) > WRONG_CLOSURE_DEG
-                if elsewhere and r.fitness >= best.fitness - ALIAS_FITNESS_SLACK and r.rmse_m <= p.max_rmse_m and r.constraint >= p.min_constraint:
-                    return True
-        return False
-
     def find_closures(self, poses: np.ndarray) -> list[Closure]:
         """Register every candidate pair once; returns the new closures (accepted or not)."""
         p = self.params
         new = []
         for earlier, later in self.candidates(poses):
             init = between(poses[earlier.step], poses[later.step])
-            self._tried[(earlier.step, later.step)] = init
+            self._tries_as_later[later.step] = self._tries_as_later.get(later.step, 0) + 1
+            tries = self._tried.get((earlier.step, later.step), (init, 0))[1]
+            self._tried[(earlier.step, later.step)] = (init, tries + 1)
             r = icp_pose2(later.cloud, earlier.cloud, init)
             reasons = []
             correction = between(init, r.rel)
@@ -392,10 +383,8 @@ class PoseGraph:
             free_space = closure_free_space(earlier, later, r.rel)
             if free_space > p.max_free_space:
                 reasons.append("sees through")
-            if not reasons and self._ambiguous(later.cloud, earlier.cloud, init, r, bound_m):
-                reasons.append("ambiguous")
             new.append(
-                Closure(earlier.step, later.step, r.rel, r.fitness, r.rmse_m, r.constraint, not reasons, ", ".join(reasons), r.matches, r.overlap, free_space)
+                Closure(earlier.step, later.step, r.rel, r.fitness, r.rmse_m, r.constraint, not reasons, ", ".join(reasons), r.matches, free_space)
             )
         self.closures += new
         return new
@@ -430,6 +419,17 @@ class PoseGraph:
 def ate_rmse(poses: np.ndarray, true_poses: np.ndarray) -> float:
     """Absolute trajectory error, metres: RMS of the position errors, no alignment."""
     return float(np.sqrt(np.mean(np.sum((poses[:, :2] - true_poses[:, :2]) ** 2, axis=1))))
+
+
+def aligned_ate_rmse(poses: np.ndarray, true_poses: np.ndarray) -> float:
+    """ATE after the rigid 2D motion that best aligns the positions to the true ones (Kabsch): the shape
+    error alone, blind to a common rotation, e.g. the drift before the first loop closure."""
+    a, b = poses[:, :2], true_poses[:, :2]
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(u @ vt))
+    r = (u @ np.diag([1.0, d]) @ vt).T  # rotation taking a onto b
+    return float(np.sqrt(np.mean(np.sum(((a - ca) @ r.T + cb - b) ** 2, axis=1))))
 
 
 def heading_rmse_deg(poses: np.ndarray, true_poses: np.ndarray) -> float:
@@ -520,7 +520,6 @@ def posegraph_report(pg: PoseGraph, frames: Frames, dead: np.ndarray, poses: np.
                 "rmse_m": round(c.rmse_m, 4),
                 "constraint": round(c.constraint, 3),
                 "matches": c.matches,
-                "overlap": round(c.overlap, 3),
                 "free_space": round(c.free_space, 3),
                 "error_m": round(err_m, 3),
                 "error_deg": round(err_deg, 2),
@@ -535,13 +534,14 @@ def posegraph_report(pg: PoseGraph, frames: Frames, dead: np.ndarray, poses: np.
         "keyframes": len(pg.keyframes),
         "rounds": rounds,
         "closures": {
-            "proposed": len(closures),
+            "proposed": len(closures),  # registrations tried (a pair retried from a moved guess counts again)
             "accepted": len(accepted),
             "accepted_wrong": sum(c["wrong"] for c in accepted),
             "rejected_right": sum(not c["wrong"] for c in closures if not c["accepted"]),
             "wrong_if": f"relative pose error > {WRONG_CLOSURE_M} m or > {WRONG_CLOSURE_DEG} deg vs the true poses",
         },
         "ate_rmse_m": {"dead_reckoning": round(ate_rmse(dead, true), 4), "optimized": round(ate_rmse(poses, true), 4)},
+        "aligned_ate_rmse_m": {"dead_reckoning": round(aligned_ate_rmse(dead, true), 4), "optimized": round(aligned_ate_rmse(poses, true), 4)},
         "heading_rmse_deg": {"dead_reckoning": round(heading_rmse_deg(dead, true), 3), "optimized": round(heading_rmse_deg(poses, true), 3)},
         "final_heading_error_deg": {
             "dead_reckoning": round(final_heading_error_deg(dead, true), 3),

@@ -128,6 +128,12 @@ def occupancy_labels(frames: Frames, poses: np.ndarray, spec: GridSpec) -> np.nd
     return occ.labels
 
 
+def true_pose_labels(frames: Frames, spec: GridSpec, voxel_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The reference maps of the IoU region: (cloud map, OccupancyMap map) from the true poses."""
+    cloud, _ = frames_cloud(frames.depth_mm, None, frames.true_poses, frames.camera, voxel_m)
+    return cloud_labels(np.asarray(cloud.points), spec), occupancy_labels(frames, frames.true_poses, spec)
+
+
 def map_scores(labels: np.ndarray, truth_free: np.ndarray, reference_known: np.ndarray, cell_m2: float) -> dict:
     """IoU of FREE and OCCUPIED cells against the truth over R = known here | reference_known (module docstring)."""
     region = reference_known | (labels != UNKNOWN)
@@ -290,14 +296,9 @@ def reconstruct(
     maps: dict = {"cloud": None, "occupancy": None}
     if the_house is not None:
         truth_free = house_raster(the_house, frames.door_mode, spec).free
-        if poses == "true":
-            ref_cloud, ref_occ = labels, occ_labels
-        else:
-            true_cloud, _ = frames_cloud(frames.depth_mm, None, frames.true_poses, frames.camera, voxel_m)
-            ref_cloud, ref_occ = cloud_labels(np.asarray(true_cloud.points), spec), occupancy_labels(frames, frames.true_poses, spec)
-        cell_m2 = spec.res_m**2
-        maps["cloud"] = map_scores(labels, truth_free, ref_cloud != UNKNOWN, cell_m2)
-        maps["occupancy"] = map_scores(occ_labels, truth_free, ref_occ != UNKNOWN, cell_m2)
+        ref_cloud, ref_occ = (labels, occ_labels) if poses == "true" else true_pose_labels(frames, spec, voxel_m)
+        maps["cloud"] = map_scores(labels, truth_free, ref_cloud != UNKNOWN, spec.res_m**2)
+        maps["occupancy"] = map_scores(occ_labels, truth_free, ref_occ != UNKNOWN, spec.res_m**2)
     seconds["maps"] = time.perf_counter() - t0
 
     report = {
