@@ -21,12 +21,17 @@ pose estimate instead of obs["pose_estimate"]:
 Bump marks and blacklisted targets stay where they were put (a few cells,
 shifted by at most the correction).
 
-Cost per optimisation (`stats`, one dict per closure round: step, keyframes,
-closures tried / accepted, seconds for the round and for the map rebuild;
-`cost_summary()` aggregates): measured on 2 busy cores at eta 0.10, 1000
-steps, every_k 50, see the report of this module's author in the lead's
-notes; the rebuild grows with the episode (one OccupancyMap fuse per kept
-frame), the closure round with the number of candidate pairs.
+Cost per optimisation (`stats`: one dict per closure round with step,
+keyframes, closures tried / accepted, seconds of the round and of the map
+rebuild; `cost_summary()` aggregates). Measured on 12 benchmark episodes x
+2 noise levels, 1000 steps, every_k 50, on 2 cores shared with other jobs
+(load ~6): a closure round (ICP on the new candidates + LM over <= 1000
+nodes when one is accepted) takes 0.10 s on average at eta 0.04 and
+0.22 s at eta 0.10, 2.8 s at worst; a map rebuild (one OccupancyMap fuse
+per kept frame, so it grows with the step) 0.35 s on average, 0.92 s at
+worst, 2.5 / 3.7 rebuilds per episode; a keyframe cloud ~20 ms every 10
+steps. A whole episode runs in 8.5 / 11.3 s against 5.0 / 4.5 s for
+FrontierAgent.
 
 `noise_eta` sets the odometry sigmas of the graph (a calibration the robot
 would know); make_agent passes only `seed`, so the default is the

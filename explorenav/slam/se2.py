@@ -38,9 +38,3 @@ def integrate(start: np.ndarray, increments: np.ndarray) -> np.ndarray:
         poses.append(compose(poses[-1], d))
     return np.stack(poses)
 
-
-def matrix(pose: np.ndarray) -> np.ndarray:
-    """(3, 3) homogeneous transform of a (3,) pose: frame of the pose -> frame it is given in."""
-    x, y, yaw = (float(v) for v in pose)
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, x], [s, c, y], [0.0, 0.0, 1.0]])
