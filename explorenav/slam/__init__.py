@@ -11,7 +11,10 @@ optimisation; this package measures what that costs:
 - posegraph: a gtsam Pose2 factor graph with ICP loop closures
   (`optimize`, `optimize_to_files`);
 - agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses
-  (`PoseGraphFrontierAgent`, baseline "frontier_pg").
+  (`PoseGraphFrontierAgent`, baseline "frontier_pg");
+- study: `python -m explorenav.slam.study`, the measurement of the cost:
+  record frontier episodes, reconstruct them with true / dead-reckoned /
+  optimised poses, summarise.
 
 Every reader takes an episode as a frames .npz file, a rollout folder (or
 its summary.json), or an eval episode JSON (frames beside it as
