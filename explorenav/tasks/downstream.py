@@ -135,21 +135,9 @@ def make_query_set(house_dir: Path, queries_per_house: int = QUERIES_PER_HOUSE, 
 
 def load_query_set(path: Path) -> dict:
     """Read and check a query set; every house must still match its recorded hash."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise ExploreNavError(f"{path}: query set not found") from None
-    except json.JSONDecodeError as err:
-        raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno}: {err.msg}") from None
-    if not isinstance(data, dict) or data.get("schema") != QUERIES_SCHEMA or data.get("version") != QUERIES_VERSION:
-        raise ExploreNavError(f"{path}: not an ExploreNav downstream query set (schema {QUERIES_SCHEMA} v{QUERIES_VERSION})")
-    for h in data["houses"]:
-        house = Path(h["house_file"])
-        if not house.exists():
-            raise ExploreNavError(f"{path}: house {h['house_id']} needs {house}, which is missing (run `explorenav houses generate`)")
-        if file_sha256(house) != h["house_sha256"]:
-            raise ExploreNavError(f"{path}: {house} changed since the query set was made; delete the set to rebuild it")
-    return data
+    from explorenav.tasks.episodes import read_pinned_set
+
+    return read_pinned_set(path, QUERIES_SCHEMA, QUERIES_VERSION, "downstream query set", "houses")
 
 
 def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAULT_TEST_HOUSES) -> dict:

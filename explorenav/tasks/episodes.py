@@ -42,23 +42,28 @@ def make_episode_set(house_dir: Path, starts_per_house: int = 5, seed: int = 0) 
     return {"schema": EPISODES_SCHEMA, "version": EPISODES_VERSION, "seed": seed, "house_dir": str(house_dir), "episodes": episodes}
 
 
-def load_episode_set(path: Path) -> list[dict]:
-    """Read and check an episode set; every house must still match its recorded hash."""
+def read_pinned_set(path: Path, schema: str, version: int, what: str, entries_key: str) -> dict:
+    """Read a benchmark set file (episodes or queries) and check that every house still matches its pinned hash."""
     try:
         data = json.loads(Path(path).read_text())
     except FileNotFoundError:
-        raise ExploreNavError(f"{path}: episode set not found") from None
+        raise ExploreNavError(f"{path}: {what} not found") from None
     except json.JSONDecodeError as err:
         raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno}: {err.msg}") from None
-    if not isinstance(data, dict) or data.get("schema") != EPISODES_SCHEMA or data.get("version") != EPISODES_VERSION:
-        raise ExploreNavError(f"{path}: not an ExploreNav episode set (schema {EPISODES_SCHEMA} v{EPISODES_VERSION})")
-    for ep in data["episodes"]:
-        house = Path(ep["house_file"])
+    if not isinstance(data, dict) or data.get("schema") != schema or data.get("version") != version:
+        raise ExploreNavError(f"{path}: not an ExploreNav {what} (schema {schema} v{version})")
+    for entry in data[entries_key]:
+        house = Path(entry["house_file"])
         if not house.exists():
-            raise ExploreNavError(f"{path}: episode {ep['index']} needs {house}, which is missing (run `explorenav houses generate`)")
-        if file_sha256(house) != ep["house_sha256"]:
-            raise ExploreNavError(f"{path}: {house} changed since the episode set was made; delete the set to rebuild it")
-    return data["episodes"]
+            raise ExploreNavError(f"{path}: house {entry['house_id']} needs {house}, which is missing (run `explorenav houses generate`)")
+        if file_sha256(house) != entry["house_sha256"]:
+            raise ExploreNavError(f"{path}: {house} changed since the {what} was made; delete the set to rebuild it")
+    return data
+
+
+def load_episode_set(path: Path) -> list[dict]:
+    """Read and check an episode set; every house must still match its recorded hash."""
+    return read_pinned_set(path, EPISODES_SCHEMA, EPISODES_VERSION, "episode set", "episodes")["episodes"]
 
 
 def ensure_episode_set(path: Path, house_dir: Path) -> list[dict]:
