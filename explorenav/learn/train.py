@@ -276,9 +276,9 @@ def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (),
     if steps < 1:
         raise ExploreNavError(f"bench train: steps must be at least 1, got {steps}")
     recipe = resolve_recipe(recipe_path, sets, device)
-    preflight(recipe, need_demos=False)
     if recipe.stage("ppo") is None:
         raise ExploreNavError(f"recipe {recipe_path}: has no ppo stage to benchmark")
+    preflight(recipe, need_demos=False)
     cfg = recipe.stage("ppo")
     env_alone = _env_steps_per_s(recipe)
     with tempfile.TemporaryDirectory(prefix="explorenav-bench-") as tmp:
