@@ -21,6 +21,8 @@ app.add_typer(houses_app, name="houses")
 demos_app = typer.Typer(no_args_is_help=True, help="Demonstrations: generate, record, import, replay into a dataset.")
 app.add_typer(bench_app, name="bench")
 app.add_typer(demos_app, name="demos")
+map_app = typer.Typer(no_args_is_help=True, help="Offline SLAM on episodes recorded with --save-frames: pose graph and 3D reconstruction.")
+app.add_typer(map_app, name="map")
 console = Console()
 
 
@@ -114,8 +116,9 @@ def rollout(
     noise: float = typer.Option(0.0, help="odometry noise eta (0.1 = 10%)"),
     door_mode: str = typer.Option("open", help="open, passable or closed"),
     out: Path = typer.Option(Path("runs/rollout"), help="output folder"),
+    save_frames: bool = typer.Option(False, "--save-frames", help="also write frames.npz (depth, RGB, true and estimated poses; ~0.5 MB per 1000 steps) for `explorenav map`"),
 ) -> None:
-    """Run one episode; write trajectory.csv, map.png and summary.json."""
+    """Run one episode; write trajectory.csv, map.png and summary.json (and frames.npz with --save-frames)."""
     from explorenav.agents import make_agent
     from explorenav.config import EnvConfig, validated
     from explorenav.env.explore_env import ExploreNavEnv
@@ -126,9 +129,14 @@ def rollout(
         _fail(f"--steps must be at least 1, got {steps}")
     load_house(house)  # a bad file fails here, before anything is written
     cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
-    the_agent = make_agent(agent, seed)
+    the_agent = make_agent(agent, seed, noise_eta=noise)
     env = ExploreNavEnv(**cfg.model_dump())
-    record = run_episode(env, the_agent, steps, seed)
+    recorder = None
+    if save_frames:
+        from explorenav.slam.frames import FrameRecorder
+
+        recorder = FrameRecorder(noise_eta=noise, house_file=house, door_mode=door_mode)
+    record = run_episode(env, the_agent, steps, seed, recorder=recorder)
     final = record.final
     summary = {
         "house": str(house),
@@ -142,6 +150,8 @@ def rollout(
         "coverage_m2": round(final["coverage_m2"], 4),
         "collisions": sum(r[8] for r in record.rows),
     }
+    if recorder is not None:
+        recorder.save(out)  # before summary.json, so a finished rollout always has its frames
     write_rollout(out, env, record, summary)
     env.close()
     console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['collisions']} collisions → {out}")
@@ -308,7 +318,7 @@ def _downstream_table(task: str, agent: str, summary: dict) -> Table:
 @app.command("eval")
 def evaluate(
     task: str = typer.Option(..., help="coverage, noise, affordance, localization or spl"),
-    agent: str = typer.Option(..., help="baseline name (random, straight, frontier, oracle) or a checkpoint .pt"),
+    agent: Optional[str] = typer.Option(None, help="baseline name (random, straight, frontier, frontier_pg, oracle) or a checkpoint .pt"),
     steps: int = typer.Option(1000, help="steps per episode"),
     runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
     noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),
@@ -321,6 +331,15 @@ def evaluate(
     queries: Optional[int] = typer.Option(None, help="localization/spl: use only the first K queries per house"),
     features: Optional[str] = typer.Option(None, help="localization: colour-layout (default), resnet18-imagenet or resnet18-random"),
     weights: Optional[Path] = typer.Option(None, help="localization: torchvision ResNet-18 ImageNet state dict"),
+    save_frames: bool = typer.Option(
+        False, "--save-frames", help="coverage/noise/affordance: also write each episode's frames (epNNN.frames.npz, ~0.5 MB per 1000 steps) for `explorenav map`"
+    ),
+    posegraph: bool = typer.Option(
+        False,
+        "--posegraph",
+        help="noise task: evaluate frontier_pg, frontier exploration whose map is rebuilt from gtsam pose-graph-optimised poses "
+        "(a closure round every every_k = 50 steps; ~0.1-0.2 s per round plus ~0.3 s per map rebuild, see README)",
+    ),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
@@ -328,6 +347,16 @@ def evaluate(
     from explorenav.tasks.episodes import ensure_episode_set
     from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
 
+    if posegraph:
+        if task != "noise":
+            _fail("--posegraph applies to --task noise only")
+        if agent not in (None, "frontier", "frontier_pg"):
+            _fail(f"--posegraph evaluates frontier_pg (frontier + pose graph); it cannot be combined with --agent {agent}")
+        agent = "frontier_pg"
+    if agent is None:
+        _fail("--agent is required (a baseline name or a checkpoint .pt; or --task noise --posegraph)")
+    if save_frames and task not in TASK_DOORS:
+        _fail(f"--save-frames applies to --task {'|'.join(TASK_DOORS)} only")
     if task in DOWNSTREAM_TASKS:
         from explorenav.tasks.downstream import run_localization, run_spl
 
@@ -357,7 +386,7 @@ def evaluate(
     eps = ensure_episode_set(episodes_file, house_dir)
     eps = eps[:episodes] if episodes else eps
     out = out or Path("results") / task / agent_label(agent)
-    jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task])
+    jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames)
     ran = run_jobs(jobs, workers, f"{task}: {agent}", console)
     summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
     if as_json:
@@ -376,6 +405,104 @@ def evaluate(
         f = v["final"]
         t.add_row(eta, *cells, f"{f['mean']:.1f} ({f['min']:.1f}–{f['max']:.1f})", f"{v['collisions_mean']:.1f}")
     console.print(t)
+    for eta, v in summary["by_eta"].items():
+        if "posegraph_cost" in v:
+            c = v["posegraph_cost"]
+            console.print(
+                f"pose graph η={eta}: {c['rounds_per_episode']:.1f} closure rounds/episode, {c['round_s_mean']:.3f} s each (max {c['round_s_max']:.2f}); "
+                f"{c['rebuilds_per_episode']:.1f} map rebuilds/episode, {c['rebuild_s_mean']:.3f} s each (max {c['rebuild_s_max']:.2f}); "
+                f"{c['closures_accepted_per_episode']:.1f} of {c['closures_tried_per_episode']:.1f} closures accepted/episode"
+            )
+
+
+# -- map -----------------------------------------------------------------------------------------
+EPISODE_HELP = "a rollout folder (or its summary.json), an eval episode epNNN.json, or a frames .npz, recorded with --save-frames"
+
+
+def _iou_cells(m: dict | None) -> tuple[str, str]:
+    return ("–", "–") if m is None else (f"{m['iou_free']:.3f}", f"{m['iou_occupied']:.3f}")
+
+
+@map_app.command("reconstruct")
+def map_reconstruct(
+    episode: Path = typer.Argument(..., metavar="RUN_OR_EPISODE", help=EPISODE_HELP),
+    poses: str = typer.Option("true", help="poses to build from: true, estimated (dead reckoning) or optimized (pose graph)"),
+    out: Path = typer.Option(Path("runs/reconstruct"), help="output folder (cloud_P.ply, map_P.png, reconstruct_P.json)"),
+    voxel_m: float = typer.Option(0.05, "--voxel-m", help="voxel size of the down-sampled cloud (and the TSDF), metres"),
+    tsdf: bool = typer.Option(False, "--tsdf", help="also fuse a TSDF mesh (mesh_P.ply)"),
+    house: Optional[Path] = typer.Option(None, help="house file for the IoU [default: the one recorded in the frames]"),
+    as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),
+) -> None:
+    """World point cloud, optional TSDF mesh and 2D map of a recorded episode; map IoU against the true house map."""
+    from explorenav.houses.schema import load_house
+    from explorenav.slam.frames import load_frames
+    from explorenav.slam.reconstruct import POSE_SOURCES, reconstruct
+
+    if poses not in POSE_SOURCES:
+        _fail(f"--poses must be one of {', '.join(POSE_SOURCES)}, got {poses!r}")
+    if not voxel_m > 0:
+        _fail(f"--voxel-m must be positive, got {voxel_m}")
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a folder")
+    frames = load_frames(episode)  # a missing or bad episode fails here, before anything is written
+    if house is not None:
+        load_house(house)
+    report = reconstruct(frames, poses, out, voxel_m=voxel_m, tsdf=tsdf, house=house)
+    if as_json:
+        print(json.dumps(report, indent=1))
+        return
+    t = Table(title=f"reconstruct {frames.house_id} (η={frames.noise_eta:.2f}, {frames.num_frames} frames) from {poses} poses → {out}")
+    for col in ("points", f"voxels ({voxel_m:g} m)", "IoU free (cloud)", "IoU occupied (cloud)", "IoU free (env map)", "IoU occupied (env map)"):
+        t.add_column(col)
+    t.add_row(str(report["points"]), str(report["voxels"]), *_iou_cells(report["map"]["cloud"]), *_iou_cells(report["map"]["occupancy"]))
+    console.print(t)
+    if "note" in report:
+        console.print(report["note"])
+    if report["mesh"] is not None:
+        console.print(f"TSDF mesh: {report['mesh']['vertices']} vertices, {report['mesh']['triangles']} triangles ({report['mesh']['backend']})")
+    if "posegraph" in report:
+        _posegraph_table(report["posegraph"])
+
+
+def _posegraph_table(report: dict) -> None:
+    t = Table(title=f"pose graph {report['house_id']} (η={report['noise_eta']:.2f}, {report['frames']} poses, {report['keyframes']} keyframes)")
+    for col in ("poses", "ATE RMSE m", "aligned ATE m", "heading RMSE °", "final heading error °"):
+        t.add_column(col)
+    for key, name in (("dead_reckoning", "dead reckoning"), ("optimized", "optimised")):
+        t.add_row(
+            name,
+            f"{report['ate_rmse_m'][key]:.3f}",
+            f"{report['aligned_ate_rmse_m'][key]:.3f}",
+            f"{report['heading_rmse_deg'][key]:.2f}",
+            f"{report['final_heading_error_deg'][key]:.2f}",
+        )
+    console.print(t)
+    c = report["closures"]
+    console.print(
+        f"closures: {c['proposed']} proposed, {c['accepted']} accepted ({c['accepted_wrong']} of them wrong: {c['wrong_if']}); "
+        f"{report['seconds']['total']:.1f} s"
+    )
+
+
+@map_app.command("optimize")
+def map_optimize(
+    episode: Path = typer.Argument(..., metavar="RUN_OR_EPISODE", help=EPISODE_HELP),
+    out: Optional[Path] = typer.Option(None, help="output folder [default: beside the frames]"),
+    as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),
+) -> None:
+    """gtsam Pose2 graph (odometry + ICP loop closures, Levenberg-Marquardt): ATE and heading error, dead reckoning vs optimised."""
+    from explorenav.slam.frames import resolve_frames_path
+    from explorenav.slam.posegraph import optimize_to_files
+
+    frames_file = resolve_frames_path(episode)
+    if out is not None and out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a folder")
+    report, paths = optimize_to_files(frames_file, out)
+    if as_json:
+        print(json.dumps({**report, "files": [str(p) for p in paths]}, indent=1))
+        return
+    _posegraph_table(report)
+    console.print(f"wrote {', '.join(str(p) for p in paths)}")
 
 
 # -- train ---------------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from importlib import import_module
 from pathlib import Path
 
 from explorenav.agents.base import Agent
@@ -13,8 +14,22 @@ from explorenav.houses.schema import House
 
 BASELINES = {"random": RandomAgent, "straight": StraightAgent, "frontier": FrontierAgent, "oracle": OracleAgent}
 
+# Baselines imported on first use (module:class), so importing agents does not import gtsam/open3d.
+LAZY_BASELINES = {"frontier_pg": "explorenav.slam.agent:PoseGraphFrontierAgent"}
 
 HOUSE_AWARE = {"oracle"}  # baselines that are given the true house layout
+NOISE_AWARE = {"frontier_pg"}  # baselines told the env's odometry noise eta (their pose-graph sigmas)
+
+
+def baseline_names() -> list[str]:
+    return sorted({*BASELINES, *LAZY_BASELINES})
+
+
+def baseline_class(name: str) -> type:
+    if name in BASELINES:
+        return BASELINES[name]
+    module, cls = LAZY_BASELINES[name].split(":")
+    return getattr(import_module(module), cls)
 
 
 def is_checkpoint_spec(spec: str) -> bool:
@@ -28,8 +43,8 @@ def check_agent_spec(spec: str) -> None:
         if not Path(spec).is_file():
             raise ExploreNavError(f"{spec}: checkpoint not found")
         return
-    if spec not in BASELINES:
-        raise ExploreNavError(f"unknown agent {spec!r} (known: {', '.join(sorted(BASELINES))}, or a checkpoint .pt path)")
+    if spec not in BASELINES and spec not in LAZY_BASELINES:
+        raise ExploreNavError(f"unknown agent {spec!r} (known: {', '.join(baseline_names())}, or a checkpoint .pt path)")
 
 
 def agent_label(spec: str) -> str:
@@ -41,19 +56,23 @@ def agent_label(spec: str) -> str:
     return f"{run}-{p.parent.name}-{p.stem}" if p.parent.name in ("bc", "ppo") else p.stem
 
 
-def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: str = "open") -> Agent:
+def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: str = "open", noise_eta: float | None = None) -> Agent:
     """An agent by baseline name or checkpoint path; `house` (with the env's door mode) reaches only
-    agents allowed the true layout."""
+    agents allowed the true layout, `noise_eta` (the env's odometry noise) only NOISE_AWARE ones
+    (None: their own default)."""
     check_agent_spec(name)
     if is_checkpoint_spec(name):
         from explorenav.learn.agent import PolicyAgent
 
         return PolicyAgent(name, seed=seed)
+    cls = baseline_class(name)
     if name in HOUSE_AWARE:
         if house is None:
             raise ExploreNavError(f"agent {name!r} needs the house")
-        return BASELINES[name](house=house, seed=seed, door_mode=door_mode)
-    return BASELINES[name](seed=seed)
+        return cls(house=house, seed=seed, door_mode=door_mode)
+    if name in NOISE_AWARE and noise_eta is not None:
+        return cls(seed=seed, noise_eta=noise_eta)
+    return cls(seed=seed)
 
 
-__all__ = ["Agent", "BASELINES", "agent_label", "check_agent_spec", "make_agent"]
+__all__ = ["Agent", "BASELINES", "LAZY_BASELINES", "agent_label", "baseline_names", "check_agent_spec", "make_agent"]

@@ -21,7 +21,8 @@ import numpy as np  # noqa: E402
 
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 
-AGENT_ORDER = ("random", "straight", "frontier", "oracle")
+AGENT_ORDER = ("random", "straight", "frontier", "frontier_pg", "oracle")
+CURVE_NAMES = {"frontier_pg": "frontier + pose graph"}  # legend and CSV name of a curve, where not the agent label
 
 
 def _save(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:
@@ -90,14 +91,15 @@ def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
         m = np.array([s["by_eta"][e]["final"]["mean"] for e in etas])
         lo = np.array([s["by_eta"][e]["final"]["min"] for e in etas])
         hi = np.array([s["by_eta"][e]["final"]["max"] for e in etas])
-        ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=agent)
-        rows += [(agent, e, s["steps"], mm, ll, hh) for e, mm, ll, hh in zip(etas, m, lo, hi)]
+        curve = CURVE_NAMES.get(agent, agent)
+        ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=f"{curve} ({s['episodes']} ep. × {s['runs']} runs)")
+        rows += [(agent, curve, e, s["steps"], s["episodes"], s["runs"], mm, ll, hh) for e, mm, ll, hh in zip(etas, m, lo, hi)]
     ax.set_xlabel("noise η (%)")
     ax.set_ylabel("coverage at episode end (m²)")
     ax.set_title("Coverage under odometry noise")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, out, "coverage_vs_noise", ("agent", "eta", "steps", "mean_m2", "min_m2", "max_m2"), rows)
+    return _save(fig, out, "coverage_vs_noise", ("agent", "curve", "eta", "steps", "episodes", "runs", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 def house_layouts(houses: Path, out: Path) -> list[Path] | str:

@@ -11,12 +11,17 @@ Results directory layout (all JSON/CSV, written atomically):
         {"house_id", "start_pose", "seed", "steps", "noise_eta", "door_mode",
          "true_coverage_m2": [steps+1], "coverage_m2": [steps+1],
          "collisions": [steps+1] (cumulative), "trajectory": [[x, y, yaw], ...] (true)}
+  OUT/eta_0.00/run0/ep000.frames.npz  with --save-frames: the episode's depth,
+                                 RGB, true and estimated poses (explorenav.slam.frames),
+                                 written before ep000.json
   OUT/summary.json               per eta: final and checkpoint coverage, mean
                                  with min-max over runs, and the mean curve
   OUT/curve.csv                  eta, step, mean, min, max (m², over runs)
 
 A re-run skips episode files that already exist, so a killed evaluation
-resumes where it stopped.
+resumes where it stopped; with --save-frames it also reruns the episodes that
+have no frames file. Episodes of frontier_pg also record the cost of its
+pose-graph rounds ("posegraph_cost", PoseGraphFrontierAgent.cost_summary).
 """
 
 from __future__ import annotations
@@ -50,6 +55,17 @@ class EvalJob:
     noise_eta: float
     door_mode: str
     path: str
+    save_frames: bool = False  # record the episode's frames beside its file (frames_path_for)
+
+    @property
+    def frames_path(self) -> str:
+        from explorenav.slam.frames import frames_path_for
+
+        return str(frames_path_for(self.path))
+
+    @property
+    def done(self) -> bool:
+        return os.path.exists(self.path) and (not self.save_frames or os.path.exists(self.frames_path))
 
 
 def episode_seed(run: int, index: int) -> int:
@@ -61,7 +77,9 @@ def episode_file(out: Path, eta: float, run: int, index: int) -> Path:
     return out / f"eta_{eta:.2f}" / f"run{run}" / f"ep{index:03d}.json"
 
 
-def plan_jobs(agent: str, episodes: list[dict], out: Path, runs: int, steps: int, etas: tuple[float, ...], door_mode: str) -> list[EvalJob]:
+def plan_jobs(
+    agent: str, episodes: list[dict], out: Path, runs: int, steps: int, etas: tuple[float, ...], door_mode: str, save_frames: bool = False
+) -> list[EvalJob]:
     return [
         EvalJob(
             agent=agent,
@@ -75,6 +93,7 @@ def plan_jobs(agent: str, episodes: list[dict], out: Path, runs: int, steps: int
             noise_eta=eta,
             door_mode=door_mode,
             path=str(episode_file(out, eta, run, ep["index"])),
+            save_frames=save_frames,
         )
         for eta in etas
         for run in range(runs)
@@ -99,8 +118,13 @@ def run_job(job: EvalJob) -> str:
         _ENVS[key] = ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps)
     env = _ENVS[key]
     house = env._house(Path(job.house_file))[0]
-    agent = make_agent(job.agent, seed=job.seed, house=house, door_mode=job.door_mode)
-    record = run_episode(env, agent, job.steps, job.seed, options={"start_pose": job.start_pose})
+    agent = make_agent(job.agent, seed=job.seed, house=house, door_mode=job.door_mode, noise_eta=job.noise_eta)
+    recorder = None
+    if job.save_frames:
+        from explorenav.slam.frames import FrameRecorder
+
+        recorder = FrameRecorder(noise_eta=job.noise_eta, house_file=job.house_file, door_mode=job.door_mode)
+    record = run_episode(env, agent, job.steps, job.seed, options={"start_pose": job.start_pose}, recorder=recorder)
     rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
     result = {
         "house_id": job.house_id,
@@ -117,15 +141,19 @@ def run_job(job: EvalJob) -> str:
         "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
         "trajectory": np.round(rows[:, 0:3], 4).tolist(),
     }
+    if hasattr(agent, "cost_summary"):
+        result["posegraph_cost"] = agent.cost_summary()
+    if recorder is not None:
+        recorder.save(job.frames_path)  # frames first: a finished episode always has its frames
     write_json_atomic(job.path, result)
     return job.path
 
 
 def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) -> int:
-    """Run the jobs whose files are missing, in `workers` processes; returns how many ran."""
+    """Run the jobs whose files (or, with save_frames, frames) are missing, in `workers` processes; returns how many ran."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    todo = [j for j in jobs if not os.path.exists(j.path)]
+    todo = [j for j in jobs if not j.done]
     if not todo:
         return 0
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
@@ -145,6 +173,24 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) ->
     return len(todo)
 
 
+def posegraph_cost(costs: list[dict]) -> dict:
+    """Pooled pose-graph cost of frontier_pg episodes (each a PoseGraphFrontierAgent.cost_summary())."""
+    rounds = sum(c["rounds"] for c in costs)
+    rebuilds = sum(c["rebuilds"] for c in costs)
+    n = len(costs)
+    return {
+        "episodes": n,
+        "rounds_per_episode": round(rounds / n, 2),
+        "round_s_mean": round(sum(c["round_s_mean"] * c["rounds"] for c in costs) / max(rounds, 1), 4),
+        "round_s_max": max(c["round_s_max"] for c in costs),
+        "rebuilds_per_episode": round(rebuilds / n, 2),
+        "rebuild_s_mean": round(sum(c["rebuild_s_mean"] * c["rebuilds"] for c in costs) / max(rebuilds, 1), 4),
+        "rebuild_s_max": max(c["rebuild_s_max"] for c in costs),
+        "closures_accepted_per_episode": round(sum(c["closures_accepted"] for c in costs) / n, 2),
+        "closures_tried_per_episode": round(sum(c["closures_tried"] for c in costs) / n, 2),
+    }
+
+
 def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
     """Aggregate episode files into summary.json and curve.csv."""
     etas = sorted({j.noise_eta for j in jobs})
@@ -154,9 +200,11 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
     for eta in etas:
         per_run = []  # (runs, steps+1): mean over episodes
         collisions = []
+        costs = []
         for run in runs:
             files = [j.path for j in jobs if j.noise_eta == eta and j.run == run]
             curves = [json.loads(Path(p).read_text()) for p in files]
+            costs += [c["posegraph_cost"] for c in curves if "posegraph_cost" in c]
             per_run.append(np.mean([c["true_coverage_m2"] for c in curves], axis=0))
             collisions.append(np.mean([c["collisions"][-1] for c in curves]))
         per_run = np.array(per_run)
@@ -172,6 +220,8 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
             "collisions_mean": round(float(np.mean(collisions)), 2),
             "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},
         }
+        if costs:
+            by_eta[f"{eta:.2f}"]["posegraph_cost"] = posegraph_cost(costs)
         csv_rows += [(f"{eta:.2f}", s, f"{mean[s]:.3f}", f"{lo[s]:.3f}", f"{hi[s]:.3f}") for s in range(steps + 1)]
     summary = {**meta, "runs": len(runs), "steps": steps, "episodes": len({j.index for j in jobs}), "by_eta": by_eta}
     write_json_atomic(out / "summary.json", summary)

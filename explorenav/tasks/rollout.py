@@ -6,6 +6,7 @@ import csv
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -46,14 +47,26 @@ def _row(step: int, action: str, info: dict, obs: dict, bump: bool) -> tuple:
     return (step, action, x, y, yaw, ex, ey, eyaw, int(bump), info["coverage_m2"], info["true_coverage_m2"])
 
 
-def run_episode(env: ExploreNavEnv, agent: Agent, steps: int, seed: int, options: dict | None = None) -> EpisodeRecord:
-    """Reset with `seed` (and `options`), then let `agent` act for `steps` steps."""
+class StepRecorder(Protocol):
+    """Sees every (obs, info) of an episode, the reset one first (e.g. explorenav.slam.frames.FrameRecorder)."""
+
+    def add(self, obs: dict, info: dict) -> None: ...
+
+
+def run_episode(
+    env: ExploreNavEnv, agent: Agent, steps: int, seed: int, options: dict | None = None, recorder: StepRecorder | None = None
+) -> EpisodeRecord:
+    """Reset with `seed` (and `options`), then let `agent` act for `steps` steps; `recorder` gets every observation."""
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(obs, info)
+    if recorder is not None:
+        recorder.add(obs, info)
     record = EpisodeRecord(info["house_id"], [_row(0, "", info, obs, False)])
     for t in range(1, steps + 1):
         action = agent.act(obs)
         obs, _, _, _, info = env.step(action)
+        if recorder is not None:
+            recorder.add(obs, info)
         record.rows.append(_row(t, ACTION_NAMES[action], info, obs, bool(obs["bump"][0])))
     return record
 
