@@ -186,12 +186,13 @@ def test_noise_figure_draws_frontier_plus_pose_graph(tmp_path):
         by_eta = {eta: {"final": {"mean": m, "min": m - 1, "max": m + 1}} for eta, m in finals.items()}
         return {"agent": agent, "steps": 1000, "runs": 1, "episodes": episodes, "by_eta": by_eta}
 
-    for agent, finals, n in (
-        ("frontier", {"0.00": 192.0, "0.04": 190.0, "0.10": 180.0}, 100),
-        ("frontier_pg", {"0.04": 191.0, "0.10": 186.0}, 20),
+    for folder, agent, finals, n in (
+        ("frontier", "frontier", {"0.00": 192.0, "0.04": 190.0, "0.10": 180.0}, 100),
+        ("frontier_pg", "frontier_pg", {"0.04": 191.0, "0.10": 186.0}, 20),
+        ("frontier_first20", "frontier", {"0.10": 170.0}, 20),  # a subset run, drawn as its agent
     ):
-        (tmp_path / "results" / "noise" / agent).mkdir(parents=True)
-        (tmp_path / "results" / "noise" / agent / "summary.json").write_text(json.dumps(summary(agent, finals, n)))
+        (tmp_path / "results" / "noise" / folder).mkdir(parents=True)
+        (tmp_path / "results" / "noise" / folder / "summary.json").write_text(json.dumps(summary(agent, finals, n)))
     paths = coverage_vs_noise(tmp_path / "results", tmp_path / "figs")
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "coverage_vs_noise.csv").read_text().splitlines()
@@ -199,3 +200,4 @@ def test_noise_figure_draws_frontier_plus_pose_graph(tmp_path):
     pg = [r for r in rows if r.startswith("frontier_pg,")]
     assert pg == ["frontier_pg,frontier + pose graph,0.04,1000,20,1,191.0,190.0,192.0", "frontier_pg,frontier + pose graph,0.10,1000,20,1,186.0,185.0,187.0"]
     assert sum(r.startswith("frontier,frontier,") for r in rows) == 3
+    assert "frontier_first20,frontier,0.10,1000,20,1,170.0,169.0,171.0" in rows

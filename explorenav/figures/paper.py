@@ -91,7 +91,8 @@ def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
         m = np.array([s["by_eta"][e]["final"]["mean"] for e in etas])
         lo = np.array([s["by_eta"][e]["final"]["min"] for e in etas])
         hi = np.array([s["by_eta"][e]["final"]["max"] for e in etas])
-        curve = CURVE_NAMES.get(agent, agent)
+        base = s.get("agent", agent)  # a folder such as frontier_first20 holds a subset run of its agent
+        curve = CURVE_NAMES.get(base, base)
         ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=f"{curve} ({s['episodes']} ep. × {s['runs']} runs)")
         rows += [(agent, curve, e, s["steps"], s["episodes"], s["runs"], mm, ll, hh) for e, mm, ll, hh in zip(etas, m, lo, hi)]
     ax.set_xlabel("noise η (%)")

@@ -34,8 +34,8 @@ steps. A whole episode runs in 8.5 / 11.3 s against 5.0 / 4.5 s for
 FrontierAgent.
 
 `noise_eta` sets the odometry sigmas of the graph (a calibration the robot
-would know); make_agent passes only `seed`, so the default is the
-benchmark's largest noise, 0.10.
+would know); make_agent passes the env's eta (eval: each job's noise level,
+rollout: --noise); without one the default is the benchmark's largest, 0.10.
 """
 
 from __future__ import annotations
