@@ -51,6 +51,17 @@ def obs_keys(cfg: ModelConfig) -> tuple[str, ...]:
     return IMAGE_KEYS[cfg.variant] + (("bump",) if cfg.use_bump else ())
 
 
+RELU_GAIN = 2.0**0.5
+
+
+def orthogonal_init(layer: nn.Conv2d | nn.Linear, gain: float) -> None:
+    """Orthogonal weights, zero bias (exp4nav / pytorch-a2c-ppo). PyTorch's default init shrinks the
+    small CNN's features ~40x over its layers (std 0.03 at the GRU input): BC then stalls at the
+    majority action, unable to overfit even 16 demo segments."""
+    nn.init.orthogonal_(layer.weight, gain=gain)
+    nn.init.zeros_(layer.bias)
+
+
 class SmallCNN(nn.Module):
     """Compact CPU encoder: 4x4/4 (patchify, no padding), 3x3/2, 3x3/2 convs (16, 32, 32 channels) + ReLU,
     then fc -> out_size. An 80x80 image gives 20x20, 10x10, 5x5 maps; ~1.1 MMAC per image."""
@@ -66,6 +77,9 @@ class SmallCNN(nn.Module):
         with torch.no_grad():
             n = self.convs(torch.zeros(1, 3, image_size, image_size)).numel()
         self.fc = nn.Linear(n, out_size)
+        for m in (*self.convs, self.fc):
+            if isinstance(m, (nn.Conv2d, nn.Linear)):
+                orthogonal_init(m, RELU_GAIN)
 
     @property
     def stem(self) -> nn.Conv2d:
@@ -163,9 +177,10 @@ class PolicyNet(nn.Module):
                 nn.init.orthogonal_(p)
             else:
                 nn.init.zeros_(p)
-        actor_out = self.policy_head[-1]
-        nn.init.orthogonal_(actor_out.weight, gain=0.01)  # near-uniform initial policy (exp4nav)
-        nn.init.zeros_(actor_out.bias)
+        for layer in (self.fuse[0], self.policy_head[0], self.value_head[0]):
+            orthogonal_init(layer, RELU_GAIN)
+        orthogonal_init(self.value_head[-1], 1.0)
+        orthogonal_init(self.policy_head[-1], 0.01)  # near-uniform initial policy (exp4nav)
 
     @property
     def hidden_size(self) -> int:
