@@ -35,6 +35,10 @@ for good (BLACKLIST_M): what lies behind it is hidden from where we came.
 
 OracleAgent runs the same loop on its own coverage map but plans on the true
 house layout: an upper reference for map-based exploration.
+
+Steps 1 and 3 (mapping, bump marks, plan windows, path following, the
+fallback) live in MapNavigator, the public base that FrontierAgent shares
+with the SPL task's GoalNavigator (explorenav.tasks.spl).
 """
 
 from __future__ import annotations
@@ -94,15 +98,32 @@ def _disk(radius_m: float, res_m: float) -> tuple[np.ndarray, np.ndarray]:
     return dr[inside], dc[inside]
 
 
-class FrontierAgent:
-    """Frontier exploration on the agent's own occupancy map (see the module docstring)."""
+def _block_max(fine: np.ndarray, f: int) -> np.ndarray:
+    """(h * f, w * f) -> (h, w) maxima of f x f blocks; strided maxima, ~40x faster than reshape().max(axis=(1, 3))."""
+    out = fine[::f, ::f].copy()
+    for i in range(f):
+        for j in range(f):
+            if i or j:
+                np.maximum(out, fine[i::f, j::f], out=out)
+    return out
 
-    name = "frontier"
+
+class MapNavigator:
+    """Mapping, planning layer and path following on the agent's own map: what FrontierAgent and
+    the SPL task's GoalNavigator (explorenav.tasks.spl) share. Subclasses choose targets and `act`.
+
+    The seam, all public: `fuse` a depth frame, `mark_bump`, `plan_area` (the window to plan on),
+    `planning_occupied` / `lift_inflation` (obstacles of a window), `adopt_plan`, `path_blocked`,
+    `follow`, `fallback`; the state they keep: `map`, `plan_spec`, `pooled`, `bump_marks`,
+    `seen_box`, `path`, `path_index`, `target`, `plan_window`, `plan_traversable`,
+    `steps_since_plan`, `idle_steps`, `last_action`, `rng`.
+    """
+
+    name = "map-navigator"
 
     def __init__(self, seed: int = 0):
         self.rng = np.random.default_rng(seed)
         self._body_offsets = _disk(AGENT_RADIUS_M, MAP_RES_M)
-        self._blacklist_offsets = _disk(BLACKLIST_M, MAP_RES_M * PLAN_FACTOR)
 
     # -- episode ---------------------------------------------------------------------------------
     def reset(self, obs, info) -> None:
@@ -118,7 +139,6 @@ class FrontierAgent:
         self.plan_spec = GridSpec(s.origin_x_m, s.origin_y_m, s.res_m * f, s.rows // f, s.cols // f)
         self.pooled = np.zeros(self.plan_spec.shape, dtype=np.uint8)  # labels, max-pooled to plan cells
         self.bump_marks = np.zeros(self.plan_spec.shape, dtype=bool)
-        self.blacklist = np.zeros(self.plan_spec.shape, dtype=bool)
         # Bounding box of the known cells, in plan cells (r0, c0, r1, c1), end-exclusive.
         self.seen_box: tuple[int, int, int, int] | None = None
         self.path: np.ndarray | None = None  # (N, 2) world waypoints, metres
@@ -131,39 +151,29 @@ class FrontierAgent:
         self.last_action = Action.FORWARD
 
     def act(self, obs) -> int:
-        x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
-        self._fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
-        bumped = bool(obs["bump"][0] == 1)
-        if bumped:
-            self._mark_bump(x_m, y_m, yaw_rad)
-        need_plan = bumped or self.steps_since_plan >= REPLAN_EVERY
-        if self.target is not None:
-            if not self._is_frontier(*self.target):
-                need_plan = True
-            elif math.dist((x_m, y_m), self.target) < REACH_M:
-                self._blacklist(*self.target)
-                need_plan = True
-            elif self._path_blocked(x_m, y_m):
-                need_plan = True
-        if need_plan:
-            self._replan(x_m, y_m, yaw_rad)
-        self.steps_since_plan += 1
-        self.last_action = self._fallback() if self.path is None else self._follow(x_m, y_m, yaw_rad)
-        return int(self.last_action)
+        raise NotImplementedError
 
     # -- mapping ---------------------------------------------------------------------------------
-    def _fuse(self, depth_m: np.ndarray, x_m: float, y_m: float, yaw_rad: float) -> None:
+    def fuse(self, depth_m: np.ndarray, x_m: float, y_m: float, yaw_rad: float) -> None:
         """Fuse a (H, W) depth frame; refresh the pooled copy over the frame's reach."""
         self.map.update(depth_m, x_m, y_m, yaw_rad)
-        s, f = self.plan_spec, PLAN_FACTOR
+        s = self.plan_spec
         r0, c0 = s.world_to_cell(x_m - SENSOR_REACH_M, y_m - SENSOR_REACH_M)
         r1, c1 = s.world_to_cell(x_m + SENSOR_REACH_M, y_m + SENSOR_REACH_M)
-        r0, c0, r1, c1 = max(int(r0), 0), max(int(c0), 0), min(int(r1) + 1, s.rows), min(int(c1) + 1, s.cols)
-        fine = self.map.labels[r0 * f : r1 * f, c0 * f : c1 * f]
+        self.refresh_plan_layer(int(r0), int(c0), int(r1) + 1, int(c1) + 1)
+
+    _fuse = fuse  # the name explorenav.slam.agent calls
+
+    def refresh_plan_layer(self, r0: int, c0: int, r1: int, c1: int) -> None:
+        """Re-pool map labels into plan cells [r0, r1) x [c0, c1) (clipped) and grow the seen box."""
+        s, f = self.plan_spec, PLAN_FACTOR
+        r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, s.rows), min(c1, s.cols)
+        if r1 <= r0 or c1 <= c0:
+            return
         # Labels are ordered UNKNOWN < FREE < OCCUPIED: a block's max is "occupied if any, else free if any",
         # which keeps every obstacle and fills the one-cell holes of far-away floor.
         block = self.pooled[r0:r1, c0:c1]
-        block[...] = fine.reshape(r1 - r0, f, c1 - c0, f).max(axis=(1, 3))
+        block[...] = _block_max(self.map.labels[r0 * f : r1 * f, c0 * f : c1 * f], f)
         seen_rows, seen_cols = np.flatnonzero(block.any(axis=1)), np.flatnonzero(block.any(axis=0))
         if seen_rows.size == 0:
             return
@@ -171,7 +181,7 @@ class FrontierAgent:
         b = self.seen_box or box
         self.seen_box = (min(b[0], box[0]), min(b[1], box[1]), max(b[2], box[2]), max(b[3], box[3]))
 
-    def _mark_bump(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+    def mark_bump(self, x_m: float, y_m: float, yaw_rad: float) -> None:
         """Block, in the planning layer only, the cell just ahead in the direction the last move was refused."""
         forward_m, left_m, _ = MOTION[self.last_action]
         heading = yaw_rad + math.atan2(left_m, forward_m)
@@ -180,49 +190,26 @@ class FrontierAgent:
         if self.plan_spec.contains(r, c):
             self.bump_marks[r, c] = True
 
-    def _blacklist(self, x_m: float, y_m: float) -> None:
-        """Never target the frontier cells within BLACKLIST_M of the point again."""
-        r, c = self.plan_spec.world_to_cell(x_m, y_m)
-        dr, dc = self._blacklist_offsets
-        rr, cc = r + dr, c + dc
-        ok = self.plan_spec.contains(rr, cc)
-        self.blacklist[rr[ok], cc[ok]] = True
-
-    def _planning_occupied(self, rows: slice, cols: slice) -> np.ndarray:
+    def planning_occupied(self, rows: slice, cols: slice) -> np.ndarray:
         """(h, w) bool obstacles of a plan window, before inflation: the mapped ones."""
         return self.pooled[rows, cols] == OCCUPIED
 
     # -- planning --------------------------------------------------------------------------------
-    def _replan(self, x_m: float, y_m: float, yaw_rad: float) -> None:
-        self.steps_since_plan = 0
+    def plan_area(self, x_m: float, y_m: float, *points: Point) -> tuple[slice, slice, GridSpec]:
+        """(rows, cols, window): the plan cells of the seen box, the agent and `points`, plus WINDOW_MARGIN_M.
+
+        The agent itself may stand on cells it has not seen (the camera's blind zone).
+        """
         s, m = self.plan_spec, int(math.ceil(WINDOW_MARGIN_M / self.plan_spec.res_m))
         r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
         r0, c0, r1, c1 = self.seen_box or (r, c, r + 1, c + 1)
-        # The agent itself may stand on cells it has not seen (the camera's blind zone).
-        r0, c0, r1, c1 = min(r0, r), min(c0, c), max(r1, r + 1), max(c1, c + 1)
+        for pr, pc in [(r, c)] + [tuple(int(v) for v in s.world_to_cell(*p)) for p in points]:
+            r0, c0, r1, c1 = min(r0, pr), min(c0, pc), max(r1, pr + 1), max(c1, pc + 1)
         r0, c0, r1, c1 = max(r0 - m, 0), max(c0 - m, 0), min(r1 + m, s.rows), min(c1 + m, s.cols)
-        rows, cols = slice(r0, r1), slice(c0, c1)
         window = GridSpec(s.origin_x_m + c0 * s.res_m, s.origin_y_m + r0 * s.res_m, s.res_m, r1 - r0, c1 - c0)
-        occupied = self._planning_occupied(rows, cols)
-        bumps = self.bump_marks[rows, cols]
-        traversable = ~inflate(occupied | bumps, window, INFLATE_M)
-        self._lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
-        frontier = self._frontier_cells(rows, cols)
-        # March only out to NEAR_BAND_M first (~4x cheaper); the whole window only if the band cannot decide.
-        for band_m in (NEAR_BAND_M, math.inf):
-            dist_m = distance_field(traversable, window, (x_m, y_m), max_dist_m=band_m)
-            target = self._choose_target(frontier, dist_m, window, x_m, y_m, yaw_rad, band_m)
-            if target is not None:
-                break
-        path = None if target is None else path_from_field(dist_m, window, target)
-        if path is None:
-            self.path = self.target = None
-            return
-        self.target, self.path, self.path_index = target, np.asarray(path), 0
-        self.plan_window, self.plan_traversable = window, traversable
-        self.idle_steps = 0
+        return slice(r0, r1), slice(c0, c1), window
 
-    def _lift_inflation(
+    def lift_inflation(
         self, traversable: np.ndarray, occupied: np.ndarray, bumps: np.ndarray, window: GridSpec, x_m: float, y_m: float
     ) -> None:
         """Make the inflation of mapped obstacles within INFLATE_M of the agent traversable, in place.
@@ -240,6 +227,122 @@ class FrontierAgent:
         near_agent = np.hypot(dr, dc) * window.res_m <= INFLATE_M
         traversable[rows, cols] |= near_agent & ~occupied[rows, cols] & ~inflate(bumps[rows, cols], local, INFLATE_M)
         traversable[r, c] = True
+
+    def adopt_plan(self, target: Point, path, window: GridSpec, traversable: np.ndarray) -> None:
+        """Follow `path` (world waypoints from the agent's cell to `target`), planned on `window`."""
+        self.target, self.path, self.path_index = target, np.asarray(path), 0
+        self.plan_window, self.plan_traversable = window, traversable
+
+    def path_blocked(self, x_m: float, y_m: float) -> bool:
+        """Whether a mapped obstacle now lies within the body radius of the next PATH_CHECK_M of path."""
+        ahead = self.path[self.path_index : self.path_index + int(PATH_CHECK_M / self.plan_spec.res_m)]
+        # Skip the stretch inside the lifted inflation around the agent, which may hug a wall.
+        ahead = ahead[np.hypot(ahead[:, 0] - x_m, ahead[:, 1] - y_m) > INFLATE_M]
+        if ahead.size == 0:
+            return False
+        s = self.map.spec
+        r, c = s.world_to_cell(ahead[:, 0], ahead[:, 1])
+        dr, dc = self._body_offsets
+        rr = np.clip(r[:, None] + dr[None, :], 0, s.rows - 1)
+        cc = np.clip(c[:, None] + dc[None, :], 0, s.cols - 1)
+        return bool((self.map.labels[rr, cc] == OCCUPIED).any())
+
+    # -- acting ----------------------------------------------------------------------------------
+    def follow(self, x_m: float, y_m: float, yaw_rad: float, tol_rad: float = HEADING_TOL_RAD) -> Action:
+        """Turn 9 deg toward the aim point while the heading error exceeds `tol_rad`, else step forward."""
+        d_m = np.hypot(self.path[:, 0] - x_m, self.path[:, 1] - y_m)
+        self.path_index += int(np.argmin(d_m[self.path_index :]))
+        # Aim at the farthest waypoint up to LOOKAHEAD_M along the path that a straight
+        # line reaches through traversable cells: cutting a bend would hit its corner.
+        ahead = min(self.path_index + int(round(LOOKAHEAD_M / self.plan_spec.res_m)), len(self.path) - 1)
+        while ahead > self.path_index + 1 and not self._line_clear(x_m, y_m, *self.path[ahead]):
+            ahead -= 1
+        wx, wy = self.path[ahead]
+        error_rad = math.remainder(math.atan2(wy - y_m, wx - x_m) - yaw_rad, 2 * math.pi)
+        if abs(error_rad) > tol_rad:
+            return Action.TURN_LEFT if error_rad > 0 else Action.TURN_RIGHT
+        return Action.FORWARD
+
+    def _line_clear(self, x0_m: float, y0_m: float, x1_m: float, y1_m: float) -> bool:
+        """Whether the segment stays on the last plan's traversable cells, beyond INFLATE_M from its start."""
+        w = self.plan_window
+        length_m = math.hypot(x1_m - x0_m, y1_m - y0_m)
+        t = np.linspace(0.0, 1.0, int(2 * length_m / w.res_m) + 2)
+        t = t[t * length_m > INFLATE_M]  # the agent itself may stand in the lifted inflation
+        r, c = w.world_to_cell(x0_m + t * (x1_m - x0_m), y0_m + t * (y1_m - y0_m))
+        return bool(w.contains(r, c).all() and self.plan_traversable[r, c].all())
+
+    def fallback(self) -> Action:
+        """With no path: one full turn in place, then uniformly random primitives."""
+        self.idle_steps += 1
+        if self.idle_steps <= FULL_TURN_STEPS:
+            return Action.TURN_LEFT
+        return Action(int(self.rng.integers(NUM_ACTIONS)))
+
+
+class FrontierAgent(MapNavigator):
+    """Frontier exploration on the agent's own occupancy map (see the module docstring)."""
+
+    name = "frontier"
+
+    def __init__(self, seed: int = 0):
+        super().__init__(seed)
+        self._blacklist_offsets = _disk(BLACKLIST_M, MAP_RES_M * PLAN_FACTOR)
+
+    def reset(self, obs, info) -> None:
+        super().reset(obs, info)
+        self.blacklist = np.zeros(self.plan_spec.shape, dtype=bool)
+
+    def act(self, obs) -> int:
+        x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
+        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        bumped = bool(obs["bump"][0] == 1)
+        if bumped:
+            self.mark_bump(x_m, y_m, yaw_rad)
+        need_plan = bumped or self.steps_since_plan >= REPLAN_EVERY
+        if self.target is not None:
+            if not self._is_frontier(*self.target):
+                need_plan = True
+            elif math.dist((x_m, y_m), self.target) < REACH_M:
+                self._blacklist(*self.target)
+                need_plan = True
+            elif self.path_blocked(x_m, y_m):
+                need_plan = True
+        if need_plan:
+            self._replan(x_m, y_m, yaw_rad)
+        self.steps_since_plan += 1
+        self.last_action = self.fallback() if self.path is None else self.follow(x_m, y_m, yaw_rad)
+        return int(self.last_action)
+
+    def _blacklist(self, x_m: float, y_m: float) -> None:
+        """Never target the frontier cells within BLACKLIST_M of the point again."""
+        r, c = self.plan_spec.world_to_cell(x_m, y_m)
+        dr, dc = self._blacklist_offsets
+        rr, cc = r + dr, c + dc
+        ok = self.plan_spec.contains(rr, cc)
+        self.blacklist[rr[ok], cc[ok]] = True
+
+    # -- planning --------------------------------------------------------------------------------
+    def _replan(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        self.steps_since_plan = 0
+        rows, cols, window = self.plan_area(x_m, y_m)
+        occupied = self.planning_occupied(rows, cols)
+        bumps = self.bump_marks[rows, cols]
+        traversable = ~inflate(occupied | bumps, window, INFLATE_M)
+        self.lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+        frontier = self._frontier_cells(rows, cols)
+        # March only out to NEAR_BAND_M first (~4x cheaper); the whole window only if the band cannot decide.
+        for band_m in (NEAR_BAND_M, math.inf):
+            dist_m = distance_field(traversable, window, (x_m, y_m), max_dist_m=band_m)
+            target = self._choose_target(frontier, dist_m, window, x_m, y_m, yaw_rad, band_m)
+            if target is not None:
+                break
+        path = None if target is None else path_from_field(dist_m, window, target)
+        if path is None:
+            self.path = self.target = None
+            return
+        self.adopt_plan(target, path, window, traversable)
+        self.idle_steps = 0
 
     def _frontier_cells(self, rows: slice, cols: slice) -> np.ndarray:
         """(h, w) bool of a plan window: FREE cells 4-adjacent to UNKNOWN ones, in 8-connected
@@ -304,49 +407,6 @@ class FrontierAgent:
         p = self.pooled
         return bool(p[r, c] == FREE and UNKNOWN in (p[r - 1, c], p[r + 1, c], p[r, c - 1], p[r, c + 1]))
 
-    def _path_blocked(self, x_m: float, y_m: float) -> bool:
-        """Whether a mapped obstacle now lies within the body radius of the next PATH_CHECK_M of path."""
-        ahead = self.path[self.path_index : self.path_index + int(PATH_CHECK_M / self.plan_spec.res_m)]
-        # Skip the stretch inside the lifted inflation around the agent, which may hug a wall.
-        ahead = ahead[np.hypot(ahead[:, 0] - x_m, ahead[:, 1] - y_m) > INFLATE_M]
-        if ahead.size == 0:
-            return False
-        s = self.map.spec
-        r, c = s.world_to_cell(ahead[:, 0], ahead[:, 1])
-        dr, dc = self._body_offsets
-        rr = np.clip(r[:, None] + dr[None, :], 0, s.rows - 1)
-        cc = np.clip(c[:, None] + dc[None, :], 0, s.cols - 1)
-        return bool((self.map.labels[rr, cc] == OCCUPIED).any())
-
-    # -- acting ----------------------------------------------------------------------------------
-    def _follow(self, x_m: float, y_m: float, yaw_rad: float) -> Action:
-        d_m = np.hypot(self.path[:, 0] - x_m, self.path[:, 1] - y_m)
-        self.path_index += int(np.argmin(d_m[self.path_index :]))
-        # Aim at the farthest waypoint up to LOOKAHEAD_M along the path that a straight
-        # line reaches through traversable cells: cutting a bend would hit its corner.
-        ahead = min(self.path_index + int(round(LOOKAHEAD_M / self.plan_spec.res_m)), len(self.path) - 1)
-        while ahead > self.path_index + 1 and not self._line_clear(x_m, y_m, *self.path[ahead]):
-            ahead -= 1
-        wx, wy = self.path[ahead]
-        error_rad = math.remainder(math.atan2(wy - y_m, wx - x_m) - yaw_rad, 2 * math.pi)
-        if abs(error_rad) > HEADING_TOL_RAD:
-            return Action.TURN_LEFT if error_rad > 0 else Action.TURN_RIGHT
-        return Action.FORWARD
-
-    def _line_clear(self, x0_m: float, y0_m: float, x1_m: float, y1_m: float) -> bool:
-        """Whether the segment stays on the last plan's traversable cells, beyond INFLATE_M from its start."""
-        w = self.plan_window
-        length_m = math.hypot(x1_m - x0_m, y1_m - y0_m)
-        t = np.linspace(0.0, 1.0, int(2 * length_m / w.res_m) + 2)
-        t = t[t * length_m > INFLATE_M]  # the agent itself may stand in the lifted inflation
-        r, c = w.world_to_cell(x0_m + t * (x1_m - x0_m), y0_m + t * (y1_m - y0_m))
-        return bool(w.contains(r, c).all() and self.plan_traversable[r, c].all())
-
-    def _fallback(self) -> Action:
-        self.idle_steps += 1
-        if self.idle_steps <= FULL_TURN_STEPS:
-            return Action.TURN_LEFT
-        return Action(int(self.rng.integers(NUM_ACTIONS)))
 
 
 class OracleAgent(FrontierAgent):
@@ -370,5 +430,5 @@ class OracleAgent(FrontierAgent):
         raster = house_raster(self.house, self.door_mode, self.map.spec)
         self.true_occupied, _ = max_pool(raster.occupied, self.map.spec, PLAN_FACTOR)
 
-    def _planning_occupied(self, rows: slice, cols: slice) -> np.ndarray:
+    def planning_occupied(self, rows: slice, cols: slice) -> np.ndarray:
         return self.true_occupied[rows, cols]

@@ -2,8 +2,9 @@
 
 Both navigators are the same `GoalNavigator`: FrontierAgent's mapping (its own
 OccupancyMap from depth, max-pooled to 0.1 m for planning), bump marks,
-obstacle-on-path check and path following (explorenav.agents.frontier), with
-the frontier target replaced by the goal's true position. It plans with the
+obstacle-on-path check and path following (explorenav.agents.frontier's
+MapNavigator, the base it shares with FrontierAgent), with the frontier
+target replaced by the goal's true position. It plans with the
 shared planner (explorenav.planning.geodesic), unknown cells counted as free,
 obstacles grown by FrontierAgent's INFLATE_M (or by the body radius where
 that closes every way), keeps fusing depth as it moves, and replans after a
@@ -45,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from explorenav.agents.frontier import INFLATE_M, LOOKAHEAD_M, PLAN_FACTOR, REPLAN_EVERY, WINDOW_MARGIN_M, FrontierAgent
+from explorenav.agents.frontier import INFLATE_M, PLAN_FACTOR, REPLAN_EVERY, MapNavigator
 from explorenav.constants import AGENT_RADIUS_M, TURN_RAD
 from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import House
@@ -65,6 +66,7 @@ GRAZE_M = AGENT_RADIUS_M + 0.1  # a bump this near a mapped obstacle is a graze,
 MAX_GRAZES = 3
 SHAKE_AFTER_BUMPS = 3  # this many refused moves in a row: take one random primitive
 MAX_NAV_STEPS = 500  # Habitat's PointNav episode limit; the longest test-house geodesics need ~250
+FORWARD_TOL_RAD = TURN_RAD / 2 + 1e-9  # step forward only at the best heading 9 deg turns allow
 
 
 # -- the metric -----------------------------------------------------------------------------------
@@ -98,7 +100,7 @@ def shortest_path_m(traversable: np.ndarray, spec: GridSpec, start_xy, goal_xy) 
 
 
 # -- the navigator --------------------------------------------------------------------------------
-class GoalNavigator(FrontierAgent):
+class GoalNavigator(MapNavigator):
     """The frontier agent's machinery driven to a known goal position (see the module docstring).
 
     `prior_labels` / `prior_spec`: an occupancy map to start from (the
@@ -138,23 +140,20 @@ class GoalNavigator(FrontierAgent):
             return
         self.map.labels[r0:r1, c0:c1] = self.prior_labels[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
         self.map.known_cells = int(np.count_nonzero(self.map.labels))
-        f, s = PLAN_FACTOR, self.plan_spec
-        self.pooled[...] = self.map.labels[: s.rows * f, : s.cols * f].reshape(s.rows, f, s.cols, f).max(axis=(1, 3))
-        seen_r, seen_c = np.flatnonzero(self.pooled.any(axis=1)), np.flatnonzero(self.pooled.any(axis=0))
-        if seen_r.size:
-            self.seen_box = (int(seen_r[0]), int(seen_c[0]), int(seen_r[-1]) + 1, int(seen_c[-1]) + 1)
+        f = PLAN_FACTOR
+        self.refresh_plan_layer(r0 // f, c0 // f, -(-r1 // f), -(-c1 // f))
 
     def distance_to_goal(self, x_m: float, y_m: float) -> float:
         return math.dist((x_m, y_m), self.goal)
 
     def act(self, obs) -> int:
         x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
-        self._fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
         bumped = bool(obs["bump"][0] == 1)
         self.bump_streak = self.bump_streak + 1 if bumped else 0
         correction = self._on_bump(x_m, y_m, yaw_rad) if bumped else None
         stuck = self.path is not None and self.target != self.goal and self._at_path_end(x_m, y_m)
-        need_plan = self.path is None or bumped or self._path_blocked(x_m, y_m) or stuck
+        need_plan = self.path is None or bumped or self.path_blocked(x_m, y_m) or stuck
         # With no path, or as near as the map allows to a goal it cannot reach, look around
         # (FrontierAgent's fallback: a full turn, then random primitives) and replan now and then.
         if need_plan and (self.path is None or stuck) and not bumped and self.steps_since_plan < REPLAN_EVERY:
@@ -168,9 +167,9 @@ class GoalNavigator(FrontierAgent):
         elif correction is not None:
             self.last_action = correction
         elif self.path is None or stuck:
-            self.last_action = self._fallback()
+            self.last_action = self.fallback()
         else:
-            self.last_action = self._follow(x_m, y_m, yaw_rad)
+            self.last_action = self.follow(x_m, y_m, yaw_rad, FORWARD_TOL_RAD)
         return int(self.last_action)
 
     def _on_bump(self, x_m: float, y_m: float, yaw_rad: float) -> Action | None:
@@ -193,36 +192,20 @@ class GoalNavigator(FrontierAgent):
         near = d <= GRAZE_M
         here = sum(math.dist(g, (x_m, y_m)) < 0.5 for g in self.grazes)
         if not near.any() or here >= MAX_GRAZES - 1:
-            self._mark_bump(x_m, y_m, yaw_rad)
+            self.mark_bump(x_m, y_m, yaw_rad)
             return None
         self.grazes.append((x_m, y_m))
         j = int(np.argmin(np.where(near, d, np.inf)))
         side = math.sin(math.atan2(ys[j] - y_m, xs[j] - x_m) - yaw_rad)  # > 0: the obstacle is on the left
         return Action.STRAFE_RIGHT if side > 0 else Action.STRAFE_LEFT
 
-    def _follow(self, x_m: float, y_m: float, yaw_rad: float) -> Action:
-        """FrontierAgent's path following, but stepping forward only once the heading is the best
-        the 9 deg turns allow (error <= 4.5 deg): on a goal path every 0.25 m step counts in p, and
-        passages barely wider than the body forgive no slant."""
-        action = super()._follow(x_m, y_m, yaw_rad)
-        if action != Action.FORWARD:
-            return action
-        ahead = min(self.path_index + int(round(LOOKAHEAD_M / self.plan_spec.res_m)), len(self.path) - 1)
-        while ahead > self.path_index + 1 and not self._line_clear(x_m, y_m, *self.path[ahead]):
-            ahead -= 1
-        wx, wy = self.path[ahead]
-        error_rad = math.remainder(math.atan2(wy - y_m, wx - x_m) - yaw_rad, 2 * math.pi)
-        if abs(error_rad) > TURN_RAD / 2 + 1e-9:
-            return Action.TURN_LEFT if error_rad > 0 else Action.TURN_RIGHT
-        return Action.FORWARD
-
     def _at_path_end(self, x_m: float, y_m: float) -> bool:
         return math.dist((x_m, y_m), tuple(self.path[-1])) <= self.plan_spec.res_m
 
     def _traversable(self, occupied, bumps, window: GridSpec, x_m: float, y_m: float, inflate_m: float) -> np.ndarray:
         traversable = ~(inflate(occupied, window, inflate_m) | inflate(bumps, window, min(inflate_m, BUMP_INFLATE_M)))
-        self._lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
-        self._lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
+        self.lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+        self.lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
         r, c = (int(v) for v in window.world_to_cell(*self.goal))
         traversable[r, c] = not occupied[r, c]
         return traversable
@@ -237,15 +220,8 @@ class GoalNavigator(FrontierAgent):
         """
         self.replans += 1
         self.steps_since_plan = 0
-        s, m = self.plan_spec, int(math.ceil(WINDOW_MARGIN_M / self.plan_spec.res_m))
-        r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
-        gr, gc = (int(v) for v in s.world_to_cell(*self.goal))
-        r0, c0, r1, c1 = self.seen_box or (r, c, r + 1, c + 1)
-        r0, c0, r1, c1 = min(r0, r, gr), min(c0, c, gc), max(r1, r + 1, gr + 1), max(c1, c + 1, gc + 1)
-        r0, c0, r1, c1 = max(r0 - m, 0), max(c0 - m, 0), min(r1 + m, s.rows), min(c1 + m, s.cols)
-        rows, cols = slice(r0, r1), slice(c0, c1)
-        window = GridSpec(s.origin_x_m + c0 * s.res_m, s.origin_y_m + r0 * s.res_m, s.res_m, r1 - r0, c1 - c0)
-        occupied, bumps = self._planning_occupied(rows, cols), self.bump_marks[rows, cols]
+        rows, cols, window = self.plan_area(x_m, y_m, self.goal)
+        occupied, bumps = self.planning_occupied(rows, cols), self.bump_marks[rows, cols]
         first = None
         for inflate_m in PLAN_INFLATIONS_M:
             traversable = self._traversable(occupied, bumps, window, x_m, y_m, inflate_m)
@@ -263,8 +239,7 @@ class GoalNavigator(FrontierAgent):
         if path is None:
             self.path = self.target = None
             return
-        self.path, self.path_index = np.asarray(path), 0
-        self.plan_window, self.plan_traversable, self.target = window, traversable, target
+        self.adopt_plan(target, path, window, traversable)
 
     def _nearest_reachable(self, dist_m: np.ndarray, window: GridSpec):
         """The reachable cell nearest (straight line) to an unreachable goal, or None."""
