@@ -127,9 +127,9 @@ def rollout(
 
     if steps < 1:
         _fail(f"--steps must be at least 1, got {steps}")
-    load_house(house)  # a bad file fails here, before anything is written
+    layout = load_house(house)  # a bad file fails here, before anything is written
     cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
-    the_agent = make_agent(agent, seed, noise_eta=noise)
+    the_agent = make_agent(agent, seed, house=layout, door_mode=door_mode, noise_eta=noise)
     env = ExploreNavEnv(**cfg.model_dump())
     recorder = None
     if save_frames:

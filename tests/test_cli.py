@@ -36,6 +36,13 @@ def test_rollout_writes_outputs(two_rooms_path, tmp_path):
     assert (out / "map.png").stat().st_size > 100
 
 
+def test_rollout_runs_house_aware_oracle(two_rooms_path, tmp_path):
+    out = tmp_path / "oracle"
+    r = run("rollout", "--house", two_rooms_path, "--agent", "oracle", "--steps", 40, "--out", out)
+    assert r.exit_code == 0, r.output
+    assert json.loads((out / "summary.json").read_text())["agent"] == "oracle"
+
+
 def test_malformed_house_is_one_line_error_and_writes_nothing(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text('{"schema": "explorenav.house", "version": 1, "id": ')
