@@ -212,6 +212,12 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
         run_spl("straight", **{**common, "queries": 51})
     with pytest.raises(ExploreNavError, match="unknown agent"):
         run_spl("nobody", **common)
+    # --out keeps the no-exploration episodes beside it, away from the shared results
+    mine = run_spl("straight", max_steps=150, out=tmp_path / "elsewhere" / "mine", **common)
+    assert mine["no_exploration"]["by_radius"] == spl_sum["no_exploration"]["by_radius"] and (tmp_path / "elsewhere" / "no-exploration" / "box.json").exists()
+    assert os.stat(none_file).st_mtime_ns == stamps[none_file]
+    with pytest.raises(ExploreNavError, match="for the no-exploration results"):
+        run_spl("straight", out=tmp_path / "elsewhere" / "no-exploration", **common)
     figs = draw_downstream_figures(root, tmp_path / "figs")
     assert all(isinstance(v, list) for v in figs.values()), figs
     assert {p.name for v in figs.values() for p in v} >= {"localization_success.png", "localization_success.pdf", "localization_success.csv", "spl_table.png", "spl_table.pdf", "spl_table.csv"}

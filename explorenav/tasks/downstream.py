@@ -22,7 +22,8 @@ file exists with the same queries, so a killed run resumes):
   RESULTS/localization/AGENT/summary.json      per feature set: top-1/top-5 curves 0-5 m
   RESULTS/localization/AGENT/curve.csv         features, threshold_m, top1, top5
   RESULTS/spl/AGENT/HOUSE.json                 per query: path, steps, arrivals (with exploration)
-  RESULTS/spl/no-exploration/HOUSE.json        the same with no prior map (agent-independent, shared)
+  RESULTS/spl/no-exploration/HOUSE.json        the same with no prior map (agent-independent, shared;
+                                               with --out OUT: OUT/../no-exploration)
   RESULTS/spl/AGENT/summary.json, table.csv    SPL, success, path ratio per radius, both conditions
 
 `draw_downstream_figures` draws the localisation curves and the SPL table
@@ -552,7 +553,8 @@ def run_spl(
     """Point-goal navigation SPL with `agent`'s exploration map and with no prior map.
 
     Writes OUT (default RESULTS/spl/AGENT); the no-exploration episodes, which do not
-    depend on the agent, go to RESULTS/spl/no-exploration and are shared between agents.
+    depend on the agent, go to RESULTS/spl/no-exploration and are shared between agents
+    (with `out` given: to OUT/../no-exploration).
     `max_steps`: step limit per episode (default 500); `radii_m`: success radii, the
     smallest being where the agent stops (default 0.35 = 0.2 m + the 0.15 m body radius,
     also reported at 0.5 and 1.0). Returns the summary (OUT/summary.json, OUT/table.csv).
@@ -567,8 +569,11 @@ def run_spl(
     if not radii or radii[0] <= 0:
         raise ExploreNavError(f"success radii must be positive, got {radii_m}")
     entries = _entries(queries_file, house_dir, houses, queries, door_mode)
+    # With --out, the no-exploration episodes go beside it, not into the shared RESULTS/spl folder.
+    none_dir = (Path(out).parent if out is not None else Path(results) / "spl") / NO_EXPLORATION
     out = Path(out) if out is not None else Path(results) / "spl" / label
-    none_dir = Path(results) / "spl" / NO_EXPLORATION
+    if out.resolve() == none_dir.resolve():
+        raise ExploreNavError(f"--out {out}: that folder is for the no-exploration results")
     explore_dir = Path(results) / "downstream_explore" / label
     jobs = [
         HouseJob(
