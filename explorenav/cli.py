@@ -523,6 +523,17 @@ def train_cmd(
     console.print_json(data=summary)
 
 
+@app.command("card")
+def card_cmd(
+    run: Path = typer.Argument(..., help="training run folder (explorenav train --out)"),
+    results: Path = typer.Option(Path("results"), help="results root of `explorenav eval`"),
+) -> None:
+    """Write RUN/MODEL_CARD.md: recipe, steps, wall time, BC accuracy, training coverage, eval results."""
+    from explorenav.learn.card import write_model_card
+
+    console.print(f"wrote {write_model_card(run, results)}")
+
+
 # -- figures -------------------------------------------------------------------------------------
 @app.command("figures")
 def figures(

@@ -310,3 +310,26 @@ def test_missing_inputs_fail_before_anything_is_written(tmp_path, two_rooms_path
         train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", base + sets, tmp_path / "out", progress=False)
     assert msg in str(err.value) and "\n" not in str(err.value)
     assert not (tmp_path / "out").exists()
+
+
+def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path, demos):
+    from explorenav.learn.card import write_model_card
+
+    out = tmp_path / "il_rl"
+    train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", tiny_sets(two_rooms_path), out, demo_dataset=demos, progress=False)
+    results = tmp_path / "results"
+    label = "il_rl-ppo-last"
+    summary = {"task": "coverage", "agent": str(out / "ppo/last.pt"), "episodes": 2, "runs": 3, "steps": 1000,
+               "by_eta": {"0.00": {"at": {"500": {"mean": 11.0, "min": 10.0, "max": 12.0},
+                                          "1000": {"mean": 21.0, "min": 20.0, "max": 22.5}}}}}  # fmt: skip
+    (results / "coverage" / label).mkdir(parents=True)
+    (results / "coverage" / label / "summary.json").write_text(json.dumps(summary))
+    (out / "NOTES.md").write_text("## Findings\nhand-written")
+    text = write_model_card(out, results).read_text()
+    bc_rows = (out / "bc/metrics.csv").read_text().splitlines()
+    best = max(float(r.split(",")[6]) for r in bc_rows[1:])
+    assert f"best {best:.3f}" in text and "ppo: 160 of 160 env steps" in text
+    assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
+    assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
+    with pytest.raises(ExploreNavError, match="not a training run folder"):
+        write_model_card(tmp_path / "nowhere", results)

@@ -1,0 +1,126 @@
+"""Model cards: a run folder's recipe, budgets, wall time and measured results, as Markdown.
+
+Everything on the card is read from files the run and the evaluations wrote:
+
+  RUN/recipe.resolved.yaml, RUN/meta.json      recipe, seed, code version, stage status
+  RUN/bc/metrics.csv                           per-epoch BC accuracy and time
+  RUN/ppo/metrics.csv                          per-iteration PPO steps, time, training coverage
+  RESULTS/{coverage,noise}/LABEL/summary.json  `explorenav eval` of RUN/bc/best.pt and RUN/ppo/last.pt
+                                               (LABEL = explorenav.agents.agent_label of the path)
+
+RUN/NOTES.md, when present, is appended verbatim (the findings a person wrote).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import yaml
+
+from explorenav.errors import ExploreNavError
+from explorenav.io import write_text_atomic
+
+TRAIN_COVERAGE_LAST_ITERS = 10  # training coverage is averaged over the last this many iterations
+
+
+def _rows(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _hms(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}h{s % 3600 // 60:02d}m{s % 60:02d}s"
+
+
+def _bc_lines(rows: list[dict]) -> list[str]:
+    if not rows:
+        return ["- bc: no epoch finished yet"]
+    best = max(rows, key=lambda r: float(r["val_accuracy"]))
+    last = rows[-1]
+    return [
+        f"- bc: {last['epoch']} epochs, {last['updates']} updates, {_hms(float(last['time_s']))} of training",
+        f"- bc validation action accuracy: best {float(best['val_accuracy']):.3f} (epoch {best['epoch']}), "
+        f"last {float(last['val_accuracy']):.3f}; train accuracy (last epoch) {float(last['train_accuracy']):.3f}",
+        "- bc per epoch (val accuracy): " + ", ".join(f"{float(r['val_accuracy']):.3f}" for r in rows),
+    ]
+
+
+def _ppo_lines(rows: list[dict], total_steps: int | None) -> list[str]:
+    if not rows:
+        return ["- ppo: no iteration finished yet"]
+    last = rows[-1]
+    tail = rows[-TRAIN_COVERAGE_LAST_ITERS:]
+    cov = sum(float(r["true_coverage_m2"]) for r in tail) / len(tail)
+    first = rows[: len(tail)]
+    cov0 = sum(float(r["true_coverage_m2"]) for r in first) / len(first)
+    budget = f" of {total_steps:,}" if total_steps else ""
+    return [
+        f"- ppo: {int(last['steps']):,}{budget} env steps, {last['iteration']} iterations, {_hms(float(last['time_s']))} of training "
+        f"({int(last['steps']) / max(float(last['time_s']), 1e-9):.0f} steps/s overall)",
+        f"- training coverage (mean true coverage of the training episodes, {len(tail)} iterations): "
+        f"first {cov0:.1f} m², last {cov:.1f} m² (episodes of the recipe's env.max_steps)",
+    ]
+
+
+def _eval_lines(results: Path, label: str) -> list[str]:
+    lines = []
+    cov = results / "coverage" / label / "summary.json"
+    if cov.is_file():
+        s = json.loads(cov.read_text())
+        at = s["by_eta"]["0.00"]["at"]
+        parts = [f"{k} steps {v['mean']:.1f} ({v['min']:.1f}–{v['max']:.1f})" for k, v in sorted(at.items(), key=lambda kv: int(kv[0]))]
+        lines.append(f"- coverage, noise-free, {s['episodes']} episodes × {s['runs']} runs (m², mean and min–max over runs): " + "; ".join(parts))
+    noise = results / "noise" / label / "summary.json"
+    if noise.is_file():
+        s = json.loads(noise.read_text())
+        parts = [f"η={eta}: {v['final']['mean']:.1f}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
+        lines.append(f"- coverage at the end of {s['steps']}-step episodes vs noise ({s['episodes']} episodes × {s['runs']} runs, m²): " + ", ".join(parts))
+    return lines or ["- not evaluated yet"]
+
+
+def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
+    """The Markdown card of a run folder (see the module docstring for what it reads)."""
+    from explorenav.agents import agent_label
+
+    run = Path(run_dir)
+    recipe_file, meta_file = run / "recipe.resolved.yaml", run / "meta.json"
+    if not recipe_file.is_file() or not meta_file.is_file():
+        raise ExploreNavError(f"{run}: not a training run folder (no recipe.resolved.yaml / meta.json)")
+    recipe = yaml.safe_load(recipe_file.read_text())
+    meta = json.loads(meta_file.read_text())
+    stages = {s["kind"]: s for s in recipe["stages"]}
+    model = recipe["model"]
+    out = [
+        f"# Model card: {run.name}",
+        "",
+        f"- recipe: `{run / 'recipe.resolved.yaml'}` (resolved; seed {recipe['seed']}, device {meta.get('device')})",
+        f"- model: variant {model['variant']}, encoder {model['encoder']}; stages: "
+        + ", ".join(f"{k} ({meta['stages'].get(k, {}).get('status', '?')})" for k in stages),
+        f"- code version: {meta.get('code_version')}; created {meta.get('created')}, updated {meta.get('updated')}",
+        "",
+        "## Training (measured, from the run's metrics files)",
+    ]
+    if "bc" in stages:
+        out += _bc_lines(_rows(run / "bc" / "metrics.csv"))
+    if "ppo" in stages:
+        out += _ppo_lines(_rows(run / "ppo" / "metrics.csv"), stages["ppo"].get("total_steps"))
+    for sub, name in (("bc", "best.pt"), ("ppo", "last.pt")):
+        ckpt = run / sub / name
+        if ckpt.is_file():
+            out += ["", f"## Evaluation of `{ckpt}` (`explorenav eval`, results/…/{agent_label(str(ckpt))})"]
+            out += _eval_lines(Path(results), agent_label(str(ckpt)))
+    notes = run / "NOTES.md"
+    if notes.is_file():
+        out += ["", notes.read_text().rstrip()]
+    return "\n".join(out) + "\n"
+
+
+def write_model_card(run_dir: str | Path, results: str | Path = "results") -> Path:
+    path = Path(run_dir) / "MODEL_CARD.md"
+    write_text_atomic(path, model_card(run_dir, results))
+    return path
