@@ -106,6 +106,20 @@ def test_navigator_plan_layer_is_the_pooled_map():
         assert nav.seen_box == (rows.min(), cols.min(), rows.max() + 1, cols.max() + 1)
 
 
+def test_banded_goal_field_gives_the_full_fields_path():
+    from explorenav.planning.geodesic import distance_field, path_from_field
+
+    trav, spec = true_traversable(corner_door_house())
+    # through the door, well inside the band; just behind the wall, ~3.4 m round it: beyond the band
+    for start, goal, banded_expected in (((2.0, 0.6), (6.0, 0.6), True), ((3.7, 0.3), (4.3, 0.3), False)):
+        nav = GoalNavigator(goal)
+        dist_m, banded = nav._goal_field(trav, spec, *start)
+        full = distance_field(trav, spec, start)
+        assert banded == banded_expected
+        assert np.array_equal(dist_m[np.isfinite(dist_m)], full[np.isfinite(dist_m)])
+        assert path_from_field(dist_m, spec, goal) == path_from_field(full, spec, goal)
+
+
 def test_geodesic_around_a_wall_matches_planner():
     house = corner_door_house()
     trav, spec = true_traversable(house)

@@ -67,6 +67,7 @@ MAX_GRAZES = 3
 SHAKE_AFTER_BUMPS = 3  # this many refused moves in a row: take one random primitive
 MAX_NAV_STEPS = 500  # Habitat's PointNav episode limit; the longest test-house geodesics need ~250
 FORWARD_TOL_RAD = TURN_RAD / 2 + 1e-9  # step forward only at the best heading 9 deg turns allow
+GOAL_BAND_FACTOR, GOAL_BAND_M, GOAL_BAND_SAFETY_M = 1.5, 2.0, 0.5  # see GoalNavigator._goal_field
 
 
 # -- the metric -----------------------------------------------------------------------------------
@@ -225,9 +226,11 @@ class GoalNavigator(MapNavigator):
         first = None
         for inflate_m in PLAN_INFLATIONS_M:
             traversable = self._traversable(occupied, bumps, window, x_m, y_m, inflate_m)
-            dist_m = distance_field(traversable, window, (x_m, y_m))
-            first = first or (traversable, dist_m)
+            dist_m, banded = self._goal_field(traversable, window, x_m, y_m)
             path = path_from_field(dist_m, window, self.goal)
+            if path is None and banded:
+                dist_m = distance_field(traversable, window, (x_m, y_m))  # the fallback below needs it all
+            first = first or (traversable, dist_m)
             if path is not None:
                 target = self.goal
                 self.idle_steps = 0
@@ -240,6 +243,18 @@ class GoalNavigator(MapNavigator):
             self.path = self.target = None
             return
         self.adopt_plan(target, path, window, traversable)
+
+    def _goal_field(self, traversable: np.ndarray, window: GridSpec, x_m: float, y_m: float) -> tuple[np.ndarray, bool]:
+        """(field, banded): the fast-marching field from the agent, marched only GOAL_BAND_FACTOR x the
+        straight-line distance + GOAL_BAND_M out when that band holds the goal with GOAL_BAND_SAFETY_M
+        to spare (values inside a band are the full field's, so the path read back is the same), else
+        over the whole window. Planning on a whole-house prior map gets ~3x cheaper."""
+        band_m = GOAL_BAND_FACTOR * math.dist((x_m, y_m), self.goal) + GOAL_BAND_M
+        dist_m = distance_field(traversable, window, (x_m, y_m), max_dist_m=band_m)
+        r, c = (int(v) for v in window.world_to_cell(*self.goal))
+        if window.contains(r, c) and dist_m[r, c] <= band_m - GOAL_BAND_SAFETY_M:
+            return dist_m, True
+        return distance_field(traversable, window, (x_m, y_m)), False
 
     def _nearest_reachable(self, dist_m: np.ndarray, window: GridSpec):
         """The reachable cell nearest (straight line) to an unreachable goal, or None."""
