@@ -28,8 +28,9 @@ class CameraModel:
         return (self.size_px / 2) / math.tan(math.radians(self.fov_deg) / 2)
 
     def intrinsic_matrix(self) -> np.ndarray:
-        """K (3, 3) in the OpenCV convention (x right, y down, z forward)."""
-        f, c = self.focal_px, self.size_px / 2
+        """K (3, 3) in the OpenCV / open3d convention (x right, y down, z forward; integer pixel indices,
+        so pixel u's centre u + 0.5 puts the principal point at W/2 - 0.5)."""
+        f, c = self.focal_px, self.size_px / 2 - 0.5
         return np.array([[f, 0.0, c], [0.0, f, c], [0.0, 0.0, 1.0]])
 
     @cached_property

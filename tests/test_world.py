@@ -158,3 +158,16 @@ def test_reward_is_alpha_coverage_minus_beta_bump(box_path):
     gained = env.agent_map.known_cells - before
     assert obs["bump"][0] == 1.0 and info["collisions"] == 1
     assert reward == pytest.approx(0.0005 * gained - 0.006)
+
+
+def test_intrinsic_matrix_projects_backprojected_pixels_to_their_indices():
+    from explorenav.camera import CameraModel
+
+    cam = CameraModel(size_px=8)
+    depth = np.full((8, 8), 2.0)
+    forward, left, height = cam.backproject(depth)
+    cam_xyz = np.stack([-left, cam.height_m - height, forward], -1).reshape(-1, 3)  # OpenCV camera axes
+    uvw = cam_xyz @ cam.intrinsic_matrix().T
+    uv = uvw[:, :2] / uvw[:, 2:]
+    rows, cols = np.mgrid[0:8, 0:8]
+    assert np.allclose(uv, np.stack([cols, rows], -1).reshape(-1, 2))

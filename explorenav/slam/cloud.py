@@ -29,9 +29,8 @@ DEPTH_SCALE = 1000.0  # depth images are uint16 millimetres (explorenav.slam.fra
 
 def o3d_intrinsic(camera: CameraModel) -> o3d.camera.PinholeCameraIntrinsic:
     """Pinhole intrinsics of the square camera, principal point in open3d's integer-pixel convention."""
-    size, f = camera.size_px, camera.focal_px
-    c = size / 2 - 0.5
-    return o3d.camera.PinholeCameraIntrinsic(size, size, f, f, c, c)
+    k = camera.intrinsic_matrix()
+    return o3d.camera.PinholeCameraIntrinsic(camera.size_px, camera.size_px, k[0, 0], k[1, 1], k[0, 2], k[1, 2])
 
 
 def camera_to_world(pose: np.ndarray, height_m: float) -> np.ndarray:
