@@ -114,6 +114,45 @@ def test_square_loop_closure_restores_true_poses():
     assert abs(math.remainder(poses[-1, 2] - start[2], 2 * math.pi)) < math.radians(0.5)
 
 
+def test_pose_graph_with_the_real_noise_model_reduces_ate_in_nearly_every_trial():
+    """Four laps of the square with the env's odometry noise (eta 0.10) and a closure from every keyframe to
+    the same place one lap earlier (true relative pose plus noise of closure_sigmas): the optimum beats
+    dead reckoning in (nearly) every trial, by much."""
+    from explorenav.slam.posegraph import closure_sigmas
+
+    truth_inc = np.concatenate([square_increments()] * 4)
+    lap = len(square_increments())
+    true_poses = integrate(np.zeros(3), truth_inc)
+    eta = 0.10
+    sigmas = closure_sigmas(eta, span=5)
+    rng = np.random.default_rng(11)
+    reductions = []
+    for _ in range(20):
+        noise = standard_truncated_normal(rng, truth_inc.size).reshape(-1, 3) * eta * np.array([0.25, 0.25, math.radians(9)])
+        pg = PoseGraph(np.zeros(3), eta)
+        for d in truth_inc + noise:
+            pg.add_odometry(d)
+        for j in range(lap + 9, len(true_poses), 10):
+            rel = between(true_poses[j - lap], true_poses[j]) + rng.normal(0.0, sigmas)
+            pg.add_closure(j - lap, j, rel, sigmas)
+        dead = pg.dead_reckoning()
+        reductions.append(1.0 - ate_rmse(pg.solve(dead), true_poses) / ate_rmse(dead, true_poses))
+    reductions = np.array(reductions)
+    assert np.sum(reductions > 0) >= 19
+    assert np.median(reductions) > 0.5
+
+
+def test_closure_sigmas_grow_with_the_noise_and_the_span():
+    from explorenav.slam.posegraph import CLOSURE_SIGMA_FLOOR, closure_sigmas
+
+    np.testing.assert_allclose(closure_sigmas(0.0, 5), CLOSURE_SIGMA_FLOOR)
+    np.testing.assert_allclose(closure_sigmas(0.10, 1), CLOSURE_SIGMA_FLOOR)  # one frame: no distortion
+    assert np.all(closure_sigmas(0.10, 5) > closure_sigmas(0.04, 5))
+    assert np.all(closure_sigmas(0.10, 10) > closure_sigmas(0.10, 5))
+    # about the errors measured on the frontier episodes at eta 0.10: ~3 cm, ~1 deg
+    assert 0.02 < closure_sigmas(0.10, 5)[0] < 0.04 and 0.8 < math.degrees(closure_sigmas(0.10, 5)[2]) < 1.3
+
+
 def test_icp_recovers_the_offset_between_two_views_of_a_house():
     """Two keyframe clouds rendered from poses 0.2 m and 6 deg apart; ICP from identity finds the offset."""
     house = box_room(furniture=[OFFICE_CHAIR])
@@ -236,6 +275,8 @@ def test_optimize_closes_the_loop_of_two_turns_in_place(tmp_path):
     assert poses.shape == (81, 3)
     assert report["closures"]["accepted"] >= 1 and report["closures"]["accepted_wrong"] == 0
     assert report["ate_rmse_m"]["optimized"] < 0.7 * report["ate_rmse_m"]["dead_reckoning"]
+    assert report["ate_rmse_exact_closures_m"] < 0.7 * report["ate_rmse_m"]["dead_reckoning"]  # same pairs, true poses
+    assert report["closure_sigmas"][0] > 0.02  # eta 0.1: the submaps' distortion on top of the ICP floor
 
 
 def test_frames_paths_of_rollouts_and_eval_episodes(tmp_path):

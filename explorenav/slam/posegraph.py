@@ -10,7 +10,8 @@ Factors:
   deviation of N(0, 1) truncated to [-1, 1] (0.5396), floored at
   SIGMA_FLOOR so that eta = 0 still gives a well-posed graph;
 - BetweenFactorPose2(i, j) per accepted loop closure, with a Huber kernel
-  (gtsam.noiseModel.Robust) around CLOSURE_SIGMAS.
+  (gtsam.noiseModel.Robust) around closure_sigmas(eta, span): the ICP error
+  plus the distortion of the submaps, which grows with eta.
 
 Keyframes: every `keyframe_every` steps; a keyframe's cloud is the submap of
 its last `span` frames, fused with the odometry into the keyframe's robot
@@ -54,7 +55,8 @@ Scores (true poses as reference; the trajectories start at the same pose,
 so no alignment): ATE RMSE = sqrt(mean_t |p_t - p_true_t|^2) in metres, the
 RMS and the final heading error in degrees (the final one is one sample of
 the drift since the last closure: noisy), the ATE after the best rigid
-alignment (the trajectory's shape alone), and, per accepted closure, whether it was
+alignment (the trajectory's shape alone), the ATE the accepted pairs would give at
+their true relative poses (exact_closure_poses: a diagnostic), and, per accepted closure, whether it was
 wrong: its relative pose differs from the true one by more than
 WRONG_CLOSURE_M or WRONG_CLOSURE_DEG.
 """
@@ -82,7 +84,12 @@ from explorenav.slam.se2 import between, compose, integrate, wrap
 TRUNCATED_STD = math.sqrt(1.0 - 2.0 * math.exp(-0.5) / math.sqrt(2.0 * math.pi) / math.erf(1.0 / math.sqrt(2.0)))
 SIGMA_FLOOR = np.array([0.002, 0.002, math.radians(0.05)])  # m, m, rad per step
 PRIOR_SIGMAS = np.array([1e-4, 1e-4, 1e-5])
-CLOSURE_SIGMAS = np.array([0.05, 0.05, math.radians(1.0)])  # ICP closures: about their measured errors
+# ICP closure sigmas (closure_sigmas): the registration's own error plus the distortion of the two
+# keyframe submaps, whose frames sit at dead-reckoned poses; both fitted to the accepted closures of the
+# 40 frontier episodes against their true relative poses (errors 1.2/1.9 cm, 0.53 deg at eta 0.04,
+# 2.9/3.2 cm, 1.05 deg at eta 0.10).
+CLOSURE_SIGMA_FLOOR = np.array([0.01, 0.012, math.radians(0.35)])  # m, m, rad: ICP on exact submaps
+CLOSURE_SPAN_GAIN = 1.8  # measured variance / the random-walk model's (lever arms of the yaw error)
 GIVEN_CLOSURE_SIGMAS = np.array([0.001, 0.001, math.radians(0.05)])  # closures known exactly (tests, ground truth)
 HUBER_K = 1.345  # whitened units
 ICP_SCALES_M = (0.8, 0.4, 0.2, 0.1)  # correspondence distance per ICP stage, coarse to fine
@@ -101,6 +108,18 @@ def odometry_sigmas(eta: float) -> np.ndarray:
     return np.maximum(TRUNCATED_STD * eta * NOISE_SCALE, SIGMA_FLOOR)
 
 
+def closure_sigmas(eta: float, span: int) -> np.ndarray:
+    """(3,) sigmas (m, m, rad) of an ICP closure between two keyframe submaps of `span` frames.
+
+    Each submap is placed at about the mean of its frames' poses, which random-walk away from the
+    keyframe's: variance sigma_odo^2 (n-1)(2n-1)/(6n) per submap, twice for the pair, times
+    CLOSURE_SPAN_GAIN; added to CLOSURE_SIGMA_FLOOR^2.
+    """
+    n = max(int(span), 1)
+    walk = 2.0 * (n - 1) * (2 * n - 1) / (6.0 * n) * CLOSURE_SPAN_GAIN
+    return np.sqrt(CLOSURE_SIGMA_FLOOR**2 + walk * (TRUNCATED_STD * eta * NOISE_SCALE) ** 2)
+
+
 @dataclass(frozen=True)
 class PoseGraphParams:
     keyframe_every: int = 10  # steps
@@ -111,7 +130,9 @@ class PoseGraphParams:
     max_dyaw_deg: float = 60.0  # ... and heading
     max_per_keyframe: int = 2  # registrations per keyframe and round ...
     max_total_per_keyframe: int = 4  # ... and over the episode (it is the later keyframe of the pair)
-    min_fitness: float = 0.6
+    # Two keyframes' 60-degree views from different spots overlap partly: right closures had fitness 0.4-0.9
+    # (quartiles), wrong ones < 0.05 in half the cases; the other gates reject those (0.6 dropped 103 of 106 right ones).
+    min_fitness: float = 0.3
     max_rmse_m: float = 0.04
     min_constraint: float = 0.12
     max_free_space: float = 0.2  # share of points the other keyframe saw through
@@ -144,7 +165,7 @@ class Closure:
     reason: str = ""
     matches: int = 0  # diagnostics: ICP correspondences
     free_space: float = 0.0  # share of points the other keyframe saw through (closure_free_space)
-    sigmas: np.ndarray = field(default_factory=lambda: CLOSURE_SIGMAS.copy())  # (3,) m, m, rad, inside the Huber kernel
+    sigmas: np.ndarray = field(default_factory=lambda: CLOSURE_SIGMA_FLOOR.copy())  # (3,) m, m, rad, inside the Huber kernel
 
 
 @dataclass
@@ -253,6 +274,7 @@ class PoseGraph:
         self.noise_eta = float(noise_eta)
         self.params = params
         self.sigmas = odometry_sigmas(noise_eta)
+        self.closure_sigmas = closure_sigmas(noise_eta, params.span)
         self.odometry: list[np.ndarray] = []
         self._poses: list[np.ndarray] = [self.start]  # current best estimate of every node
         self.keyframes: list[Keyframe] = []
@@ -384,7 +406,10 @@ class PoseGraph:
             if free_space > p.max_free_space:
                 reasons.append("sees through")
             new.append(
-                Closure(earlier.step, later.step, r.rel, r.fitness, r.rmse_m, r.constraint, not reasons, ", ".join(reasons), r.matches, free_space)
+                Closure(
+                    earlier.step, later.step, r.rel, r.fitness, r.rmse_m, r.constraint, not reasons, ", ".join(reasons), r.matches, free_space,
+                    self.closure_sigmas.copy(),
+                )
             )
         self.closures += new
         return new
@@ -504,6 +529,16 @@ def optimize(frames_path: str | Path | Frames, **params) -> tuple[np.ndarray, di
     seconds["total"] = time.perf_counter() - t_start
     return pg.poses, posegraph_report(pg, frames, pg.dead_reckoning(), pg.poses, seconds, rounds)
 
+def exact_closure_poses(pg: PoseGraph, true_poses: np.ndarray) -> np.ndarray:
+    """(T, 3) the optimum with the accepted closure pairs at their TRUE relative poses (diagnostic): what
+    the chosen pairs give with perfect registration, which separates closure errors from too few pairs."""
+    exact = PoseGraph(pg.start, pg.noise_eta, pg.params)
+    exact.odometry = list(pg.odometry)
+    for c in pg.accepted:
+        exact.add_closure(c.i, c.j, between(true_poses[c.i], true_poses[c.j]), GIVEN_CLOSURE_SIGMAS)
+    return exact.solve()
+
+
 def posegraph_report(pg: PoseGraph, frames: Frames, dead: np.ndarray, poses: np.ndarray, seconds: dict, rounds: int) -> dict:
     true = frames.true_poses
     closures = []
@@ -541,6 +576,7 @@ def posegraph_report(pg: PoseGraph, frames: Frames, dead: np.ndarray, poses: np.
             "wrong_if": f"relative pose error > {WRONG_CLOSURE_M} m or > {WRONG_CLOSURE_DEG} deg vs the true poses",
         },
         "ate_rmse_m": {"dead_reckoning": round(ate_rmse(dead, true), 4), "optimized": round(ate_rmse(poses, true), 4)},
+        "ate_rmse_exact_closures_m": round(ate_rmse(exact_closure_poses(pg, true), true), 4),  # same pairs, true relative poses
         "aligned_ate_rmse_m": {"dead_reckoning": round(aligned_ate_rmse(dead, true), 4), "optimized": round(aligned_ate_rmse(poses, true), 4)},
         "heading_rmse_deg": {"dead_reckoning": round(heading_rmse_deg(dead, true), 3), "optimized": round(heading_rmse_deg(poses, true), 3)},
         "final_heading_error_deg": {
@@ -548,6 +584,7 @@ def posegraph_report(pg: PoseGraph, frames: Frames, dead: np.ndarray, poses: np.
             "optimized": round(final_heading_error_deg(poses, true), 3),
         },
         "odometry_sigmas": [round(float(s), 6) for s in pg.sigmas],
+        "closure_sigmas": [round(float(s), 6) for s in pg.closure_sigmas],
         "params": asdict(pg.params),
         "seconds": {k: round(v, 3) for k, v in seconds.items()},
         "closure_list": closures,
