@@ -30,7 +30,9 @@ def _save(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:
     paths = []
     for ext in ("png", "pdf"):
         with atomic_path(out / f"{name}.{ext}") as tmp:
-            fig.savefig(tmp, format=ext, dpi=150, bbox_inches="tight")
+            # no timestamps: the same results give the same bytes
+            meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
+            fig.savefig(tmp, format=ext, dpi=150, bbox_inches="tight", metadata=meta)
         paths.append(out / f"{name}.{ext}")
     plt.close(fig)
     buf = io.StringIO()
