@@ -162,8 +162,6 @@ class MapNavigator:
         r1, c1 = s.world_to_cell(x_m + SENSOR_REACH_M, y_m + SENSOR_REACH_M)
         self.refresh_plan_layer(int(r0), int(c0), int(r1) + 1, int(c1) + 1)
 
-    _fuse = fuse  # the name explorenav.slam.agent calls
-
     def refresh_plan_layer(self, r0: int, c0: int, r1: int, c1: int) -> None:
         """Re-pool map labels into plan cells [r0, r1) x [c0, c1) (clipped) and grow the seen box."""
         s, f = self.plan_spec, PLAN_FACTOR

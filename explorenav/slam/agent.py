@@ -125,7 +125,7 @@ class PoseGraphFrontierAgent(FrontierAgent):
         self.pooled.fill(UNKNOWN)
         self.seen_box = None
         for k in range(t):
-            self._fuse(depth_from_mm(self._depth_mm[k]), *poses[k])
+            self.fuse(depth_from_mm(self._depth_mm[k]), *poses[k])
         self.steps_since_plan = REPLAN_EVERY
 
     def _move_plan(self, before: np.ndarray, after: np.ndarray) -> None:

@@ -529,6 +529,7 @@ def optimize(frames_path: str | Path | Frames, **params) -> tuple[np.ndarray, di
     seconds["total"] = time.perf_counter() - t_start
     return pg.poses, posegraph_report(pg, frames, pg.dead_reckoning(), pg.poses, seconds, rounds)
 
+
 def exact_closure_poses(pg: PoseGraph, true_poses: np.ndarray) -> np.ndarray:
     """(T, 3) the optimum with the accepted closure pairs at their TRUE relative poses (diagnostic): what
     the chosen pairs give with perfect registration, which separates closure errors from too few pairs."""
