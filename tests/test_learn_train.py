@@ -148,6 +148,27 @@ def test_resume_after_kill_equals_uninterrupted_run(two_rooms_path, tmp_path):
     assert json.loads((b / "meta.json").read_text())["stages"]["ppo"]["status"] == "done"
 
 
+def test_resume_may_change_threads_and_unfinished_budgets_only(two_rooms_path, tmp_path):
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RESUME_RECIPE)
+    sets = [f"env.houses=[{two_rooms_path}]", f"bc.demos={tmp_path / 'no_demos_here'}"]
+    run = tmp_path / "run"
+    with pytest.raises(Killed):
+        train(recipe, sets, run, demo_dataset=FakeDemoDataset(n_demos=4, demo_len=30), progress=False,
+              hooks={"after_iteration": _kill_at("iteration", 2)})  # fmt: skip
+    with pytest.raises(ExploreNavError, match="bc.* already finished"):
+        train(recipe, sets + ["bc.epochs=3"], run, resume=True, progress=False)
+    with pytest.raises(ExploreNavError, match="differs .* at stages.1.epochs"):
+        train(recipe, sets + ["ppo.epochs=3"], run, resume=True, progress=False)
+    # bc is done, so its (missing) demos are not needed; threads and the ppo budget may change
+    out = train(recipe, sets + ["ppo.total_steps=240", "ppo.torch_threads=2"], run, resume=True, progress=False)
+    assert out["stages"]["ppo"]["status"] == "done"
+    assert torch.load(run / "ppo/last.pt", weights_only=True)["counters"]["steps"] == 240
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["resumed"][-1]["changes"] == {"stages.1.total_steps": [160, 240], "stages.1.torch_threads": [1, 2]}
+    assert "total_steps: 240" in (run / "recipe.resolved.yaml").read_text()
+
+
 def test_nan_loss_stops_and_keeps_last_good_checkpoint(two_rooms_path, tmp_path, monkeypatch):
     recipe = tmp_path / "r.yaml"
     recipe.write_text(RESUME_RECIPE)

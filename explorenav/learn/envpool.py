@@ -3,8 +3,12 @@
 All envs share one episode length and never terminate early, so they are
 reset together and stepped together: one `reset(seeds)` then `max_steps`
 calls of `step(actions)`. Each worker process hosts a contiguous slice of the
-envs and answers each command for its whole slice at once over a pipe, so the
-per-step cost in the trainer is one send and one receive per worker.
+envs (a GROUP) and answers each command for its whole slice at once over a
+pipe, so the per-step cost in the trainer is one send and one receive per worker.
+
+The groups can also be driven one at a time (`send(g, ...)`, then `recv(g)`),
+so the learner computes the next actions of one group while the other groups'
+workers are still stepping: the rollout pipelining of explorenav.learn.ppo.
 
 Only the observation keys the learner needs travel back (uint8 images stay
 uint8), with the reward and a few info scalars:
@@ -113,12 +117,16 @@ class EnvPool:
         self.local: _EnvSlice | None = None
         self.conns: list = []
         self.procs: list = []
+        self.pending: list = []  # in-process pool: the result of the last send, until recv
         if workers == 0:
             self.local = _EnvSlice(env_kwargs, n_envs, extrinsic, self.keys)
+            self.groups = [slice(0, n_envs)]
+            self.pending = [None]
             return
         ctx = mp.get_context("spawn")
         sizes = [n_envs // workers + (1 if i < n_envs % workers else 0) for i in range(workers)]
-        self.slices = np.cumsum([0, *sizes])
+        bounds = np.cumsum([0, *sizes])
+        self.groups = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         for size in sizes:
             parent, child = ctx.Pipe()
             p = ctx.Process(target=_worker, args=(child, env_kwargs, size, extrinsic, self.keys), daemon=True)
@@ -141,12 +149,27 @@ class EnvPool:
             raise ExploreNavError(f"env worker failed: {last}")
         return payload
 
-    def _broadcast(self, cmd: str, per_env: list):
+    def send(self, group: int, cmd: str, per_env: list) -> None:
+        """Start `cmd` ("reset" with seeds, "step" with actions) on group `group`'s envs (self.groups[group])."""
+        arg = [int(x) for x in per_env]
         if self.local is not None:
-            return getattr(self.local, cmd)(per_env)
-        for i, conn in enumerate(self.conns):
-            conn.send((cmd, list(per_env[self.slices[i] : self.slices[i + 1]])))
-        parts = [self._recv(conn) for conn in self.conns]
+            self.pending[group] = getattr(self.local, cmd)(arg)
+        else:
+            self.conns[group].send((cmd, arg))
+
+    def recv(self, group: int) -> tuple[dict[str, np.ndarray], np.ndarray, list[dict]]:
+        """Wait for group `group`'s answer: (obs (G, ...), rewards (G,), infos) for its G envs."""
+        if self.local is not None:
+            out, self.pending[group] = self.pending[group], None
+            return out
+        return self._recv(self.conns[group])
+
+    def _broadcast(self, cmd: str, per_env: list):
+        for g, cols in enumerate(self.groups):
+            self.send(g, cmd, per_env[cols])
+        parts = [self.recv(g) for g in range(len(self.groups))]
+        if len(parts) == 1:
+            return parts[0]
         obs = {k: np.concatenate([p[0][k] for p in parts]) for k in self.keys}
         rewards = np.concatenate([p[1] for p in parts])
         infos = [info for p in parts for info in p[2]]
@@ -154,10 +177,10 @@ class EnvPool:
 
     def reset(self, seeds: list[int]) -> tuple[dict[str, np.ndarray], np.ndarray, list[dict]]:
         """Reset every env with its seed; returns (obs, zero rewards, infos)."""
-        return self._broadcast("reset", [int(s) for s in seeds])
+        return self._broadcast("reset", list(seeds))
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, list[dict]]:
-        return self._broadcast("step", [int(a) for a in actions])
+        return self._broadcast("step", list(actions))
 
     def close(self) -> None:
         if self.local is not None:

@@ -4,8 +4,10 @@ Every hyperparameter is a field of `explorenav.learn.recipe.PPOStage`, defaulted
 the paper / exp4nav value and explained there. One ITERATION reads top to bottom:
 
   1. rollout   every env plays `rollouts_per_env` full episodes of T = env.max_steps steps
-               (exp4nav: 8 envs x 2 = 16 episodes x 500 steps = 8000 steps), the policy batched
-               over envs, actions sampled from its softmax. The buffer is time-major:
+               (exp4nav: 8 envs x 2 = 16 episodes x 500 steps = 8000 steps), all N episodes
+               at once (each env worker hosts rollouts_per_env simulators), the policy batched
+               over each worker's episodes and pipelined across workers, actions sampled from
+               its softmax. The buffer is time-major:
                obs (T+1, N, ...) uint8, actions/logp/rewards (T, N), values (T+1, N);
                N = n_envs * rollouts_per_env episodes, one per column.
   2. reward    coverage: the env reward as is; extrinsic: computed in the env workers
@@ -290,41 +292,49 @@ class PPOTrainer:
                 return self._collect(iteration)
 
     def _collect(self, iteration: int) -> None:
-        cfg, buf, T, E = self.cfg, self.buf, self.T, self.E
+        # All N episodes run at once, N = n_envs * rollouts_per_env simulators in the pool's
+        # worker groups. The groups are pipelined: while the policy picks group g's next
+        # actions, the other groups' workers are still stepping, so the learner's forward
+        # pass and the env steps overlap instead of taking turns.
+        buf, T, pool = self.buf, self.T, self.pool
         gen = torch.Generator().manual_seed(stream_seed(self.recipe.seed, STREAM_ACTIONS, iteration))
-        buf.episode_stats = []
-        is_start = torch.ones(E, dtype=torch.bool, device=self.device)
-        not_start = torch.zeros(E, dtype=torch.bool, device=self.device)
+        buf.episode_stats = [{} for _ in range(self.N)]
         t_start = time.perf_counter()
         env_s = 0.0
-        for r in range(cfg.rollouts_per_env):
-            cols = slice(r * E, (r + 1) * E)
-            t0 = time.perf_counter()
-            obs, _, _ = self.pool.reset(episode_seeds(self.recipe.seed, iteration, r, E))
-            env_s += time.perf_counter() - t0
-            hidden = self.net.initial_state(E, self.device)
-            episode_return = np.zeros(E)
-            for t in range(T + 1):
+        seeds = [s for r in range(self.cfg.rollouts_per_env) for s in episode_seeds(self.recipe.seed, iteration, r, self.E)]
+        t0 = time.perf_counter()
+        for g, cols in enumerate(pool.groups):
+            pool.send(g, "reset", seeds[cols])
+        env_s += time.perf_counter() - t0
+        hidden = self.net.initial_state(self.N, self.device)
+        episode_return = np.zeros(self.N)
+        for t in range(T + 1):
+            for g, cols in enumerate(pool.groups):
+                t0 = time.perf_counter()
+                obs, rewards, infos = pool.recv(g)
+                env_s += time.perf_counter() - t0
+                if t > 0:
+                    buf.rewards[t - 1, cols] = torch.from_numpy(rewards).to(self.device)
+                    episode_return[cols] += rewards
                 for k in self.keys:
                     buf.obs[k][t, cols] = torch.from_numpy(obs[k])
                 step_obs = {k: buf.obs[k][t, cols] for k in self.net.obs_keys}
-                logits, value, hidden = self.net.forward_step(step_obs, hidden, is_start if t == 0 else not_start)
+                starts = torch.full((cols.stop - cols.start,), t == 0, dtype=torch.bool, device=self.device)
+                logits, value, hidden[:, cols] = self.net.forward_step(step_obs, hidden[:, cols], starts)
                 buf.values[t, cols] = value
                 if t == T:
-                    break
+                    for j, info in zip(range(cols.start, cols.stop), infos):
+                        buf.episode_stats[j] = {"env_return": float(episode_return[j]), **info}
+                    continue
                 probs = torch.softmax(logits.float(), dim=-1).cpu()
                 actions = torch.multinomial(probs, 1, generator=gen).squeeze(1)
+                t0 = time.perf_counter()
+                pool.send(g, "step", actions.tolist())  # an in-process pool steps here
+                env_s += time.perf_counter() - t0
                 buf.actions[t, cols] = actions.to(self.device)
                 buf.logp[t, cols] = torch.log(probs.gather(1, actions.unsqueeze(1)).squeeze(1).clamp_min(1e-12)).to(self.device)
-                t0 = time.perf_counter()
-                obs, rewards, infos = self.pool.step(actions.numpy())
-                env_s += time.perf_counter() - t0
-                buf.rewards[t, cols] = torch.from_numpy(rewards).to(self.device)
-                episode_return += rewards
-                if self.progress is not None and t % 50 == 49:
-                    self.progress.update(self.steps + (r * E) * T + (t + 1) * E)
-            for e in range(E):
-                buf.episode_stats.append({"env_return": float(episode_return[e]), **infos[e]})
+            if self.progress is not None and t % 50 == 49:
+                self.progress.update(self.steps + (t + 1) * self.N)
         total = time.perf_counter() - t_start
         self.timers["env_s"] += env_s
         self.timers["policy_s"] += total - env_s
@@ -403,7 +413,8 @@ class PPOTrainer:
         if self.cfg.reward.kind == "extrinsic":
             x = self.cfg.reward.extrinsic
             extrinsic = {"density_per_m2": x.density_per_m2, "radius_m": x.radius_m, "value": x.value, "bump_penalty": self.cfg.reward.bump_penalty}
-        self.pool = EnvPool(self.recipe.env.model_dump(), self.E, self.cfg.workers, extrinsic, self.keys)
+        workers = self.E if self.cfg.workers is None else self.cfg.workers
+        self.pool = EnvPool(self.recipe.env.model_dump(), self.N, workers, extrinsic, self.keys)
 
     # -- the loop ------------------------------------------------------------------------------------
     def run(self, max_iterations: int | None = None) -> dict:

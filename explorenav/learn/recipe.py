@@ -130,9 +130,9 @@ class PPOStage(_Strict):
 
     kind: Literal["ppo"]
     total_steps: int = Field(3_200_000, gt=0, description="env steps to train for (paper: 6400 episodes x 500 = 3.2M)")
-    n_envs: int = Field(8, gt=0, description="parallel environments (exp4nav: 8)")
-    rollouts_per_env: int = Field(2, gt=0, description="full episodes per env per iteration (exp4nav: 2)")
-    workers: int | None = Field(None, ge=0, description="env worker processes; null = one per env; 0 = envs in this process")
+    n_envs: int = Field(8, gt=0, description="parallel environments (exp4nav: 8), by default one worker process each")
+    rollouts_per_env: int = Field(2, gt=0, description="full episodes per env per iteration (exp4nav: 2), played at once: each env hosts this many simulators")
+    workers: int | None = Field(None, ge=0, description="env worker processes, pipelined against the policy; null = one per env; 0 = envs in this process")
     epochs: int = Field(5, gt=0, description="passes over each iteration's batch (exp4nav: 5)")
     seq_len: int = Field(20, gt=0, description="truncated-BPTT chunk, steps; hidden state carried, detached, across chunks")
     lr: float = Field(1e-5, gt=0, description="Adam learning rate (paper: 1e-5)")

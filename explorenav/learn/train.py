@@ -11,7 +11,10 @@ Output folder layout::
 
 Every file is written atomically. `train(..., resume=True)` continues a run
 from its checkpoints (stages marked done are skipped) and refuses a recipe
-that differs from the saved one (the device may change).
+that differs from the saved one, except in the device, thread and worker
+counts, and the budget of an unfinished stage (bc epochs / max_updates, ppo
+total_steps); such changes are logged in meta.json under "resumed" and the
+saved recipe is rewritten.
 """
 
 from __future__ import annotations
@@ -72,20 +75,41 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
         raise ExploreNavError(f"bc.demos: demo dataset {bc.demos} not found")
 
 
-def _first_difference(a: Any, b: Any, where: str = "") -> str | None:
+# What a resumed run may change: how it runs (not what it computes), and, while a stage is
+# unfinished, how long it runs. Thread counts change float summation order, so a run resumed
+# with other threads is no longer bit-identical to an uninterrupted one.
+RESUME_EXECUTION_KEYS = frozenset({"torch_threads", "update_threads", "workers", "loader_workers"})
+RESUME_BUDGET_KEYS = {"bc": frozenset({"epochs", "max_updates"}), "ppo": frozenset({"total_steps"})}
+
+
+def _leaf_differences(a: Any, b: Any, where: str = "") -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
-        for k in list(a) + [k for k in b if k not in a]:
-            d = _first_difference(a.get(k), b.get(k), f"{where}.{k}" if where else str(k))
-            if d:
-                return d
-        return None
+        keys = list(a) + [k for k in b if k not in a]
+        return [d for k in keys for d in _leaf_differences(a.get(k), b.get(k), f"{where}.{k}" if where else str(k))]
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        for i, (x, y) in enumerate(zip(a, b)):
-            d = _first_difference(x, y, f"{where}.{i}")
-            if d:
-                return d
-        return None
-    return where or "<top level>" if a != b else None
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _leaf_differences(x, y, f"{where}.{i}")]
+    return [where or "<top level>"] if a != b else []
+
+
+def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict[str, list]:
+    """The allowed differences between the saved and the given recipe, {path: [old, new]}; else a one-line error."""
+    changes: dict[str, list] = {}
+    for path in _leaf_differences(old, new):
+        parts = path.split(".")
+        allowed = path == "device"
+        if len(parts) == 3 and parts[0] == "stages" and parts[1].isdigit() and int(parts[1]) < len(new.get("stages", [])):
+            kind, key = new["stages"][int(parts[1])].get("kind"), parts[2]
+            if key in RESUME_EXECUTION_KEYS:
+                allowed = True
+            elif key in RESUME_BUDGET_KEYS.get(kind, ()):
+                if stage_status.get(kind, {}).get("status") == "done":
+                    raise ExploreNavError(f"--resume: {path} is a budget of the {kind} stage, which {out} has already finished")
+                allowed = True
+        if not allowed:
+            raise ExploreNavError(f"--resume: the recipe differs from the one {out} was started with, at {path}")
+        get = lambda d: d["stages"][int(parts[1])][parts[2]] if len(parts) == 3 else d.get(path)  # noqa: E731
+        changes[path] = [get(old), get(new)]
+    return changes
 
 
 class RunMeta:
@@ -139,7 +163,6 @@ def train(
     from explorenav.learn.checkpoint import code_version
 
     recipe = resolve_recipe(recipe_path, sets, device)
-    preflight(recipe, need_demos=demo_dataset is None)
     out = Path(out_dir) if out_dir is not None else Path(DEFAULT_RUNS_ROOT) / Path(recipe_path).stem
     if progress is None:
         progress = sys.stdout.isatty()
@@ -157,13 +180,18 @@ def train(
         except (OSError, ValueError, yaml.YAMLError) as err:
             raise ExploreNavError(f"{out}: cannot resume, run files unreadable ({type(err).__name__})") from None
         new = recipe_dict(recipe)
-        diff = _first_difference({**old, "device": None}, {**new, "device": None})
-        if diff:
-            raise ExploreNavError(f"--resume: the recipe differs from the one {out} was started with, at {diff}")
+        changes = _resume_changes(old, new, meta.data["stages"], out)
+        bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
+        preflight(recipe, need_demos=demo_dataset is None and not bc_done)  # a finished bc stage needs no demos
         meta.data["device"] = recipe.device
-        meta.data.setdefault("resumed", []).append({"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version})
+        entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
+        if changes:
+            entry["changes"] = changes
+            write_text_atomic(saved_recipe, recipe_yaml(recipe))
+        meta.data.setdefault("resumed", []).append(entry)
         meta.write()
     else:
+        preflight(recipe, need_demos=demo_dataset is None)
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(saved_recipe, recipe_yaml(recipe))
         meta = RunMeta.create(meta_path, recipe, version)
