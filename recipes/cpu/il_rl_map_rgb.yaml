@@ -42,6 +42,7 @@ stages:
     normalize_advantages: true     # per chunk
     init: previous                 # start from the bc stage's best checkpoint when there is one
     checkpoint_every: 5
-    torch_threads: 1                # 1: a busy 2-core box; on an idle one try --set ppo.update_threads=2
+    torch_threads: 1               # rollout: the learner shares the 2 cores with the env workers
+    update_threads: 2              # update: the workers idle then (bench train: 193 vs 144-160 steps/s with 1)
     reward:
       kind: coverage               # alpha * new cells - beta * bump (env.reward_alpha / reward_beta)
