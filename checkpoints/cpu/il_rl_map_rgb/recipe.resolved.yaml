@@ -54,7 +54,7 @@ stages:
   init: previous
   checkpoint_every: 5
   torch_threads: 1
-  update_threads: null
+  update_threads: 2
   reward:
     kind: coverage
     bump_penalty: true
