@@ -98,14 +98,16 @@ def test_eval_bad_arguments(args, message, tmp_path):
     assert not (tmp_path / "r").exists()
 
 
-def test_training_curve_from_metrics(tmp_path):
-    from explorenav.figures.paper import training_curves
+def test_training_curve_from_metrics(tmp_path, monkeypatch):
+    import explorenav.figures.paper as paper
 
+    monkeypatch.setattr(paper, "TRAINING_CURVE_WINDOW_EPISODES", 8)  # 2 iterations of 4 episodes
     m = tmp_path / "runs" / "cpu" / "il_rl_map_rgb" / "ppo"
     m.mkdir(parents=True)
-    (m / "metrics.csv").write_text("iteration,steps,true_coverage_m2\n1,2000,20.5\n2,4000,24.0\n")
+    (m / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
+    training_curves = paper.training_curves
     paths = training_curves(tmp_path / "runs", tmp_path / "figs")
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()
-    assert rows[1:] == ["cpu/il_rl_map_rgb,2000,20.5", "cpu/il_rl_map_rgb,4000,24.0"]
+    assert rows[1:] == ["cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0"]
     assert "no PPO metrics" in training_curves(tmp_path / "nothing", tmp_path / "figs")

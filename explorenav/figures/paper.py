@@ -180,8 +180,16 @@ def map_snapshots(houses: Path, out: Path, agent_name: str = "frontier", steps: 
     return paths + _save(fig, out, "policy_inputs", ("step", "input", "known_pixels"), known)
 
 
+TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
+
+
 def training_curves(runs: Path, out: Path) -> list[Path] | str:
-    """Mean episode true coverage against env steps, one line per PPO run under `runs`."""
+    """Mean episode true coverage against env steps, one line per PPO run under `runs`.
+
+    Each PPO iteration logs the mean of its few episodes (4 in the cpu recipes), so the
+    solid line is a trailing mean over the last TRAINING_CURVE_WINDOW_EPISODES episodes;
+    the per-iteration means are drawn faint behind it.
+    """
     files = sorted(runs.glob("**/ppo/metrics.csv"))
     if not files:
         return f"no PPO metrics under {runs} (run `explorenav train --recipe ...`)"
@@ -189,21 +197,30 @@ def training_curves(runs: Path, out: Path) -> list[Path] | str:
     rows = []
     for f in files:
         with open(f) as fh:
-            data = [(int(r["steps"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
+            data = [(int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
         if not data:
             continue
+        steps = np.array([d[0] for d in data])
+        per_iter = np.diff([0] + [d[1] for d in data])  # episodes in each iteration
+        cov = np.array([d[2] for d in data])
+        k = max(1, round(TRAINING_CURVE_WINDOW_EPISODES / max(1, int(per_iter.max()))))
+        c = np.cumsum(np.insert(cov * per_iter, 0, 0.0))
+        n = np.cumsum(np.insert(per_iter, 0, 0))
+        lo = np.maximum(np.arange(1, len(cov) + 1) - k, 0)
+        smooth = (c[1:] - c[lo]) / (n[1:] - n[lo])
         label = str(f.parent.parent.relative_to(runs))
-        ax.plot([d[0] for d in data], [d[1] for d in data], label=label)
-        rows += [(label, st, cov) for st, cov in data]
+        line = ax.plot(steps, cov, alpha=0.2, linewidth=0.7)[0]
+        ax.plot(steps, smooth, color=line.get_color(), label=f"{label} (mean of last {k * int(per_iter.max())} episodes)")
+        rows += [(label, int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(steps, cov, smooth)]
     if not rows:
         plt.close(fig)
         return f"PPO metrics under {runs} are empty"
     ax.set_xlabel("env steps")
     ax.set_ylabel("mean episode coverage (m², 500 steps)")
-    ax.set_title("Training curve")
+    ax.set_title("Training curve (train houses)")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    return _save(fig, out, "training_curve", ("run", "steps", "true_coverage_m2"), rows)
+    return _save(fig, out, "training_curve", ("run", "steps", "true_coverage_m2", "smoothed_m2"), rows)
 
 
 FIGURES: dict[str, Callable] = {
