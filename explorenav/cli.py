@@ -110,7 +110,7 @@ def houses_show(house: Path = typer.Argument(..., help="house file"), out: Path 
 @app.command("rollout")
 def rollout(
     house: Path = typer.Option(..., help="house file"),
-    agent: str = typer.Option("random", help="agent name"),
+    agent: str = typer.Option("random", help="baseline name or a checkpoint PATH.pt[#argmax]"),
     steps: int = typer.Option(500, help="episode length"),
     seed: int = typer.Option(0, help="seed of the start pose, the agent and the noise"),
     noise: float = typer.Option(0.0, help="odometry noise eta (0.1 = 10%)"),
@@ -318,7 +318,7 @@ def _downstream_table(task: str, agent: str, summary: dict) -> Table:
 @app.command("eval")
 def evaluate(
     task: str = typer.Option(..., help="coverage, noise, affordance, localization or spl"),
-    agent: Optional[str] = typer.Option(None, help="baseline name (random, straight, frontier, frontier_pg, oracle) or a checkpoint .pt"),
+    agent: Optional[str] = typer.Option(None, help="baseline name (random, straight, frontier, frontier_pg, oracle) or a checkpoint PATH.pt[#argmax] (sampled actions by default, as the paper)"),
     steps: int = typer.Option(1000, help="steps per episode"),
     runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
     noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),

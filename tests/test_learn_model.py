@@ -198,6 +198,24 @@ def test_policy_agent_samples_and_argmaxes(tmp_path, two_rooms_path):
     assert len(samples) > 1  # sampling depends on the seed
 
 
+def test_checkpoint_spec_picks_the_action_mode(tmp_path, two_rooms_path):
+    from explorenav.agents import agent_label, make_agent
+
+    path, _ = _checkpoint(tmp_path)
+    assert not make_agent(str(path)).deterministic and not make_agent(f"{path}#sample").deterministic
+    greedy = make_agent(f"{path}#argmax", seed=3)
+    assert greedy.deterministic and _play(greedy, two_rooms_path) == _play(PolicyAgent(path, seed=0, deterministic=True), two_rooms_path)
+    run = tmp_path / "run" / "ppo"
+    run.mkdir(parents=True)
+    (run / "last.pt").write_bytes(path.read_bytes())
+    assert agent_label(str(run / "last.pt")) == "run-ppo-last"
+    assert agent_label(f"{run / 'last.pt'}#argmax") == "run-ppo-last-argmax"
+    with pytest.raises(ExploreNavError, match="unknown action mode 'greedy'"):
+        make_agent(f"{path}#greedy")
+    with pytest.raises(ExploreNavError, match="missing.pt: checkpoint not found"):
+        make_agent(f"{tmp_path / 'missing.pt'}#argmax")
+
+
 @pytest.mark.filterwarnings("ignore:Detected pickle protocol")
 def test_policy_agent_errors_are_one_line(tmp_path):
     with pytest.raises(ExploreNavError, match="no such file"):

@@ -32,16 +32,32 @@ def baseline_class(name: str) -> type:
     return getattr(import_module(module), cls)
 
 
+# A checkpoint spec is PATH or PATH#MODE: actions sampled from the policy (the paper's
+# evaluation, the default) or its argmax.
+ACTION_MODES = ("sample", "argmax")
+
+
 def is_checkpoint_spec(spec: str) -> bool:
     """A spec naming a file (a trained policy) rather than a baseline."""
-    return spec.endswith(".pt") or "/" in spec
+    path = spec.partition("#")[0]
+    return path.endswith(".pt") or "/" in path
+
+
+def checkpoint_spec(spec: str) -> tuple[Path, str]:
+    """PATH[#MODE] -> (path, mode); a one-line error for an unknown mode."""
+    path, _, mode = spec.partition("#")
+    mode = mode or "sample"
+    if mode not in ACTION_MODES:
+        raise ExploreNavError(f"{spec}: unknown action mode {mode!r} (use PATH, PATH#sample or PATH#argmax)")
+    return Path(path), mode
 
 
 def check_agent_spec(spec: str) -> None:
     """Fail with a one-line error unless `spec` is a baseline name or an existing checkpoint file."""
     if is_checkpoint_spec(spec):
-        if not Path(spec).is_file():
-            raise ExploreNavError(f"{spec}: checkpoint not found")
+        path, _ = checkpoint_spec(spec)
+        if not path.is_file():
+            raise ExploreNavError(f"{path}: checkpoint not found")
         return
     if spec not in BASELINES and spec not in LAZY_BASELINES:
         raise ExploreNavError(f"unknown agent {spec!r} (known: {', '.join(baseline_names())}, or a checkpoint .pt path)")
@@ -51,9 +67,10 @@ def agent_label(spec: str) -> str:
     """A short folder-safe name for results: the baseline name, or the run folder of a checkpoint."""
     if not is_checkpoint_spec(spec):
         return spec
-    p = Path(spec)
+    p, mode = checkpoint_spec(spec)
     run = p.parent.parent.name if p.parent.name in ("bc", "ppo") else p.parent.name
-    return f"{run}-{p.parent.name}-{p.stem}" if p.parent.name in ("bc", "ppo") else p.stem
+    label = f"{run}-{p.parent.name}-{p.stem}" if p.parent.name in ("bc", "ppo") else p.stem
+    return label if mode == "sample" else f"{label}-{mode}"
 
 
 def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: str = "open", noise_eta: float | None = None) -> Agent:
@@ -64,7 +81,8 @@ def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: 
     if is_checkpoint_spec(name):
         from explorenav.learn.agent import PolicyAgent
 
-        return PolicyAgent(name, seed=seed)
+        path, mode = checkpoint_spec(name)
+        return PolicyAgent(path, seed=seed, deterministic=mode == "argmax")
     cls = baseline_class(name)
     if name in HOUSE_AWARE:
         if house is None:
@@ -75,4 +93,4 @@ def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: 
     return cls(seed=seed)
 
 
-__all__ = ["Agent", "BASELINES", "LAZY_BASELINES", "agent_label", "baseline_names", "check_agent_spec", "make_agent"]
+__all__ = ["ACTION_MODES", "Agent", "BASELINES", "checkpoint_spec", "LAZY_BASELINES", "agent_label", "baseline_names", "check_agent_spec", "make_agent"]

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from explorenav.learn.checkpoint import build_policy, load_checkpoint
-from explorenav.learn.policy import obs_to_tensors
+from explorenav.learn.policy import obs_to_tensors, small_batch_kernels
 
 
 class PolicyAgent:
@@ -45,7 +45,8 @@ class PolicyAgent:
     def act(self, obs: dict[str, Any]) -> int:
         batch = {k: np.asarray(obs[k])[None] for k in self.net.obs_keys}
         t = obs_to_tensors(batch, self.net.obs_keys)
-        logits, _, self.hidden = self.net.forward_step(t, self.hidden, torch.tensor([self.start]))
+        with small_batch_kernels():
+            logits, _, self.hidden = self.net.forward_step(t, self.hidden, torch.tensor([self.start]))
         self.start = False
         if self.deterministic:
             return int(torch.argmax(logits[0]))

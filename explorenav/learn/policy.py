@@ -30,6 +30,10 @@ before the step is processed). Logits (…, 6), values (…,).
 
 from __future__ import annotations
 
+import warnings
+from contextlib import contextmanager
+from typing import Iterator
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -52,6 +56,16 @@ def obs_keys(cfg: ModelConfig) -> tuple[str, ...]:
 
 
 RELU_GAIN = 2.0**0.5
+
+
+@contextmanager
+def small_batch_kernels() -> Iterator[None]:
+    """Acting on a few frames at a time on the CPU: PyTorch's own conv kernels beat
+    oneDNN's per-call set-up (batch of 2: 1.6 vs 2.0 ms a forward step)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the flags context warns about TF32 on Intel GPUs
+        with torch.backends.mkldnn.flags(enabled=False):
+            yield
 
 
 def orthogonal_init(layer: nn.Conv2d | nn.Linear, gain: float) -> None:

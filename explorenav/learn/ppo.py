@@ -35,7 +35,6 @@ from __future__ import annotations
 import math
 import os
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -48,7 +47,7 @@ from explorenav.errors import ExploreNavError
 from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from explorenav.learn.envpool import EnvPool
 from explorenav.learn.metrics import LiveProgress, MetricsLog
-from explorenav.learn.policy import PolicyNet
+from explorenav.learn.policy import PolicyNet, small_batch_kernels
 from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
 
 # Stream tags for np.random.SeedSequence([seed, TAG, iteration, ...]).
@@ -285,11 +284,8 @@ class PPOTrainer:
         """Fill self.buf with this iteration's episodes (see RolloutBuffer)."""
         if self.device.type != "cpu":
             return self._collect(iteration)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the flags context warns about TF32 on Intel GPUs
-            # a batch of a few frames: PyTorch's own conv kernels beat oneDNN's per-call set-up (~13%)
-            with torch.backends.mkldnn.flags(enabled=False):
-                return self._collect(iteration)
+        with small_batch_kernels():
+            return self._collect(iteration)
 
     def _collect(self, iteration: int) -> None:
         # All N episodes run at once, N = n_envs * rollouts_per_env simulators in the pool's
