@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import itertools
+import json
 import math
 import os
 import subprocess
@@ -100,6 +102,26 @@ def test_unknown_split_and_bad_counts_are_refused():
         generate_house("train", -1)
     with pytest.raises(ExploreNavError, match="count"):
         generate_split("train", -1)
+
+
+def test_openings_outside_their_wall_are_refused(tmp_path):
+    from explorenav.houses.schema import load_house
+
+    data = generate_house("train", 0).to_json_dict()
+    wall = next(w for w in data["walls"] if w["openings"])
+    length = float(np.hypot(wall["end"][0] - wall["start"][0], wall["end"][1] - wall["start"][1]))
+    bad = copy.deepcopy(data)
+    next(w for w in bad["walls"] if w["id"] == wall["id"])["openings"][0]["to_m"] = length + 0.5
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(bad))
+    with pytest.raises(ExploreNavError, match=f"wall {wall['id']}: the opening of door .* past the wall's length") as err:
+        load_house(path)
+    assert "\n" not in str(err.value)
+    overlap = copy.deepcopy(data)
+    w = next(w for w in overlap["walls"] if w["id"] == wall["id"])
+    w["openings"].append({**w["openings"][0], "from_m": w["openings"][0]["from_m"] + 0.01})
+    with pytest.raises(ExploreNavError, match="overlapping openings"):
+        parse_house(overlap, "overlap.json")
 
 
 # --- split statistics ---------------------------------------------------------

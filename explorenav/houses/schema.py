@@ -29,6 +29,7 @@ full box size (x and y in the piece's own frame before `yaw_rad`, z height).
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -128,9 +129,16 @@ class House(_Strict):
             for rid in w.rooms:
                 if rid != -1 and rid not in room_ids:
                     raise ValueError(f"wall {w.id} names unknown room {rid}")
+            length = math.dist(w.start, w.end)
             for o in w.openings:
                 if o.door not in door_ids:
                     raise ValueError(f"wall {w.id} has an opening for unknown door {o.door}")
+                if o.to_m > length + 1e-6:
+                    raise ValueError(f"wall {w.id}: the opening of door {o.door} ends at {o.to_m} m, past the wall's length {length:.3f} m")
+            spans = sorted((o.from_m, o.to_m) for o in w.openings)
+            for (_, end), (start, _) in zip(spans, spans[1:]):
+                if start < end - 1e-6:
+                    raise ValueError(f"wall {w.id} has overlapping openings (at {start} m)")
         for d in self.doors:
             if d.wall not in wall_ids:
                 raise ValueError(f"door {d.id} names unknown wall {d.wall}")
