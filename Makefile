@@ -1,9 +1,11 @@
 # Two entry points for a fresh Debian machine with Python 3.11:
-#   make run   - set up, generate the default houses, run a short random-agent episode
+#   make run   - set up, generate the default houses, evaluate the shipped checkpoint and
+#                frontier on 10 benchmark episodes, redraw every figure into runs/figures
 #   make test  - set up, run the test suite
 VENV ?= .venv
 PY := $(VENV)/bin/python
 EXPLORENAV := $(VENV)/bin/explorenav
+CHECKPOINT ?= checkpoints/cpu/il_rl_map_rgb/ppo/last.pt
 
 .PHONY: setup run test bench
 
@@ -29,7 +31,9 @@ data/houses/test/test_019.json: | setup
 run: setup data/houses/train/train_019.json data/houses/test/test_019.json
 	$(EXPLORENAV) houses stats data/houses/train
 	$(EXPLORENAV) houses stats data/houses/test
-	$(EXPLORENAV) rollout --agent random --house data/houses/test/test_000.json --steps 500 --seed 0 --out runs/random_rollout
+	$(EXPLORENAV) eval --task coverage --agent $(CHECKPOINT) --episodes 10 --runs 1 --workers 2 --out runs/quick_eval/learned
+	$(EXPLORENAV) eval --task coverage --agent frontier --episodes 10 --runs 1 --workers 2 --out runs/quick_eval/frontier
+	$(EXPLORENAV) figures --out runs/figures
 
 test: setup
 	$(PY) -m pytest
