@@ -17,6 +17,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
@@ -215,7 +216,8 @@ def training_curves(runs: Path, out: Path) -> list[Path] | str:
     if not rows:
         plt.close(fig)
         return f"PPO metrics under {runs} are empty"
-    ax.set_xlabel("env steps")
+    ax.set_xlabel("env steps (millions)")
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
     ax.set_ylabel("mean episode coverage (m², 500 steps)")
     ax.set_title("Training curve (train houses)")
     ax.legend(fontsize=7)
