@@ -290,6 +290,38 @@ def test_worker_processes_match_in_process_envs(two_rooms_path):
     assert ta[0]["rgb"].shape == (2, 80, 80, 3) and ta[0]["rgb"].dtype == np.uint8
 
 
+def test_pipelined_rollout_matches_in_process_rollout(two_rooms_path, tmp_path):
+    """2 env workers x 2 episodes each, pipelined against the policy = all 4 episodes in this process."""
+    from explorenav.learn.ppo import PPOTrainer, episode_seeds
+    from explorenav.learn.train import resolve_recipe
+
+    bufs = []
+    for workers in (0, 2):
+        sets = tiny_sets(two_rooms_path, steps=12, rollouts=2, n_envs=2, bc=False) + [f"ppo.workers={workers}", "ppo.init=scratch"]
+        recipe = resolve_recipe(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets)
+        trainer = PPOTrainer(recipe, tmp_path / f"w{workers}")
+        try:
+            trainer.open_pool()
+            assert len(trainer.pool.groups) == max(workers, 1)
+            trainer.collect(0)
+        finally:
+            trainer.close()
+        bufs.append(trainer.buf)
+    a, b = bufs
+    for k in a.obs:
+        assert torch.equal(a.obs[k], b.obs[k]), k
+    assert torch.equal(a.actions, b.actions) and torch.equal(a.rewards, b.rewards)
+    # batches of 2 instead of 4 through the network: equal up to float summation order
+    assert torch.allclose(a.values, b.values, atol=1e-5) and torch.allclose(a.logp, b.logp, atol=1e-5)
+    assert a.episode_stats == b.episode_stats and len(a.episode_stats) == 4
+    # column j = rollout j // 2, env j % 2 keeps its documented reset seed
+    env = ExploreNavEnv(houses=(str(two_rooms_path),), max_steps=12)
+    for j in range(4):
+        obs, _ = env.reset(seed=episode_seeds(0, 0, j // 2, 2)[j % 2])
+        assert np.array_equal(obs["rgb"], a.obs["rgb"][0, j].numpy())
+    env.close()
+
+
 def test_worker_failure_is_one_line_error(tmp_path):
     with pytest.raises(ExploreNavError) as err:
         EnvPool({"houses": (str(tmp_path / "missing.json"),), "max_steps": 5}, 1, 1).reset([0])

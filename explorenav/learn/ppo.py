@@ -25,7 +25,7 @@ the paper / exp4nav value and explained there. One ITERATION reads top to bottom
 Determinism and resume: the random streams of iteration i (env reset seeds, action
 sampling, curiosity minibatch order) are derived from (seed, i) alone, so a run resumed
 from the checkpoint written after iteration k replays iterations k+1.. exactly as an
-uninterrupted run would (on the CPU, with the same thread count): no step is lost or
+uninterrupted run would (on the CPU, with the same thread and worker counts): no step is lost or
 repeated. A non-finite loss stops the run with a one-line error and keeps the last
 good checkpoint (one is written before the first iteration).
 """

@@ -76,8 +76,9 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
 
 
 # What a resumed run may change: how it runs (not what it computes), and, while a stage is
-# unfinished, how long it runs. Thread counts change float summation order, so a run resumed
-# with other threads is no longer bit-identical to an uninterrupted one.
+# unfinished, how long it runs. Thread and worker counts change float summation order (and
+# workers the policy's batches), so a run resumed with other counts is no longer bit-identical
+# to an uninterrupted one.
 RESUME_EXECUTION_KEYS = frozenset({"torch_threads", "update_threads", "workers", "loader_workers"})
 RESUME_BUDGET_KEYS = {"bc": frozenset({"epochs", "max_updates"}), "ppo": frozenset({"total_steps"})}
 
