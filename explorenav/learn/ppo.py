@@ -303,6 +303,8 @@ class PPOTrainer:
             pool.send(g, "reset", seeds[cols])
         env_s += time.perf_counter() - t0
         hidden = self.net.initial_state(self.N, self.device)
+        is_start = torch.ones(self.N, dtype=torch.bool, device=self.device)
+        not_start = torch.zeros(self.N, dtype=torch.bool, device=self.device)
         episode_return = np.zeros(self.N)
         for t in range(T + 1):
             for g, cols in enumerate(pool.groups):
@@ -315,7 +317,7 @@ class PPOTrainer:
                 for k in self.keys:
                     buf.obs[k][t, cols] = torch.from_numpy(obs[k])
                 step_obs = {k: buf.obs[k][t, cols] for k in self.net.obs_keys}
-                starts = torch.full((cols.stop - cols.start,), t == 0, dtype=torch.bool, device=self.device)
+                starts = (is_start if t == 0 else not_start)[cols]
                 logits, value, hidden[:, cols] = self.net.forward_step(step_obs, hidden[:, cols], starts)
                 buf.values[t, cols] = value
                 if t == T:
