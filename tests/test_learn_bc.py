@@ -60,3 +60,33 @@ def test_bc_on_replayed_demos(dataset, tmp_path):
     a = torch.load(tmp_path / "a/bc/last.pt", weights_only=True)["model"]
     b = torch.load(tmp_path / "b/bc/last.pt", weights_only=True)["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)  # loader processes change nothing but speed
+
+
+def test_bc_nan_loss_stops_in_epoch_two_and_keeps_epoch_one(dataset, tmp_path, monkeypatch):
+    import torch.nn.functional as F
+
+    from explorenav.errors import ExploreNavError
+    from explorenav.learn import bc as bc_mod
+
+    path, house = dataset
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    sets = [f"env.houses=[{house}]", f"bc.demos={path}"]
+    train(recipe, sets, tmp_path / "ok", progress=False)  # how many updates one epoch makes
+    per_epoch = json.loads((tmp_path / "ok/bc/metrics.jsonl").read_text().splitlines()[0])["updates"]
+    calls = {"n": 0}
+    real = F.cross_entropy
+
+    def poisoned(*args, **kw):
+        calls["n"] += 1
+        out = real(*args, **kw)
+        return out * float("nan") if calls["n"] > per_epoch else out
+
+    monkeypatch.setattr(bc_mod.F, "cross_entropy", poisoned)
+    with pytest.raises(ExploreNavError) as err:
+        train(recipe, sets, tmp_path / "run", progress=False)
+    msg = str(err.value)
+    assert "nan" in msg and "epoch 2" in msg and "last good checkpoint" in msg and "\n" not in msg
+    data = torch.load(tmp_path / "run/bc/last.pt", weights_only=True)
+    assert data["counters"]["epoch"] == 1
+    assert all(torch.isfinite(v).all() for v in data["model"].values() if v.is_floating_point())

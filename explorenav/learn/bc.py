@@ -37,7 +37,7 @@ from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpo
 from explorenav.learn.demo_stream import WindowStream, open_demo_dataset
 from explorenav.learn.metrics import LiveProgress, MetricsLog
 from explorenav.learn.policy import PolicyNet
-from explorenav.learn.ppo import TrainingDiverged, make_adam, set_threads, stream_seed
+from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
 from explorenav.learn.recipe import BCStage, Recipe, recipe_dict
 
 STREAM_BC_TRAIN, STREAM_BC_VAL = 11, 12
@@ -56,8 +56,11 @@ def collate(windows: list[dict], keys: Iterable[str]) -> dict[str, np.ndarray]:
     return out
 
 
-class BCTrainer:
+class BCTrainer(StageTrainer):
     """Runs the bc stage of a recipe in `out_dir` (bc/best.pt, bc/last.pt, bc/metrics.{csv,jsonl})."""
+
+    stage = "bc"
+    cfg: BCStage
 
     def __init__(
         self,
@@ -71,18 +74,8 @@ class BCTrainer:
         code_version: str = "",
         on_checkpoint: Callable[[dict], None] | None = None,
     ):
-        self.recipe = recipe
-        self.cfg: BCStage = recipe.stage("bc")
-        if self.cfg is None:
-            raise ExploreNavError("recipe has no bc stage")
-        self.dir = Path(out_dir)
+        super().__init__(recipe, out_dir, device, progress, hooks, code_version, on_checkpoint)
         self.last_path, self.best_path = self.dir / "last.pt", self.dir / "best.pt"
-        self.device = torch.device(device)
-        self.hooks = hooks or {}
-        self.code_version = code_version
-        self.on_checkpoint = on_checkpoint
-        self.progress_enabled = progress
-        set_threads(self.cfg.torch_threads)
         self.injected = dataset
         self.dataset = dataset if dataset is not None else open_demo_dataset(self.cfg.demos)
         resumed = resume and self.last_path.is_file()
@@ -93,7 +86,6 @@ class BCTrainer:
         self.updates = 0
         self.best_val = -math.inf
         self.best_epoch = 0
-        self.elapsed_s = 0.0
         if resumed:
             data = load_checkpoint(self.last_path, "bc checkpoint")
             self.net.load_state_dict(data["model"])
@@ -148,17 +140,7 @@ class BCTrainer:
             logits, _, hidden = self.net.forward_sequence(obs, hidden, starts)
             ce = F.cross_entropy(logits.reshape(T * B, -1), actions.reshape(-1), reduction="none").view(T, B)
             loss = (ce * mask).sum() / n
-            if not torch.isfinite(loss):
-                raise TrainingDiverged(
-                    f"bc: the loss became {loss.item()} in epoch {self.epoch + 1} (update {self.updates + 1}); "
-                    f"stopped; the last good checkpoint {self.last_path} (after epoch {self.epoch}) is kept"
-                )
-            self.opt.zero_grad(set_to_none=True)
-            loss.backward()
-            if self.cfg.max_grad_norm is not None:
-                torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.cfg.max_grad_norm)
-            self.opt.step()
-            self.updates += 1
+            self.optimise(loss, f"in epoch {self.epoch + 1} (update {self.updates + 1})", f"{self.last_path} (after epoch {self.epoch})")
             hidden = hidden.detach()
             with torch.no_grad():
                 correct += int(((logits.argmax(-1) == actions) & mask).sum())

@@ -33,7 +33,6 @@ good checkpoint (one is written before the first iteration).
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,38 +48,15 @@ from explorenav.learn.envpool import EnvPool
 from explorenav.learn.metrics import LiveProgress, MetricsLog
 from explorenav.learn.policy import PolicyNet, small_batch_kernels
 from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
+from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
 
 # Stream tags for np.random.SeedSequence([seed, TAG, iteration, ...]).
 STREAM_ENV, STREAM_ACTIONS, STREAM_CURIOSITY = 1, 2, 3
 
 
-class TrainingDiverged(ExploreNavError):
-    """The loss became NaN or infinite."""
-
-
-def stream_seed(*entropy: int) -> int:
-    """A 63-bit seed derived from integers (seed, stream tag, iteration, ...)."""
-    return int(np.random.SeedSequence([int(e) for e in entropy]).generate_state(2, np.uint64)[0] >> np.uint64(1))
-
-
 def episode_seeds(seed: int, iteration: int, rollout: int, n_envs: int) -> list[int]:
     """Reset seeds of the envs' episodes in rollout `rollout` of iteration `iteration` (< 2**32)."""
     return [stream_seed(seed, STREAM_ENV, iteration, rollout, e) % (2**32) for e in range(n_envs)]
-
-
-def make_adam(params, lr: float, eps: float) -> torch.optim.Adam:
-    """Adam with the fused kernel (one op for all parameters; same maths, ~3x cheaper steps on a CPU)."""
-    params = list(params)
-    try:
-        return torch.optim.Adam(params, lr=lr, eps=eps, fused=True)
-    except (RuntimeError, TypeError, ValueError):
-        return torch.optim.Adam(params, lr=lr, eps=eps)
-
-
-def set_threads(n: int | None) -> int:
-    n = n or os.cpu_count() or 1
-    torch.set_num_threads(n)
-    return n
 
 
 # -- rollout buffer ---------------------------------------------------------------------------------
@@ -164,8 +140,11 @@ def ppo_loss(logits, values, actions, old_logp, advantages, returns, cfg: PPOSta
 
 
 # -- the trainer ------------------------------------------------------------------------------------
-class PPOTrainer:
+class PPOTrainer(StageTrainer):
     """Runs one PPO stage of a recipe in `out_dir` (ppo/last.pt, ppo/metrics.{csv,jsonl})."""
+
+    stage = "ppo"
+    cfg: PPOStage
 
     def __init__(
         self,
@@ -179,18 +158,8 @@ class PPOTrainer:
         code_version: str = "",
         on_checkpoint: Callable[[dict], None] | None = None,
     ):
-        self.recipe = recipe
-        self.cfg: PPOStage = recipe.stage("ppo")
-        if self.cfg is None:
-            raise ExploreNavError("recipe has no ppo stage")
-        self.dir = Path(out_dir)
+        super().__init__(recipe, out_dir, device, progress, hooks, code_version, on_checkpoint)
         self.ckpt_path = self.dir / "last.pt"
-        self.device = torch.device(device)
-        self.hooks = hooks or {}
-        self.code_version = code_version
-        self.on_checkpoint = on_checkpoint
-        self.progress_enabled = progress
-        self.threads = set_threads(self.cfg.torch_threads)
         env = recipe.env
         self.T = env.max_steps
         self.E = self.cfg.n_envs
@@ -212,7 +181,6 @@ class PPOTrainer:
         self.iteration = 0  # iterations completed
         self.steps = 0  # env steps completed
         self.updates = 0  # optimiser steps completed
-        self.elapsed_s = 0.0  # training wall time, summed over resumed sessions
         if resumed:
             self._load(self.ckpt_path)
         elif init_checkpoint is not None:
@@ -381,17 +349,7 @@ class PPOTrainer:
                 obs = {k: buf.obs[k][t0:t1] for k in self.net.obs_keys}
                 logits, values, hidden = self.net.forward_sequence(obs, hidden, buf.starts[t0:t1])
                 loss, stats = ppo_loss(logits, values, buf.actions[t0:t1], buf.logp[t0:t1], buf.advantages[t0:t1], buf.returns[t0:t1], cfg)
-                if not torch.isfinite(loss):
-                    raise TrainingDiverged(
-                        f"ppo: the loss became {loss.item()} at iteration {iteration + 1}, epoch {epoch + 1}, chunk {c + 1}; "
-                        f"stopped; the last good checkpoint {self.ckpt_path} (after iteration {self.iteration}) is kept"
-                    )
-                self.opt.zero_grad(set_to_none=True)
-                loss.backward()
-                if cfg.max_grad_norm is not None:
-                    torch.nn.utils.clip_grad_norm_(self.net.parameters(), cfg.max_grad_norm)
-                self.opt.step()
-                self.updates += 1
+                self.optimise(loss, f"at iteration {iteration + 1}, epoch {epoch + 1}, chunk {c + 1}", f"{self.ckpt_path} (after iteration {self.iteration})")
                 hidden = hidden.detach()
                 for k, v in stats.items():
                     sums[k] = sums.get(k, 0.0) + v
