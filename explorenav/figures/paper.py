@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
+from explorenav.agents import agent_label  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_pg", "oracle")
@@ -94,7 +95,7 @@ def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
         m = np.array([s["by_eta"][e]["final"]["mean"] for e in etas])
         lo = np.array([s["by_eta"][e]["final"]["min"] for e in etas])
         hi = np.array([s["by_eta"][e]["final"]["max"] for e in etas])
-        base = s.get("agent", agent)  # a folder such as frontier_first20 holds a subset run of its agent
+        base = agent_label(s.get("agent", agent))  # the agent's own name, whatever folder holds the run
         curve = CURVE_NAMES.get(base, base)
         ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=f"{curve} ({s['episodes']} ep. × {s['runs']} runs)")
         rows += [(agent, curve, e, s["steps"], s["episodes"], s["runs"], mm, ll, hh) for e, mm, ll, hh in zip(etas, m, lo, hi)]
