@@ -513,13 +513,16 @@ def train_cmd(
     out: Optional[Path] = typer.Option(None, help="run folder [default: runs/RECIPE_NAME]"),
     resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
     device: Optional[str] = typer.Option(None, help="cpu or cuda [default: the recipe's]"),
+    imagenet_weights: Optional[Path] = typer.Option(
+        None, help="torchvision ResNet-18 ImageNet state dict: loaded into the policy's resnet18 encoders and/or the curiosity features"
+    ),
 ) -> None:
     """Behavioural cloning and/or PPO as a recipe says; checkpoints resume after a kill."""
     from explorenav.learn.train import train
 
     if device not in (None, "cpu", "cuda"):
         _fail(f"--device must be cpu or cuda, got {device!r}")
-    summary = train(recipe, set_, out, resume, device)
+    summary = train(recipe, set_, out, resume, device, imagenet_weights=imagenet_weights)
     console.print_json(data=summary)
 
 

@@ -97,3 +97,15 @@ def test_main_prints_one_line(monkeypatch, capsys, tmp_path):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error:") and "missing.json: house file not found" in err and "\n" not in err
+
+
+def test_train_imagenet_weights_on_a_recipe_without_resnet_is_one_line(two_rooms_path, tmp_path):
+    from pathlib import Path
+
+    recipe = Path(__file__).resolve().parent.parent / "recipes/cpu/rl_map_rgb.yaml"
+    weights = tmp_path / "w.pth"
+    weights.write_bytes(b"")
+    out = tmp_path / "run"
+    r = run("train", "--recipe", recipe, "--set", f"env.houses=[{two_rooms_path}]", "--out", out, "--imagenet-weights", weights)
+    assert isinstance(r.exception, ExploreNavError)
+    assert "--imagenet-weights" in str(r.exception) and "\n" not in str(r.exception) and not out.exists()

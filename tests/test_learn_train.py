@@ -73,6 +73,36 @@ def test_resnet18_paper_recipe_runs_a_few_steps(two_rooms_path, tmp_path):
     assert data["model_config"]["encoder"] == "resnet18" and "encoders.rgb.net.layer4.1.conv2.weight" in data["model"] and data["counters"]["steps"] == 20
 
 
+
+def test_imagenet_weights_flag_loads_the_policy_and_curiosity_resnets(two_rooms_path, tmp_path, demos):
+    from explorenav.learn.resnet import ResNet18
+
+    torch.manual_seed(2)
+    source = ResNet18()
+    weights = tmp_path / "resnet18-imagenet.pth"
+    torch.save(source.state_dict(), weights)
+    sets = tiny_sets(two_rooms_path, steps=20, rollouts=1, bc=False)
+    sets = [s for s in sets if not s.startswith("model.encoder")] + ["ppo.epochs=1", "ppo.init=scratch"]
+    train(ROOT / "recipes/paper/rl_rgb.yaml", sets, tmp_path / "run", progress=False, imagenet_weights=weights)
+    got = torch.load(tmp_path / "run/ppo/last.pt", weights_only=True)["model"]["encoders.rgb.net.layer4.1.conv2.weight"]
+    want = source.state_dict()["layer4.1.conv2.weight"]
+    assert (got - want).abs().max() < 1e-3 < (got - ResNet18().state_dict()["layer4.1.conv2.weight"]).abs().max()  # a few lr-1e-5 steps away
+    resolved = yaml.safe_load((tmp_path / "run/recipe.resolved.yaml").read_text())
+    assert resolved["model"]["imagenet_weights"] == str(weights)
+
+    # the small-encoder curiosity recipe takes them for its frozen features only
+    small = tiny_sets(two_rooms_path, steps=20, rollouts=1) + ["ppo.epochs=1"]
+    train(ROOT / "recipes/cpu/il_rl_curiosity.yaml", small, tmp_path / "cur", demo_dataset=demos, progress=False, imagenet_weights=weights)
+    resolved = yaml.safe_load((tmp_path / "cur/recipe.resolved.yaml").read_text())
+    assert resolved["model"]["imagenet_weights"] is None
+    assert [s for s in resolved["stages"] if s["kind"] == "ppo"][0]["reward"]["curiosity"]["weights"] == str(weights)
+
+    # and a recipe with no ResNet-18 refuses them, writing nothing
+    with pytest.raises(ExploreNavError, match="no ResNet-18") as err:
+        train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", small, tmp_path / "none", demo_dataset=demos, progress=False, imagenet_weights=weights)
+    assert "\n" not in str(err.value) and not (tmp_path / "none").exists()
+
+
 # -- resume -----------------------------------------------------------------------------------------
 RESUME_RECIPE = """
 seed: 3

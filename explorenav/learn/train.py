@@ -50,6 +50,20 @@ def resolve_recipe(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = 
     return recipe
 
 
+def imagenet_weight_sets(recipe: Recipe, path: str | Path) -> list[str]:
+    """`--imagenet-weights FILE` as --set overrides: every ResNet-18 of the recipe that takes them
+    (the policy's encoders when model.encoder is resnet18; the curiosity reward's frozen features)."""
+    sets = []
+    if recipe.model.encoder == "resnet18":
+        sets.append(f"model.imagenet_weights={path}")
+    ppo = recipe.stage("ppo")
+    if ppo is not None and ppo.reward.kind == "curiosity":
+        sets.append(f"ppo.reward.curiosity.weights={path}")
+    if not sets:
+        raise ExploreNavError("--imagenet-weights: this recipe has no ResNet-18 to load them into (model.encoder is small and the reward is not curiosity)")
+    return sets
+
+
 def preflight(recipe: Recipe, need_demos: bool = True) -> None:
     """Fail before anything is written when a file the recipe names is missing."""
     from explorenav.houses.schema import house_files
@@ -150,6 +164,7 @@ def train(
     progress: bool | None = None,
     demo_dataset: Any = None,
     hooks: dict[str, Callable] | None = None,
+    imagenet_weights: str | Path | None = None,
 ) -> dict:
     """Run the recipe's stages in order into `out_dir` (default runs/RECIPE_STEM); returns a summary dict.
 
@@ -157,6 +172,7 @@ def train(
     progress: rich display (default: when stdout is a terminal). demo_dataset: a
     DemoDataset-like object to use instead of opening the bc stage's `demos` path.
     hooks: test hooks ("after_iteration", "after_epoch"), called with the trainer.
+    imagenet_weights: a torchvision resnet18 state dict, set where the recipe takes one (imagenet_weight_sets).
     Bad input of any kind raises a one-line ExploreNavError.
     """
     import sys
@@ -164,6 +180,9 @@ def train(
     from explorenav.learn.checkpoint import code_version
 
     recipe = resolve_recipe(recipe_path, sets, device)
+    if imagenet_weights is not None:
+        sets = [*sets, *imagenet_weight_sets(recipe, imagenet_weights)]
+        recipe = resolve_recipe(recipe_path, sets, device)
     out = Path(out_dir) if out_dir is not None else Path(DEFAULT_RUNS_ROOT) / Path(recipe_path).stem
     if progress is None:
         progress = sys.stdout.isatty()
