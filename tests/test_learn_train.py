@@ -407,12 +407,18 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
                                           "1000": {"mean": 21.0, "min": 20.0, "max": 22.5}}}}}  # fmt: skip
     (results / "coverage" / label).mkdir(parents=True)
     (results / "coverage" / label / "summary.json").write_text(json.dumps(summary))
+    noise = {"task": "noise", "agent": str(out / "ppo/last.pt"), "episodes": 2, "runs": 3, "steps": 1000,
+             "by_eta": {"0.00": {"final": {"mean": 21.0, "min": 20.0, "max": 22.5}},
+                        "0.10": {"final": {"mean": 15.5, "min": 14.0, "max": 17.0}}}}  # fmt: skip
+    (results / "noise" / label).mkdir(parents=True)
+    (results / "noise" / label / "summary.json").write_text(json.dumps(noise))
     (out / "NOTES.md").write_text("## Findings\nhand-written")
     text = write_model_card(out, results).read_text()
     bc_rows = (out / "bc/metrics.csv").read_text().splitlines()
     best = max(float(r.split(",")[6]) for r in bc_rows[1:])
     assert f"best {best:.3f}" in text and "ppo: 160 of 160 env steps" in text
     assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
+    assert "η=0.00: 21.0 (20.0–22.5), η=0.10: 15.5 (14.0–17.0)" in text
     assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
     with pytest.raises(ExploreNavError, match="not a training run folder"):
         write_model_card(tmp_path / "nowhere", results)

@@ -78,8 +78,11 @@ def _eval_lines(results: Path, label: str) -> list[str]:
     noise = results / "noise" / label / "summary.json"
     if noise.is_file():
         s = json.loads(noise.read_text())
-        parts = [f"η={eta}: {v['final']['mean']:.1f}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
-        lines.append(f"- coverage at the end of {s['steps']}-step episodes vs noise ({s['episodes']} episodes × {s['runs']} runs, m²): " + ", ".join(parts))
+        spread = (lambda f: f" ({f['min']:.1f}–{f['max']:.1f})") if s["runs"] > 1 else (lambda f: "")
+        parts = [f"η={eta}: {v['final']['mean']:.1f}{spread(v['final'])}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
+        lines.append(
+            f"- coverage at the end of {s['steps']}-step episodes vs noise ({s['episodes']} episodes × {s['runs']} runs, m², mean and min–max over runs): " + ", ".join(parts)
+        )
     return lines or ["- not evaluated yet"]
 
 
