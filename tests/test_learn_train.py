@@ -320,19 +320,21 @@ def test_worker_processes_match_in_process_envs(two_rooms_path):
     assert ta[0]["rgb"].shape == (2, 80, 80, 3) and ta[0]["rgb"].dtype == np.uint8
 
 
-def test_pipelined_rollout_matches_in_process_rollout(two_rooms_path, tmp_path):
-    """2 env workers x 2 episodes each, pipelined against the policy = all 4 episodes in this process."""
+@pytest.mark.parametrize("acting,workers", [("learner", 2), ("workers", 0), ("workers", 2)])
+def test_rollout_matches_in_process_learner_rollout(two_rooms_path, tmp_path, acting, workers):
+    """Pipelined learner-side acting over 2 workers, and copies of the policy playing in this process or
+    in 2 workers, all fill the buffer that the learner acting for 4 in-process episodes fills."""
     from explorenav.learn.ppo import PPOTrainer, episode_seeds
     from explorenav.learn.train import resolve_recipe
 
     bufs = []
-    for workers in (0, 2):
-        sets = tiny_sets(two_rooms_path, steps=12, rollouts=2, n_envs=2, bc=False) + [f"ppo.workers={workers}", "ppo.init=scratch"]
+    for mode, w in (("learner", 0), (acting, workers)):
+        sets = tiny_sets(two_rooms_path, steps=12, rollouts=2, n_envs=2, bc=False) + [f"ppo.workers={w}", "ppo.init=scratch", f"ppo.acting={mode}"]
         recipe = resolve_recipe(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets)
-        trainer = PPOTrainer(recipe, tmp_path / f"w{workers}")
+        trainer = PPOTrainer(recipe, tmp_path / f"{mode}{w}")
         try:
             trainer.open_pool()
-            assert len(trainer.pool.groups) == max(workers, 1)
+            assert len(trainer.pool.groups) == max(w, 1)
             trainer.collect(0)
         finally:
             trainer.close()
@@ -341,7 +343,8 @@ def test_pipelined_rollout_matches_in_process_rollout(two_rooms_path, tmp_path):
     for k in a.obs:
         assert torch.equal(a.obs[k], b.obs[k]), k
     assert torch.equal(a.actions, b.actions) and torch.equal(a.rewards, b.rewards)
-    # batches of 2 instead of 4 through the network: equal up to float summation order
+    assert len(set(a.actions[:, 0].tolist())) > 1  # a real policy's samples, not one action
+    # other batch sizes through the network: equal up to float summation order
     assert torch.allclose(a.values, b.values, atol=1e-5) and torch.allclose(a.logp, b.logp, atol=1e-5)
     assert a.episode_stats == b.episode_stats and len(a.episode_stats) == 4
     # column j = rollout j // 2, env j % 2 keeps its documented reset seed
@@ -350,6 +353,22 @@ def test_pipelined_rollout_matches_in_process_rollout(two_rooms_path, tmp_path):
         obs, _ = env.reset(seed=episode_seeds(0, 0, j // 2, 2)[j % 2])
         assert np.array_equal(obs["rgb"], a.obs["rgb"][0, j].numpy())
     env.close()
+
+
+def test_sampled_actions_follow_the_softmax_and_their_own_streams():
+    from explorenav.learn.acting import sample_actions
+
+    logits = torch.log(torch.tensor([[0.7, 0.1, 0.1, 0.05, 0.05, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]))
+    rngs = [np.random.default_rng(1), np.random.default_rng(2)]
+    draws = np.array([sample_actions(logits, rngs)[0] for _ in range(4000)])
+    freq = np.bincount(draws[:, 0], minlength=6) / len(draws)
+    assert np.allclose(freq, [0.7, 0.1, 0.1, 0.05, 0.05, 0.0], atol=0.025)
+    assert (draws[:, 1] == 5).all()  # a zero-probability action is never drawn
+    _, logp = sample_actions(logits, [np.random.default_rng(3)] * 2)
+    assert logp[1] == pytest.approx(0.0)
+    # column 0's draws do not depend on what column 1 draws
+    again = [sample_actions(logits[:1], [r])[0][0] for r in [np.random.default_rng(1)] for _ in range(4000)]
+    assert np.array_equal(np.array(again), draws[:, 0])
 
 
 def test_worker_failure_is_one_line_error(tmp_path):

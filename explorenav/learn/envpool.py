@@ -16,8 +16,10 @@ uint8), with the reward and a few info scalars:
   rewards  (E,) float32
   infos    list of E dicts: coverage_m2, true_coverage_m2, collisions (+ extrinsic_* when used)
 
-No torch is imported here, so the workers (spawned, not forked) start fast
-and never compete with the learner's thread pool.
+A pool given a `policy` (model settings) can also PLAY: each group's worker
+holds a copy of the network (explorenav.learn.acting.Actor, one torch thread)
+and plays its envs' whole episodes in one command. Only then is torch
+imported in the workers; otherwise they start fast without it.
 """
 
 from __future__ import annotations
@@ -77,12 +79,24 @@ class _EnvSlice:
             env.close()
 
 
-def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...]) -> None:
+def _actor(policy: dict, worker: bool):
+    """A copy of the policy (imports torch); a worker's runs on one thread: one core per worker."""
+    import torch
+
+    from explorenav.learn.acting import Actor
+
+    if worker:
+        torch.set_num_threads(1)
+    return Actor(**policy)
+
+
+def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...], policy: dict | None) -> None:
     try:
         import cv2
 
         cv2.setNumThreads(1)  # one core per worker; no hidden thread pools
         envs = _EnvSlice(env_kwargs, n, extrinsic, keys)
+        actor = _actor(policy, worker=True) if policy is not None else None
         conn.send(("ok", None))
     except BaseException:  # noqa: BLE001 - report any start-up failure to the trainer
         conn.send(("error", traceback.format_exc()))
@@ -97,6 +111,10 @@ def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[
                 conn.send(("ok", envs.reset(arg)))
             elif cmd == "step":
                 conn.send(("ok", envs.step(arg)))
+            elif cmd == "play":
+                state, seeds, steps, rng_seeds = arg
+                actor.load(state)
+                conn.send(("ok", actor.play(envs, seeds, steps, rng_seeds, keys)))
             elif cmd == "close":
                 envs.close()
                 conn.send(("ok", None))
@@ -110,7 +128,8 @@ class EnvPool:
     """`n_envs` envs in `workers` processes (0 = all in this process), reset and stepped in lock-step."""
 
     def __init__(self, env_kwargs: dict, n_envs: int, workers: int | None = None, extrinsic: dict | None = None,
-                 keys: tuple[str, ...] = ("rgb", "coarse_map", "fine_map", "bump")):  # fmt: skip
+                 keys: tuple[str, ...] = ("rgb", "coarse_map", "fine_map", "bump"), policy: dict | None = None):  # fmt: skip
+        """policy: Actor(**policy) settings ({"model": ModelConfig dict, "rgb_size": int}) to `play` with."""
         self.n_envs = n_envs
         self.keys = tuple(keys)
         workers = n_envs if workers is None else min(workers, n_envs)
@@ -118,8 +137,10 @@ class EnvPool:
         self.conns: list = []
         self.procs: list = []
         self.pending: list = []  # in-process pool: the result of the last send, until recv
+        self.local_actor = None
         if workers == 0:
             self.local = _EnvSlice(env_kwargs, n_envs, extrinsic, self.keys)
+            self.local_actor = _actor(policy, worker=True) if policy is not None else None
             self.groups = [slice(0, n_envs)]
             self.pending = [None]
             return
@@ -129,7 +150,7 @@ class EnvPool:
         self.groups = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         for size in sizes:
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(child, env_kwargs, size, extrinsic, self.keys), daemon=True)
+            p = ctx.Process(target=_worker, args=(child, env_kwargs, size, extrinsic, self.keys, policy), daemon=True)
             p.start()
             child.close()
             self.conns.append(parent)
@@ -156,6 +177,16 @@ class EnvPool:
             self.pending[group] = getattr(self.local, cmd)(arg)
         else:
             self.conns[group].send((cmd, arg))
+
+    def send_play(self, group: int, state: dict, seeds: list[int], steps: int, rng_seeds: list[int]) -> None:
+        """Start whole episodes on group `group` with the policy weights `state` (acting.state_arrays);
+        `recv(group)` then returns its acting.EpisodeColumns."""
+        arg = (state, [int(s) for s in seeds], int(steps), [int(s) for s in rng_seeds])
+        if self.local is not None:
+            self.local_actor.load(state)
+            self.pending[group] = self.local_actor.play(self.local, *arg[1:], self.keys)
+        else:
+            self.conns[group].send(("play", arg))
 
     def recv(self, group: int) -> tuple[dict[str, np.ndarray], np.ndarray, list[dict]]:
         """Wait for group `group`'s answer: (obs (G, ...), rewards (G,), infos) for its G envs."""

@@ -5,9 +5,11 @@ the paper / exp4nav value and explained there. One ITERATION reads top to bottom
 
   1. rollout   every env plays `rollouts_per_env` full episodes of T = env.max_steps steps
                (exp4nav: 8 envs x 2 = 16 episodes x 500 steps = 8000 steps), all N episodes
-               at once (each env worker hosts rollouts_per_env simulators), the policy batched
-               over each worker's episodes and pipelined across workers, actions sampled from
-               its softmax. The buffer is time-major:
+               at once (each env worker hosts rollouts_per_env simulators), actions sampled from
+               the policy's softmax, one random stream per episode (explorenav.learn.acting).
+               `acting`: on a CPU each worker plays its episodes with a copy of the policy;
+               on a GPU the learner acts, batched over each worker's episodes and pipelined
+               across workers. The buffer is time-major:
                obs (T+1, N, ...) uint8, actions/logp/rewards (T, N), values (T+1, N);
                N = n_envs * rollouts_per_env episodes, one per column.
   2. reward    coverage: the env reward as is; extrinsic: computed in the env workers
@@ -43,6 +45,7 @@ import torch
 import torch.nn.functional as F
 
 from explorenav.errors import ExploreNavError
+from explorenav.learn.acting import action_seeds, sample_actions, state_arrays
 from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from explorenav.learn.envpool import EnvPool
 from explorenav.learn.metrics import LiveProgress, MetricsLog
@@ -50,8 +53,8 @@ from explorenav.learn.policy import PolicyNet, small_batch_kernels
 from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
 from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
 
-# Stream tags for np.random.SeedSequence([seed, TAG, iteration, ...]).
-STREAM_ENV, STREAM_ACTIONS, STREAM_CURIOSITY = 1, 2, 3
+# Stream tags for np.random.SeedSequence([seed, TAG, iteration, ...]); STREAM_ACTIONS = 2 (acting).
+STREAM_ENV, STREAM_CURIOSITY = 1, 3
 
 
 def episode_seeds(seed: int, iteration: int, rollout: int, n_envs: int) -> list[int]:
@@ -200,6 +203,7 @@ class PPOTrainer(StageTrainer):
         space = {"rgb": ((s, s, 3), torch.uint8), "coarse_map": ((80, 80, 3), torch.uint8), "fine_map": ((80, 80, 3), torch.uint8), "bump": ((1,), torch.float32)}
         self.buf = RolloutBuffer.allocate(self.T, self.N, {k: space[k] for k in self.keys}, self.device)
         self.timers = dict.fromkeys(("env_s", "policy_s", "rollout_s", "reward_s", "update_s", "checkpoint_s"), 0.0)
+        self.acting = self.cfg.acting if self.cfg.acting != "auto" else ("workers" if self.device.type == "cpu" else "learner")
         self.pool: EnvPool | None = None
         self.progress: LiveProgress | None = None
         if not resumed:
@@ -223,6 +227,7 @@ class PPOTrainer(StageTrainer):
             "extra": {
                 "curiosity": self.curiosity.state_dict() if self.curiosity is not None else None,
                 "env_seed_rule": "reset seed of env e, rollout r, iteration i = SeedSequence([seed, 1, i, r, e]) mod 2**32",
+                "action_rule": "episode column j of iteration i samples from default_rng(stream_seed(seed, 2, i, j))",
                 "next_env_seeds": [episode_seeds(self.recipe.seed, self.iteration, r, self.E) for r in range(self.cfg.rollouts_per_env)],
             },
             "recipe": recipe_dict(self.recipe),
@@ -250,10 +255,46 @@ class PPOTrainer(StageTrainer):
     @torch.no_grad()
     def collect(self, iteration: int) -> None:
         """Fill self.buf with this iteration's episodes (see RolloutBuffer)."""
+        if self.acting == "workers":
+            return self._collect_in_workers(iteration)
         if self.device.type != "cpu":
             return self._collect(iteration)
         with small_batch_kernels():
             return self._collect(iteration)
+
+    def _iteration_seeds(self, iteration: int) -> list[int]:
+        return [s for r in range(self.cfg.rollouts_per_env) for s in episode_seeds(self.recipe.seed, iteration, r, self.E)]
+
+    def _collect_in_workers(self, iteration: int) -> None:
+        # Each group's worker plays its whole episodes with a copy of the policy; the trainer
+        # only sends the weights and copies the answers into the buffer. env_s: waiting for the
+        # episodes (simulation and the workers' policy); policy_s: the trainer's own share.
+        buf, pool = self.buf, self.pool
+        t_start = time.perf_counter()
+        state = state_arrays(self.net)
+        seeds = self._iteration_seeds(iteration)
+        t0 = time.perf_counter()
+        for g, cols in enumerate(pool.groups):
+            pool.send_play(g, state, seeds[cols], self.T, action_seeds(self.recipe.seed, iteration, range(cols.start, cols.stop)))
+        env_s = time.perf_counter() - t0  # an in-process pool plays here
+        buf.episode_stats = []
+        for g, cols in enumerate(pool.groups):
+            t0 = time.perf_counter()
+            part = pool.recv(g)
+            env_s += time.perf_counter() - t0
+            for k in self.keys:
+                buf.obs[k][:, cols] = torch.from_numpy(part.obs[k])
+            buf.actions[:, cols] = torch.from_numpy(part.actions)
+            buf.logp[:, cols] = torch.from_numpy(part.logp)
+            buf.values[:, cols] = torch.from_numpy(part.values)
+            buf.rewards[:, cols] = torch.from_numpy(part.rewards)
+            buf.episode_stats += part.stats
+        total = time.perf_counter() - t_start
+        self.timers["env_s"] += env_s
+        self.timers["policy_s"] += total - env_s
+        self.timers["rollout_s"] += total
+        if self.progress is not None:
+            self.progress.update(self.steps + self.iter_steps)
 
     def _collect(self, iteration: int) -> None:
         # All N episodes run at once, N = n_envs * rollouts_per_env simulators in the pool's
@@ -261,11 +302,11 @@ class PPOTrainer(StageTrainer):
         # actions, the other groups' workers are still stepping, so the learner's forward
         # pass and the env steps overlap instead of taking turns.
         buf, T, pool = self.buf, self.T, self.pool
-        gen = torch.Generator().manual_seed(stream_seed(self.recipe.seed, STREAM_ACTIONS, iteration))
+        rngs = [np.random.default_rng(s) for s in action_seeds(self.recipe.seed, iteration, range(self.N))]
         buf.episode_stats = [{} for _ in range(self.N)]
         t_start = time.perf_counter()
         env_s = 0.0
-        seeds = [s for r in range(self.cfg.rollouts_per_env) for s in episode_seeds(self.recipe.seed, iteration, r, self.E)]
+        seeds = self._iteration_seeds(iteration)
         t0 = time.perf_counter()
         for g, cols in enumerate(pool.groups):
             pool.send(g, "reset", seeds[cols])
@@ -292,13 +333,12 @@ class PPOTrainer(StageTrainer):
                     for j, info in zip(range(cols.start, cols.stop), infos):
                         buf.episode_stats[j] = {"env_return": float(episode_return[j]), **info}
                     continue
-                probs = torch.softmax(logits.float(), dim=-1).cpu()
-                actions = torch.multinomial(probs, 1, generator=gen).squeeze(1)
+                actions, logp = sample_actions(logits.cpu(), rngs[cols])
                 t0 = time.perf_counter()
                 pool.send(g, "step", actions.tolist())  # an in-process pool steps here
                 env_s += time.perf_counter() - t0
-                buf.actions[t, cols] = actions.to(self.device)
-                buf.logp[t, cols] = torch.log(probs.gather(1, actions.unsqueeze(1)).squeeze(1).clamp_min(1e-12)).to(self.device)
+                buf.actions[t, cols] = torch.from_numpy(actions).to(self.device)
+                buf.logp[t, cols] = torch.from_numpy(logp).to(self.device)
             if self.progress is not None and t % 50 == 49:
                 self.progress.update(self.steps + (t + 1) * self.N)
         total = time.perf_counter() - t_start
@@ -370,7 +410,8 @@ class PPOTrainer(StageTrainer):
             x = self.cfg.reward.extrinsic
             extrinsic = {"density_per_m2": x.density_per_m2, "radius_m": x.radius_m, "value": x.value, "bump_penalty": self.cfg.reward.bump_penalty}
         workers = self.E if self.cfg.workers is None else self.cfg.workers
-        self.pool = EnvPool(self.recipe.env.model_dump(), self.N, workers, extrinsic, self.keys)
+        policy = {"model": self.recipe.model.model_dump(mode="json"), "rgb_size": self.recipe.env.image_size} if self.acting == "workers" else None
+        self.pool = EnvPool(self.recipe.env.model_dump(), self.N, workers, extrinsic, self.keys, policy)
 
     # -- the loop ------------------------------------------------------------------------------------
     def run(self, max_iterations: int | None = None) -> dict:

@@ -150,6 +150,12 @@ class PPOStage(_Strict):
         "previous", description="previous = the preceding stage's checkpoint if any, else scratch; scratch; or a checkpoint path"
     )
     checkpoint_every: int = Field(1, gt=0, description="write ppo/last.pt every this many iterations (and at the end)")
+    acting: Literal["auto", "workers", "learner"] = Field(
+        "auto",
+        description="where the policy acts in the rollout: workers = a copy in each env worker plays its episodes "
+        "(one process per core: fastest on a CPU); learner = the learner acts for every worker, batched and pipelined "
+        "(for a GPU); auto = workers on a cpu device, learner on cuda. Same action streams either way",
+    )
     torch_threads: int | None = Field(None, gt=0, description="torch intra-op threads in the trainer; null = all cores")
     update_threads: int | None = Field(
         None, gt=0, description="threads for the update phase only (the env workers idle then); null = torch_threads"
