@@ -350,8 +350,8 @@ def evaluate(
     if posegraph:
         if task != "noise":
             _fail("--posegraph applies to --task noise only")
-        if agent not in (None, "frontier", "frontier_pg"):
-            _fail(f"--posegraph evaluates frontier_pg (frontier + pose graph); it cannot be combined with --agent {agent}")
+        if agent not in (None, "frontier_tuned", "frontier_pg"):
+            _fail(f"--posegraph evaluates frontier_pg (frontier_tuned + pose graph); it cannot be combined with --agent {agent}")
         agent = "frontier_pg"
     if agent is None:
         _fail("--agent is required (a baseline name or a checkpoint .pt; or --task noise --posegraph)")
@@ -596,6 +596,25 @@ def bench_train_cmd(
     from explorenav.learn.train import bench_train
 
     result = bench_train(recipe, set_, steps, device)
+    if as_json:
+        print(json.dumps(result))
+        return
+    console.print_json(data=result)
+
+
+@bench_app.command("bc")
+def bench_bc_cmd(
+    recipe: Path = typer.Option(..., help="YAML recipe with a bc stage"),
+    set_: list[str] = typer.Option([], "--set", help="override a recipe key (repeatable)"),
+    updates: int = typer.Option(40, help="optimiser steps to time"),
+    val_windows: int = typer.Option(32, help="validation windows to time"),
+    device: Optional[str] = typer.Option(None, help="cpu or cuda"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """Behavioural-cloning samples/s (demonstrated steps a second) and where the time goes."""
+    from explorenav.learn.train import bench_bc
+
+    result = bench_bc(recipe, set_, updates, val_windows, device)
     if as_json:
         print(json.dumps(result))
         return

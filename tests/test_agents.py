@@ -1,16 +1,21 @@
-"""The baselines: frontier and oracle explore, straight turns on bumps, all are seeded, none peeks."""
+"""The baselines: both frontiers and the oracle explore, straight turns on bumps, all are seeded, none peeks."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
 from explorenav.agents import BASELINES, make_agent
 from explorenav.agents.frontier import FrontierAgent, OracleAgent
+from explorenav.agents.frontier_paper import REACH_M, PaperFrontierAgent
 from explorenav.agents.straight import MAX_TURNS, StraightAgent
 from explorenav.env.explore_env import ExploreNavEnv
+from explorenav.houses.geometry import rotated_house, rotated_pose
 from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import load_house
+from explorenav.mapping.occupancy import OCCUPIED
 from explorenav.sim.actions import Action
 
 ROOM0_START = (1.0, 1.5, 0.0)  # two_rooms: room 0 is [0, 4] x [0, 3], the door is at (4, 1.5)
@@ -45,8 +50,8 @@ def _run(path, agent, steps, start=ROOM0_START, noise_eta=0.0, seed=0):
 
 @pytest.mark.parametrize(
     "make",
-    [lambda path: FrontierAgent(seed=0), lambda path: OracleAgent(load_house(path), seed=0)],
-    ids=["frontier", "oracle"],
+    [lambda path: PaperFrontierAgent(seed=0), lambda path: FrontierAgent(seed=0), lambda path: OracleAgent(load_house(path), seed=0)],
+    ids=["frontier", "frontier_tuned", "oracle"],
 )
 def test_frontier_explores_both_rooms(two_rooms_path, make):
     env, _, infos = _run(two_rooms_path, make(two_rooms_path), 300)
@@ -60,10 +65,12 @@ def test_frontier_maps_with_estimated_poses_only(two_rooms_path):
     agent = FrontierAgent(seed=0)
     env, _, _ = _run(two_rooms_path, agent, 200, noise_eta=0.1)
     assert env.agent_map is not env.true_map
-    # Both grids sit on multiples of 0.05 m: compare the agent's map with the env's two maps.
+    # The agent maps in its own frame: the start estimate (1.0, 1.5), facing +x as the env's frame
+    # does, so its grid is the env's shifted by a whole number of 0.05 m cells.
     spec = env.agent_map.spec
-    dr = round((spec.origin_y_m - agent.map.spec.origin_y_m) / spec.res_m)
-    dc = round((spec.origin_x_m - agent.map.spec.origin_x_m) / spec.res_m)
+    assert agent.frame == pytest.approx(ROOM0_START)
+    dr = round((spec.origin_y_m - agent.map.spec.origin_y_m - agent.frame[1]) / spec.res_m)
+    dc = round((spec.origin_x_m - agent.map.spec.origin_x_m - agent.frame[0]) / spec.res_m)
     mine = agent.map.labels[dr : dr + spec.rows, dc : dc + spec.cols]
     same_as_estimated = np.mean(mine == env.agent_map.labels)
     same_as_true = np.mean(mine == env.true_map.labels)
@@ -83,13 +90,75 @@ def test_straight_turns_after_a_bump(box_path):
     env.close()
 
 
-@pytest.mark.parametrize("name", ["straight", "frontier", "random"])
+@pytest.mark.parametrize("name", ["straight", "frontier", "frontier_tuned", "random"])
 def test_agents_are_deterministic_for_a_seed(two_rooms_path, name):
     runs = [_run(two_rooms_path, make_agent(name, seed=s), 120, noise_eta=0.05)[1] for s in (5, 5)]
     assert runs[0] == runs[1]
 
 
 def test_baselines_are_registered():
-    assert {"straight", "frontier", "oracle"} <= set(BASELINES)
-    assert make_agent("frontier", seed=1).name == "frontier"
+    assert {"straight", "frontier", "frontier_tuned", "oracle"} <= set(BASELINES)
+    assert make_agent("frontier", seed=1).name == "frontier" and isinstance(make_agent("frontier"), PaperFrontierAgent)
+    assert make_agent("frontier_tuned", seed=1).name == "frontier_tuned"
     assert make_agent("straight", seed=1).name == "straight"
+
+
+# -- the paper's frontier ---------------------------------------------------------------------------
+def test_paper_frontier_reaches_its_sampled_points(box_path):
+    agent = PaperFrontierAgent(seed=2)
+    env, _, infos = _run(box_path, agent, 150, start=(1.0, 1.0, 0.0))
+    assert agent.points_reached >= 2  # sampled, walked to, reached, sampled again
+    # most of the box; the last corners wait for a draw to land on them, as the paper's rule makes it
+    assert infos[-1]["true_coverage_m2"] >= 0.75 * house_raster(load_house(box_path)).traversable_area_m2()
+    env.close()
+
+
+def test_paper_frontier_resamples_an_unreachable_point(box_path):
+    agent = PaperFrontierAgent(seed=0)
+    env = ExploreNavEnv(houses=(str(box_path),), max_steps=5)
+    obs, info = env.reset(seed=0, options={"start_pose": (1.0, 1.0, 0.0)})
+    agent.reset(obs, NoTruePose(info))
+    agent.act(obs)
+    first = agent.target
+    assert first is not None and agent.samples_drawn >= 1
+    # Wall the target in on the agent's map: the next replan finds it unreachable and samples anew.
+    r, c = (int(v) for v in agent.plan_spec.world_to_cell(*first))
+    agent.pooled[r - 3 : r + 4, c - 3 : c + 4] = OCCUPIED
+    agent.steps_since_plan = 8
+    drawn = agent.samples_drawn
+    agent.act(obs)
+    assert agent.samples_drawn > drawn and agent.target != first
+    assert agent.target is None or math.dist(agent.target, first) > 0.1
+    env.close()
+
+
+def test_paper_frontier_counts_a_point_reached_within_reach(box_path):
+    agent = PaperFrontierAgent(seed=0)
+    env = ExploreNavEnv(houses=(str(box_path),), max_steps=5)
+    obs, info = env.reset(seed=0, options={"start_pose": (1.0, 1.0, 0.0)})
+    agent.reset(obs, NoTruePose(info))
+    agent.act(obs)
+    agent.target = (0.5 * REACH_M, 0.0)  # in the agent's frame: just ahead of it
+    agent.act(obs)
+    assert agent.points_reached == 1
+    env.close()
+
+
+# -- a house turned on the floor is the same house ----------------------------------------------------
+@pytest.mark.parametrize("name", ["frontier", "frontier_tuned", "frontier_pg"])
+def test_map_based_agents_explore_a_rotated_house_as_the_upright_one(two_rooms_path, tmp_path, name):
+    """The house and the start turned by 17 deg: an agent that maps in its own frame sees the same views,
+    so it takes the same actions and covers the same floor (up to the raster of the turned walls)."""
+    house = load_house(two_rooms_path)
+    angle = math.radians(17)
+    turned = tmp_path / "turned.json"
+    turned.write_text(rotated_house(house, angle).model_dump_json(by_alias=True))
+    start = (1.0, 1.5, 0.3)
+    runs = []
+    for path, pose in ((two_rooms_path, start), (turned, rotated_pose(start, house, angle))):
+        _, actions, infos = _run(path, make_agent(name, seed=4), 150, start=pose)
+        runs.append((actions, infos[-1]["true_coverage_m2"]))
+    (a_up, cov_up), (a_turned, cov_turned) = runs
+    same = next((k for k, (x, y) in enumerate(zip(a_up, a_turned)) if x != y), len(a_up))
+    assert same >= 100, f"actions differ from step {same}"
+    assert cov_turned == pytest.approx(cov_up, rel=0.03)

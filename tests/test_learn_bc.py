@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -90,3 +91,17 @@ def test_bc_nan_loss_stops_in_epoch_two_and_keeps_epoch_one(dataset, tmp_path, m
     data = torch.load(tmp_path / "run/bc/last.pt", weights_only=True)
     assert data["counters"]["epoch"] == 1
     assert all(torch.isfinite(v).all() for v in data["model"].values() if v.is_floating_point())
+
+
+def test_bench_bc_reports_samples_and_breakdown(dataset, tmp_path):
+    from explorenav.errors import ExploreNavError
+    from explorenav.learn.train import bench_bc
+
+    path, house = dataset
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    out = bench_bc(recipe, [f"env.houses=[{house}]", f"bc.demos={path}"], updates=3, val_windows=1)
+    assert out["updates"] == 3 and out["samples"] > 0 and out["samples_per_s"] > 0
+    assert out["breakdown_s"]["train"] > 0 and out["val_samples"] > 0
+    with pytest.raises(ExploreNavError, match="no bc stage"):
+        bench_bc(Path(__file__).parents[1] / "recipes/cpu/rl_map_rgb.yaml", [], updates=1)

@@ -198,6 +198,6 @@ def test_noise_figure_draws_frontier_plus_pose_graph(tmp_path):
     rows = (tmp_path / "figs" / "coverage_vs_noise.csv").read_text().splitlines()
     assert rows[0] == "agent,curve,eta,steps,episodes,runs,mean_m2,min_m2,max_m2"
     pg = [r for r in rows if r.startswith("frontier_pg,")]
-    assert pg == ["frontier_pg,frontier + pose graph,0.04,1000,20,1,191.0,190.0,192.0", "frontier_pg,frontier + pose graph,0.10,1000,20,1,186.0,185.0,187.0"]
+    assert pg == ["frontier_pg,frontier_tuned + pose graph,0.04,1000,20,1,191.0,190.0,192.0", "frontier_pg,frontier_tuned + pose graph,0.10,1000,20,1,186.0,185.0,187.0"]
     assert sum(r.startswith("frontier,frontier,") for r in rows) == 3
     assert "frontier_first20,frontier,0.10,1000,20,1,170.0,169.0,171.0" in rows

@@ -7,12 +7,14 @@ from pathlib import Path
 
 from explorenav.agents.base import Agent
 from explorenav.agents.frontier import FrontierAgent, OracleAgent
+from explorenav.agents.frontier_paper import PaperFrontierAgent
 from explorenav.agents.random_agent import RandomAgent
 from explorenav.agents.straight import StraightAgent
 from explorenav.errors import ExploreNavError
 from explorenav.houses.schema import House
 
-BASELINES = {"random": RandomAgent, "straight": StraightAgent, "frontier": FrontierAgent, "oracle": OracleAgent}
+# frontier: the paper's baseline (§4.1); frontier_tuned: ExploreNav's stronger variant.
+BASELINES = {"random": RandomAgent, "straight": StraightAgent, "frontier": PaperFrontierAgent, "frontier_tuned": FrontierAgent, "oracle": OracleAgent}
 
 # Baselines imported on first use (module:class), so importing agents does not import gtsam/open3d.
 LAZY_BASELINES = {"frontier_pg": "explorenav.slam.agent:PoseGraphFrontierAgent"}

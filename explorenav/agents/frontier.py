@@ -1,10 +1,16 @@
 """Frontier-based exploration (Yamauchi 1997) on the agent's own map, and its true-layout oracle.
 
-FrontierAgent, every step:
+FrontierAgent (`frontier_tuned`) is ExploreNav's stronger variant of frontier
+exploration, with rules and constants of the project's own (nearest frontier
+by geodesic distance plus a turn cost, a blacklist of reached targets,
+lookahead). The paper's baseline, as its text describes it, is
+explorenav.agents.frontier_paper (`frontier`). Every step FrontierAgent:
 1. fuses the depth frame into its OWN OccupancyMap at obs["pose_estimate"]
-   (never the true pose) on an 80 m x 80 m, 0.05 m grid centred on the first
-   pose estimate, so nothing about the house is assumed; a copy max-pooled to
-   0.1 m cells (PLAN_FACTOR) is kept up to date for planning;
+   (never the true pose), in its own frame: the first estimate is the origin,
+   facing +x (MapNavigator.reset), on an 80 m x 80 m, 0.05 m grid centred
+   there, so nothing about the house is assumed, not even which way its walls
+   run; a copy max-pooled to 0.1 m cells (PLAN_FACTOR) is kept up to date for
+   planning;
 2. replans every REPLAN_EVERY steps, after a bump (which also marks the
    cell ahead as blocked in its planning layer), when a newly mapped
    obstacle lies on the path ahead, and when its target is settled: no
@@ -120,6 +126,7 @@ class MapNavigator:
     """
 
     name = "map-navigator"
+    world_aligned = False  # map in the agent's own start frame (see reset)
 
     def __init__(self, seed: int = 0):
         self.rng = np.random.default_rng(seed)
@@ -127,12 +134,22 @@ class MapNavigator:
 
     # -- episode ---------------------------------------------------------------------------------
     def reset(self, obs, info) -> None:
-        """New map centred on the first pose estimate; `info` (which holds the true pose) is not read."""
-        x_m, y_m, _ = (float(v) for v in obs["pose_estimate"])
+        """New map from the first pose estimate on; `info` (which holds the true pose) is not read.
+
+        The map's frame is the agent's own: its first pose estimate is the origin, facing +x (the
+        paper's x̂0 = 0), so nothing about the house's frame, such as which way its walls run, reaches
+        the map. Navigators given world-frame facts (`world_aligned`: the oracle's true layout, the SPL
+        task's goal and prior map) keep the world frame instead, on the house plan's 0.05 m lattice.
+        """
+        x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
         n = int(round(MAP_SIZE_M / MAP_RES_M))
-        # Origin on a multiple of the resolution, so the map's cells line up with the house plan's.
-        x0 = math.floor((x_m - MAP_SIZE_M / 2) / MAP_RES_M) * MAP_RES_M
-        y0 = math.floor((y_m - MAP_SIZE_M / 2) / MAP_RES_M) * MAP_RES_M
+        if self.world_aligned:
+            self.frame = (0.0, 0.0, 0.0)
+            x0 = math.floor((x_m - MAP_SIZE_M / 2) / MAP_RES_M) * MAP_RES_M
+            y0 = math.floor((y_m - MAP_SIZE_M / 2) / MAP_RES_M) * MAP_RES_M
+        else:
+            self.frame = (x_m, y_m, yaw_rad)
+            x0 = y0 = -MAP_SIZE_M / 2
         self.map = OccupancyMap(GridSpec(x0, y0, MAP_RES_M, n, n), CameraModel(obs["depth"].shape[0]))
         s = self.map.spec
         f = PLAN_FACTOR
@@ -152,6 +169,13 @@ class MapNavigator:
 
     def act(self, obs) -> int:
         raise NotImplementedError
+
+    def own_pose(self, pose) -> tuple[float, float, float]:
+        """A pose estimate (x_m, y_m, yaw_rad in the env's frame) in this navigator's map frame."""
+        x0, y0, yaw0 = self.frame
+        dx, dy = float(pose[0]) - x0, float(pose[1]) - y0
+        c, s = math.cos(yaw0), math.sin(yaw0)
+        return c * dx + s * dy, -s * dx + c * dy, math.remainder(float(pose[2]) - yaw0, 2 * math.pi)
 
     # -- mapping ---------------------------------------------------------------------------------
     def fuse(self, depth_m: np.ndarray, x_m: float, y_m: float, yaw_rad: float) -> None:
@@ -279,9 +303,9 @@ class MapNavigator:
 
 
 class FrontierAgent(MapNavigator):
-    """Frontier exploration on the agent's own occupancy map (see the module docstring)."""
+    """ExploreNav's tuned frontier exploration on the agent's own occupancy map (see the module docstring)."""
 
-    name = "frontier"
+    name = "frontier_tuned"
 
     def __init__(self, seed: int = 0):
         super().__init__(seed)
@@ -292,7 +316,7 @@ class FrontierAgent(MapNavigator):
         self.blacklist = np.zeros(self.plan_spec.shape, dtype=bool)
 
     def act(self, obs) -> int:
-        x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
+        x_m, y_m, yaw_rad = self.own_pose(obs["pose_estimate"])
         self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
         bumped = bool(obs["bump"][0] == 1)
         if bumped:
@@ -417,6 +441,7 @@ class OracleAgent(FrontierAgent):
     """
 
     name = "oracle"
+    world_aligned = True  # it plans on the true layout, in the house's frame
 
     def __init__(self, house: House, seed: int = 0, door_mode: DoorMode = "open"):
         super().__init__(seed)

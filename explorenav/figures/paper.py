@@ -23,8 +23,9 @@ import numpy as np  # noqa: E402
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 
-AGENT_ORDER = ("random", "straight", "frontier", "frontier_pg", "oracle")
-CURVE_NAMES = {"frontier_pg": "frontier + pose graph"}  # legend and CSV name of a curve, where not the agent label
+AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
+# legend and CSV name of a curve, where not the agent label
+CURVE_NAMES = {"frontier_pg": "frontier_tuned + pose graph"}
 
 
 def _save(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:

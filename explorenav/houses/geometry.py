@@ -128,3 +128,41 @@ def points_in_boxes(x_m: np.ndarray, y_m: np.ndarray, boxes: Boxes) -> np.ndarra
         dx, dy = x_m - boxes.center_xy[i, 0], y_m - boxes.center_xy[i, 1]
         inside |= (np.abs(c * dx + s * dy) <= boxes.half_xy[i, 0]) & (np.abs(-s * dx + c * dy) <= boxes.half_xy[i, 1])
     return inside
+
+
+def rotated_house(house: House, angle_rad: float, about_xy: tuple[float, float] | None = None) -> House:
+    """The same house turned on the floor by `angle_rad` (counter-clockwise) about `about_xy` (default: the
+    centre of its bounds): every point, yaw and the bounds move with it; areas and colours are unchanged.
+
+    A house turned on the floor is the same house, so an agent that builds its map from its own
+    observations must explore it as it explores the upright one (tests, and the rotation check of
+    docs/frontier.md).
+    """
+    x0, y0, x1, y1 = house.meta.bounds
+    cx, cy = about_xy if about_xy is not None else ((x0 + x1) / 2, (y0 + y1) / 2)
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+
+    def turn(p) -> list[float]:
+        dx, dy = p[0] - cx, p[1] - cy
+        return [cx + c * dx - s * dy, cy + s * dx + c * dy]
+
+    data = house.model_dump(by_alias=True)
+    for room in data["rooms"]:
+        room["polygon"] = [turn(p) for p in room["polygon"]]
+    for wall in data["walls"]:
+        wall["start"], wall["end"] = turn(wall["start"]), turn(wall["end"])
+    for item in (*data["doors"], *data["furniture"]):
+        item["center"] = turn(item["center"])
+        item["yaw_rad"] = item["yaw_rad"] + angle_rad
+    corners = np.array([turn(p) for p in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))])
+    data["meta"]["bounds"] = (*corners.min(axis=0).tolist(), *corners.max(axis=0).tolist())
+    return House.model_validate(data)
+
+
+def rotated_pose(pose: tuple[float, float, float], house: House, angle_rad: float) -> tuple[float, float, float]:
+    """A pose of `house` moved with `rotated_house(house, angle_rad)`."""
+    x0, y0, x1, y1 = house.meta.bounds
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    dx, dy = pose[0] - cx, pose[1] - cy
+    return (cx + c * dx - s * dy, cy + s * dx + c * dy, math.remainder(pose[2] + angle_rad, 2 * math.pi))

@@ -384,3 +384,72 @@ def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (),
                             "slowest_worker": round(1000 * worker_cpu / done, 3)},  # fmt: skip
         "idle_estimate_steps_per_s": round(idle_estimate, 1) if idle_estimate else None,
     }
+
+
+def bench_bc(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), updates: int = 40, val_windows: int = 32, device: str | None = None) -> dict:
+    """Behavioural-cloning samples/s of a recipe's bc stage, with a time breakdown.
+
+    Trains a fresh model for `updates` optimiser steps (whole batches of the first epoch's
+    window order), in a temporary folder, then runs validation on `val_windows` windows.
+    data_s: waiting for the next window from the stream (decoding, in the loader processes
+    or here); train_s: batching and the model (forward, backward, Adam). A sample is one
+    demonstrated step (padding excluded).
+    """
+    from explorenav.learn.bc import STREAM_BC_TRAIN, BCTrainer
+    from explorenav.learn.stage import stream_seed
+
+    if updates < 1 or val_windows < 1:
+        raise ExploreNavError(f"bench bc: updates and val_windows must be at least 1, got {updates} and {val_windows}")
+    recipe = resolve_recipe(recipe_path, sets, device)
+    cfg = recipe.stage("bc")
+    if cfg is None:
+        raise ExploreNavError(f"recipe {recipe_path}: has no bc stage to benchmark")
+    preflight(recipe, need_demos=True)
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="explorenav-bench-") as tmp:
+        tr = BCTrainer(recipe, Path(tmp) / "bc", recipe.device)
+        tr.cfg = cfg.model_copy(update={"max_updates": updates, "max_val_windows": val_windows})
+        data_s = train_s = 0.0
+        samples = 0
+        stream = tr._stream("train", stream_seed(recipe.seed, STREAM_BC_TRAIN, 0))
+        windows = iter(stream)
+        t_start = time.perf_counter()
+        try:
+            while tr.updates < updates:
+                t0 = time.perf_counter()
+                batch = [w for _, w in zip(range(cfg.batch_windows), windows)]
+                t1 = time.perf_counter()
+                if not batch:
+                    break
+                _, n, _ = tr.train_batch(batch)
+                data_s, train_s = data_s + t1 - t0, train_s + time.perf_counter() - t1
+                samples += n
+        finally:
+            stream.close()
+        wall = time.perf_counter() - t_start
+        t0 = time.perf_counter()
+        _, val_n = tr.evaluate()
+        val_s = time.perf_counter() - t0
+    r = lambda x: round(x, 3)  # noqa: E731
+    return {
+        "recipe": str(recipe_path),
+        "device": recipe.device,
+        "encoder": recipe.model.encoder,
+        "variant": recipe.model.variant,
+        "batch_windows": cfg.batch_windows,
+        "window_segments": cfg.window_segments,
+        "seq_len": cfg.seq_len,
+        "loader_workers": cfg.loader_workers,
+        "torch_threads": tr.threads,
+        "cpus": os.cpu_count(),
+        "load_avg_1m_before": round(load_before, 2),
+        "updates": tr.updates,
+        "samples": samples,
+        "wall_s": r(wall),
+        "samples_per_s": round(samples / wall, 1),
+        "breakdown_s": {"data": r(data_s), "train": r(train_s)},
+        "ms_per_sample": {"data": round(1000 * data_s / max(samples, 1), 4), "train": round(1000 * train_s / max(samples, 1), 4)},
+        "val_samples": val_n,
+        "val_s": r(val_s),
+        "val_samples_per_s": round(val_n / val_s, 1) if val_s > 0 else None,
+    }

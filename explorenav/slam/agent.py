@@ -105,7 +105,7 @@ class PoseGraphFrontierAgent(FrontierAgent):
         if accepted:
             t0 = time.perf_counter()
             self._rebuild_map(t)
-            self._move_plan(before, self.graph.last_pose)
+            self._move_plan(np.array(self.own_pose(before)), np.array(self.own_pose(self.graph.last_pose)))
             rebuild_s = time.perf_counter() - t0
         self.stats.append(
             {
@@ -125,15 +125,15 @@ class PoseGraphFrontierAgent(FrontierAgent):
         self.pooled.fill(UNKNOWN)
         self.seen_box = None
         for k in range(t):
-            self.fuse(depth_from_mm(self._depth_mm[k]), *poses[k])
+            self.fuse(depth_from_mm(self._depth_mm[k]), *self.own_pose(poses[k]))
         self.steps_since_plan = REPLAN_EVERY
 
     def _move_plan(self, before: np.ndarray, after: np.ndarray) -> None:
         """Carry the target and path along with the correction of the agent's own pose (from `before` to
-        `after`), so the replan that follows a rebuild keeps heading for the target while it is a frontier."""
+        `after`, both in the map frame), so the replan that follows a rebuild keeps heading for the target while it is a frontier."""
 
         def move(xy: np.ndarray) -> np.ndarray:
-            """(..., 2) world points: seen from `before`, put at the same place as seen from `after`."""
+            """(..., 2) map-frame points: seen from `before`, put at the same place as seen from `after`."""
             as_poses = np.concatenate([xy, np.zeros((*xy.shape[:-1], 1))], axis=-1)
             return compose(after, between(before, as_poses))[..., :2]
 

@@ -110,6 +110,7 @@ class GoalNavigator(MapNavigator):
     """
 
     name = "goal-navigator"
+    world_aligned = True  # it is given the goal's position and a prior map in the house's frame
 
     def __init__(self, goal_xy, prior_labels: np.ndarray | None = None, prior_spec: GridSpec | None = None, seed: int = 0):
         super().__init__(seed)

@@ -1,0 +1,123 @@
+"""The paper's frontier-based baseline (Chen, Gupta & Gupta 2019, §4.1), built from its text alone.
+
+"Every iteration, it samples a point in currently unexplored space, and plans
+a path towards it from the current location (unobserved space is assumed to be
+free). As the plan is executed, both the map and the plan are updated. Once the
+chosen point is reached, this process is repeated."
+
+PaperFrontierAgent uses only depth and pose estimates, the shared map builder
+(MapNavigator's OccupancyMap, max-pooled to 0.1 m planning cells) and the
+shared planner (fast marching, explorenav.planning.geodesic). Where the text
+leaves a choice open, it takes the plainest reading:
+
+- "a point in currently unexplored space": an UNKNOWN planning cell drawn
+  uniformly from those within SAMPLE_MARGIN_M of the cells seen so far. The
+  map itself spans 80 m, nearly all of it beyond the house's walls; a sample
+  from all of it would almost never fall inside the house, and no reader of
+  "currently unexplored" would walk 40 m into the void. The margin is one
+  depth-sensor reach: what the next view could reveal.
+- "unobserved space is assumed to be free": planning treats UNKNOWN cells as
+  traversable; OCCUPIED cells, grown by the body radius plus a margin
+  (MapNavigator's INFLATE_M), are not.
+- an unreachable sample (inside an obstacle's inflation, or cut off by mapped
+  walls) is dropped and another drawn, up to MAX_SAMPLES a round; with none
+  reachable the agent turns in place, then moves at random
+  (MapNavigator.fallback), and samples again the next step.
+- "both the map and the plan are updated": the map every step; the path is
+  replanned to the SAME point every REPLAN_EVERY steps, after a bump, and
+  when a newly mapped obstacle lies on it. When the point itself turns out to
+  be unreachable on the updated map, a new one is sampled.
+- "once the chosen point is reached": the agent's estimated position is
+  within REACH_M of it (a move is 0.25 m, so one step short at most). The
+  point is not dropped when the camera sees it: the text asks to reach it.
+
+The agent keeps no blacklist, no turn cost and no minimum target distance:
+those are the project's additions in `frontier_tuned` (explorenav.agents.frontier).
+Its random draws come from its own generator, seeded at construction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from explorenav.agents.frontier import INFLATE_M, REPLAN_EVERY, MapNavigator, Point
+from explorenav.constants import DEPTH_CLIP_M
+from explorenav.mapping.grid import GridSpec
+from explorenav.mapping.occupancy import UNKNOWN
+from explorenav.planning.geodesic import distance_field, inflate, path_from_field
+
+SAMPLE_MARGIN_M = DEPTH_CLIP_M  # sample unknown cells up to one sensor reach beyond the seen cells
+MAX_SAMPLES = 20  # draws per round before giving up until the next step
+REACH_M = 0.3  # a point this near the estimated position is reached
+
+
+class PaperFrontierAgent(MapNavigator):
+    """Sample an unexplored point, walk to it on a plan that treats unknown as free, repeat."""
+
+    name = "frontier"
+
+    def reset(self, obs, info) -> None:
+        super().reset(obs, info)
+        self.samples_drawn = 0  # diagnostics: draws, and points reached, this episode
+        self.points_reached = 0
+
+    def act(self, obs) -> int:
+        x_m, y_m, yaw_rad = self.own_pose(obs["pose_estimate"])
+        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        bumped = bool(obs["bump"][0] == 1)
+        if bumped:
+            self.mark_bump(x_m, y_m, yaw_rad)
+        if self.target is not None and math.dist((x_m, y_m), self.target) < REACH_M:
+            self.points_reached += 1
+            self.target = self.path = None  # reached: the next iteration samples a new point
+        if self.target is None:
+            self._sample_and_plan(x_m, y_m)
+        elif bumped or self.steps_since_plan >= REPLAN_EVERY or self.path_blocked(x_m, y_m):
+            if not self._plan_to(self.target, x_m, y_m):
+                self._sample_and_plan(x_m, y_m)
+        self.steps_since_plan += 1
+        self.last_action = self.fallback() if self.path is None else self.follow(x_m, y_m, yaw_rad)
+        return int(self.last_action)
+
+    # -- one iteration: sample, plan --------------------------------------------------------------
+    def _sample_and_plan(self, x_m: float, y_m: float) -> None:
+        self.target = self.path = None
+        rows, cols, window = self._sample_window(x_m, y_m)
+        unknown_r, unknown_c = np.nonzero(self.pooled[rows, cols] == UNKNOWN)
+        if unknown_r.size == 0:
+            return
+        xs, ys = window.cell_centers()
+        for _ in range(MAX_SAMPLES):
+            k = int(self.rng.integers(unknown_r.size))
+            self.samples_drawn += 1
+            point = (float(xs[unknown_c[k]]), float(ys[unknown_r[k]]))
+            if self._plan_to(point, x_m, y_m):
+                self.idle_steps = 0
+                return
+
+    def _sample_window(self, x_m: float, y_m: float):
+        """The plan cells of the seen box (and the agent) grown by SAMPLE_MARGIN_M."""
+        s = self.plan_spec
+        m = int(math.ceil(SAMPLE_MARGIN_M / s.res_m))
+        r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
+        r0, c0, r1, c1 = self.seen_box or (r, c, r + 1, c + 1)
+        r0, c0, r1, c1 = max(min(r0, r) - m, 0), max(min(c0, c) - m, 0), min(max(r1, r + 1) + m, s.rows), min(max(c1, c + 1) + m, s.cols)
+        window = GridSpec(s.origin_x_m + c0 * s.res_m, s.origin_y_m + r0 * s.res_m, s.res_m, r1 - r0, c1 - c0)
+        return slice(r0, r1), slice(c0, c1), window
+
+    def _plan_to(self, point: Point, x_m: float, y_m: float) -> bool:
+        """Plan a path to `point` on the current map (unknown = free); False if it is unreachable."""
+        self.steps_since_plan = 0
+        rows, cols, window = self.plan_area(x_m, y_m, point)
+        occupied = self.planning_occupied(rows, cols)
+        bumps = self.bump_marks[rows, cols]
+        traversable = ~inflate(occupied | bumps, window, INFLATE_M)
+        self.lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+        dist_m = distance_field(traversable, window, (x_m, y_m))
+        path = path_from_field(dist_m, window, point)
+        if path is None:
+            return False
+        self.adopt_plan(point, path, window, traversable)
+        return True
