@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Optional
@@ -340,6 +341,9 @@ def evaluate(
         help="noise task: evaluate frontier_pg, frontier exploration whose map is rebuilt from gtsam pose-graph-optimised poses "
         "(a closure round every every_k = 50 steps; ~0.1-0.2 s per round plus ~0.3 s per map rebuild, see README)",
     ),
+    rotate_deg: Optional[float] = typer.Option(
+        None, help="coverage task: the benchmark houses and starts turned on the floor by this many degrees (data/houses/test_rotated_DEG/)"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
@@ -378,6 +382,8 @@ def evaluate(
         _fail(f"--task must be one of {', '.join((*TASK_DOORS, *DOWNSTREAM_TASKS))}, got {task!r}")
     if noise is not None and task != "noise":
         _fail("--noise applies to --task noise only")
+    if rotate_deg is not None and (task != "coverage" or not math.isfinite(rotate_deg)):
+        _fail("--rotate-deg applies to --task coverage only, with a finite angle")
     for name, value in (("--steps", steps), ("--runs", runs), ("--workers", workers), ("--episodes", episodes if episodes is not None else 1)):
         if value < 1:
             _fail(f"{name} must be at least 1, got {value}")
@@ -385,7 +391,13 @@ def evaluate(
     etas = _parse_noise(noise or DEFAULT_NOISE) if task == "noise" else (0.0,)
     eps = ensure_episode_set(episodes_file, house_dir)
     eps = eps[:episodes] if episodes else eps
-    out = out or Path("results") / task / agent_label(agent)
+    results_task = task
+    if rotate_deg is not None:
+        from explorenav.tasks.episodes import rotated_episode_set
+
+        results_task = f"coverage_rotated_{rotate_deg:g}"
+        eps = rotated_episode_set(eps, rotate_deg, Path(DEFAULT_HOUSE_ROOT) / f"test_rotated_{rotate_deg:g}")
+    out = out or Path("results") / results_task / agent_label(agent)
     jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames)
     ran = run_jobs(jobs, workers, f"{task}: {agent}", console)
     summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})

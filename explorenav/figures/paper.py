@@ -21,6 +21,7 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from explorenav.agents import agent_label  # noqa: E402
+from explorenav.figures.claims import write_claims  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
@@ -234,6 +235,7 @@ FIGURES: dict[str, Callable] = {
     "house_layouts": lambda r, h, ru, o: house_layouts(h, o),
     "map_snapshots": lambda r, h, ru, o: map_snapshots(h, o),
     "training_curve": lambda r, h, ru, o: training_curves(ru, o),
+    "claims": lambda r, h, ru, o: write_claims(r, o),
 }
 
 

@@ -71,3 +71,27 @@ def ensure_episode_set(path: Path, house_dir: Path) -> list[dict]:
     if not Path(path).exists():
         write_json_atomic(path, make_episode_set(house_dir))
     return load_episode_set(path)
+
+
+def rotated_episode_set(episodes: list[dict], angle_deg: float, house_out_dir: Path) -> list[dict]:
+    """The episodes on their houses turned on the floor by `angle_deg` about each house's centre, with
+    each start pose moved along (explorenav.houses.geometry.rotated_house): the same episodes, as an
+    agent that maps in its own frame must see them. The turned houses are written to `house_out_dir`."""
+    import math
+
+    from explorenav.houses.geometry import rotated_house, rotated_pose
+    from explorenav.houses.schema import load_house
+    from explorenav.io import write_text_atomic
+
+    angle = math.radians(angle_deg)
+    out, written = [], {}
+    for ep in episodes:
+        house = load_house(ep["house_file"])
+        if ep["house_file"] not in written:
+            path = Path(house_out_dir) / Path(ep["house_file"]).name
+            write_text_atomic(path, rotated_house(house, angle).model_dump_json(by_alias=True, indent=1) + "\n")
+            written[ep["house_file"]] = path
+        path = written[ep["house_file"]]
+        pose = rotated_pose(tuple(ep["start_pose"]), house, angle)
+        out.append({**ep, "house_file": str(path), "house_sha256": file_sha256(path), "start_pose": [round(v, 6) for v in pose]})
+    return out

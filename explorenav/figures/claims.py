@@ -1,0 +1,232 @@
+"""The paper's claims, one row each, with ours and a verdict computed from the shipped results.
+
+`explorenav figures` writes the table as paper_figures/claims.md and claims.csv.
+Every number comes from a results summary (`explorenav eval`); a claim whose
+results are missing says "not measured yet" and names what is missing. Means
+are over the runs of an evaluation (3 for the benchmark's 100 episodes),
+coverage in m² at the end of 1000-step episodes; "(a–b)" is the min–max over
+runs. A comparison holds when the means are in the paper's order; where the
+run ranges overlap the verdict says so.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from explorenav.io import write_text_atomic
+
+# Results label (explorenav.agents.agent_label) of each curve of the paper's figures, first found wins.
+CURVES: dict[str, tuple[str, ...]] = {
+    "Random": ("random",),
+    "Straight": ("straight",),
+    "Frontier": ("frontier",),
+    "IL+RL Map+RGB": ("il_rl_map_rgb-ppo-last",),
+    "IL+RL RGB": ("il_rl_rgb-ppo-last",),
+    "IL+RL Map": ("il_rl_map-ppo-last",),
+    "IL+RL Curiosity": ("il_rl_curiosity-ppo-last",),
+    "IL Map+RGB": ("il_map_rgb-bc-best", "il_rl_map_rgb-bc-best"),
+    "IL RGB": ("il_rgb-bc-best", "il_rl_rgb-bc-best"),
+    "IL Map": ("il_map-bc-best", "il_rl_map-bc-best"),
+    "RL Map+RGB": ("rl_map_rgb-ppo-last",),
+    "RL RGB": ("rl_rgb-ppo-last",),
+    "RL Map": ("rl_map-ppo-last",),
+    "IL+RL extrinsic 1/m²": ("il_rl_extrinsic_1-ppo-last",),
+    "IL+RL extrinsic 4/m²": ("il_rl_extrinsic_4-ppo-last",),
+    "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
+}
+
+
+@dataclass(frozen=True)
+class Stat:
+    """A mean with its min–max over `runs` runs."""
+
+    mean: float
+    lo: float
+    hi: float
+    runs: int
+
+    def __str__(self) -> str:
+        return f"{self.mean:.1f} ({self.lo:.1f}–{self.hi:.1f}, {self.runs} runs)" if self.runs > 1 else f"{self.mean:.1f} (1 run)"
+
+
+@dataclass(frozen=True)
+class Claim:
+    claim: str
+    paper: str
+    ours: str
+    verdict: str
+
+
+class Results:
+    """Reads the summaries under a results root (results/TASK/LABEL/summary.json)."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+
+    def summary(self, task: str, label: str) -> dict | None:
+        path = self.root / task / label / "summary.json"
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Stat | None:
+        """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated."""
+        for label in CURVES.get(curve, (curve,)):
+            s = self.summary(task, label)
+            if s is None or eta not in s["by_eta"] or step not in s["by_eta"][eta]["at"]:
+                continue
+            v = s["by_eta"][eta]["at"][step]
+            return Stat(v["mean"], v["min"], v["max"], s["runs"])
+        return None
+
+
+def _missing(results: Results, needs: list[tuple[str, str, str]]) -> list[str]:
+    """needs: (curve, task, eta) triples; those with no results, as 'curve (task, η)' strings."""
+    return [f"{c} ({t}{', η=' + e if e != '0.00' else ''})" for c, t, e in needs if results.coverage(c, t, e) is None]
+
+
+def _overlap(a: Stat, b: Stat) -> bool:
+    return a.lo <= b.hi and b.lo <= a.hi
+
+
+def _order_claim(results: Results, claim: str, paper: str, order: list[str], task: str = "coverage", eta: str = "0.00") -> Claim:
+    """Holds when the curves' means fall in `order` (first highest)."""
+    missing = _missing(results, [(c, task, eta) for c in order])
+    stats = {c: results.coverage(c, task, eta) for c in order}
+    ours = "; ".join(f"{c} {stats[c]}" for c in order if stats[c] is not None)
+    if missing:
+        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing))
+    wrong = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in zip(order, order[1:]) if stats[a].mean <= stats[b].mean]
+    if wrong:
+        return Claim(claim, paper, ours, "does not hold: " + "; ".join(wrong))
+    close = [f"{a} / {b}" for a, b in zip(order, order[1:]) if _overlap(stats[a], stats[b])]
+    return Claim(claim, paper, ours, "holds" + (f" (run ranges overlap: {', '.join(close)})" if close else ""))
+
+
+def _loss(clean: Stat, hurt: Stat) -> float:
+    return 1.0 - hurt.mean / clean.mean
+
+
+def claims(results_root: Path) -> list[Claim]:
+    """Every claim of the paper that ExploreNav measures, in the paper's order."""
+    r = Results(results_root)
+    rows = [
+        _order_claim(
+            r,
+            "Noise-free coverage order (coverage figure, left)",
+            "Frontier > IL+RL Map+RGB > IL+RL RGB > Straight > IL+RL Curiosity > Random",
+            ["Frontier", "IL+RL Map+RGB", "IL+RL RGB", "Straight", "IL+RL Curiosity", "Random"],
+        ),
+        _order_claim(r, "The learned policy beats Straight and Random without noise", "IL+RL Map+RGB > Straight > Random",
+                     ["IL+RL Map+RGB", "Straight", "Random"]),  # fmt: skip
+    ]
+    # noise: overtaking frontier by 4%
+    etas = ["0.04", "0.06", "0.08", "0.10"]
+    missing = _missing(r, [(c, "noise", e) for c in ("IL+RL Map+RGB", "Frontier") for e in etas])
+    if missing:
+        rows.append(Claim("The learned policy overtakes Frontier once odometry noise reaches 4%", "learned > frontier from η = 4%", "—", "not measured yet: " + ", ".join(missing)))
+    else:
+        pairs = {e: (r.coverage("IL+RL Map+RGB", "noise", e), r.coverage("Frontier", "noise", e)) for e in etas}
+        ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items())
+        behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
+        verdict = "holds" if not behind else "does not hold: learned ≤ frontier at η = " + ", ".join(behind)
+        rows.append(Claim("The learned policy overtakes Frontier once odometry noise reaches 4%", "learned > frontier from η = 4%", ours, verdict))
+    # noise: 117.4 (test-time noise) vs 98.9 (trained with noise)
+    test_only = r.coverage("IL+RL Map+RGB", "noise", "0.10")
+    trained = r.coverage("IL+RL Map+RGB, trained with 10% noise", "noise", "0.10")
+    claim = "Training with 10% noise in map and reward costs coverage at 10% test noise"
+    paper = "117.4 m² (noise at test only) vs 98.9 m² (trained with it)"
+    if test_only is None or trained is None:
+        need = [n for n, s in (("IL+RL Map+RGB (noise, η=0.10)", test_only), ("IL+RL Map+RGB trained with 10% noise (noise, η=0.10)", trained)) if s is None]
+        ours = f"test-time noise only {test_only}" if test_only else "—"
+        rows.append(Claim(claim, paper, ours, "not measured yet: " + ", ".join(need)))
+    else:
+        verdict = "holds" if trained.mean < test_only.mean else "does not hold"
+        rows.append(Claim(claim, paper, f"{test_only} vs {trained}", verdict))
+    # passable doors
+    need = [(c, t, "0.00") for c in ("Frontier", "IL+RL Map+RGB") for t in ("coverage", "affordance")]
+    missing = _missing(r, need)
+    claim, paper = "Doors drawn but passable hurt Frontier much more than the learned policy", "frontier collapses, learned barely changes"
+    if missing:
+        rows.append(Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing)))
+    else:
+        lf = _loss(r.coverage("Frontier"), r.coverage("Frontier", "affordance"))
+        ll = _loss(r.coverage("IL+RL Map+RGB"), r.coverage("IL+RL Map+RGB", "affordance"))
+        verdict = "holds" if lf > 2 * max(ll, 0.0) and lf > ll + 0.1 else "does not hold"
+        rows.append(Claim(claim, paper, f"coverage lost: frontier {100 * lf:.0f}%, learned {100 * ll:.0f}%", verdict + " (rule: frontier loses > 2× and > 10 points more)"))
+    # ablations
+    rows += [
+        _pairwise(r, "IL+RL beats RL only and IL only (Map+RGB; ablation, left)", "IL+RL > IL and IL+RL > RL", "IL+RL Map+RGB", ["IL Map+RGB", "RL Map+RGB"]),
+        _pairwise(r, "RGB and map inputs each help (IL+RL; ablation, centre)", "Map+RGB > RGB and Map+RGB > Map", "IL+RL Map+RGB", ["IL+RL RGB", "IL+RL Map"]),
+        _pairwise(r, "The coverage reward beats extrinsic rewards (IL+RL Map+RGB; ablation, right)", "coverage > extrinsic at 1/m² and 4/m²", "IL+RL Map+RGB",
+                  ["IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²"]),  # fmt: skip
+    ]
+    rows.append(_spl_claim(r))
+    rows.append(_localization_claim(r))
+    return rows
+
+
+def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[str]) -> Claim:
+    """Holds when `best`'s mean exceeds each of `others`'."""
+    missing = _missing(results, [(c, "coverage", "0.00") for c in (best, *others)])
+    stats = {c: results.coverage(c) for c in (best, *others)}
+    ours = "; ".join(f"{c} {s}" for c, s in stats.items() if s is not None)
+    if missing:
+        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing))
+    worse = [f"{best} {stats[best].mean:.1f} ≤ {c} {stats[c].mean:.1f}" for c in others if stats[best].mean <= stats[c].mean]
+    if worse:
+        return Claim(claim, paper, ours, "does not hold: " + "; ".join(worse))
+    close = [c for c in others if _overlap(stats[best], stats[c])]
+    return Claim(claim, paper, ours, "holds" + (f" (run ranges overlap with {', '.join(close)})" if close else ""))
+
+
+SPL_RADIUS_M = "0.20"  # Habitat's success radius, from the agent's centre
+
+
+def _spl_claim(results: Results) -> Claim:
+    claim, paper = "A map from exploration raises SPL (learned policy's exploration)", "SPL 0.69 without, 0.87 with exploration"
+    s = results.summary("spl", "il_rl_map_rgb-ppo-last")
+    if s is None:
+        return Claim(claim, paper, "—", "not measured yet: spl with il_rl_map_rgb-ppo-last")
+    radius = SPL_RADIUS_M if SPL_RADIUS_M in s["no_exploration"]["by_radius"] else s["default_radius"]
+    none, with_ = s["no_exploration"]["by_radius"][radius]["spl"], s["with_exploration"]["by_radius"][radius]["spl"]
+    verdict = "holds" if with_ > none else "does not hold"
+    return Claim(claim, paper, f"SPL {none:.2f} without, {with_:.2f} with (success within {radius} m)", verdict)
+
+
+def _localization_claim(results: Results) -> Claim:
+    claim, paper = "Localisation is better after the learned policy's exploration than after curiosity or random", "learned > curiosity, random (top-1)"
+    labels = {"learned": "il_rl_map_rgb-ppo-last", "curiosity": "il_rl_curiosity-ppo-last", "random": "random"}
+    found = {k: results.summary("localization", v) for k, v in labels.items()}
+    missing = [f"{k} ({labels[k]})" for k, s in found.items() if s is None]
+    if missing:
+        return Claim(claim, paper, "—", "not measured yet: localization with " + ", ".join(missing))
+    feats = next(iter(found["learned"]["by_features"]))
+    top1 = {k: s["by_features"][feats]["at"]["1.0"]["top1"] for k, s in found.items()}
+    ours = ", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})"
+    verdict = "holds" if top1["learned"] > max(top1["curiosity"], top1["random"]) else "does not hold"
+    return Claim(claim, paper, ours, verdict)
+
+
+def write_claims(results_root: Path, out: Path) -> list[Path]:
+    """paper_figures/claims.md and claims.csv from the results under `results_root`."""
+    rows = claims(results_root)
+    md = [
+        "# The paper's claims, measured again",
+        "",
+        "Written by `explorenav figures` from the summaries under `results/` (see explorenav/figures/claims.py for each rule).",
+        "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs).",
+        "",
+        "| claim | paper | ExploreNav | verdict |",
+        "|---|---|---|---|",
+    ]
+    md += [f"| {c.claim} | {c.paper} | {c.ours} | {c.verdict} |" for c in rows]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(("claim", "paper", "ours", "verdict"))
+    w.writerows((c.claim, c.paper, c.ours, c.verdict) for c in rows)
+    write_text_atomic(out / "claims.md", "\n".join(md) + "\n")
+    write_text_atomic(out / "claims.csv", buf.getvalue())
+    return [out / "claims.md", out / "claims.csv"]

@@ -1,0 +1,48 @@
+"""The claims table: verdicts computed from results summaries, and what is missing named."""
+
+from __future__ import annotations
+
+import json
+
+from explorenav.figures.claims import claims, write_claims
+
+
+def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread: float = 2.0):
+    d = root / task / label
+    d.mkdir(parents=True)
+    at = {e: {"at": {"1000": {"mean": m, "min": m - spread, "max": m + spread}}} for e, m in by_eta.items()}
+    (d / "summary.json").write_text(json.dumps({"agent": label, "runs": runs, "by_eta": at}))
+
+
+def _row(rows, start):
+    return next(r for r in rows if r.claim.startswith(start))
+
+
+def test_order_claim_holds_fails_and_names_what_is_missing(tmp_path):
+    _summary(tmp_path, "coverage", "random", {"0.00": 25.0})
+    _summary(tmp_path, "coverage", "straight", {"0.00": 50.0})
+    _summary(tmp_path, "coverage", "il_rl_map_rgb-ppo-last", {"0.00": 120.0})
+    assert _row(claims(tmp_path), "The learned policy beats Straight").verdict == "holds"
+    order = _row(claims(tmp_path), "Noise-free coverage order")
+    assert order.verdict.startswith("not measured yet") and "Frontier (coverage)" in order.verdict and "IL+RL Curiosity" in order.verdict
+    for label, value in (("frontier", 190.0), ("il_rl_rgb-ppo-last", 130.0), ("il_rl_curiosity-ppo-last", 40.0)):
+        _summary(tmp_path, "coverage", label, {"0.00": value})
+    order = _row(claims(tmp_path), "Noise-free coverage order")
+    assert order.verdict == "does not hold: IL+RL Map+RGB 120.0 ≤ IL+RL RGB 130.0"
+    assert "Frontier 190.0 (188.0–192.0, 3 runs)" in order.ours
+
+
+def test_noise_claim_against_frontier(tmp_path):
+    etas = {"0.00": 0, "0.04": 0, "0.06": 0, "0.08": 0, "0.10": 0}
+    _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {e: 120.0 for e in etas})
+    _summary(tmp_path, "noise", "frontier", {"0.00": 190.0, "0.04": 115.0, "0.06": 110.0, "0.08": 125.0, "0.10": 100.0})
+    row = _row(claims(tmp_path), "The learned policy overtakes Frontier")
+    assert row.verdict == "does not hold: learned ≤ frontier at η = 0.08"
+
+
+def test_write_claims_writes_markdown_and_csv(tmp_path):
+    paths = write_claims(tmp_path / "results", tmp_path / "out")
+    assert [p.name for p in paths] == ["claims.md", "claims.csv"]
+    csv_rows = (tmp_path / "out/claims.csv").read_text().splitlines()
+    assert csv_rows[0] == "claim,paper,ours,verdict" and len(csv_rows) == 1 + len(claims(tmp_path / "results"))
+    assert all("not measured yet" in r for r in csv_rows[1:])
