@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from explorenav.env.explore_env import ExploreNavEnv
 from explorenav.sim.odometry import NoisyOdometry, standard_truncated_normal
 from explorenav.sim.pose import Pose2
 
@@ -56,3 +57,26 @@ def test_same_seed_same_noise_at_every_eta():
     p = [NoisyOdometry(eta, np.random.default_rng(5)).step(Pose2(0, 0, 0), 0.25, 0, 0) for eta in (0.02, 0.04)]
     # identical standard draws, scaled: the 4% error is exactly twice the 2% error
     assert (p[1].x_m - 0.25) == pytest.approx(2 * (p[0].x_m - 0.25))
+
+
+def test_episode_streams_are_independent(box_path):
+    """One seed, separate streams: drawing from the reward stream moves neither the start nor the noise,
+    the noise level does not move the start, and the agent's stream is none of the env's."""
+    from explorenav.seeding import STREAMS, agent_seed, episode_streams
+
+    def estimates(eta: float, drain_reward: int) -> tuple:
+        env = ExploreNavEnv(houses=(str(box_path),), noise_eta=eta, max_steps=20)
+        _, info = env.reset(seed=7)
+        env.reward_rng.random(drain_reward)
+        est = [env.step(a)[0]["pose_estimate"].tolist() for a in [0, 4, 0, 5, 2] * 4]
+        env.close()
+        return info["pose"], est
+
+    start, est = estimates(0.1, 0)
+    start_drained, est_drained = estimates(0.1, 1000)
+    assert start == start_drained and est == est_drained
+    assert estimates(0.0, 0)[0] == start  # the start does not depend on the noise level
+    draws = {name: rng.random(4).tolist() for name, rng in episode_streams(7).items()}
+    assert len({tuple(v) for v in draws.values()}) == len(STREAMS)
+    assert np.random.default_rng(agent_seed(7)).random(4).tolist() not in draws.values()
+    assert np.random.default_rng(7).random(4).tolist() not in draws.values()  # not the bare seed's bits

@@ -56,7 +56,7 @@ def test_wall_two_metres_ahead_lands_in_expected_cells():
 
 def test_coverage_never_decreases(box_path):
     env = ExploreNavEnv(houses=(str(box_path),), max_steps=60)
-    obs, info = env.reset(seed=3)
+    obs, info = env.reset(seed=3, options={"start_pose": (1.0, 2.0, 0.0)})  # the far wall 3 m ahead
     last = info["true_coverage_m2"]
     rng = np.random.default_rng(0)
     for _ in range(60):

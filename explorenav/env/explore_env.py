@@ -20,7 +20,10 @@ house_id, step.
 
 reset(options=...) accepts "house" (a path or index into the house list)
 and "start_pose" (x_m, y_m, yaw_rad); otherwise both are drawn from the
-env's seeded RNG, the start uniformly over the largest reachable region.
+episode's start stream, the start uniformly over the largest reachable region.
+A reset seed spawns independent streams for the start, the odometry noise and
+rewards (explorenav.seeding; `reward_rng` serves reward wrappers), so drawing
+more from one never moves another.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from explorenav.houses.schema import House, house_files, load_house
 from explorenav.mapping.egocentric import coarse_crop, fine_crop
 from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import OccupancyMap
+from explorenav.seeding import episode_streams
 from explorenav.sim.actions import NUM_ACTIONS
 from explorenav.sim.odometry import NoisyOdometry
 from explorenav.sim.pose import Pose2
@@ -100,24 +104,30 @@ class ExploreNavEnv(gym.Env):
 
     def _select_house(self, choice: Any) -> Path:
         if choice is None:
-            return self.house_paths[int(self.np_random.integers(len(self.house_paths)))]
+            return self.house_paths[int(self.start_rng.integers(len(self.house_paths)))]
         if isinstance(choice, (int, np.integer)):
             return self.house_paths[int(choice)]
         return Path(choice)
 
     def _sample_start(self, spec: GridSpec, cells: np.ndarray) -> Pose2:
         for _ in range(100):
-            r, c = cells[int(self.np_random.integers(len(cells)))]
+            rng = self.start_rng
+            r, c = cells[int(rng.integers(len(cells)))]
             x, y = spec.cell_center(int(r), int(c))
-            x += float(self.np_random.uniform(-0.5, 0.5)) * spec.res_m
-            y += float(self.np_random.uniform(-0.5, 0.5)) * spec.res_m
+            x += float(rng.uniform(-0.5, 0.5)) * spec.res_m
+            y += float(rng.uniform(-0.5, 0.5)) * spec.res_m
             if self.sim.collider.is_free(x, y):
-                return Pose2(x, y, float(self.np_random.uniform(-math.pi, math.pi)))
+                return Pose2(x, y, float(rng.uniform(-math.pi, math.pi)))
         raise RuntimeError(f"{self.house_path}: found no collision-free start pose")
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        # Independent streams for the start, the odometry noise and rewards (explorenav.seeding);
+        # without a seed, the episode's seed is drawn from the env's own generator.
+        episode_seed = seed if seed is not None else int(self.np_random.integers(2**63))
+        streams = episode_streams(episode_seed)
+        self.start_rng, self.reward_rng = streams["start"], streams["reward"]
         options = options or {}
         path = self._select_house(options.get("house"))
         house, spec, cells = self._house(path)
@@ -131,7 +141,7 @@ class ExploreNavEnv(gym.Env):
             self.house_path = path
         start = Pose2(*options["start_pose"]) if "start_pose" in options else self._sample_start(spec, cells)
         self.sim.reset(start)
-        self.odometry = NoisyOdometry(self.config.noise_eta, self.np_random)
+        self.odometry = NoisyOdometry(self.config.noise_eta, streams["noise"])
         self.estimate = self.sim.pose  # x_hat_0 = x_0: the estimate starts exact
         self.true_map.reset()
         self.agent_map.reset()

@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.figures.claims import write_claims  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
+from explorenav.seeding import agent_seed  # noqa: E402
 
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
 # legend and CSV name of a curve, where not the agent label
@@ -153,7 +154,7 @@ def map_snapshots(houses: Path, out: Path, agent_name: str = "frontier", steps: 
         return f"{path} missing (run `explorenav houses generate --split test`)"
     house = load_house(path)
     env = ExploreNavEnv(houses=(str(path),), max_steps=steps)
-    agent = make_agent(agent_name, seed=0, house=house)
+    agent = make_agent(agent_name, seed=agent_seed(0), house=house)
     obs, info = env.reset(seed=0)
     agent.reset(obs, info)
     snap_at, snaps, inputs, rows = {steps // 10, steps // 4, steps // 2, steps}, {}, {}, []

@@ -50,10 +50,53 @@ def _reader(path: str, split: str, window_segments: int, seq_len: int, seed: int
         _put(queue, ("error", f"{type(err).__name__}: {err}".splitlines()[0]), parent)
 
 
+def _prefetched(items, depth: int):
+    """Iterate `items` in a background thread, up to `depth` ahead: chunk decoding (zlib) releases
+    the GIL, so it overlaps the model's work without the pickling a loader process costs."""
+    import queue as queue_mod
+    import threading
+
+    q: queue_mod.Queue = queue_mod.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def fill() -> None:
+        try:
+            for item in items:
+                while not stop.is_set():
+                    try:
+                        q.put(("item", item), timeout=0.5)
+                        break
+                    except queue_mod.Full:
+                        pass
+                if stop.is_set():
+                    return
+            q.put(("item", done))
+        except BaseException as err:  # noqa: BLE001 - re-raised in the consumer
+            q.put(("error", err))
+
+    thread = threading.Thread(target=fill, name="demo-prefetch", daemon=True)
+    thread.start()
+    try:
+        while True:
+            kind, item = q.get()
+            if kind == "error":
+                raise item
+            if item is done:
+                return
+            yield item
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+
+
 class WindowStream:
     """Iterate `dataset.windows(split, ...)` in the order an rng seeded with `seed` gives, decoding in
-    `workers` processes (0 = here). Worker i reads shard (i, n); taking one window from each worker in
-    turn restores the unsharded order exactly, so the stream is the same for any number of workers."""
+    `workers` processes (0 = in a prefetch thread of this process). Worker i reads shard (i, n); taking
+    one window from each worker in turn restores the unsharded order exactly, so the stream is the same
+    for any number of workers."""
+
+    PREFETCH = 8  # windows decoded ahead by the in-process prefetch thread
 
     def __init__(self, dataset: Any, path: str, split: str, window_segments: int, seq_len: int, seed: int, workers: int):
         self.args = (split, window_segments, seq_len, seed)
@@ -63,7 +106,7 @@ class WindowStream:
     def __iter__(self):
         split, K, T, seed = self.args
         if self.workers == 0:
-            yield from self.dataset.windows(split, window_segments=K, seq_len=T, rng=np.random.default_rng(seed))
+            yield from _prefetched(self.dataset.windows(split, window_segments=K, seq_len=T, rng=np.random.default_rng(seed)), self.PREFETCH)
             return
         import multiprocessing as mp
 

@@ -61,7 +61,7 @@ class ExtrinsicReward(gym.Wrapper):
             raster = house_raster(house, base.config.door_mode)
             self._free[house.id] = (raster.free, raster.spec)
         free, spec = self._free[house.id]
-        offset = tuple(base.np_random.uniform(0.0, 1.0, size=2))
+        offset = tuple(base.reward_rng.uniform(0.0, 1.0, size=2))  # the episode's reward stream
         self.points = reward_locations(free, spec, self.density, offset)
         self.remaining = np.ones(len(self.points), dtype=bool)
         self._collect(info)

@@ -51,6 +51,7 @@ from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M, DOWNSTREAM_EXPLORE_STEPS
 from explorenav.errors import ExploreNavError
 from explorenav.io import atomic_path, canonical_json, file_sha256, write_json_atomic, write_text_atomic
+from explorenav.seeding import agent_seed
 
 QUERIES_SCHEMA = "explorenav.downstream_queries"
 QUERIES_VERSION = 1
@@ -223,7 +224,7 @@ def explore(agent: str, entry: dict, steps: int, cache: Path, door_mode: str = D
     env = ExploreNavEnv(houses=(entry["house_file"],), door_mode=door_mode, noise_eta=0.0, max_steps=steps)
     try:
         house = env._house(Path(entry["house_file"]))[0]
-        the_agent = make_agent(agent, seed=entry["explore_seed"], house=house, door_mode=door_mode)
+        the_agent = make_agent(agent, seed=agent_seed(entry["explore_seed"]), house=house, door_mode=door_mode)
         record = run_episode(env, the_agent, steps, entry["explore_seed"], options={"start_pose": tuple(entry["explore_start"])})
         poses = np.array([r[2:5] for r in record.rows], dtype=np.float64)
         m = env.true_map

@@ -108,6 +108,7 @@ def run_job(job: EvalJob) -> str:
     """Run one episode in this process and write its file; returns the path."""
     from explorenav.agents import make_agent
     from explorenav.env.explore_env import ExploreNavEnv
+    from explorenav.seeding import agent_seed
     from explorenav.tasks.rollout import run_episode
 
     key = (job.house_file, job.door_mode, job.noise_eta)
@@ -118,7 +119,7 @@ def run_job(job: EvalJob) -> str:
         _ENVS[key] = ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps)
     env = _ENVS[key]
     house = env._house(Path(job.house_file))[0]
-    agent = make_agent(job.agent, seed=job.seed, house=house, door_mode=job.door_mode, noise_eta=job.noise_eta)
+    agent = make_agent(job.agent, seed=agent_seed(job.seed), house=house, door_mode=job.door_mode, noise_eta=job.noise_eta)
     recorder = None
     if job.save_frames:
         from explorenav.slam.frames import FrameRecorder
