@@ -1,7 +1,7 @@
 # IL only, Map + RGB (ablation: no RL)
 # Curve: ablation figure, left.
-# CPU profile: a 2-core machine. Small CNN encoders, 2 env workers, 1 torch thread
-# (the learner shares the 2 cores with the env workers; see README/report for throughput).
+# CPU profile: a 2-core machine. Small CNN encoders, 2 env workers that each play their episodes
+# with a copy of the policy, then an update on both cores (throughput: README, `explorenav bench`).
 # Run: explorenav train --recipe recipes/cpu/il_map_rgb.yaml [--set key.sub=value ...]
 seed: 0
 device: cpu
@@ -22,5 +22,5 @@ stages:
     window_segments: 4             # 4 consecutive 20-step segments, hidden state carried between them
     seq_len: 20                    # RNN sequence length (paper)
     lr: 2.5e-4                     # exp4nav
-    loader_workers: 1              # processes decoding demo chunks (~0.25 ms a step each)
-    torch_threads: 1
+    loader_workers: 0              # decode demo chunks in a prefetch thread (~0.25 ms a step), overlapping the model
+    torch_threads: 2               # bench bc: 1258 samples/s vs 824 with a loader process and 1 thread

@@ -1,7 +1,7 @@
 # RL only, Map + RGB (ablation: no imitation)
 # Curve: ablation figure, left (Map+RGB: RL vs IL vs IL+RL).
-# CPU profile: a 2-core machine. Small CNN encoders, 2 env workers, 1 torch thread
-# (the learner shares the 2 cores with the env workers; see README/report for throughput).
+# CPU profile: a 2-core machine. Small CNN encoders, 2 env workers that each play their episodes
+# with a copy of the policy, then an update on both cores (throughput: README, `explorenav bench`).
 # Run: explorenav train --recipe recipes/cpu/rl_map_rgb.yaml [--set key.sub=value ...]
 seed: 0
 device: cpu
@@ -16,7 +16,7 @@ model:
   imagenet_weights: null
 stages:
   - kind: ppo                    # recurrent PPO (paper App. C.3, exp4nav defaults)
-    total_steps: 1600000          # 1.6M env steps (half the paper's 3.2M): about 2-2.5 h at ~200 steps/s on 2 idle cores
+    total_steps: 1600000          # 1.6M env steps (half the paper's 3.2M): ~2.8 h at 157 steps/s on 2 idle AVX2 cores
     n_envs: 2
     rollouts_per_env: 2            # full 500-step episodes per env per iteration (exp4nav)
     workers: null                  # one env process per env
@@ -33,7 +33,7 @@ stages:
     normalize_advantages: true     # per chunk
     init: previous                 # start from the bc stage's best checkpoint when there is one
     checkpoint_every: 5
-    torch_threads: 1               # rollout: the learner shares the 2 cores with the env workers
+    torch_threads: 1               # the trainer idles during the rollout: the policy acts in the env workers (acting: auto)
     update_threads: 2              # update: the workers idle then (bench train: 193 vs 144-160 steps/s with 1)
     reward:
       kind: coverage               # alpha * new cells - beta * bump (env.reward_alpha / reward_beta)
