@@ -350,7 +350,7 @@ def evaluate(
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
     from explorenav.agents import agent_label, check_agent_spec
     from explorenav.tasks.episodes import ensure_episode_set
-    from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
+    from explorenav.tasks.evaluate import agent_identity, check_results_owner, plan_jobs, run_jobs, summarise
 
     if posegraph:
         if task != "noise":
@@ -399,8 +399,9 @@ def evaluate(
         results_task = f"coverage_rotated_{rotate_deg:g}"
         eps = rotated_episode_set(eps, rotate_deg, Path(DEFAULT_HOUSE_ROOT) / f"test_rotated_{rotate_deg:g}")
     out = out or Path("results") / results_task / agent_label(agent)
-    jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames)
-    ran = run_jobs(jobs, workers, f"{task}: {agent}", console)
+    check_results_owner(out, agent_identity(agent))
+    jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames, task=results_task)
+    ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", console).values())
     summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
     if as_json:
         slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import pytest
 from conftest import box_room, save, two_rooms
@@ -46,9 +47,9 @@ def test_results_resume_after_interruption(bench_set):
     out = root / "res"
     jobs = plan_jobs("random", episodes[:4], out, runs=2, steps=15, etas=(0.0,), door_mode="open")
     console = Console(quiet=True)
-    assert run_jobs(jobs[:5], 1, "x", console) == 5  # "killed" after 5 of 8
+    assert sum(run_jobs(jobs[:5], 1, "x", console).values()) == 5  # "killed" after 5 of 8
     stamps = {j.path: os.stat(j.path).st_mtime_ns for j in jobs[:5]}
-    assert run_jobs(jobs, 1, "x", console) == 3  # only the missing ones run
+    assert sum(run_jobs(jobs, 1, "x", console).values()) == 3  # only the missing ones run
     assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
     summary = summarise(out, jobs, {"task": "coverage", "agent": "random"})
     ep = json.loads(open(jobs[0].path).read())
@@ -111,3 +112,35 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()
     assert rows[1:] == ["cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0"]
     assert "no PPO metrics" in training_curves(tmp_path / "nothing", tmp_path / "figs")
+
+
+def test_episodes_are_reused_only_by_the_job_that_made_them(bench_set):
+    """Fingerprints: other steps or a truncated file rerun the episode; another agent's folder is refused."""
+    from rich.console import Console
+
+    from explorenav.tasks.evaluate import agent_identity, check_results_owner
+
+    root, episodes = bench_set
+    out = root / "fp"
+    console = Console(quiet=True)
+    jobs = plan_jobs("random", episodes[:2], out, runs=1, steps=10, etas=(0.0,), door_mode="open")
+    assert run_jobs(jobs, 1, "x", console) == {"missing": 2}
+    assert run_jobs(jobs, 1, "x", console) == {}
+    longer = plan_jobs("random", episodes[:2], out, runs=1, steps=14, etas=(0.0,), door_mode="open")
+    assert run_jobs(longer, 1, "x", console) == {"stale": 2}  # was an IndexError in summarise
+    assert summarise(out, longer, {})["steps"] == 14
+    Path(longer[1].path).write_text('{"house_id": "test_0')  # truncated by a kill
+    assert run_jobs(longer, 1, "x", console) == {"unreadable": 1}
+    assert json.loads(Path(longer[1].path).read_text())["fingerprint"]["steps"] == 14
+    check_results_owner(out, agent_identity("random"))
+    with pytest.raises(ExploreNavError, match="holds episodes of another agent") as err:
+        check_results_owner(out, agent_identity("frontier"))
+    assert "\n" not in str(err.value)
+
+
+def test_eval_cli_refuses_to_mix_agents_in_one_folder(bench_set):
+    root, _ = bench_set
+    base = ["--episodes-file", str(root / "episodes.json"), "--steps", "8", "--runs", "1", "--episodes", "1", "--workers", "1", "--out", str(root / "mix")]
+    assert runner.invoke(app, ["eval", "--task", "coverage", "--agent", "random", *base]).exit_code == 0
+    r = runner.invoke(app, ["eval", "--task", "coverage", "--agent", "frontier", *base])
+    assert isinstance(r.exception, ExploreNavError) and "holds episodes of another agent" in str(r.exception)

@@ -145,12 +145,12 @@ def test_eval_resume_with_save_frames_reruns_episodes_without_frames(bench_set):
     root, episodes = bench_set
     out, console = root / "res", Console(quiet=True)
     plain = plan_jobs("random", episodes[:3], out, runs=1, steps=10, etas=(0.05,), door_mode="open")
-    assert run_jobs(plain[:2], 1, "x", console) == 2  # an earlier run without frames, killed after 2 of 3
+    assert sum(run_jobs(plain[:2], 1, "x", console).values()) == 2  # an earlier run without frames, killed after 2 of 3
     with_frames = plan_jobs("random", episodes[:3], out, runs=1, steps=10, etas=(0.05,), door_mode="open", save_frames=True)
     assert with_frames[0].frames_path.endswith("eta_0.05/run0/ep000.frames.npz")
     before = [json.loads(open(j.path).read()) for j in plain[:2]]
-    assert run_jobs(with_frames, 1, "x", console) == 3  # the two without frames and the missing one
-    assert run_jobs(with_frames, 1, "x", console) == 0
+    assert sum(run_jobs(with_frames, 1, "x", console).values()) == 3  # the two without frames and the missing one
+    assert sum(run_jobs(with_frames, 1, "x", console).values()) == 0
     for job in with_frames:
         frames = load_frames(job.path)
         assert frames.num_frames == 11 and frames.noise_eta == 0.05

@@ -18,9 +18,15 @@ Results directory layout (all JSON/CSV, written atomically):
                                  with min-max over runs, and the mean curve
   OUT/curve.csv                  eta, step, mean, min, max (m², over runs)
 
-A re-run skips episode files that already exist, so a killed evaluation
-resumes where it stopped; with --save-frames it also reruns the episodes that
-have no frames file. Episodes of frontier_pg also record the cost of its
+Every episode file records the FINGERPRINT of the job that made it
+(`job_fingerprint`: results format, task, the agent by name or by its
+checkpoint's SHA-256 and action mode, steps, eta, door mode, the episode's
+digest and seed). A re-run reuses a file only when its fingerprint matches,
+so a killed evaluation resumes where it stopped; a missing, unreadable or
+stale file (other steps, another format...) is run again, and `run_jobs` says
+how many and why. A folder whose episodes another agent or checkpoint made is
+refused (`check_results_owner`): results of two agents never mix. With
+--save-frames the episodes that have no frames file are run again too. Episodes of frontier_pg also record the cost of its
 pose-graph rounds ("posegraph_cost", PoseGraphFrontierAgent.cost_summary).
 """
 
@@ -40,7 +46,7 @@ import numpy as np
 from explorenav.io import write_json_atomic, write_text_atomic
 
 CHECKPOINT_STEPS = (500, 1000)
-
+RESULTS_FORMAT = 2  # 2: episode files carry their job's fingerprint
 
 @dataclass(frozen=True)
 class EvalJob:
@@ -56,6 +62,7 @@ class EvalJob:
     door_mode: str
     path: str
     save_frames: bool = False  # record the episode's frames beside its file (frames_path_for)
+    fingerprint: str = ""  # canonical JSON of job_fingerprint(...): what made the episode file
 
     @property
     def frames_path(self) -> str:
@@ -63,9 +70,58 @@ class EvalJob:
 
         return str(frames_path_for(self.path))
 
-    @property
-    def done(self) -> bool:
-        return os.path.exists(self.path) and (not self.save_frames or os.path.exists(self.frames_path))
+    def status(self) -> str:
+        """'done' when the episode file is this job's; else why it must run: missing, unreadable, stale, no frames."""
+        if not os.path.exists(self.path):
+            return "missing"
+        try:
+            found = json.loads(Path(self.path).read_text()).get("fingerprint")
+        except (OSError, ValueError, AttributeError):
+            return "unreadable"
+        if found != json.loads(self.fingerprint):
+            return "stale"
+        if self.save_frames and not os.path.exists(self.frames_path):
+            return "no frames"
+        return "done"
+
+
+def agent_identity(spec: str) -> dict:
+    """What an agent spec stands for: a baseline by name, a checkpoint by content (SHA-256) and action mode."""
+    from explorenav.agents import checkpoint_spec, is_checkpoint_spec
+    from explorenav.io import file_sha256
+
+    if not is_checkpoint_spec(spec):
+        return {"baseline": spec}
+    path, mode = checkpoint_spec(spec)
+    return {"checkpoint_sha256": file_sha256(path), "action_mode": mode}
+
+
+def episode_digest(ep: dict) -> str:
+    """SHA-256 of a benchmark episode: its house file's hash, start pose and index."""
+    import hashlib
+
+    from explorenav.io import canonical_json
+
+    entry = {"house_sha256": ep["house_sha256"], "start_pose": list(ep["start_pose"]), "index": ep["index"]}
+    return hashlib.sha256(canonical_json(entry).encode()).hexdigest()
+
+
+def job_fingerprint(task: str, identity: dict, steps: int, eta: float, door_mode: str, digest: str, run: int, seed: int) -> dict:
+    return {"format": RESULTS_FORMAT, "task": task, "agent": identity, "steps": steps, "noise_eta": eta,
+            "door_mode": door_mode, "episode": digest, "run": run, "seed": seed}  # fmt: skip
+
+
+def check_results_owner(out: Path, identity: dict) -> None:
+    """A one-line error when `out` holds episodes that another agent or checkpoint made."""
+    from explorenav.errors import ExploreNavError
+
+    for path in sorted(Path(out).glob("eta_*/run*/ep*.json"))[:1]:
+        try:
+            found = (json.loads(path.read_text()).get("fingerprint") or {}).get("agent")
+        except (OSError, ValueError, AttributeError):
+            continue  # unreadable: it will be rerun
+        if found is not None and found != identity:
+            raise ExploreNavError(f"{out} holds episodes of another agent ({found}, not {identity}); choose another --out")
 
 
 def episode_seed(run: int, index: int) -> int:
@@ -78,8 +134,13 @@ def episode_file(out: Path, eta: float, run: int, index: int) -> Path:
 
 
 def plan_jobs(
-    agent: str, episodes: list[dict], out: Path, runs: int, steps: int, etas: tuple[float, ...], door_mode: str, save_frames: bool = False
-) -> list[EvalJob]:
+    agent: str, episodes: list[dict], out: Path, runs: int, steps: int, etas: tuple[float, ...], door_mode: str,
+    save_frames: bool = False, task: str = "coverage",
+) -> list[EvalJob]:  # fmt: skip
+    from explorenav.io import canonical_json
+
+    identity = agent_identity(agent)
+    digests = {ep["index"]: episode_digest(ep) for ep in episodes}
     return [
         EvalJob(
             agent=agent,
@@ -94,6 +155,7 @@ def plan_jobs(
             door_mode=door_mode,
             path=str(episode_file(out, eta, run, ep["index"])),
             save_frames=save_frames,
+            fingerprint=canonical_json(job_fingerprint(task, identity, steps, eta, door_mode, digests[ep["index"]], run, episode_seed(run, ep["index"]))),
         )
         for eta in etas
         for run in range(runs)
@@ -137,6 +199,7 @@ def run_job(job: EvalJob) -> str:
         "noise_eta": job.noise_eta,
         "door_mode": job.door_mode,
         "agent": job.agent,
+        "fingerprint": json.loads(job.fingerprint),
         "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
         "coverage_m2": np.round(rows[:, 4], 4).tolist(),
         "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
@@ -150,13 +213,27 @@ def run_job(job: EvalJob) -> str:
     return job.path
 
 
-def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) -> int:
-    """Run the jobs whose files (or, with save_frames, frames) are missing, in `workers` processes; returns how many ran."""
+def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) -> dict[str, int]:
+    """Run the jobs whose episode files are not theirs (EvalJob.status) in `workers` processes.
+
+    Returns how many ran, by reason: {"missing": n, "stale": n, ...}; it says so on `console`
+    when some reran over files that were there (unreadable, stale, no frames).
+    """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    todo = [j for j in jobs if not j.done]
+    reasons: dict[str, int] = {}
+    todo = []
+    for j in jobs:
+        status = j.status()
+        if status != "done":
+            reasons[status] = reasons.get(status, 0) + 1
+            todo.append(j)
     if not todo:
-        return 0
+        return reasons
+    again = {k: v for k, v in reasons.items() if k != "missing"}
+    if again:
+        why = {"unreadable": "unreadable", "stale": "made by another job (fingerprint differs)", "no frames": "without frames"}
+        console.print(f"rerunning {sum(again.values())} episode(s): " + ", ".join(f"{n} {why[k]}" for k, n in again.items()))
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=False) as progress:
         bar = progress.add_task(progress_label, total=len(jobs), completed=len(jobs) - len(todo))
@@ -171,7 +248,7 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) ->
                 for f in as_completed(futures):
                     f.result()
                     progress.advance(bar)
-    return len(todo)
+    return reasons
 
 
 def posegraph_cost(costs: list[dict]) -> dict:
