@@ -236,3 +236,19 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     assert all(isinstance(v, list) for v in figs.values()), figs
     assert {p.name for v in figs.values() for p in v} >= {"localization_success.png", "localization_success.pdf", "localization_success.csv", "spl_table.png", "spl_table.pdf", "spl_table.csv"}
     assert isinstance(draw_downstream_figures(tmp_path / "empty", tmp_path / "figs2")["spl_table"], str)
+
+
+def test_exploration_key_names_a_checkpoint_by_content_and_action_mode(tmp_path):
+    """PATH#argmax used to crash here (the raw spec was hashed as a path)."""
+    from explorenav.tasks.downstream import _explore_key
+
+    ckpt = tmp_path / "run" / "ppo" / "last.pt"
+    ckpt.parent.mkdir(parents=True)
+    ckpt.write_bytes(b"weights")
+    entry = {"house_sha256": "h", "explore_start": [0.0, 0.0, 0.0], "explore_seed": 1}
+    sampled = _explore_key(str(ckpt), entry, 10, "open")
+    greedy = _explore_key(f"{ckpt}#argmax", entry, 10, "open")
+    assert greedy["agent"]["action_mode"] == "argmax" and sampled["agent"]["action_mode"] == "sample"
+    assert greedy["agent"]["checkpoint_sha256"] == sampled["agent"]["checkpoint_sha256"]
+    ckpt.write_bytes(b"retrained")
+    assert _explore_key(str(ckpt), entry, 10, "open") != sampled  # same path, new weights: explored again

@@ -182,19 +182,19 @@ class Exploration:
 
 
 def _explore_key(agent: str, entry: dict, steps: int, door_mode: str) -> dict:
-    from explorenav.agents import is_checkpoint_spec
+    """What an exploration cache was made by: the agent by name or checkpoint content (and action mode),
+    the house, start, seed, steps, door mode and results format."""
+    from explorenav.tasks.evaluate import RESULTS_FORMAT, agent_identity
 
-    key = {
-        "agent": agent,
+    return {
+        "format": RESULTS_FORMAT,
+        "agent": agent_identity(agent),
         "house_sha256": entry["house_sha256"],
         "start_pose": entry["explore_start"],
         "seed": entry["explore_seed"],
         "steps": steps,
         "door_mode": door_mode,
     }
-    if is_checkpoint_spec(agent):
-        key["checkpoint_sha256"] = file_sha256(agent)
-    return key
 
 
 def load_exploration(path: Path) -> Exploration:
@@ -261,10 +261,18 @@ class HouseJob:
     none_path: str | None = None  # spl: the shared no-exploration result file
     max_steps: int = 0
     radii_m: tuple[float, ...] = ()
+    identity: dict = field(default_factory=dict, hash=False)  # evaluate.agent_identity(agent)
 
     @property
     def digest(self) -> str:
         return queries_digest(self.entry)
+
+    @property
+    def made_by(self) -> dict:
+        """What a house result of this job records: the results format and the agent's identity."""
+        from explorenav.tasks.evaluate import RESULTS_FORMAT
+
+        return {"format": RESULTS_FORMAT, "agent": self.identity}
 
 
 def _done(path: str | None, digest: str, **expect) -> bool:
@@ -278,10 +286,11 @@ def _done(path: str | None, digest: str, **expect) -> bool:
 
 
 def job_done(job: HouseJob) -> bool:
+    """Whether the house's result files are this job's (queries, settings, agent identity, format)."""
     if job.task == "localization":
-        return _done(job.path, job.digest, features=job.features)
+        return _done(job.path, job.digest, features=job.features, made_by=job.made_by)
     nav = {"max_steps": job.max_steps, "radii_m": list(job.radii_m)}
-    return _done(job.path, job.digest, **nav) and _done(job.none_path, job.digest, **nav)
+    return _done(job.path, job.digest, made_by=job.made_by, **nav) and _done(job.none_path, job.digest, **nav)
 
 
 def _localization_job(job: HouseJob) -> None:
@@ -316,6 +325,7 @@ def _localization_job(job: HouseJob) -> None:
         {
             "task": "localization",
             "agent": job.agent,
+            "made_by": job.made_by,
             "house_id": job.entry["house_id"],
             "features": job.features,
             "image_size": extractor.image_size,
@@ -364,7 +374,7 @@ def _spl_job(job: HouseJob) -> None:
         "stop_radius_m": min(job.radii_m),
     }
     nav = {"max_steps": job.max_steps, "radii_m": list(job.radii_m)}
-    if not _done(job.path, job.digest, **nav):
+    if not _done(job.path, job.digest, made_by=job.made_by, **nav):
         t0 = time.perf_counter()
         exp = explore(job.agent, job.entry, job.explore_steps, Path(job.explore_path), job.door_mode)
         t1 = time.perf_counter()
@@ -374,6 +384,7 @@ def _spl_job(job: HouseJob) -> None:
             {
                 **common,
                 "agent": job.agent,
+                "made_by": job.made_by,
                 "condition": "with_exploration",
                 "explore": {k: exp.meta[k] for k in ("true_coverage_m2", "collisions")},
                 "episodes": eps,
@@ -466,7 +477,10 @@ def run_localization(
     """
     from explorenav.tasks.localization import DEFAULT_FEATURES, check_features
 
+    from explorenav.tasks.evaluate import agent_identity
+
     label = _check_common(agent, workers, explore_steps, door_mode)
+    identity = agent_identity(agent)
     features = features or DEFAULT_FEATURES
     check_features(features, weights)
     entries = _entries(queries_file, house_dir, houses, queries, door_mode)
@@ -484,6 +498,7 @@ def run_localization(
             features=features,
             weights=None if weights is None else str(weights),
             threads=_threads(workers),
+            identity=identity,
         )
         for e in entries
     ]
@@ -562,7 +577,10 @@ def run_spl(
     """
     from explorenav.tasks.spl import MAX_NAV_STEPS, REPORT_RADII_M
 
+    from explorenav.tasks.evaluate import agent_identity
+
     label = _check_common(agent, workers, explore_steps, door_mode)
+    identity = agent_identity(agent)
     max_steps = MAX_NAV_STEPS if max_steps is None else int(max_steps)
     if max_steps < 1:
         raise ExploreNavError(f"--max-steps must be at least 1, got {max_steps}")
@@ -588,6 +606,7 @@ def run_spl(
             none_path=str(none_dir / f"{e['house_id']}.json"),
             max_steps=max_steps,
             radii_m=radii,
+            identity=identity,
         )
         for e in entries
     ]
