@@ -49,6 +49,8 @@ def houses_generate(
         _fail(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
     if count < 1:
         _fail(f"--count must be at least 1, got {count}")
+    if seed < 0:
+        _fail(f"--seed must be non-negative, got {seed}")
     out = out or Path(DEFAULT_HOUSE_ROOT) / split
     areas = []
     for i in track(range(count), description=f"generating {split} houses", console=console, transient=True):
@@ -59,10 +61,12 @@ def houses_generate(
 
 
 def _house_stats(directory: Path) -> dict:
+    """Areas measured from each house's geometry (the simulator's raster), not read from its file."""
+    from explorenav.houses.raster import house_raster
     from explorenav.houses.schema import house_files, load_house
 
     houses = [load_house(p) for p in house_files(directory)]
-    areas = [h.meta.traversable_area_m2 for h in houses]
+    areas = [round(house_raster(h).traversable_area_m2(), 2) for h in houses]
     rooms = [len(h.rooms) for h in houses]
     return {
         "dir": str(directory),
@@ -73,7 +77,7 @@ def _house_stats(directory: Path) -> dict:
         "rooms_mean": round(sum(rooms) / len(rooms), 2),
         "rooms_min": min(rooms),
         "rooms_max": max(rooms),
-        "houses": {h.id: {"area_m2": h.meta.traversable_area_m2, "rooms": len(h.rooms), "furniture": len(h.furniture)} for h in houses},
+        "houses": {h.id: {"area_m2": a, "rooms": len(h.rooms), "furniture": len(h.furniture)} for h, a in zip(houses, areas)},
     }
 
 

@@ -91,6 +91,8 @@ class ExploreNavEnv(gym.Env):
         )
         self.action_space = spaces.Discrete(NUM_ACTIONS)
         self._house_cache: dict[Path, tuple[House, GridSpec, np.ndarray]] = {}
+        # A missing or malformed house fails here, at construction, not at the first reset.
+        self._houses = {p: load_house(p) for p in self.house_paths}
         self.sim: Simulator | None = None
         self.house_path: Path | None = None
         self._last: dict[str, Any] = {}
@@ -98,7 +100,7 @@ class ExploreNavEnv(gym.Env):
     # -- world set-up -------------------------------------------------------------------------
     def _house(self, path: Path) -> tuple[House, GridSpec, np.ndarray]:
         if path not in self._house_cache:
-            house = load_house(path)
+            house = self._houses[path] if path in self._houses else load_house(path)
             self._house_cache[path] = (house, *start_cells(house, self.config.door_mode))
         return self._house_cache[path]
 

@@ -31,9 +31,9 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, model_validator
 
 from explorenav.errors import ExploreNavError, describe_validation_error
 
@@ -43,11 +43,13 @@ SCHEMA_VERSION = 1
 RoomType = Literal["living_room", "kitchen", "bedroom", "bathroom", "hallway", "dining_room", "office"]
 Split = Literal["train", "test", "custom"]
 Vec2 = tuple[float, float]
-RGB = tuple[float, float, float]
+Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+RGB = tuple[Unit, Unit, Unit]
+AREA_TOLERANCE = 0.01  # a stored traversable area may differ from the measured one by 1%
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Room(_Strict):
@@ -56,6 +58,19 @@ class Room(_Strict):
     polygon: list[Vec2] = Field(min_length=3)
     floor_rgb: RGB
     wall_rgb: RGB
+
+    @model_validator(mode="after")
+    def _convex_quadrilateral(self) -> "Room":
+        """The renderer draws a floor as one quad: 4 corners, convex, counter-clockwise or not."""
+        if len(self.polygon) != 4:
+            raise ValueError(f"room {self.id}: a room polygon must have 4 corners (a convex quadrilateral), got {len(self.polygon)}")
+        crosses = []
+        for i in range(4):
+            (ax, ay), (bx, by), (cx, cy) = self.polygon[i], self.polygon[(i + 1) % 4], self.polygon[(i + 2) % 4]
+            crosses.append((bx - ax) * (cy - by) - (by - ay) * (cx - bx))
+        if not (all(c > 1e-9 for c in crosses) or all(c < -1e-9 for c in crosses)):
+            raise ValueError(f"room {self.id}: polygon {self.polygon} is self-intersecting, concave or degenerate")
+        return self
 
 
 class Opening(_Strict):
@@ -93,7 +108,7 @@ class Furniture(_Strict):
     room: int
     category: str
     center: Vec2
-    size_m: tuple[float, float, float]
+    size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
     yaw_rad: float
     rgb: RGB
 
@@ -130,6 +145,8 @@ class House(_Strict):
                 if rid != -1 and rid not in room_ids:
                     raise ValueError(f"wall {w.id} names unknown room {rid}")
             length = math.dist(w.start, w.end)
+            if length < 1e-6:
+                raise ValueError(f"wall {w.id} has zero length (start = end = {w.start})")
             for o in w.openings:
                 if o.door not in door_ids:
                     raise ValueError(f"wall {w.id} has an opening for unknown door {o.door}")
@@ -162,9 +179,18 @@ def parse_house(data: object, source: str = "<house>") -> House:
             f"{source}: unsupported house schema version {data.get('version')!r} (this ExploreNav reads {SCHEMA_VERSION})"
         )
     try:
-        return House.model_validate(data)
+        house = House.model_validate(data)
     except ValidationError as err:
         raise ExploreNavError(f"{source}: invalid house: {describe_validation_error(err)}") from None
+    from explorenav.houses.raster import house_raster  # raster reads this module
+
+    measured = house_raster(house).traversable_area_m2()
+    stored = house.meta.traversable_area_m2
+    if abs(stored - measured) > AREA_TOLERANCE * max(measured, 1e-9):
+        raise ExploreNavError(
+            f"{source}: meta.traversable_area_m2 is {stored} m² but the geometry gives {measured:.2f} m² (more than {AREA_TOLERANCE:.0%} apart)"
+        )
+    return house
 
 
 def load_house(path: str | Path) -> House:
