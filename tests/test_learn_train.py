@@ -171,6 +171,9 @@ def test_resume_after_kill_equals_uninterrupted_run(two_rooms_path, tmp_path):
             assert torch.equal(sa[k], sb[k]), (name, k)
     assert _rows(tmp_path / "a/ppo/metrics.jsonl") == _rows(b / "ppo/metrics.jsonl")  # no iteration lost or repeated
     assert _rows(tmp_path / "a/bc/metrics.jsonl") == _rows(b / "bc/metrics.jsonl")
+    for stage, first in (("ppo", "iteration,steps,"), ("bc", "epoch,updates,")):  # one column order, resumed or not
+        header = (b / stage / "metrics.csv").read_text().splitlines()[0]
+        assert header == (tmp_path / "a" / stage / "metrics.csv").read_text().splitlines()[0] and header.startswith(first)
     ca = torch.load(tmp_path / "a/ppo/last.pt", weights_only=True)
     cb = torch.load(b / "ppo/last.pt", weights_only=True)
     assert ca["counters"]["steps"] == cb["counters"]["steps"] == 160
@@ -441,3 +444,27 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
     with pytest.raises(ExploreNavError, match="not a training run folder"):
         write_model_card(tmp_path / "nowhere", results)
+
+
+def _differences(a, b, where=""):
+    """Paths at which two checkpoint payloads differ (tensors compared exactly)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = set(a) | set(b)
+        return [d for k in sorted(keys, key=str) for d in (_differences(a.get(k), b.get(k), f"{where}.{k}") if k in a and k in b else [f"{where}.{k}"])]
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return [f"{where}[len]"] if len(a) != len(b) else [d for i, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, f"{where}[{i}]")]
+    if isinstance(a, torch.Tensor):
+        return [] if isinstance(b, torch.Tensor) and torch.equal(a, b) else [where]
+    return [] if a == b else [where]
+
+
+def test_two_fresh_runs_write_the_same_checkpoint_but_for_wall_time(two_rooms_path, tmp_path):
+    import random
+
+    sets = tiny_sets(two_rooms_path, steps=10, rollouts=1, bc=False) + ["ppo.init=scratch"]
+    for name in ("a", "b"):
+        random.seed(name)  # whatever the process did before must not leak into the checkpoint
+        np.random.seed(len(name) + ord(name))
+        train(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets, tmp_path / name, progress=False)
+    a, b = (torch.load(tmp_path / n / "ppo/last.pt", weights_only=False) for n in ("a", "b"))
+    assert _differences(a, b) == [".counters.elapsed_s"]

@@ -56,9 +56,11 @@ class MetricsLog:
 
     def flush(self) -> None:
         self.dir.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.dir / "metrics.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in self.rows))
-        columns: list[str] = []
-        for r in self.rows:
+        write_text_atomic(self.dir / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in self.rows))
+        # The trainer's own order (step key first), from its newest row: rows reloaded on resume from
+        # older files may hold their keys sorted.
+        columns: list[str] = [self.step_key] if self.rows and self.step_key in self.rows[-1] else []
+        for r in reversed(self.rows):
             columns.extend(k for k in r if k not in columns)
         buf = io.StringIO()
         writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import random
 from pathlib import Path
 from typing import Any, Callable
 
@@ -69,6 +70,9 @@ class StageTrainer:
         self.on_checkpoint = on_checkpoint
         self.progress_enabled = progress
         self.threads = set_threads(self.cfg.torch_threads)
+        # The global generators too, so a checkpoint's recorded RNG state is the seed's, not the process's.
+        random.seed(recipe.seed)
+        np.random.seed(recipe.seed % 2**32)
         self.elapsed_s = 0.0  # training wall time, summed over resumed sessions
 
     def optimise(self, loss: torch.Tensor, where: str, last_good: str) -> None:
