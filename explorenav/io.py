@@ -39,6 +39,33 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
+def remove_stale_temps(path: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files `atomic_path(path)` left behind when a writer was killed; returns them.
+
+    Call it where only this process writes `path` (a run's own checkpoint, at start or resume).
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        return []
+    stale = [p for p in path.parent.glob(f".{path.name}.*{path.suffix or '.tmp'}") if p.is_file()]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return stale
+
+
+def remove_dead_partials(directory: str | os.PathLike, name: str) -> list[Path]:
+    """Delete `.NAME.partial-PID-*` folders beside `directory/NAME` whose writer process PID is gone."""
+    import shutil
+
+    found = []
+    for p in Path(directory).glob(f".{name}.partial-*"):
+        pid = p.name.rsplit(".partial-", 1)[1].split("-", 1)[0]
+        if p.is_dir() and pid.isdigit() and not Path(f"/proc/{pid}").exists():
+            shutil.rmtree(p, ignore_errors=True)
+            found.append(p)
+    return found
+
+
 def _fsync_dir(directory: Path) -> None:
     try:
         fd = os.open(directory, os.O_RDONLY)

@@ -66,7 +66,6 @@ from __future__ import annotations
 import math
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable
 
@@ -81,6 +80,7 @@ from explorenav.houses.raster import house_raster, room_mask
 from explorenav.houses.schema import House, house_files, load_house
 from explorenav.mapping.grid import GridSpec
 from explorenav.planning.geodesic import distance_field, inflate, max_pool, path_from_field
+from explorenav.procs import pool_options
 from explorenav.sim.actions import ACTION_NAMES, MOTION, Action
 from explorenav.sim.collision import Collider
 from explorenav.sim.pose import Pose2, wrap_angle
@@ -535,7 +535,7 @@ def generate_demos(
             if progress:
                 progress(done, count)
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
             futures = {pool.submit(_job, *job): job for job in jobs}
             for f in as_completed(futures):
                 for i, d in f.result():

@@ -25,7 +25,6 @@ import time
 import uuid
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable
 
@@ -34,7 +33,8 @@ import numpy as np
 from explorenav.demos.dataset import DATASET_SCHEMA, DATASET_VERSION, INDEX_FILE, split_of
 from explorenav.demos.schema import house_index, pose_error, read_demo_lines
 from explorenav.errors import ExploreNavError
-from explorenav.io import write_json_atomic
+from explorenav.io import remove_dead_partials, write_json_atomic
+from explorenav.procs import pool_options
 from explorenav.sim.actions import NUM_ACTIONS, action_from_name
 
 CHUNK_STEPS = 100
@@ -196,6 +196,7 @@ def replay_demos(
         else:
             by_house.setdefault(str(houses[demo.house_id]), []).append((demo_id, demo.to_json_dict()))
 
+    remove_dead_partials(out_dir.parent, out_dir.name)  # a killed replay's half-written folder
     tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
     try:
@@ -212,7 +213,7 @@ def replay_demos(
                 if progress:
                     progress(done, total)
         else:
-            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
                 futures = {pool.submit(_job, items, house, *args): len(items) for items, house in jobs}
                 for f in as_completed(futures):
                     results.update(f.result())

@@ -33,6 +33,7 @@ import torch
 import torch.nn.functional as F
 
 from explorenav.errors import ExploreNavError
+from explorenav.io import remove_stale_temps
 from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from explorenav.learn.demo_stream import WindowStream, open_demo_dataset
 from explorenav.learn.metrics import LiveProgress, MetricsLog
@@ -76,6 +77,8 @@ class BCTrainer(StageTrainer):
     ):
         super().__init__(recipe, out_dir, device, progress, hooks, code_version, on_checkpoint)
         self.last_path, self.best_path = self.dir / "last.pt", self.dir / "best.pt"
+        for path in (self.last_path, self.best_path):
+            remove_stale_temps(path)  # a write killed half-way
         self.injected = dataset
         self.dataset = dataset if dataset is not None else open_demo_dataset(self.cfg.demos)
         resumed = resume and self.last_path.is_file()

@@ -40,6 +40,9 @@ def _put(queue, item, parent: int) -> bool:
 
 def _reader(path: str, split: str, window_segments: int, seq_len: int, seed: int, shard: tuple[int, int], queue, parent: int) -> None:
     """Loader process: windows of one shard of the split, in the shared shuffled order, then None."""
+    from explorenav.procs import watch_parent
+
+    watch_parent(parent)
     try:
         ds = open_demo_dataset(path)
         for w in ds.windows(split, window_segments=window_segments, seq_len=seq_len, rng=np.random.default_rng(seed), shard=shard):

@@ -25,6 +25,7 @@ imported in the workers; otherwise they start fast without it.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import traceback
 from typing import Any
 
@@ -90,7 +91,10 @@ def _actor(policy: dict, worker: bool):
     return Actor(**policy)
 
 
-def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...], policy: dict | None) -> None:
+def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...], policy: dict | None, parent: int) -> None:
+    from explorenav.procs import watch_parent
+
+    watch_parent(parent)
     try:
         import cv2
 
@@ -150,7 +154,7 @@ class EnvPool:
         self.groups = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
         for size in sizes:
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(child, env_kwargs, size, extrinsic, self.keys, policy), daemon=True)
+            p = ctx.Process(target=_worker, args=(child, env_kwargs, size, extrinsic, self.keys, policy, os.getpid()), daemon=True)
             p.start()
             child.close()
             self.conns.append(parent)

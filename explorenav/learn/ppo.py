@@ -45,6 +45,7 @@ import torch
 import torch.nn.functional as F
 
 from explorenav.errors import ExploreNavError
+from explorenav.io import remove_stale_temps
 from explorenav.learn.acting import action_seeds, sample_actions, state_arrays
 from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from explorenav.learn.envpool import EnvPool
@@ -163,6 +164,7 @@ class PPOTrainer(StageTrainer):
     ):
         super().__init__(recipe, out_dir, device, progress, hooks, code_version, on_checkpoint)
         self.ckpt_path = self.dir / "last.pt"
+        remove_stale_temps(self.ckpt_path)  # a write killed half-way
         env = recipe.env
         self.T = env.max_steps
         self.E = self.cfg.n_envs

@@ -42,7 +42,6 @@ import time
 import zipfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +50,7 @@ from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M, DOWNSTREAM_EXPLORE_STEPS
 from explorenav.errors import ExploreNavError
 from explorenav.io import atomic_path, canonical_json, file_sha256, write_json_atomic, write_text_atomic
+from explorenav.procs import pool_options
 from explorenav.seeding import agent_seed
 
 QUERIES_SCHEMA = "explorenav.downstream_queries"
@@ -423,7 +423,7 @@ def run_house_jobs(jobs: list[HouseJob], workers: int, label: str, console=None)
                 run_house_job(job)
                 progress.advance(bar)
         else:
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=get_context("spawn")) as pool:
+            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_options()) as pool:
                 for f in as_completed([pool.submit(run_house_job, j) for j in todo]):
                     f.result()
                     progress.advance(bar)

@@ -38,12 +38,12 @@ import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.procs import pool_options
 
 CHECKPOINT_STEPS = (500, 1000)
 RESULTS_FORMAT = 2  # 2: episode files carry their job's fingerprint
@@ -243,7 +243,7 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) ->
                 progress.advance(bar)
         else:
             # Jobs of one house run back to back so each worker reuses its scene.
-            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
                 futures = [pool.submit(run_job, j) for j in todo]
                 for f in as_completed(futures):
                     f.result()

@@ -1,0 +1,72 @@
+"""Worker processes exit soon after their parent is killed with SIGKILL."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+PARENT = r"""
+import os, sys, time
+from concurrent.futures import ProcessPoolExecutor
+from explorenav.procs import pool_options
+
+def job(_):
+    time.sleep(60)
+
+if __name__ == "__main__":
+    with ProcessPoolExecutor(max_workers=2, **pool_options()) as pool:
+        futures = [pool.submit(job, i) for i in range(8)]
+        time.sleep(1.5)
+        print(" ".join(str(p) for p in pool._processes), flush=True)
+        time.sleep(60)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ", 1)[1][0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
+    script = tmp_path / "parent.py"
+    script.write_text(PARENT)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    try:
+        workers = [int(p) for p in parent.stdout.readline().split()]
+        assert len(workers) == 2 and all(_alive(p) for p in workers)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        deadline = time.monotonic() + 5.0
+        while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in workers), "pool workers outlived their parent"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+
+
+def test_leftovers_of_killed_writers_are_removed(tmp_path):
+    from explorenav.io import remove_dead_partials, remove_stale_temps
+
+    ckpt = tmp_path / "ppo" / "last.pt"
+    ckpt.parent.mkdir()
+    ckpt.write_bytes(b"good")
+    torn = ckpt.parent / ".last.pt.k2j4x9.pt"  # what atomic_path leaves when the writer is killed
+    torn.write_bytes(b"half")
+    other = ckpt.parent / ".metrics.csv.abc.csv"
+    other.write_text("x")
+    assert remove_stale_temps(ckpt) == [torn] and ckpt.read_bytes() == b"good" and other.exists()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".dataset.partial-{dead.pid}-deadbeef"
+    live = tmp_path / f".dataset.partial-{os.getpid()}-cafecafe"
+    for d in (stale, live):
+        (d / "chunks").mkdir(parents=True)
+    assert remove_dead_partials(tmp_path, "dataset") == [stale]
+    assert live.exists() and not stale.exists()
