@@ -25,10 +25,26 @@ app.add_typer(demos_app, name="demos")
 map_app = typer.Typer(no_args_is_help=True, help="Offline SLAM on episodes recorded with --save-frames: pose graph and 3D reconstruction.")
 app.add_typer(map_app, name="map")
 console = Console()
+progress_console = Console(stderr=True)  # progress and status lines: stdout stays data under --json
 
 
 def _fail(msg: str) -> None:
     raise ExploreNavError(msg)
+
+
+def _check_out(out: Path | None, kind: str, option: str = "--out") -> None:
+    """Before any work: `out` must be able to become a `kind` ("folder" or "file")."""
+    if out is None:
+        return
+    if kind == "folder" and out.exists() and not out.is_dir():
+        _fail(f"{option} {out}: exists and is not a folder")
+    if kind == "file" and out.is_dir():
+        _fail(f"{option} {out}: is a folder, not a file")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                _fail(f"{option} {out}: {parent} is a file, not a folder")
+            break
 
 
 # -- houses ----------------------------------------------------------------------------------------
@@ -52,8 +68,9 @@ def houses_generate(
     if seed < 0:
         _fail(f"--seed must be non-negative, got {seed}")
     out = out or Path(DEFAULT_HOUSE_ROOT) / split
+    _check_out(out, "folder")
     areas = []
-    for i in track(range(count), description=f"generating {split} houses", console=console, transient=True):
+    for i in track(range(count), description=f"generating {split} houses", console=progress_console, transient=True):
         house = generate_house(split, i, seed)
         write_text_atomic(out / f"{house.id}.json", canonical_json(house.to_json_dict()))
         areas.append(house.meta.traversable_area_m2)
@@ -107,6 +124,7 @@ def houses_show(house: Path = typer.Argument(..., help="house file"), out: Path 
     from explorenav.houses.draw import layout_image, write_png
     from explorenav.houses.schema import load_house
 
+    _check_out(out, "file")
     write_png(out, layout_image(load_house(house)))
     console.print(f"wrote {out}")
 
@@ -133,6 +151,9 @@ def rollout(
 
     if steps < 1:
         _fail(f"--steps must be at least 1, got {steps}")
+    if seed < 0:
+        _fail(f"--seed must be non-negative, got {seed}")
+    _check_out(out, "folder")
     layout = load_house(house)  # a bad file fails here, before anything is written
     cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
     the_agent = make_agent(agent, agent_seed(seed), house=layout, door_mode=door_mode, noise_eta=noise)
@@ -179,7 +200,7 @@ def _progress_callback(progress, label: str):
 def _progress():
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(), console=console)
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(), console=progress_console)
 
 
 @demos_app.command("generate")
@@ -196,6 +217,7 @@ def demos_generate(
 
     if count < 1 or workers < 1:
         _fail("--count and --workers must be at least 1")
+    _check_out(out, "file")
     with _progress() as progress:
         demos = generate_demos(houses, count, seed, progress=_progress_callback(progress, "generating demos"), workers=workers)
     write_demos(out, demos)
@@ -212,6 +234,7 @@ def demos_record(
     """Drive the agent from the keyboard: w/s/a/d move, q/e turn, u undo, x save and quit, Esc quit."""
     from explorenav.demos.record import record_demo
 
+    _check_out(out, "file")
     result = record_demo(house, out, seed, console)
     console.print(result["message"])
 
@@ -226,7 +249,10 @@ def demos_import(
     """Validate and convert external demos; drop those under 100 steps; report why records were dropped."""
     from explorenav.demos.importer import import_demos
 
+    _check_out(out, "file")
     _, report = import_demos(files, houses, out=out)
+    if report["kept"] == 0:
+        _fail(f"demos import: kept none of the {report['records']} records ({report['dropped_by_reason']}); nothing written")
     if as_json:
         print(json.dumps(report, indent=1))
         return
@@ -247,6 +273,7 @@ def demos_replay(
     """Re-simulate demos into a compressed, streamable dataset; demos whose poses diverge are dropped."""
     from explorenav.demos.replay import replay_demos
 
+    _check_out(out, "folder")
     with _progress() as progress:
         report = replay_demos(demo_file, houses, out, workers=workers, overwrite=overwrite, progress=_progress_callback(progress, "replaying demos"))
     if as_json:
@@ -265,6 +292,7 @@ def demos_show(
     """Draw a demo's path over its house layout."""
     from explorenav.demos.tools import draw_demo
 
+    _check_out(out, "file")
     draw_demo(demo_file, index, houses, out)
     console.print(f"wrote {out}")
 
@@ -356,6 +384,7 @@ def evaluate(
     from explorenav.tasks.episodes import ensure_episode_set
     from explorenav.tasks.evaluate import agent_identity, check_results_owner, plan_jobs, run_jobs, summarise
 
+    _check_out(out, "folder")
     if posegraph:
         if task != "noise":
             _fail("--posegraph applies to --task noise only")
@@ -371,11 +400,11 @@ def evaluate(
 
         check_agent_spec(agent)
         if task == "localization":
-            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights, console=console)
+            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights, console=progress_console)
         else:
             if features or weights:
                 _fail("--features and --weights apply to --task localization only")
-            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=console)
+            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=progress_console)
         if as_json:
             print(json.dumps(summary, indent=1))
         else:
@@ -393,8 +422,12 @@ def evaluate(
         if value < 1:
             _fail(f"{name} must be at least 1, got {value}")
     check_agent_spec(agent)
-    etas = _parse_noise(noise or DEFAULT_NOISE) if task == "noise" else (0.0,)
+    if noise is not None and not noise.strip():
+        _fail(f"--noise is empty (give comma-separated eta values such as {DEFAULT_NOISE}, or leave it out for that default)")
+    etas = _parse_noise(DEFAULT_NOISE if noise is None else noise) if task == "noise" else (0.0,)
     eps = ensure_episode_set(episodes_file, house_dir)
+    if episodes is not None and episodes > len(eps):
+        _fail(f"--episodes {episodes}: the episode set {episodes_file} has only {len(eps)}")
     eps = eps[:episodes] if episodes else eps
     results_task = task
     if rotate_deg is not None:
@@ -403,9 +436,10 @@ def evaluate(
         results_task = f"coverage_rotated_{rotate_deg:g}"
         eps = rotated_episode_set(eps, rotate_deg, Path(DEFAULT_HOUSE_ROOT) / f"test_rotated_{rotate_deg:g}")
     out = out or Path("results") / results_task / agent_label(agent)
+    _check_out(out, "folder")
     check_results_owner(out, agent_identity(agent))
     jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames, task=results_task)
-    ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", console).values())
+    ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", progress_console).values())
     summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
     if as_json:
         slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
@@ -460,8 +494,7 @@ def map_reconstruct(
         _fail(f"--poses must be one of {', '.join(POSE_SOURCES)}, got {poses!r}")
     if not voxel_m > 0:
         _fail(f"--voxel-m must be positive, got {voxel_m}")
-    if out.exists() and not out.is_dir():
-        _fail(f"--out {out}: exists and is not a folder")
+    _check_out(out, "folder")
     frames = load_frames(episode)  # a missing or bad episode fails here, before anything is written
     if house is not None:
         load_house(house)
@@ -513,8 +546,7 @@ def map_optimize(
     from explorenav.slam.posegraph import optimize_to_files
 
     frames_file = resolve_frames_path(episode)
-    if out is not None and out.exists() and not out.is_dir():
-        _fail(f"--out {out}: exists and is not a folder")
+    _check_out(out, "folder")
     report, paths = optimize_to_files(frames_file, out)
     if as_json:
         print(json.dumps({**report, "files": [str(p) for p in paths]}, indent=1))
@@ -540,6 +572,7 @@ def train_cmd(
 
     if device not in (None, "cpu", "cuda"):
         _fail(f"--device must be cpu or cuda, got {device!r}")
+    _check_out(out, "folder")
     summary = train(recipe, set_, out, resume, device, imagenet_weights=imagenet_weights)
     console.print_json(data=summary)
 
@@ -566,6 +599,7 @@ def figures(
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
     from explorenav.figures.paper import make_all
 
+    _check_out(out, "folder")
     t = Table(title=f"figures → {out}")
     t.add_column("figure")
     t.add_column("status")
@@ -589,6 +623,8 @@ def bench_env_cmd(
     from explorenav.bench import bench_env
     from explorenav.houses.schema import house_files, load_house
 
+    if steps < 1:
+        _fail(f"--steps must be at least 1, got {steps}")
     house = house or house_files(Path(DEFAULT_HOUSE_ROOT) / "test")[0]
     load_house(house)
     result = bench_env(house, steps, image_size)

@@ -55,7 +55,7 @@ def _write(tmp_path, text: str) -> Path:
     return p
 
 
-BASE = "seed: 0\nmodel: {encoder: small}\nstages:\n  - {kind: ppo, total_steps: 100}\n"
+BASE = "seed: 0\nmodel: {encoder: small}\nstages:\n  - {kind: ppo, total_steps: 8000}\n"
 
 
 @pytest.mark.parametrize(
@@ -93,7 +93,7 @@ def test_missing_file_and_bad_yaml(tmp_path):
 
 def test_overrides_are_typed_by_the_schema(tmp_path):
     p = _write(tmp_path, BASE)
-    r = load_recipe(p, ["ppo.lr=3e-4", "env.max_steps=40", "env.houses=[a.json, b.json]", "model.variant=rgb", "stages.0.n_envs=3", "seed=7"])
+    r = load_recipe(p, ["ppo.lr=3e-4", "env.max_steps=40", "env.houses=[a.json, b.json]", "model.variant=rgb", "stages.0.n_envs=3", "seed=7", "ppo.total_steps=240"])
     ppo = r.stage("ppo")
     assert ppo.lr == 3e-4 and isinstance(ppo.lr, float) and ppo.n_envs == 3
     assert r.env.max_steps == 40 and r.env.houses == ("a.json", "b.json") and r.model.variant == "rgb" and r.seed == 7
@@ -112,6 +112,7 @@ def test_overrides_are_typed_by_the_schema(tmp_path):
         ("seed.x=1", "seed is a value, not a section"),
         ("modell.variant=rgb", "modell: unknown key"),
         ("env.max_steps=-1", "env.max_steps"),
+        ("ppo.total_steps=150", "not a whole number of iterations"),  # was rounded up silently
     ],
 )
 def test_bad_override_is_one_line_error(tmp_path, item, key):

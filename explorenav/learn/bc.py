@@ -213,6 +213,10 @@ class BCTrainer(StageTrainer):
                 if seen == 0:
                     raise ExploreNavError(f"bc: demo dataset {cfg.demos} has no training windows")
                 val_acc, val_n = self.evaluate()
+                if val_n == 0 and self.epoch == 0:
+                    import sys
+
+                    print(f"warning: bc: demo dataset {cfg.demos} has no validation windows; best.pt is then the last epoch", file=sys.stderr)
                 self.epoch += 1
                 self.elapsed_s += time.perf_counter() - t0
                 improved = (not math.isnan(val_acc) and val_acc > self.best_val) or (math.isnan(val_acc))

@@ -113,6 +113,9 @@ def build_policy(data: dict, path: str | Path = "checkpoint"):
         cfg = ModelConfig.model_validate(data["model_config"])
     except ValidationError as err:
         raise ExploreNavError(f"checkpoint {path}: bad model_config ({err.errors()[0]['msg']})") from None
+    bad = next((k for k, v in data["model"].items() if v.is_floating_point() and not bool(v.isfinite().all())), None)
+    if bad is not None:
+        raise ExploreNavError(f"checkpoint {path}: weights are not finite ({bad} holds NaN or Inf)")
     net = PolicyNet(cfg, rgb_size=int(data.get("rgb_size", 80)), load_pretrained=False)
     try:
         net.load_state_dict(data["model"])

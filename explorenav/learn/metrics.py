@@ -21,6 +21,10 @@ from typing import Any
 from explorenav.io import write_text_atomic
 
 
+def _finite_or_none(v: Any) -> Any:
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
 class MetricsLog:
     """Rows of scalars keyed by `step_key` (e.g. "iteration"), mirrored to CSV, JSONL and TensorBoard."""
 
@@ -56,7 +60,8 @@ class MetricsLog:
 
     def flush(self) -> None:
         self.dir.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.dir / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in self.rows))
+        # strict JSON: a non-finite value (e.g. validation accuracy with no validation split) is null
+        write_text_atomic(self.dir / "metrics.jsonl", "".join(json.dumps({k: _finite_or_none(v) for k, v in r.items()}) + "\n" for r in self.rows))
         # The trainer's own order (step key first), from its newest row: rows reloaded on resume from
         # older files may hold their keys sorted.
         columns: list[str] = [self.step_key] if self.rows and self.step_key in self.rows[-1] else []

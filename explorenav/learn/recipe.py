@@ -178,6 +178,14 @@ class Recipe(_Strict):
         kinds = [s.kind for s in self.stages]
         if len(set(kinds)) != len(kinds):
             raise ValueError(f"each stage kind may appear once (got {', '.join(kinds)})")
+        ppo = self.stage("ppo")
+        if ppo is not None:
+            per_iteration = ppo.n_envs * ppo.rollouts_per_env * self.env.max_steps
+            if ppo.total_steps % per_iteration:
+                raise ValueError(
+                    f"ppo.total_steps {ppo.total_steps} is not a whole number of iterations of {per_iteration} steps "
+                    f"(n_envs x rollouts_per_env x env.max_steps); use a multiple of {per_iteration}"
+                )
         return self
 
     def stage(self, kind: str) -> BCStage | PPOStage | None:

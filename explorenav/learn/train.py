@@ -87,6 +87,8 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
     bc = recipe.stage("bc")
     if bc is not None and need_demos and not Path(bc.demos).exists():
         raise ExploreNavError(f"bc.demos: demo dataset {bc.demos} not found")
+    if ppo is not None and ppo.init not in ("previous", "scratch") and not Path(ppo.init).is_file():
+        raise ExploreNavError(f"ppo.init: checkpoint {ppo.init} not found (or use previous / scratch)")
 
 
 # What a resumed run may change: how it runs (not what it computes), and, while a stage is
@@ -127,6 +129,17 @@ def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict
     return changes
 
 
+def strict_json(value: Any) -> Any:
+    """`value` with every non-finite float replaced by None: NaN and Infinity are not JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 class RunMeta:
     """OUT/meta.json: what produced the run and where each stage stands."""
 
@@ -147,7 +160,7 @@ class RunMeta:
         return meta
 
     def write(self) -> None:
-        write_json_atomic(self.path, self.data)
+        write_json_atomic(self.path, strict_json(self.data))
 
     def stage(self, kind: str, **fields: Any) -> None:
         self.data["stages"].setdefault(kind, {}).update(fields)
