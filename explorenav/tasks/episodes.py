@@ -16,7 +16,7 @@ from explorenav.houses.schema import house_files
 from explorenav.io import file_sha256, write_json_atomic
 
 EPISODES_SCHEMA = "explorenav.episodes"
-EPISODES_VERSION = 1
+EPISODES_VERSION = 2  # 2: start poses from the env's own start stream (explorenav.seeding)
 DEFAULT_EPISODES_FILE = Path("data/episodes/test_coverage.json")
 
 
@@ -51,7 +51,7 @@ def read_pinned_set(path: Path, schema: str, version: int, what: str, entries_ke
     except json.JSONDecodeError as err:
         raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno}: {err.msg}") from None
     if not isinstance(data, dict) or data.get("schema") != schema or data.get("version") != version:
-        raise ExploreNavError(f"{path}: not an ExploreNav {what} (schema {schema} v{version})")
+        raise ExploreNavError(f"{path}: not an ExploreNav {what} of this version (schema {schema} v{version}); delete it to rebuild it")
     for entry in data[entries_key]:
         house = Path(entry["house_file"])
         if not house.exists():
