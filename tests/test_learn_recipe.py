@@ -9,7 +9,8 @@ import pytest
 from explorenav.errors import ExploreNavError
 from explorenav.learn.recipe import apply_overrides, load_recipe, recipe_yaml
 
-RECIPES = sorted(Path(__file__).resolve().parent.parent.joinpath("recipes").rglob("*.yaml"))
+ROOT = Path(__file__).resolve().parent.parent
+RECIPES = sorted(ROOT.joinpath("recipes").rglob("*.yaml"))
 CURVES = {
     "il_rl_map_rgb", "rl_map_rgb", "il_map_rgb", "il_rl_rgb", "rl_rgb", "il_rgb",
     "il_rl_map", "rl_map", "il_map", "il_rl_curiosity", "il_rl_extrinsic_1", "il_rl_extrinsic_4",
@@ -27,10 +28,15 @@ def test_recipe_validates_and_matches_its_name(path):
     r = load_recipe(path)
     kinds = [s.kind for s in r.stages]
     name = path.stem
-    assert kinds == (["bc", "ppo"] if name.startswith("il_rl") else ["ppo"] if name.startswith("rl_") else ["bc"])
-    variant = "map_rgb" if not name.endswith(("_rgb", "_map")) or name.endswith("_map_rgb") else name.rsplit("_", 1)[-1]
-    assert r.model.variant == variant
     ppo = r.stage("ppo")
+    # a cpu Map+RGB IL+RL variant reuses the shipped IL+RL Map+RGB run's BC stage instead of its own
+    shares_bc = ppo is not None and ppo.init == "checkpoints/cpu/il_rl_map_rgb/bc/best.pt"
+    if shares_bc:
+        assert path.parent.name == "cpu" and name.startswith("il_rl") and (ROOT / ppo.init).is_file()
+    assert kinds == (["ppo"] if shares_bc or name.startswith("rl_") else ["bc", "ppo"] if name.startswith("il_rl") else ["bc"])
+    variant = "map_rgb" if not name.endswith(("_rgb", "_map")) or "_map_rgb" in name else name.rsplit("_", 1)[-1]
+    assert r.model.variant == variant
+    assert r.env.noise_eta == (0.10 if name.endswith("_noise10") else 0.0)
     if ppo is not None:
         assert (ppo.lr, ppo.entropy_coef, ppo.clip, ppo.gamma, ppo.gae_lambda, ppo.epochs, ppo.seq_len) == (1e-5, 0.01, 0.2, 0.999, 0.95, 5, 20)
         assert ppo.value_loss == "huber" and ppo.value_coef == 1.0 and ppo.max_grad_norm is None and ppo.rollouts_per_env == 2

@@ -2,6 +2,7 @@
 # Curve: coverage figure (IL+RL with Curiosity).
 # CPU profile: a 2-core machine. Small CNN encoders, 2 env workers that each play their episodes
 # with a copy of the policy, then an update on both cores (throughput: README, `explorenav bench`).
+# IL: the shipped IL+RL Map+RGB run's BC stage (bc/best.pt), shared by every Map+RGB IL+RL agent.
 # Run: explorenav train --recipe recipes/cpu/il_rl_curiosity.yaml [--set key.sub=value ...]
 seed: 0
 device: cpu
@@ -15,15 +16,6 @@ model:
   encoder: small
   imagenet_weights: null
 stages:
-  - kind: bc                     # behavioural cloning on the demonstrations (paper §3.4, App. C.5)
-    demos: data/demos/dataset      # replayed demo dataset folder (explorenav demos replay)
-    epochs: 10
-    batch_windows: 32              # exp4nav: 50-64 sequences per batch
-    window_segments: 4             # 4 consecutive 20-step segments, hidden state carried between them
-    seq_len: 20                    # RNN sequence length (paper)
-    lr: 2.5e-4                     # exp4nav
-    loader_workers: 0              # decode demo chunks in a prefetch thread (~0.25 ms a step), overlapping the model
-    torch_threads: 2               # bench bc: 1258 samples/s vs 824 with a loader process and 1 thread
   - kind: ppo                    # recurrent PPO (paper App. C.3, exp4nav defaults)
     total_steps: 1600000          # 1.6M env steps (half the paper's 3.2M): ~2.8 h at 157 steps/s on 2 idle AVX2 cores
     n_envs: 2
@@ -40,7 +32,7 @@ stages:
     value_loss: huber
     max_grad_norm: null            # no gradient clipping (exp4nav)
     normalize_advantages: true     # per chunk
-    init: previous                 # start from the bc stage's best checkpoint when there is one
+    init: checkpoints/cpu/il_rl_map_rgb/bc/best.pt   # the IL stage this agent shares with IL+RL Map+RGB (same demos, model, recipe), trained once
     checkpoint_every: 5
     torch_threads: 1               # the trainer idles during the rollout: the policy acts in the env workers (acting: auto)
     update_threads: 2              # update: the workers idle then (bench train: 193 vs 144-160 steps/s with 1)
