@@ -279,9 +279,11 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
         per_run = []  # (runs, steps+1): mean over episodes
         collisions = []
         costs = []
+        finals = []  # per run, each episode's final true coverage (for paired comparisons)
         for run in runs:
             files = [j.path for j in jobs if j.noise_eta == eta and j.run == run]
             curves = [json.loads(Path(p).read_text()) for p in files]
+            finals.append([round(c["true_coverage_m2"][-1], 3) for c in curves])
             costs += [c["posegraph_cost"] for c in curves if "posegraph_cost" in c]
             per_run.append(np.mean([c["true_coverage_m2"] for c in curves], axis=0))
             collisions.append(np.mean([c["collisions"][-1] for c in curves]))
@@ -296,6 +298,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
             "final": at(steps),
             "at": {str(s): at(s) for s in CHECKPOINT_STEPS if s <= steps},
             "collisions_mean": round(float(np.mean(collisions)), 2),
+            "final_by_episode": {"index": [j.index for j in jobs if j.noise_eta == eta and j.run == runs[0]], "runs": finals},
             "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},
         }
         if costs:
