@@ -113,12 +113,18 @@ def test_paper_frontier_reaches_its_sampled_points(box_path):
     env.close()
 
 
-def test_paper_frontier_resamples_an_unreachable_point(box_path):
+def _paper_frontier_after_one_step(box_path):
+    """(agent, env, obs): the paper's frontier in the box after its first step from (1, 1), facing +x."""
     agent = PaperFrontierAgent(seed=0)
     env = ExploreNavEnv(houses=(str(box_path),), max_steps=5)
     obs, info = env.reset(seed=0, options={"start_pose": (1.0, 1.0, 0.0)})
     agent.reset(obs, NoTruePose(info))
     agent.act(obs)
+    return agent, env, obs
+
+
+def test_paper_frontier_resamples_an_unreachable_point(box_path):
+    agent, env, obs = _paper_frontier_after_one_step(box_path)
     first = agent.target
     assert first is not None and agent.samples_drawn >= 1
     # Wall the target in on the agent's map: the next replan finds it unreachable and samples anew.
@@ -133,11 +139,7 @@ def test_paper_frontier_resamples_an_unreachable_point(box_path):
 
 
 def test_paper_frontier_counts_a_point_reached_within_reach(box_path):
-    agent = PaperFrontierAgent(seed=0)
-    env = ExploreNavEnv(houses=(str(box_path),), max_steps=5)
-    obs, info = env.reset(seed=0, options={"start_pose": (1.0, 1.0, 0.0)})
-    agent.reset(obs, NoTruePose(info))
-    agent.act(obs)
+    agent, env, obs = _paper_frontier_after_one_step(box_path)
     agent.target = (0.5 * REACH_M, 0.0)  # in the agent's frame: just ahead of it
     agent.act(obs)
     assert agent.points_reached == 1

@@ -170,6 +170,15 @@ class MapNavigator:
     def act(self, obs) -> int:
         raise NotImplementedError
 
+    def observe(self, obs) -> tuple[float, float, float, bool]:
+        """Fuse the frame at the pose estimate (in the map frame) and mark a bump; returns (x_m, y_m, yaw_rad, bumped)."""
+        x_m, y_m, yaw_rad = self.own_pose(obs["pose_estimate"])
+        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        bumped = bool(obs["bump"][0] == 1)
+        if bumped:
+            self.mark_bump(x_m, y_m, yaw_rad)
+        return x_m, y_m, yaw_rad, bumped
+
     def own_pose(self, pose) -> tuple[float, float, float]:
         """A pose estimate (x_m, y_m, yaw_rad in the env's frame) in this navigator's map frame."""
         x0, y0, yaw0 = self.frame
@@ -316,11 +325,7 @@ class FrontierAgent(MapNavigator):
         self.blacklist = np.zeros(self.plan_spec.shape, dtype=bool)
 
     def act(self, obs) -> int:
-        x_m, y_m, yaw_rad = self.own_pose(obs["pose_estimate"])
-        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
-        bumped = bool(obs["bump"][0] == 1)
-        if bumped:
-            self.mark_bump(x_m, y_m, yaw_rad)
+        x_m, y_m, yaw_rad, bumped = self.observe(obs)
         need_plan = bumped or self.steps_since_plan >= REPLAN_EVERY
         if self.target is not None:
             if not self._is_frontier(*self.target):

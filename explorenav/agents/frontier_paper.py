@@ -64,11 +64,7 @@ class PaperFrontierAgent(MapNavigator):
         self.points_reached = 0
 
     def act(self, obs) -> int:
-        x_m, y_m, yaw_rad = self.own_pose(obs["pose_estimate"])
-        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
-        bumped = bool(obs["bump"][0] == 1)
-        if bumped:
-            self.mark_bump(x_m, y_m, yaw_rad)
+        x_m, y_m, yaw_rad, bumped = self.observe(obs)
         if self.target is not None and math.dist((x_m, y_m), self.target) < REACH_M:
             self.points_reached += 1
             self.target = self.path = None  # reached: the next iteration samples a new point

@@ -320,6 +320,11 @@ def _workers_cpu(trainer) -> dict[int, float]:
     return out
 
 
+def _bench_header(recipe_path: str | Path, recipe: Recipe) -> dict:
+    """What every benchmark report starts with: the recipe and its model."""
+    return {"recipe": str(recipe_path), "device": recipe.device, "encoder": recipe.model.encoder, "variant": recipe.model.variant}
+
+
 def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), steps: int = 4000, device: str | None = None) -> dict:
     """End-to-end PPO env-steps/s of a recipe's ppo stage (rollout + reward + update), with a time breakdown.
 
@@ -369,10 +374,7 @@ def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (),
     idle_estimate = done / (sum(cpu.values()) + worker_cpu) if workers_cpu0 else None
     r = lambda x: round(x, 3)  # noqa: E731
     return {
-        "recipe": str(recipe_path),
-        "device": recipe.device,
-        "encoder": recipe.model.encoder,
-        "variant": recipe.model.variant,
+        **_bench_header(recipe_path, recipe),
         "reward": cfg.reward.kind,
         "n_envs": cfg.n_envs,
         "workers": cfg.n_envs if cfg.workers is None else cfg.workers,
@@ -445,10 +447,7 @@ def bench_bc(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), up
         val_s = time.perf_counter() - t0
     r = lambda x: round(x, 3)  # noqa: E731
     return {
-        "recipe": str(recipe_path),
-        "device": recipe.device,
-        "encoder": recipe.model.encoder,
-        "variant": recipe.model.variant,
+        **_bench_header(recipe_path, recipe),
         "batch_windows": cfg.batch_windows,
         "window_segments": cfg.window_segments,
         "seq_len": cfg.seq_len,
