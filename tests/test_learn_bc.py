@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from conftest import save, two_rooms
@@ -105,3 +106,14 @@ def test_bench_bc_reports_samples_and_breakdown(dataset, tmp_path):
     assert out["breakdown_s"]["train"] > 0 and out["val_samples"] > 0
     with pytest.raises(ExploreNavError, match="no bc stage"):
         bench_bc(Path(__file__).parents[1] / "recipes/cpu/rl_map_rgb.yaml", [], updates=1)
+
+
+def test_windows_decode_only_the_images_a_model_reads(dataset):
+    path, _ = dataset
+    full = next(iter(DemoDataset(path).windows("train", 2, 20, rng=None)))
+    only_rgb = next(iter(DemoDataset(path).windows("train", 2, 20, rng=None, image_keys=("rgb",))))
+    assert set(only_rgb) == {"rgb", "bump", "action", "mask"} and set(full) >= {"coarse_map", "fine_map"}
+    assert all((only_rgb[k] == full[k]).all() for k in only_rgb)
+    for workers in (0, 2):
+        got = [w["rgb"].sum() for w in WindowStream(DemoDataset(path), str(path), "train", 2, 20, seed=3, workers=workers, image_keys=("rgb",))]
+        assert got == [w["rgb"].sum() for w in DemoDataset(path).windows("train", 2, 20, rng=np.random.default_rng(3))]

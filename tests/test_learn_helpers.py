@@ -27,7 +27,7 @@ class FakeDemoDataset:
             )
         self.split = {"train": list(range(n_demos - 2)), "val": [n_demos - 2, n_demos - 1]}
 
-    def windows(self, split: str, window_segments: int, seq_len: int = 20, rng=None):
+    def windows(self, split: str, window_segments: int, seq_len: int = 20, rng=None, image_keys=("rgb", "coarse_map", "fine_map")):
         rng = rng if rng is not None else np.random.default_rng(0)
         items = []
         for d in self.split[split]:

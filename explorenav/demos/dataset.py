@@ -132,15 +132,23 @@ class DemoDataset:
         return out
 
     # -- reading -------------------------------------------------------------------------------
-    def _chunk(self, file: str) -> dict[str, np.ndarray]:
+    def _chunk(self, file: str, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+        """A chunk's arrays, `keys` only (None = all): each array is its own compressed member, so a
+        model that reads only RGB decodes a third of the images."""
+        data = self._cache.get(file, {})
         if file in self._cache:
             self._cache.move_to_end(file)
-            return self._cache[file]
+        missing = None if keys is None else [k for k in keys if k not in data]
+        if file in self._cache and (missing == [] or (keys is None and data.get("_all"))):
+            return data
         try:
             with np.load(self.path / file) as z:
-                data = {k: z[k] for k in z.files}
+                wanted = z.files if keys is None else [k for k in missing if k in z.files]
+                data = {**data, **{k: z[k] for k in wanted}}
         except (OSError, ValueError, KeyError) as err:
             raise ExploreNavError(f"{self.path / file}: unreadable dataset chunk ({err.__class__.__name__}: {err})") from None
+        if keys is None:
+            data["_all"] = True
         self._cache[file] = data
         while len(self._cache) > CHUNK_CACHE:
             self._cache.popitem(last=False)
@@ -152,11 +160,11 @@ class DemoDataset:
         parts: dict[str, list[np.ndarray]] = {}
         c0, c1 = start // self.chunk_steps, -(-stop // self.chunk_steps)
         for c in range(c0, c1):
-            data = self._chunk(entry["chunks"][c])
+            data = self._chunk(entry["chunks"][c], keys)
             lo = max(start - c * self.chunk_steps, 0)
             hi = min(stop - c * self.chunk_steps, self.chunk_steps)
             for k, v in data.items():
-                if keys is None or k in keys:
+                if k != "_all" and (keys is None or k in keys):
                     parts.setdefault(k, []).append(v[lo:hi])
         return {k: np.concatenate(v) for k, v in parts.items()}
 
@@ -165,11 +173,11 @@ class DemoDataset:
         e = self.entries[i]
         return self.steps(e, 0, e["length"])
 
-    def _padded(self, entry: dict, start: int, span: int) -> dict[str, np.ndarray]:
-        raw = self.steps(entry, start, start + span, keys=(*IMAGE_KEYS, "bump", "action"))
+    def _padded(self, entry: dict, start: int, span: int, image_keys: tuple[str, ...] = IMAGE_KEYS) -> dict[str, np.ndarray]:
+        raw = self.steps(entry, start, start + span, keys=(*image_keys, "bump", "action"))
         n = len(raw["action"])
         out = {}
-        for k in IMAGE_KEYS:
+        for k in image_keys:
             a = np.zeros((span, *raw[k].shape[1:]), np.uint8)
             a[:n] = raw[k]
             out[k] = a
@@ -193,11 +201,12 @@ class DemoDataset:
         _check_len(window_segments, "window_segments")
         return self._starts(split, seq_len * window_segments, rng)
 
-    def window(self, demo: int, start: int, window_segments: int, seq_len: int = 20) -> dict[str, np.ndarray]:
-        """The window of K = window_segments T = seq_len segments of demo `demo` from step `start`; arrays (K, T, ...)."""
+    def window(self, demo: int, start: int, window_segments: int, seq_len: int = 20, image_keys: tuple[str, ...] = IMAGE_KEYS) -> dict[str, np.ndarray]:
+        """The window of K = window_segments T = seq_len segments of demo `demo` from step `start`; arrays (K, T, ...).
+        Only `image_keys` of the images are decoded and returned."""
         _check_len(seq_len, "seq_len")
         _check_len(window_segments, "window_segments")
-        flat = self._padded(self.entries[demo], start, seq_len * window_segments)
+        flat = self._padded(self.entries[demo], start, seq_len * window_segments, tuple(image_keys))
         return {k: v.reshape(window_segments, seq_len, *v.shape[1:]) for k, v in flat.items()}
 
     def _starts(self, split: str, span: int, rng: np.random.Generator | None) -> list[tuple[int, int]]:
@@ -227,6 +236,7 @@ class DemoDataset:
         seq_len: int = 20,
         rng: np.random.Generator | None = None,
         shard: tuple[int, int] | None = None,
+        image_keys: tuple[str, ...] = IMAGE_KEYS,
     ) -> Iterator[dict[str, np.ndarray]]:
         """K = window_segments consecutive T = seq_len segments of one demo per item; arrays (K, T, ...).
 
@@ -234,10 +244,10 @@ class DemoDataset:
         padded, mask False past the demo's end); the order of all windows of the
         split is shuffled by `rng` (file order when None). `shard=(i, n)` keeps
         every n-th window from the i-th, after shuffling (one of n parallel readers
-        given the same rng seed).
+        given the same rng seed). `image_keys`: the images to decode (a model's inputs).
         """
         for demo, start in _sharded(self.window_starts(split, window_segments, seq_len, rng), shard):
-            yield self.window(demo, start, window_segments, seq_len)
+            yield self.window(demo, start, window_segments, seq_len, image_keys)
 
 
 def _sharded(items: list, shard: tuple[int, int] | None) -> list:

@@ -256,7 +256,7 @@ class BCTrainer(StageTrainer):
     def _stream(self, split: str, seed: int) -> WindowStream:
         # validation is a small split read once an epoch: decoded here, sparing process start-ups
         workers = self.cfg.loader_workers if self.injected is None and split == "train" else 0
-        return WindowStream(self.dataset, self.cfg.demos, split, self.cfg.window_segments, self.cfg.seq_len, seed, workers)
+        return WindowStream(self.dataset, self.cfg.demos, split, self.cfg.window_segments, self.cfg.seq_len, seed, workers, self.net.image_keys)
 
     def done_updates(self) -> bool:
         return self.cfg.max_updates is not None and self.updates >= self.cfg.max_updates

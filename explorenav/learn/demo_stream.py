@@ -38,14 +38,14 @@ def _put(queue, item, parent: int) -> bool:
                 return False
 
 
-def _reader(path: str, split: str, window_segments: int, seq_len: int, seed: int, shard: tuple[int, int], queue, parent: int) -> None:
+def _reader(path: str, split: str, window_segments: int, seq_len: int, seed: int, shard: tuple[int, int], queue, parent: int, image_keys: tuple[str, ...]) -> None:
     """Loader process: windows of one shard of the split, in the shared shuffled order, then None."""
     from explorenav.procs import watch_parent
 
     watch_parent(parent)
     try:
         ds = open_demo_dataset(path)
-        for w in ds.windows(split, window_segments=window_segments, seq_len=seq_len, rng=np.random.default_rng(seed), shard=shard):
+        for w in ds.windows(split, window_segments=window_segments, seq_len=seq_len, rng=np.random.default_rng(seed), shard=shard, image_keys=image_keys):
             if not _put(queue, w, parent):
                 return
         _put(queue, None, parent)
@@ -101,22 +101,26 @@ class WindowStream:
 
     PREFETCH = 8  # windows decoded ahead by the in-process prefetch thread
 
-    def __init__(self, dataset: Any, path: str, split: str, window_segments: int, seq_len: int, seed: int, workers: int):
+    def __init__(self, dataset: Any, path: str, split: str, window_segments: int, seq_len: int, seed: int, workers: int,
+                 image_keys: tuple[str, ...] = ("rgb", "coarse_map", "fine_map")):  # fmt: skip
+        """image_keys: the images to decode, a model's inputs (the others are never decompressed)."""
         self.args = (split, window_segments, seq_len, seed)
+        self.image_keys = tuple(image_keys)
         self.dataset, self.path, self.workers = dataset, path, workers
         self.procs: list = []
 
     def __iter__(self):
         split, K, T, seed = self.args
         if self.workers == 0:
-            yield from _prefetched(self.dataset.windows(split, window_segments=K, seq_len=T, rng=np.random.default_rng(seed)), self.PREFETCH)
+            windows = self.dataset.windows(split, window_segments=K, seq_len=T, rng=np.random.default_rng(seed), image_keys=self.image_keys)
+            yield from _prefetched(windows, self.PREFETCH)
             return
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
         queues = [ctx.Queue(maxsize=4) for _ in range(self.workers)]
         self.procs = [
-            ctx.Process(target=_reader, args=(self.path, split, K, T, seed, (i, self.workers), q, os.getpid()), daemon=True)
+            ctx.Process(target=_reader, args=(self.path, split, K, T, seed, (i, self.workers), q, os.getpid(), self.image_keys), daemon=True)
             for i, q in enumerate(queues)
         ]
         for p in self.procs:

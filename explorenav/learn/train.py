@@ -278,14 +278,15 @@ def _ppo_init(init: str, previous: Path | None) -> Path | None:
 
 
 def _env_steps_per_s(recipe: Recipe, steps: int = 300) -> float:
-    """One env, this process, random actions: a gauge of how busy the machine is (cf. `explorenav bench env`)."""
+    """One env, this process, random actions, on the recipe's first house: the single-core env rate the
+    end-to-end rate is compared with (cf. `explorenav bench env`)."""
     import numpy as np
 
     from explorenav.env.explore_env import ExploreNavEnv
 
     env = ExploreNavEnv(**{**recipe.env.model_dump(), "max_steps": steps + 10})
     rng = np.random.default_rng(0)
-    env.reset(seed=0)
+    env.reset(seed=0, options={"house": 0})  # always the recipe's first house: scenes differ in render cost
     for _ in range(10):
         env.step(int(rng.integers(6)))
     t0 = time.perf_counter()
