@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from explorenav.io import write_text_atomic
+from explorenav.tasks.evaluate import RESULTS_FORMAT
 
 # Results label (explorenav.agents.agent_label) of each curve of the paper's figures, first found wins.
 CURVES: dict[str, tuple[str, ...]] = {
@@ -42,15 +43,17 @@ CURVES: dict[str, tuple[str, ...]] = {
 
 @dataclass(frozen=True)
 class Stat:
-    """A mean with its min–max over `runs` runs."""
+    """A mean with its min–max over `runs` runs; `old` when its summary predates fingerprinted results."""
 
     mean: float
     lo: float
     hi: float
     runs: int
+    old: bool = False
 
     def __str__(self) -> str:
-        return f"{self.mean:.1f} ({self.lo:.1f}–{self.hi:.1f}, {self.runs} runs)" if self.runs > 1 else f"{self.mean:.1f} (1 run)"
+        text = f"{self.mean:.1f} ({self.lo:.1f}–{self.hi:.1f}, {self.runs} runs)" if self.runs > 1 else f"{self.mean:.1f} (1 run)"
+        return text + (" [old format]" if self.old else "")
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,7 @@ class Results:
             if s is None or eta not in s["by_eta"] or step not in s["by_eta"][eta]["at"]:
                 continue
             v = s["by_eta"][eta]["at"][step]
-            return Stat(v["mean"], v["min"], v["max"], s["runs"])
+            return Stat(v["mean"], v["min"], v["max"], s["runs"], old=s.get("format", 1) < RESULTS_FORMAT)
         return None
 
 
@@ -218,6 +221,7 @@ def write_claims(results_root: Path, out: Path) -> list[Path]:
         "",
         "Written by `explorenav figures` from the summaries under `results/` (see explorenav/figures/claims.py for each rule).",
         "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs).",
+        "[old format]: from results made before episode fingerprints and independent random streams; to be regenerated.",
         "",
         "| claim | paper | ExploreNav | verdict |",
         "|---|---|---|---|",

@@ -304,7 +304,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
         if costs:
             by_eta[f"{eta:.2f}"]["posegraph_cost"] = posegraph_cost(costs)
         csv_rows += [(f"{eta:.2f}", s, f"{mean[s]:.3f}", f"{lo[s]:.3f}", f"{hi[s]:.3f}") for s in range(steps + 1)]
-    summary = {**meta, "runs": len(runs), "steps": steps, "episodes": len({j.index for j in jobs}), "by_eta": by_eta}
+    summary = {**meta, "format": RESULTS_FORMAT, "runs": len(runs), "steps": steps, "episodes": len({j.index for j in jobs}), "by_eta": by_eta}
     write_json_atomic(out / "summary.json", summary)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
