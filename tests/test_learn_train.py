@@ -468,3 +468,16 @@ def test_two_fresh_runs_write_the_same_checkpoint_but_for_wall_time(two_rooms_pa
         train(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets, tmp_path / name, progress=False)
     a, b = (torch.load(tmp_path / n / "ppo/last.pt", weights_only=False) for n in ("a", "b"))
     assert _differences(a, b) == [".counters.elapsed_s"]
+
+
+def test_progress_off_a_terminal_is_plain_lines_on_stderr(capsys, monkeypatch):
+    from explorenav.learn.metrics import LiveProgress
+
+    monkeypatch.setattr(LiveProgress, "LINE_EVERY_S", 0.0)
+    p = LiveProgress("ppo", 4000, 0, enabled=True)  # pytest's stdout is not a terminal
+    p.update(2000, "cov 12.0 m²")
+    p.close()
+    out = capsys.readouterr()
+    lines = out.err.strip().splitlines()
+    assert out.out == "" and len(lines) == 2
+    assert lines[0].startswith("ppo: 2,000/4,000 steps (50.0%)") and "ETA" in lines[0] and lines[0].endswith("; cov 12.0 m²")

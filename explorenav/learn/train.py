@@ -182,14 +182,12 @@ def train(
     """Run the recipe's stages in order into `out_dir` (default runs/RECIPE_STEM); returns a summary dict.
 
     resume=True continues the run in out_dir (a fresh start when out_dir holds none).
-    progress: rich display (default: when stdout is a terminal). demo_dataset: a
+    progress: a rich bar on a terminal, else a plain line on stderr every minute (default on). demo_dataset: a
     DemoDataset-like object to use instead of opening the bc stage's `demos` path.
     hooks: test hooks ("after_iteration", "after_epoch"), called with the trainer.
     imagenet_weights: a torchvision resnet18 state dict, set where the recipe takes one (imagenet_weight_sets).
     Bad input of any kind raises a one-line ExploreNavError.
     """
-    import sys
-
     from explorenav.learn.checkpoint import code_version
 
     recipe = resolve_recipe(recipe_path, sets, device)
@@ -198,7 +196,7 @@ def train(
         recipe = resolve_recipe(recipe_path, sets, device)
     out = Path(out_dir) if out_dir is not None else Path(DEFAULT_RUNS_ROOT) / Path(recipe_path).stem
     if progress is None:
-        progress = sys.stdout.isatty()
+        progress = True  # a bar on a terminal, plain lines on stderr otherwise (LiveProgress)
     meta_path = out / "meta.json"
     saved_recipe = out / "recipe.resolved.yaml"
     version = code_version()
