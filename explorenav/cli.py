@@ -15,14 +15,14 @@ from rich.table import Table
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.errors import ExploreNavError
 
-app = typer.Typer(no_args_is_help=True, add_completion=False, help="ExploreNav: learned exploration for indoor navigation.")
-houses_app = typer.Typer(no_args_is_help=True, help="Generate, summarise and draw procedural houses.")
-bench_app = typer.Typer(no_args_is_help=True, help="Measure throughput (benchmarks, not tests).")
+app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None, help="ExploreNav: learned exploration for indoor navigation.")
+houses_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Generate, summarise and draw procedural houses.")
+bench_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Measure throughput (benchmarks, not tests).")
 app.add_typer(houses_app, name="houses")
-demos_app = typer.Typer(no_args_is_help=True, help="Demonstrations: generate, record, import, replay into a dataset.")
+demos_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Demonstrations: generate, record, import, replay into a dataset.")
 app.add_typer(bench_app, name="bench")
 app.add_typer(demos_app, name="demos")
-map_app = typer.Typer(no_args_is_help=True, help="Offline SLAM on episodes recorded with --save-frames: pose graph and 3D reconstruction.")
+map_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Offline SLAM on episodes recorded with --save-frames: pose graph and 3D reconstruction.")
 app.add_typer(map_app, name="map")
 console = Console()
 progress_console = Console(stderr=True)  # progress and status lines: stdout stays data under --json
@@ -99,7 +99,7 @@ def _house_stats(directory: Path) -> dict:
 
 
 @houses_app.command("stats")
-def houses_stats(directory: Path = typer.Argument(..., help="folder of house files"), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
+def houses_stats(directory: Path = typer.Argument(..., metavar="DIRECTORY", help="folder of house files"), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
     """Count, traversable area and rooms per house of a folder."""
     stats = _house_stats(directory)
     if as_json:
@@ -119,7 +119,7 @@ def houses_stats(directory: Path = typer.Argument(..., help="folder of house fil
 
 
 @houses_app.command("show")
-def houses_show(house: Path = typer.Argument(..., help="house file"), out: Path = typer.Option(..., help="PNG to write")) -> None:
+def houses_show(house: Path = typer.Argument(..., metavar="HOUSE", help="house file"), out: Path = typer.Option(..., help="PNG to write")) -> None:
     """Draw the top-down layout: white traversable, black occupied."""
     from explorenav.houses.draw import layout_image, write_png
     from explorenav.houses.schema import load_house
@@ -241,7 +241,7 @@ def demos_record(
 
 @demos_app.command("import")
 def demos_import(
-    files: list[Path] = typer.Argument(..., help="demo files: ours, or EmbodiedQA-style records"),
+    files: list[Path] = typer.Argument(..., metavar="FILES", help="demo files: ours, or EmbodiedQA-style records"),
     houses: Path = typer.Option(TRAIN_HOUSES, help="house folder the demos refer to"),
     out: Path = typer.Option(..., help="JSON Lines file to write (only if something is kept)"),
     as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),
@@ -263,7 +263,7 @@ def demos_import(
 
 @demos_app.command("replay")
 def demos_replay(
-    demo_file: Path = typer.Argument(..., help="demo JSON Lines file"),
+    demo_file: Path = typer.Argument(..., metavar="DEMO_FILE", help="demo JSON Lines file"),
     out: Path = typer.Option(Path("data/demos/dataset"), help="dataset folder to create"),
     houses: Path = typer.Option(TRAIN_HOUSES, help="house folder the demos refer to"),
     workers: int = typer.Option(2, help="worker processes"),
@@ -284,7 +284,7 @@ def demos_replay(
 
 @demos_app.command("show")
 def demos_show(
-    demo_file: Path = typer.Argument(..., help="demo JSON Lines file"),
+    demo_file: Path = typer.Argument(..., metavar="DEMO_FILE", help="demo JSON Lines file"),
     index: int = typer.Option(0, help="demo index (0-based)"),
     houses: Path = typer.Option(TRAIN_HOUSES, help="house folder"),
     out: Path = typer.Option(..., help="PNG to write"),
@@ -298,7 +298,7 @@ def demos_show(
 
 
 @demos_app.command("stats")
-def demos_stats(demo_file: Path = typer.Argument(..., help="demo JSON Lines file"), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
+def demos_stats(demo_file: Path = typer.Argument(..., metavar="DEMO_FILE", help="demo JSON Lines file"), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
     """Count, length distribution and action histogram of a demo file."""
     from explorenav.demos.tools import demo_stats
 
@@ -579,7 +579,7 @@ def train_cmd(
 
 @app.command("card")
 def card_cmd(
-    run: Path = typer.Argument(..., help="training run folder (explorenav train --out)"),
+    run: Path = typer.Argument(..., metavar="RUN", help="training run folder (explorenav train --out)"),
     results: Path = typer.Option(Path("results"), help="results root of `explorenav eval`"),
 ) -> None:
     """Write RUN/MODEL_CARD.md: recipe, steps, wall time, BC accuracy, training coverage, eval results."""
