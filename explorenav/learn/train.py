@@ -86,7 +86,10 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
             )
     bc = recipe.stage("bc")
     if bc is not None and need_demos and not Path(bc.demos).exists():
-        raise ExploreNavError(f"bc.demos: demo dataset {bc.demos} not found")
+        raise ExploreNavError(
+            f"bc.demos: demo dataset {bc.demos} not found; build it with `explorenav demos generate` (about 1.5 min on 2 cores) "
+            f"then `explorenav demos replay data/demos/oracle_train.jsonl` (about 21 min, 736 MB)"
+        )
     if ppo is not None and ppo.init not in ("previous", "scratch") and not Path(ppo.init).is_file():
         raise ExploreNavError(f"ppo.init: checkpoint {ppo.init} not found (or use previous / scratch)")
 
