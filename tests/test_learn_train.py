@@ -92,7 +92,8 @@ def test_imagenet_weights_flag_loads_the_policy_and_curiosity_resnets(two_rooms_
 
     # the small-encoder curiosity recipe takes them for its frozen features only
     small = tiny_sets(two_rooms_path, steps=20, rollouts=1) + ["ppo.epochs=1"]
-    train(ROOT / "recipes/cpu/il_rl_curiosity.yaml", small, tmp_path / "cur", demo_dataset=demos, progress=False, imagenet_weights=weights)
+    shared_bc = tiny_sets(two_rooms_path, steps=20, rollouts=1, bc=False) + ["ppo.epochs=1"]  # it reuses the shipped BC stage
+    train(ROOT / "recipes/cpu/il_rl_curiosity.yaml", shared_bc, tmp_path / "cur", progress=False, imagenet_weights=weights)
     resolved = yaml.safe_load((tmp_path / "cur/recipe.resolved.yaml").read_text())
     assert resolved["model"]["imagenet_weights"] is None
     assert [s for s in resolved["stages"] if s["kind"] == "ppo"][0]["reward"]["curiosity"]["weights"] == str(weights)
