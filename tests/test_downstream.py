@@ -212,7 +212,7 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     house_file = root / "localization" / "straight" / "colour-layout" / "box.json"
     assert explore_file.exists() and house_file.exists()
     spl_sum = run_spl("straight", max_steps=150, **common)
-    assert spl_sum["queries"] == 2 and set(spl_sum["with_exploration"]["by_radius"]) == {"0.35", "0.50", "1.00"}
+    assert spl_sum["queries"] == 2 and set(spl_sum["with_exploration"]["by_radius"]) == {"0.20", "0.35", "0.50", "1.00"}
     w, n = spl_sum["with_exploration"]["by_radius"]["0.35"], spl_sum["no_exploration"]["by_radius"]["0.35"]
     assert w["success_rate"] == 1.0 and n["success_rate"] == 1.0 and 0.5 < w["spl"] <= 1.0
     none_file = root / "spl" / "no-exploration" / "box.json"

@@ -572,8 +572,8 @@ def run_spl(
     depend on the agent, go to RESULTS/spl/no-exploration and are shared between agents
     (with `out` given: to OUT/../no-exploration).
     `max_steps`: step limit per episode (default 500); `radii_m`: success radii, the
-    smallest being where the agent stops (default 0.35 = 0.2 m + the 0.15 m body radius,
-    also reported at 0.5 and 1.0). Returns the summary (OUT/summary.json, OUT/table.csv).
+    smallest being where the agent stops (default 0.2 m from the agent's centre, Habitat's;
+    also reported at 0.35, 0.5 and 1.0). Returns the summary (OUT/summary.json, OUT/table.csv).
     """
     from explorenav.tasks.spl import MAX_NAV_STEPS, REPORT_RADII_M
 

@@ -31,8 +31,10 @@ the TRUE layout: house_raster(...).free with obstacles inflated by the agent's
 radius, measured by the shared planner at 0.05 m.
 
 SPL = (1/N) sum_i S_i * l_i / max(p_i, l_i)   (Anderson et al. 2018).
-Defaults: success within STOP_RADIUS_M = 0.35 m of the goal (Habitat's 0.2 m
-plus the 0.15 m body radius), also reported at 0.5 m and 1.0 m; MAX_NAV_STEPS
+Defaults: success within STOP_RADIUS_M = 0.2 m of the goal, measured from the
+agent's centre (Habitat's PointNav convention), also reported at 0.35 m (0.2 m
+from the body's edge), 0.5 m and 1.0 m; the navigator is given the goal's true
+position (the localisation task is separate); MAX_NAV_STEPS
 = 500 primitives (Habitat's PointNav limit; the longest test-house geodesic,
 ~34 m, takes ~140 forward steps plus turns). The path ratio is p/l averaged
 over successes (below 1 when stopping short of the goal counts).
@@ -57,9 +59,8 @@ from explorenav.sim.actions import NUM_ACTIONS, Action
 from explorenav.sim.pose import Pose2
 from explorenav.sim.simulator import Simulator
 
-SUCCESS_MARGIN_M = 0.2  # Habitat's 0.2 m success distance, measured from the body's edge
-STOP_RADIUS_M = SUCCESS_MARGIN_M + AGENT_RADIUS_M  # 0.35 m between the agent's centre and the goal
-REPORT_RADII_M = (STOP_RADIUS_M, 0.5, 1.0)
+STOP_RADIUS_M = 0.2  # Habitat's success distance, between the agent's centre and the goal
+REPORT_RADII_M = (STOP_RADIUS_M, STOP_RADIUS_M + AGENT_RADIUS_M, 0.5, 1.0)  # 0.35: 0.2 m from the body's edge
 BUMP_INFLATE_M = AGENT_RADIUS_M  # a bump mark (0.2 m ahead of the refused move) grown by the body radius
 PLAN_INFLATIONS_M = (INFLATE_M, AGENT_RADIUS_M)  # see GoalNavigator._plan_to_goal
 GRAZE_M = AGENT_RADIUS_M + 0.1  # a bump this near a mapped obstacle is a graze, see GoalNavigator._on_bump
