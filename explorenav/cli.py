@@ -593,7 +593,7 @@ def card_cmd(
 def figures(
     results: Path = typer.Option(Path("results"), help="results root (results/TASK/AGENT)"),
     houses: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT), help="house root with train/ and test/"),
-    runs: Path = typer.Option(Path("checkpoints"), help="training runs root, searched for */ppo/metrics.csv (the training curve)"),
+    runs: list[Path] = typer.Option([Path("checkpoints"), Path("runs")], help="training run roots, searched for */ppo/metrics.csv (the training curve); repeatable"),
     out: Path = typer.Option(Path("paper_figures"), help="output folder"),
 ) -> None:
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""

@@ -188,16 +188,17 @@ def map_snapshots(houses: Path, out: Path, agent_name: str = "frontier", steps: 
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
 
 
-def training_curves(runs: Path, out: Path) -> list[Path] | str:
-    """Mean episode true coverage against env steps, one line per PPO run under `runs`.
+def training_curves(runs: Path | list[Path], out: Path) -> list[Path] | str:
+    """Mean episode true coverage against env steps, one line per PPO run under `runs` (one root or several).
 
     Each PPO iteration logs the mean of its few episodes (4 in the cpu recipes), so the
     solid line is a trailing mean over the last TRAINING_CURVE_WINDOW_EPISODES episodes;
     the per-iteration means are drawn faint behind it.
     """
-    files = sorted(runs.glob("**/ppo/metrics.csv"))
+    roots = [Path(runs)] if isinstance(runs, (str, Path)) else [Path(r) for r in runs]
+    files = sorted(f for root in roots for f in root.glob("**/ppo/metrics.csv"))
     if not files:
-        return f"no PPO metrics under {runs} (run `explorenav train --recipe ...`)"
+        return f"no PPO metrics under {', '.join(map(str, roots))} (run `explorenav train --recipe ...`)"
     fig, ax = plt.subplots(figsize=(5, 3.6))
     rows = []
     for f in files:
@@ -240,6 +241,6 @@ FIGURES: dict[str, Callable] = {
 }
 
 
-def make_all(results: Path, houses: Path, runs: Path, out: Path) -> dict[str, list[Path] | str]:
+def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path) -> dict[str, list[Path] | str]:
     """Draw every figure it can; a string value names what is missing."""
     return {name: fn(results, houses, runs, out) for name, fn in FIGURES.items()}
