@@ -46,3 +46,12 @@ def test_write_claims_writes_markdown_and_csv(tmp_path):
     csv_rows = (tmp_path / "out/claims.csv").read_text().splitlines()
     assert csv_rows[0] == "claim,paper,ours,verdict" and len(csv_rows) == 1 + len(claims(tmp_path / "results"))
     assert all("not measured yet" in r for r in csv_rows[1:])
+
+
+def test_legends_use_the_papers_names():
+    from explorenav.figures.paper import _counts, legend_name
+
+    assert legend_name("il_rl_map_rgb-ppo-last") == "IL+RL Map+RGB" and legend_name("il_rl_map_rgb-bc-best") == "IL Map+RGB"
+    assert legend_name("frontier") == "Frontier (paper)" and legend_name("frontier_tuned").startswith("Frontier (tuned")
+    assert legend_name("my_run-ppo-last") == "my_run-ppo-last"  # an unknown run keeps its label
+    assert _counts(100, 1) == "100 ep. × 1 run" and _counts(None, 3) == "3 runs"

@@ -21,13 +21,36 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from explorenav.agents import agent_label  # noqa: E402
-from explorenav.figures.claims import write_claims  # noqa: E402
+from explorenav.figures.claims import CURVES, write_claims  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 from explorenav.seeding import agent_seed  # noqa: E402
 
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
 # legend and CSV name of a curve, where not the agent label
 CURVE_NAMES = {"frontier_pg": "frontier_tuned + pose graph"}
+
+
+BASELINE_NAMES = {
+    "random": "Random",
+    "straight": "Straight",
+    "frontier": "Frontier (paper)",
+    "frontier_tuned": "Frontier (tuned, ExploreNav)",
+    "frontier_pg": "Frontier (tuned) + pose graph",
+    "oracle": "Oracle (true layout)",
+}
+
+
+def legend_name(label: str) -> str:
+    """The paper's name of a results label (IL+RL Map+RGB, Frontier (paper), ...), else the label itself."""
+    if label in BASELINE_NAMES:
+        return BASELINE_NAMES[label]
+    return next((name for name, labels in CURVES.items() if label in labels), label)
+
+
+def _counts(episodes: int | None, runs: int) -> str:
+    """'100 ep. × 3 runs', '1 run'."""
+    r = f"{runs} run{'s' if runs != 1 else ''}"
+    return f"{episodes} ep. × {r}" if episodes else r
 
 
 def _save(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:
@@ -61,7 +84,7 @@ def _curves_figure(summaries: dict[str, dict], title: str, out: Path, name: str)
     for agent, s in summaries.items():
         c = s["by_eta"]["0.00"]["curve"]
         t = np.arange(len(c["mean"]))
-        ax.plot(t, c["mean"], label=f"{agent} ({s['runs']} runs)")
+        ax.plot(t, c["mean"], label=f"{legend_name(agent)} ({_counts(s.get('episodes'), s['runs'])})")
         ax.fill_between(t, c["min"], c["max"], alpha=0.25)
         rows += [(agent, int(k), c["mean"][k], c["min"][k], c["max"][k]) for k in t]
     ax.set_xlabel("time step")
@@ -100,7 +123,7 @@ def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
         hi = np.array([s["by_eta"][e]["final"]["max"] for e in etas])
         base = agent_label(s.get("agent", agent))  # the agent's own name, whatever folder holds the run
         curve = CURVE_NAMES.get(base, base)
-        ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=f"{curve} ({s['episodes']} ep. × {s['runs']} runs)")
+        ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=f"{legend_name(base)} ({_counts(s['episodes'], s['runs'])})")
         rows += [(agent, curve, e, s["steps"], s["episodes"], s["runs"], mm, ll, hh) for e, mm, ll, hh in zip(etas, m, lo, hi)]
     ax.set_xlabel("noise η (%)")
     ax.set_ylabel("coverage at episode end (m²)")
