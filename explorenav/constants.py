@@ -1,4 +1,4 @@
-"""Paper constants (Chen, Gupta & Gupta, ICLR 2019; see shared/reference/facts.md).
+"""Paper constants (Chen, Gupta & Gupta, ICLR 2019; sources in docs/reference.md).
 
 Every number the simulator, the map and the reward share lives here, so that
 a change of protocol is one edit.
