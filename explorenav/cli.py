@@ -398,6 +398,9 @@ def evaluate(
     if task in DOWNSTREAM_TASKS:
         from explorenav.tasks.downstream import run_localization, run_spl
 
+        ignored = [name for name, value in (("--episodes", episodes), ("--noise", noise), ("--rotate-deg", rotate_deg)) if value is not None]
+        if ignored:
+            _fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task} (use --houses and --queries)")
         check_agent_spec(agent)
         if task == "localization":
             summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights, console=progress_console)

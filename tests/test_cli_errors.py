@@ -141,3 +141,8 @@ def test_json_commands_print_only_json(tmp_path):
     assert _json_stdout(["houses", "stats", houses, "--json"], tmp_path)["count"] == 1
     assert _json_stdout(["demos", "stats", tmp_path / "demos.jsonl", "--json"], tmp_path)
     assert _json_stdout(["bench", "env", "--house", houses / "two_rooms.json", "--steps", "20", "--json"], tmp_path)["steps"] == 20
+
+
+def test_downstream_tasks_reject_coverage_options(tmp_path):
+    assert "--episodes apply to the coverage tasks" in _error(["eval", "--task", "spl", "--agent", "random", "--episodes", "3", "--out", tmp_path / "s"])
+    assert not (tmp_path / "s").exists()
