@@ -5,7 +5,8 @@ MetricsLog keeps one row per iteration (PPO) or epoch (BC) and rewrites
 a resumed run) never sees a torn file; on resume the rows after the
 checkpoint being resumed from are dropped, so no row is ever repeated.
 TensorBoard event files are written too when `torch.utils.tensorboard` (and
-the tensorboard package) can be imported; otherwise silently skipped.
+the tensorboard package, the [tensorboard] extra) can be imported; otherwise a
+one-line hint says how to get them.
 """
 
 from __future__ import annotations
@@ -19,6 +20,18 @@ from pathlib import Path
 from typing import Any
 
 from explorenav.io import write_text_atomic
+
+
+_HINTED = []
+
+
+def _hint_tensorboard() -> None:
+    """Say once per process how to get TensorBoard event files beside the CSV and JSON Lines."""
+    if not _HINTED:
+        import sys
+
+        _HINTED.append(True)
+        print("hint: `pip install tensorboard` (the project's [tensorboard] extra) to also write TensorBoard event files", file=sys.stderr)
 
 
 def _finite_or_none(v: Any) -> Any:
@@ -47,6 +60,7 @@ class MetricsLog:
                 self.tb = SummaryWriter(str(self.dir / "tb"), purge_step=(resume_upto + 1) if resume_upto is not None else None)
             except Exception:  # noqa: BLE001 - tensorboard is optional
                 self.tb = None
+                _hint_tensorboard()
 
     def append(self, row: dict[str, Any]) -> None:
         self.rows.append(row)
