@@ -226,12 +226,12 @@ class MapNavigator:
         return self.pooled[rows, cols] == OCCUPIED
 
     # -- planning --------------------------------------------------------------------------------
-    def plan_area(self, x_m: float, y_m: float, *points: Point) -> tuple[slice, slice, GridSpec]:
-        """(rows, cols, window): the plan cells of the seen box, the agent and `points`, plus WINDOW_MARGIN_M.
+    def plan_area(self, x_m: float, y_m: float, *points: Point, margin_m: float = WINDOW_MARGIN_M) -> tuple[slice, slice, GridSpec]:
+        """(rows, cols, window): the plan cells of the seen box, the agent and `points`, plus `margin_m`.
 
         The agent itself may stand on cells it has not seen (the camera's blind zone).
         """
-        s, m = self.plan_spec, int(math.ceil(WINDOW_MARGIN_M / self.plan_spec.res_m))
+        s, m = self.plan_spec, int(math.ceil(margin_m / self.plan_spec.res_m))
         r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
         r0, c0, r1, c1 = self.seen_box or (r, c, r + 1, c + 1)
         for pr, pc in [(r, c)] + [tuple(int(v) for v in s.world_to_cell(*p)) for p in points]:

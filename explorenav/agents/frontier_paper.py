@@ -44,7 +44,6 @@ import numpy as np
 
 from explorenav.agents.frontier import INFLATE_M, REPLAN_EVERY, MapNavigator, Point
 from explorenav.constants import DEPTH_CLIP_M
-from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import UNKNOWN
 from explorenav.planning.geodesic import distance_field, inflate, path_from_field
 
@@ -80,7 +79,7 @@ class PaperFrontierAgent(MapNavigator):
     # -- one iteration: sample, plan --------------------------------------------------------------
     def _sample_and_plan(self, x_m: float, y_m: float) -> None:
         self.target = self.path = None
-        rows, cols, window = self._sample_window(x_m, y_m)
+        rows, cols, window = self.plan_area(x_m, y_m, margin_m=SAMPLE_MARGIN_M)
         unknown_r, unknown_c = np.nonzero(self.pooled[rows, cols] == UNKNOWN)
         if unknown_r.size == 0:
             return
@@ -92,16 +91,6 @@ class PaperFrontierAgent(MapNavigator):
             if self._plan_to(point, x_m, y_m):
                 self.idle_steps = 0
                 return
-
-    def _sample_window(self, x_m: float, y_m: float):
-        """The plan cells of the seen box (and the agent) grown by SAMPLE_MARGIN_M."""
-        s = self.plan_spec
-        m = int(math.ceil(SAMPLE_MARGIN_M / s.res_m))
-        r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
-        r0, c0, r1, c1 = self.seen_box or (r, c, r + 1, c + 1)
-        r0, c0, r1, c1 = max(min(r0, r) - m, 0), max(min(c0, c) - m, 0), min(max(r1, r + 1) + m, s.rows), min(max(c1, c + 1) + m, s.cols)
-        window = GridSpec(s.origin_x_m + c0 * s.res_m, s.origin_y_m + r0 * s.res_m, s.res_m, r1 - r0, c1 - c0)
-        return slice(r0, r1), slice(c0, c1), window
 
     def _plan_to(self, point: Point, x_m: float, y_m: float) -> bool:
         """Plan a path to `point` on the current map (unknown = free); False if it is unreachable."""
