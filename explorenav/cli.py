@@ -22,6 +22,8 @@ app.add_typer(houses_app, name="houses")
 demos_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Demonstrations: generate, record, import, replay into a dataset.")
 app.add_typer(bench_app, name="bench")
 app.add_typer(demos_app, name="demos")
+study_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The whole reproduction as one resumable plan of jobs: see what it costs, then run it here or on Ray.")
+app.add_typer(study_app, name="study")
 map_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Offline SLAM on episodes recorded with --save-frames: pose graph and 3D reconstruction.")
 app.add_typer(map_app, name="map")
 console = Console()
@@ -310,7 +312,7 @@ def demos_stats(demo_file: Path = typer.Argument(..., metavar="DEMO_FILE", help=
 
 
 # -- eval ----------------------------------------------------------------------------------------
-TASK_DOORS = {"coverage": "open", "noise": "open", "affordance": "passable"}
+COVERAGE_TASKS = ("coverage", "noise", "affordance")
 DOWNSTREAM_TASKS = ("localization", "spl")
 DEFAULT_NOISE = "0,0.02,0.04,0.06,0.08,0.10"
 
@@ -380,9 +382,8 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
-    from explorenav.agents import agent_label, check_agent_spec
-    from explorenav.tasks.episodes import ensure_episode_set
-    from explorenav.tasks.evaluate import agent_identity, check_results_owner, plan_jobs, run_jobs, summarise
+    from explorenav.agents import check_agent_spec
+    from explorenav.tasks.evaluate import TASK_DOORS, plan_evaluation, run_jobs, summarise, summary_is_current
 
     _check_out(out, "folder")
     if posegraph:
@@ -393,8 +394,8 @@ def evaluate(
         agent = "frontier_pg"
     if agent is None:
         _fail("--agent is required (a baseline name or a checkpoint .pt; or --task noise --posegraph)")
-    if save_frames and task not in TASK_DOORS:
-        _fail(f"--save-frames applies to --task {'|'.join(TASK_DOORS)} only")
+    if save_frames and task not in COVERAGE_TASKS:
+        _fail(f"--save-frames applies to --task {'|'.join(COVERAGE_TASKS)} only")
     if task in DOWNSTREAM_TASKS:
         from explorenav.tasks.downstream import run_localization, run_spl
 
@@ -415,8 +416,8 @@ def evaluate(
         return
     if houses is not None or queries is not None or features or weights:
         _fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
-    if task not in TASK_DOORS:
-        _fail(f"--task must be one of {', '.join((*TASK_DOORS, *DOWNSTREAM_TASKS))}, got {task!r}")
+    if task not in COVERAGE_TASKS:
+        _fail(f"--task must be one of {', '.join((*COVERAGE_TASKS, *DOWNSTREAM_TASKS))}, got {task!r}")
     if noise is not None and task != "noise":
         _fail("--noise applies to --task noise only")
     if rotate_deg is not None and (task != "coverage" or not math.isfinite(rotate_deg)):
@@ -428,22 +429,14 @@ def evaluate(
     if noise is not None and not noise.strip():
         _fail(f"--noise is empty (give comma-separated eta values such as {DEFAULT_NOISE}, or leave it out for that default)")
     etas = _parse_noise(DEFAULT_NOISE if noise is None else noise) if task == "noise" else (0.0,)
-    eps = ensure_episode_set(episodes_file, house_dir)
-    if episodes is not None and episodes > len(eps):
-        _fail(f"--episodes {episodes}: the episode set {episodes_file} has only {len(eps)}")
-    eps = eps[:episodes] if episodes else eps
-    results_task = task
-    if rotate_deg is not None:
-        from explorenav.tasks.episodes import rotated_episode_set
-
-        results_task = f"coverage_rotated_{rotate_deg:g}"
-        eps = rotated_episode_set(eps, rotate_deg, Path(DEFAULT_HOUSE_ROOT) / f"test_rotated_{rotate_deg:g}")
-    out = out or Path("results") / results_task / agent_label(agent)
+    out, jobs = plan_evaluation(task, agent, steps, runs, etas, episodes, out, episodes_file, house_dir, rotate_deg, save_frames)
     _check_out(out, "folder")
-    check_results_owner(out, agent_identity(agent))
-    jobs = plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames, task=results_task)
-    ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", progress_console).values())
-    summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
+    if not save_frames and summary_is_current(out, jobs):  # made from these very jobs (a fresh clone ships no episode files)
+        ran, summary = 0, json.loads((out / "summary.json").read_text())
+        progress_console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); nothing to run", highlight=False)
+    else:
+        ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", progress_console).values())
+        summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
     if as_json:
         slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
         print(json.dumps(slim, indent=1))
@@ -569,6 +562,7 @@ def train_cmd(
     imagenet_weights: Optional[Path] = typer.Option(
         None, help="torchvision ResNet-18 ImageNet state dict: loaded into the policy's resnet18 encoders and/or the curiosity features"
     ),
+    until: Optional[str] = typer.Option(None, help="stop once this stage (bc or ppo) is done"),
 ) -> None:
     """Behavioural cloning and/or PPO as a recipe says; checkpoints resume after a kill."""
     from explorenav.learn.train import train
@@ -576,7 +570,9 @@ def train_cmd(
     if device not in (None, "cpu", "cuda"):
         _fail(f"--device must be cpu or cuda, got {device!r}")
     _check_out(out, "folder")
-    summary = train(recipe, set_, out, resume, device, imagenet_weights=imagenet_weights)
+    if until not in (None, "bc", "ppo"):
+        _fail(f"--until must be bc or ppo, got {until!r}")
+    summary = train(recipe, set_, out, resume, device, imagenet_weights=imagenet_weights, until=until)
     console.print_json(data=summary)
 
 
@@ -609,9 +605,69 @@ def figures(
     from explorenav.tasks.downstream import draw_downstream_figures
 
     drawn = {**make_all(results, houses, runs, out), **draw_downstream_figures(results, out)}
+    from explorenav.figures.inputs import INPUTS_FILE, figure_inputs
+    from explorenav.io import write_json_atomic
+
+    write_json_atomic(out / INPUTS_FILE, figure_inputs(results, houses, runs))  # last: what these figures were drawn from
     for name, result in drawn.items():
         t.add_row(name, f"[yellow]skipped:[/] {result}" if isinstance(result, str) else f"[green]written[/] ({len(result)} files)")
     console.print(t)
+
+
+# -- study ---------------------------------------------------------------------------------------
+STUDY_HELP = "study file (YAML; the paper's: recipes/study/paper.yaml)"
+
+
+@study_app.command("plan")
+def study_plan(study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HELP), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
+    """Every job with its state (done, running, ready, waiting, stale, blocked), its command and what the rest costs."""
+    from explorenav.study.runner import plan, plan_json
+    from explorenav.study.spec import load_study
+
+    spec = load_study(study)
+    report = plan_json(plan(spec))
+    if as_json:
+        print(json.dumps(report, indent=1))
+        return
+    colour = {"done": "green", "running": "cyan", "ready": "yellow", "waiting": "white", "stale": "magenta", "blocked": "red"}
+    t = Table(title=f"study {spec.name} ({study})")
+    for col in ("job", "state", "detail", "CPUs", "CPU h left"):
+        t.add_column(col, overflow="fold")
+    for j in report["jobs"]:
+        hours = "–" if j["state"] == "done" else ("unmeasured" if j["cpu_hours"] is None else f"{j['cpu_hours']:.2f}")
+        t.add_row(j["id"], f"[{colour[j['state']]}]{j['state']}[/]", j["detail"], str(j["cpus"]), hours)
+    console.print(t)
+    r = report["remaining"]
+    counts = ", ".join(f"{n} {k}" for k, n in report["counts"].items())
+    console.print(f"{counts}. Left: {r['jobs']} jobs, {r['cpu_hours']:.1f} CPU hours measured ({r['wall_hours_one_at_a_time']:.1f} h one job at a time)"
+                  + (f"; {len(r['jobs_without_estimate'])} jobs never measured: {', '.join(r['jobs_without_estimate'])}" if r["jobs_without_estimate"] else ""),
+                  highlight=False)  # fmt: skip
+
+
+@study_app.command("run")
+def study_run(
+    study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HELP),
+    jobs: Optional[int] = typer.Option(None, help="jobs at once [default: 1 here; on Ray, what the cluster's CPUs allow]"),
+    ray: Optional[str] = typer.Option(None, help="run each job as a Ray task: local (start Ray on this machine, bound to 127.0.0.1) or a cluster ADDRESS (host:port)"),
+    only: Optional[str] = typer.Option(None, help="run only the jobs whose id starts with this (e.g. train/il_rl_rgb)"),
+    as_json: bool = typer.Option(False, "--json", help="print the outcome as JSON"),
+) -> None:
+    """Run what is not done, in dependency order; resumes after a kill; a failed job stops only the jobs that need it."""
+    from explorenav.study.runner import run
+    from explorenav.study.spec import load_study
+
+    spec = load_study(study)
+    say = lambda line: progress_console.print(line, highlight=False, markup=False, soft_wrap=True)  # noqa: E731
+    outcome = run(spec, jobs, ray, say=say, only=only)
+    if as_json:
+        print(json.dumps(outcome, indent=1))
+    else:
+        console.print(f"study {spec.name}: {len(outcome['ran'])} ran, {len(outcome['failed'])} failed, {len(outcome['skipped'])} not run; "
+                      f"{outcome['done']} of {outcome['jobs']} done", highlight=False)  # fmt: skip
+        for jid, why in outcome["skipped"].items():
+            console.print(f"  not run: {jid} ({why})", highlight=False, markup=False)
+    if outcome["failed"]:
+        raise typer.Exit(1)
 
 
 # -- bench -----------------------------------------------------------------------------------------

@@ -96,9 +96,10 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
 
 # What a resumed run may change: how it runs (not what it computes), and, while a stage is
 # unfinished, how long it runs. Thread and worker counts change float summation order (and
-# workers the policy's batches), so a run resumed with other counts is no longer bit-identical
-# to an uninterrupted one.
-RESUME_EXECUTION_KEYS = frozenset({"torch_threads", "update_threads", "workers", "loader_workers"})
+# workers the policy's batches; `acting` where the policy's forward passes run, on the same
+# action streams), so a run resumed with other counts is no longer bit-identical to an
+# uninterrupted one.
+RESUME_EXECUTION_KEYS = frozenset({"torch_threads", "update_threads", "workers", "loader_workers", "acting"})
 RESUME_BUDGET_KEYS = {"bc": frozenset({"epochs", "max_updates"}), "ppo": frozenset({"total_steps"})}
 
 
@@ -127,7 +128,7 @@ def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict
                 allowed = True
         if not allowed:
             raise ExploreNavError(f"--resume: the recipe differs from the one {out} was started with, at {path}")
-        get = lambda d: d["stages"][int(parts[1])][parts[2]] if len(parts) == 3 else d.get(path)  # noqa: E731
+        get = lambda d: d["stages"][int(parts[1])].get(parts[2]) if len(parts) == 3 else d.get(path)  # noqa: E731
         changes[path] = [get(old), get(new)]
     return changes
 
@@ -181,6 +182,7 @@ def train(
     demo_dataset: Any = None,
     hooks: dict[str, Callable] | None = None,
     imagenet_weights: str | Path | None = None,
+    until: str | None = None,
 ) -> dict:
     """Run the recipe's stages in order into `out_dir` (default runs/RECIPE_STEM); returns a summary dict.
 
@@ -189,6 +191,7 @@ def train(
     DemoDataset-like object to use instead of opening the bc stage's `demos` path.
     hooks: test hooks ("after_iteration", "after_epoch"), called with the trainer.
     imagenet_weights: a torchvision resnet18 state dict, set where the recipe takes one (imagenet_weight_sets).
+    until: a stage kind ("bc" or "ppo"): stop once that stage is done (a study runs a shared BC stage alone).
     Bad input of any kind raises a one-line ExploreNavError.
     """
     from explorenav.learn.checkpoint import code_version
@@ -197,6 +200,8 @@ def train(
     if imagenet_weights is not None:
         sets = [*sets, *imagenet_weight_sets(recipe, imagenet_weights)]
         recipe = resolve_recipe(recipe_path, sets, device)
+    if until is not None and recipe.stage(until) is None:
+        raise ExploreNavError(f"--until {until}: the recipe has no {until} stage (it has {', '.join(s.kind for s in recipe.stages)})")
     out = Path(out_dir) if out_dir is not None else Path(DEFAULT_RUNS_ROOT) / Path(recipe_path).stem
     if progress is None:
         progress = True  # a bar on a terminal, plain lines on stderr otherwise (LiveProgress)
@@ -239,6 +244,8 @@ def train(
         if status == "done":
             previous_ckpt = stage_dir / ("best.pt" if kind == "bc" else "last.pt")
             summary["stages"][kind] = {"status": "done (earlier)"}
+            if kind == until:
+                break
             continue
         meta.stage(kind, status="running", started=meta.data["stages"][kind].get("started") or datetime.now(timezone.utc).isoformat(timespec="seconds"))
         on_ckpt = lambda counters, kind=kind: meta.stage(kind, **counters)  # noqa: E731
@@ -264,6 +271,8 @@ def train(
             raise
         meta.stage(kind, status="done", finished=datetime.now(timezone.utc).isoformat(timespec="seconds"), last=row)
         summary["stages"][kind] = {"status": "done", "checkpoint": str(previous_ckpt), "last": row}
+        if kind == until:
+            break
     return summary
 
 

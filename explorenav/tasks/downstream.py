@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from explorenav.agents import agent_label
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M, DOWNSTREAM_EXPLORE_STEPS
 from explorenav.errors import ExploreNavError
@@ -452,7 +453,7 @@ def _threads(workers: int) -> int:
     return max(1, (os.cpu_count() or 1) // workers)
 
 
-def run_localization(
+def plan_localization(
     agent: str,
     *,
     results: Path = Path("results"),
@@ -466,18 +467,15 @@ def run_localization(
     house_dir: Path = DEFAULT_TEST_HOUSES,
     explore_steps: int = DOWNSTREAM_EXPLORE_STEPS,
     door_mode: str = DOOR_MODE,
-    console=None,
-) -> dict:
-    """Localisation of goal images after `agent` explored each house; writes OUT (default RESULTS/localization/AGENT).
+) -> tuple[Path, list[HouseJob]]:
+    """The results folder and per-house jobs of `run_localization` (same arguments); runs nothing.
 
     `features`: one of explorenav.tasks.localization.FEATURES (default colour-layout);
     resnet18-imagenet needs `weights`, a torchvision resnet18 state dict file.
     `houses` / `queries` limit the run to the first N houses and K queries per house.
-    Returns the summary (also written to OUT/summary.json, curves to OUT/curve.csv).
     """
-    from explorenav.tasks.localization import DEFAULT_FEATURES, check_features
-
     from explorenav.tasks.evaluate import agent_identity
+    from explorenav.tasks.localization import DEFAULT_FEATURES, check_features
 
     label = _check_common(agent, workers, explore_steps, door_mode)
     identity = agent_identity(agent)
@@ -502,8 +500,19 @@ def run_localization(
         )
         for e in entries
     ]
+    return out, jobs
+
+
+def run_localization(agent: str, *, workers: int = 2, console=None, **options) -> dict:
+    """Localisation of goal images after `agent` explored each house; writes OUT (default RESULTS/localization/AGENT).
+
+    `options`: those of `plan_localization`. Returns the summary (also written to OUT/summary.json,
+    curves to OUT/curve.csv).
+    """
+    out, jobs = plan_localization(agent, workers=workers, **options)
+    label = agent_label(agent)
     t0 = time.perf_counter()
-    ran = run_house_jobs(jobs, workers, f"localization: {label} ({features})", console)
+    ran = run_house_jobs(jobs, workers, f"localization: {label} ({jobs[0].features})", console)
     return summarise_localization(out, jobs, {"agent": agent, "label": label, "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)})
 
 
@@ -550,7 +559,7 @@ def summarise_localization(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
     return summary
 
 
-def run_spl(
+def plan_spl(
     agent: str,
     *,
     results: Path = Path("results"),
@@ -564,20 +573,17 @@ def run_spl(
     house_dir: Path = DEFAULT_TEST_HOUSES,
     explore_steps: int = DOWNSTREAM_EXPLORE_STEPS,
     door_mode: str = DOOR_MODE,
-    console=None,
-) -> dict:
-    """Point-goal navigation SPL with `agent`'s exploration map and with no prior map.
+) -> tuple[Path, list[HouseJob]]:
+    """The results folder and per-house jobs of `run_spl` (same arguments); runs nothing.
 
-    Writes OUT (default RESULTS/spl/AGENT); the no-exploration episodes, which do not
-    depend on the agent, go to RESULTS/spl/no-exploration and are shared between agents
-    (with `out` given: to OUT/../no-exploration).
+    The no-exploration episodes, which do not depend on the agent, go to RESULTS/spl/no-exploration
+    and are shared between agents (with `out` given: to OUT/../no-exploration).
     `max_steps`: step limit per episode (default 500); `radii_m`: success radii, the
     smallest being where the agent stops (default 0.2 m from the agent's centre, Habitat's;
-    also reported at 0.35, 0.5 and 1.0). Returns the summary (OUT/summary.json, OUT/table.csv).
+    also reported at 0.35, 0.5 and 1.0).
     """
-    from explorenav.tasks.spl import MAX_NAV_STEPS, REPORT_RADII_M
-
     from explorenav.tasks.evaluate import agent_identity
+    from explorenav.tasks.spl import MAX_NAV_STEPS, REPORT_RADII_M
 
     label = _check_common(agent, workers, explore_steps, door_mode)
     identity = agent_identity(agent)
@@ -610,6 +616,16 @@ def run_spl(
         )
         for e in entries
     ]
+    return out, jobs
+
+
+def run_spl(agent: str, *, workers: int = 2, console=None, **options) -> dict:
+    """Point-goal navigation SPL with `agent`'s exploration map and with no prior map.
+
+    `options`: those of `plan_spl`. Returns the summary (OUT/summary.json, OUT/table.csv).
+    """
+    out, jobs = plan_spl(agent, workers=workers, **options)
+    label = agent_label(agent)
     t0 = time.perf_counter()
     ran = run_house_jobs(jobs, workers, f"spl: {label}", console)
     return summarise_spl(out, jobs, {"agent": agent, "label": label, "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)})

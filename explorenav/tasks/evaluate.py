@@ -163,6 +163,59 @@ def plan_jobs(
     ]
 
 
+TASK_DOORS = {"coverage": "open", "noise": "open", "affordance": "passable"}  # door mode of each coverage task
+
+
+def plan_evaluation(
+    task: str, agent: str, steps: int, runs: int, etas: tuple[float, ...], episodes: int | None, out: Path | None,
+    episodes_file: Path, house_dir: Path, rotate_deg: float | None = None, save_frames: bool = False, write: bool = True,
+) -> tuple[Path, list[EvalJob]]:  # fmt: skip
+    """The results folder and episode jobs of `explorenav eval --task coverage|noise|affordance`.
+
+    Default folder: results/TASK/LABEL (TASK coverage_rotated_DEG with `rotate_deg`). write=False
+    builds a missing episode set (and rotated houses) in memory only, for `explorenav study plan`.
+    One-line errors for an episode count beyond the set and for a folder another agent owns.
+    """
+    from explorenav.agents import agent_label
+    from explorenav.errors import ExploreNavError
+    from explorenav.tasks.episodes import ensure_episode_set, load_episode_set, make_episode_set
+
+    if write or Path(episodes_file).exists():
+        eps = ensure_episode_set(episodes_file, house_dir) if write else load_episode_set(episodes_file)
+    else:
+        eps = make_episode_set(house_dir)["episodes"]
+    if episodes is not None and episodes > len(eps):
+        raise ExploreNavError(f"--episodes {episodes}: the episode set {episodes_file} has only {len(eps)}")
+    eps = eps[:episodes] if episodes else eps
+    results_task = task
+    if rotate_deg is not None:
+        from explorenav.config import DEFAULT_HOUSE_ROOT
+        from explorenav.tasks.episodes import rotated_episode_set
+
+        results_task = f"coverage_rotated_{rotate_deg:g}"
+        eps = rotated_episode_set(eps, rotate_deg, Path(DEFAULT_HOUSE_ROOT) / f"test_rotated_{rotate_deg:g}")
+    out = Path(out) if out is not None else Path("results") / results_task / agent_label(agent)
+    check_results_owner(out, agent_identity(agent))
+    return out, plan_jobs(agent, eps, out, runs, steps, etas, TASK_DOORS[task], save_frames=save_frames, task=results_task)
+
+
+def jobs_digest(jobs: list[EvalJob]) -> str:
+    """SHA-256 of the jobs' fingerprints, in order: which episodes a summary was made from."""
+    import hashlib
+
+    return hashlib.sha256("\n".join(j.fingerprint for j in jobs).encode()).hexdigest()
+
+
+def summary_is_current(out: Path, jobs: list[EvalJob]) -> bool:
+    """Whether OUT/summary.json was made from exactly these jobs' episodes (its jobs_digest). The
+    summary is what ships: a fresh clone holds no episode files, and its results still count."""
+    try:
+        s = json.loads((Path(out) / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return s.get("format") == RESULTS_FORMAT and s.get("jobs_digest") == jobs_digest(jobs)
+
+
 _ENVS: dict = {}  # per worker process: one env per (house, door mode, eta)
 
 
@@ -304,7 +357,8 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
         if costs:
             by_eta[f"{eta:.2f}"]["posegraph_cost"] = posegraph_cost(costs)
         csv_rows += [(f"{eta:.2f}", s, f"{mean[s]:.3f}", f"{lo[s]:.3f}", f"{hi[s]:.3f}") for s in range(steps + 1)]
-    summary = {**meta, "format": RESULTS_FORMAT, "runs": len(runs), "steps": steps, "episodes": len({j.index for j in jobs}), "by_eta": by_eta}
+    summary = {**meta, "format": RESULTS_FORMAT, "jobs_digest": jobs_digest(jobs), "runs": len(runs), "steps": steps,
+               "episodes": len({j.index for j in jobs}), "by_eta": by_eta}  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

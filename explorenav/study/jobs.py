@@ -1,0 +1,365 @@
+"""A study expanded into jobs: what each runs, what it reads and writes, and where it stands.
+
+Every job is one `explorenav` command line, so `explorenav study plan` can show
+the commands behind the figures and a job run by hand counts as done. A job's
+state comes from the files it would write, by the same checks the commands
+use to resume:
+
+- houses, demos, dataset: their files exist (house files, the demo file, the
+  dataset's index.json, which is written last);
+- a training stage (bc or ppo): the run folder's meta.json says the stage is
+  done, and its saved recipe is this one (up to what a resume may change);
+- an evaluation: every episode file carries this job's fingerprint
+  (explorenav.tasks.evaluate) and summary.json was made from them;
+- spl / localisation: every house file is this agent's, on these queries;
+- figures: OUT/inputs.json lists the digests of the results they read.
+
+Dependencies come from paths: a job that reads a path another job writes (or
+a file inside it) runs after it; two jobs that write the same path (the
+shared exploration cache, the no-exploration SPL episodes) run in the order
+listed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from explorenav.errors import ExploreNavError
+from explorenav.study.spec import Evaluation, Study, Training
+
+STATES = ("done", "running", "ready", "waiting", "stale", "blocked")
+
+
+@dataclass(frozen=True)
+class State:
+    """Where a job stands. name: done, ready (may run now), stale (its outputs were made by something
+    else: it reruns them, or cannot run when `runnable` is False), waiting and running (set by the plan),
+    blocked (an input no job makes is missing). units: the work left, in the job's rate unit."""
+
+    name: str
+    detail: str = ""
+    units: float = 0.0
+    runnable: bool = True
+
+
+@dataclass
+class Job:
+    id: str
+    kind: str  # houses, demos, dataset, bc, ppo, eval, spl, localization, figures
+    argv: tuple[str, ...]  # arguments of `explorenav`
+    reads: tuple[str, ...]
+    writes: tuple[str, ...]
+    cpus: int
+    unit: str  # what `State.units` counts: houses, demos, epochs, env steps, episode steps, houses, figure sets
+    rate_class: str  # jobs of one class run at one measured speed (explorenav.study.estimate)
+    check: Callable[[], State] = field(repr=False)
+    gpus: int = 0
+    deps: list[str] = field(default_factory=list)
+
+    @property
+    def command(self) -> str:
+        return " ".join(["explorenav", *(_quote(a) for a in self.argv)])
+
+
+def _quote(arg: str) -> str:
+    return arg if re.fullmatch(r"[A-Za-z0-9_./=:,#+-]+", arg) else "'" + arg.replace("'", "'\\''") + "'"
+
+
+def _norm(path: str | Path) -> str:
+    return os.path.normpath(str(path))
+
+
+# -- setup ------------------------------------------------------------------------------------------
+def _houses_job(split: str, count: int, seed: int) -> Job:
+    from explorenav.config import DEFAULT_HOUSE_ROOT
+
+    folder = Path(DEFAULT_HOUSE_ROOT) / split
+
+    def check() -> State:
+        missing = [i for i in range(count) if not (folder / f"{split}_{i:03d}.json").is_file()]
+        return State("done") if not missing else State("ready", f"{len(missing)} of {count} houses to write", len(missing))
+
+    argv = ("houses", "generate", "--split", split, "--count", str(count), "--seed", str(seed))
+    return Job(f"houses/{split}", "houses", argv, (), (_norm(folder),), 1, "houses", "houses", check)
+
+
+def _demo_jobs(study: Study) -> list[Job]:
+    from explorenav.config import DEFAULT_HOUSE_ROOT
+    from explorenav.demos.dataset import INDEX_FILE
+
+    demos = study.setup.demos
+    if demos is None:
+        return []
+    train_houses = _norm(Path(DEFAULT_HOUSE_ROOT) / "train")
+
+    def check_file() -> State:
+        return State("done") if Path(demos.file).is_file() else State("ready", f"{demos.count} demos to generate", demos.count)
+
+    def check_dataset() -> State:
+        index = Path(demos.dataset) / INDEX_FILE
+        return State("done") if index.is_file() else State("ready", f"{demos.count} demos to replay", demos.count)
+
+    generate = ("demos", "generate", "--count", str(demos.count), "--seed", str(demos.seed), "--out", demos.file, "--workers", "2")
+    replay = ("demos", "replay", demos.file, "--out", demos.dataset, "--workers", "2")
+    return [
+        Job("demos", "demos", generate, (train_houses,), (_norm(demos.file),), 2, "demos", "demos", check_file),
+        Job("dataset", "dataset", replay, (train_houses, _norm(demos.file)), (_norm(demos.dataset),), 2, "demos", "dataset", check_dataset),
+    ]
+
+
+# -- training ---------------------------------------------------------------------------------------
+STAGE_CHECKPOINT = {"bc": "bc/best.pt", "ppo": "ppo/last.pt"}  # what an evaluation of NAME/STAGE loads
+
+
+def _training_jobs(t: Training) -> list[Job]:
+    from explorenav.learn.train import resolve_recipe
+
+    recipe = resolve_recipe(t.recipe, t.set)
+    houses = _norm(Path(recipe.env.house_dir) / recipe.env.split) if not recipe.env.houses else None
+    jobs = []
+    for stage in recipe.stages:
+        kind = stage.kind
+        reads = [houses] if houses else [_norm(h) for h in recipe.env.houses]
+        if kind == "bc":
+            reads.append(_norm(stage.demos))
+            units, unit = stage.epochs, "epochs"
+        else:
+            if stage.init not in ("previous", "scratch"):
+                reads.append(_norm(stage.init))
+            elif stage.init == "previous" and recipe.stage("bc") is not None:
+                reads.append(_norm(Path(t.out) / STAGE_CHECKPOINT["bc"]))
+            units, unit = stage.total_steps, "env steps"
+        argv = ["train", "--recipe", t.recipe, "--out", t.out, "--resume", "--until", kind]
+        for s in t.set:
+            argv += ["--set", s]
+        cls = f"{kind}:{recipe.model.variant}:{recipe.model.encoder}:{recipe.device}"
+        if kind == "ppo":
+            cls += f":{stage.reward.kind}"
+        cpus = 2 if kind == "bc" else max(2, stage.n_envs if stage.workers is None else stage.workers)
+        jobs.append(
+            Job(f"train/{t.name}/{kind}", kind, tuple(argv), tuple(reads), (_norm(Path(t.out) / STAGE_CHECKPOINT[kind]),), cpus, unit, cls,
+                lambda t=t, kind=kind, units=units, recipe=recipe: _stage_state(t, kind, units, recipe), gpus=int(recipe.device == "cuda"))  # fmt: skip
+        )
+    return jobs
+
+
+def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
+    """A training stage's state from its run folder (meta.json, recipe.resolved.yaml)."""
+    import yaml
+
+    from explorenav.learn.recipe import recipe_dict
+    from explorenav.learn.train import _resume_changes
+
+    out = Path(t.out)
+    meta_path = out / "meta.json"
+    if not meta_path.is_file():
+        return State("ready", "not started", units)
+    try:
+        meta = json.loads(meta_path.read_text())
+        saved = yaml.safe_load((out / "recipe.resolved.yaml").read_text())
+        stages = meta["stages"]
+    except (OSError, ValueError, KeyError, yaml.YAMLError) as err:
+        return State("stale", f"{out}: run files unreadable ({type(err).__name__})", units, runnable=False)
+    try:
+        _resume_changes(saved, recipe_dict(recipe), stages, out)
+    except ExploreNavError as err:
+        return State("stale", f"{err} (move the folder away to retrain)", units, runnable=False)
+    info = stages.get(kind, {})
+    if info.get("status") == "done":
+        return State("done")
+    if kind == "bc":
+        epoch = int(info.get("epoch", 0))
+        return State("ready", f"epoch {epoch} of {units}" if epoch else "not started", units - epoch)
+    steps = int(info.get("steps", 0))
+    return State("ready", f"{steps:,} of {units:,} steps" if steps else "not started", units - steps)
+
+
+# -- evaluations --------------------------------------------------------------------------------------
+def resolve_agent(study: Study, spec: str) -> str:
+    """TRAINING/STAGE[#mode] -> that stage's checkpoint path[#mode]; any other spec unchanged."""
+    path, sep, mode = spec.partition("#")
+    name, _, stage = path.partition("/")
+    for t in study.trainings:
+        if t.name == name and stage in STAGE_CHECKPOINT:
+            return str(Path(t.out) / STAGE_CHECKPOINT[stage]) + sep + mode
+    return spec
+
+
+def _agent_class(study: Study, spec: str) -> str:
+    """What decides an evaluation's speed: the baseline, or the policy's inputs and encoder."""
+    from explorenav.agents import is_checkpoint_spec
+
+    path = spec.partition("#")[0]
+    name, _, _ = path.partition("/")
+    t = next((t for t in study.trainings if t.name == name), None)
+    if t is not None:
+        from explorenav.learn.train import resolve_recipe
+
+        model = resolve_recipe(t.recipe, t.set).model
+        return f"policy:{model.variant}:{model.encoder}"
+    return "policy" if is_checkpoint_spec(spec) else spec
+
+
+def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
+    from explorenav.agents import agent_label, checkpoint_spec, is_checkpoint_spec
+
+    agent = resolve_agent(study, spec)
+    label = agent_label(agent)
+    task_dir = ev.results or ev.task
+    out = Path(study.results) / task_dir / label
+    reads = [_norm(Path("data/houses/test"))]
+    if is_checkpoint_spec(agent):
+        reads.append(_norm(checkpoint_spec(agent)[0]))
+    if ev.task in ("spl", "localization"):
+        argv = ["eval", "--task", ev.task, "--agent", agent, "--workers", str(ev.workers), "--out", str(out)]
+        for opt, value in (("--houses", ev.houses), ("--queries", ev.queries)):
+            if value is not None:
+                argv += [opt, str(value)]
+        writes = [_norm(out), _norm(Path(study.results) / "downstream_explore" / label)]
+        if ev.task == "spl":
+            from explorenav.tasks.downstream import NO_EXPLORATION
+
+            writes.append(_norm(out.parent / NO_EXPLORATION))
+        check = lambda: _downstream_state(study, ev, agent, out)  # noqa: E731
+        unit, job_id = "houses", f"{ev.task}/{label}"
+    else:
+        argv = ["eval", "--task", ev.task, "--agent", agent, "--steps", str(ev.steps), "--runs", str(ev.runs), "--workers", str(ev.workers), "--out", str(out)]
+        if ev.noise is not None:
+            argv += ["--noise", ",".join(f"{e:g}" for e in ev.noise)]
+        if ev.episodes is not None:
+            argv += ["--episodes", str(ev.episodes)]
+        writes = [_norm(out)]
+        check = lambda: _coverage_state(ev, agent, out)  # noqa: E731
+        unit, job_id = "episode steps", f"{task_dir}/{label}"
+    return Job(job_id, ev.task if ev.task in ("spl", "localization") else "eval", tuple(argv), tuple(reads), tuple(writes),
+               ev.workers, unit, f"{ev.task}:{_agent_class(study, spec)}", check)  # fmt: skip
+
+
+def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
+    from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE
+    from explorenav.tasks.evaluate import plan_evaluation, summary_is_current
+
+    etas = tuple(ev.noise) if ev.noise is not None else ((0.0, 0.02, 0.04, 0.06, 0.08, 0.10) if ev.task == "noise" else (0.0,))
+    try:
+        out, jobs = plan_evaluation(ev.task, agent, ev.steps, ev.runs, etas, ev.episodes, out, DEFAULT_EPISODES_FILE, Path("data/houses/test"), write=False)
+    except ExploreNavError as err:
+        return State("stale", str(err), 0, runnable=False)
+    if summary_is_current(out, jobs):
+        return State("done")
+    counts: dict[str, int] = {}
+    for j in jobs:
+        s = j.status()
+        counts[s] = counts.get(s, 0) + 1
+    todo = len(jobs) - counts.get("done", 0)
+    if not todo:
+        return State("ready", "summary to write", 0)
+    detail = f"{todo} of {len(jobs)} episodes to run" + "".join(f", {n} {k}" for k, n in counts.items() if k not in ("done", "missing"))
+    return State("stale" if any(k in counts for k in ("stale", "unreadable")) else "ready", detail, todo * ev.steps)
+
+
+def _downstream_state(study: Study, ev: Evaluation, agent: str, out: Path) -> State:
+    from explorenav.tasks.downstream import DEFAULT_QUERIES_FILE, job_done, plan_localization, plan_spl
+
+    houses = ev.houses or study.setup.houses.test
+    if not DEFAULT_QUERIES_FILE.is_file():
+        return State("ready", "query set not built yet", houses)
+    plan = plan_spl if ev.task == "spl" else plan_localization
+    try:
+        out, jobs = plan(agent, results=Path(study.results), out=out, workers=ev.workers, houses=ev.houses, queries=ev.queries)
+    except ExploreNavError as err:
+        return State("stale", str(err), houses, runnable=False)
+    todo = sum(not job_done(j) for j in jobs)
+    if todo:
+        return State("ready", f"{todo} of {len(jobs)} houses to run", todo)
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return State("ready", "summary to write", 0)
+    if ev.task == "localization" and jobs[0].features not in summary.get("by_features", {}):
+        return State("ready", "summary to write", 0)
+    return State("done")
+
+
+# -- figures ------------------------------------------------------------------------------------------
+def _figures_job(study: Study, reads: list[str]) -> Job:
+    from explorenav.figures.inputs import INPUTS_FILE, figure_inputs
+
+    out = Path(study.figures.out)
+    runs = sorted({str(Path(t.out).parent) for t in study.trainings}) or ["checkpoints"]
+
+    def check() -> State:
+        try:
+            recorded = json.loads((out / INPUTS_FILE).read_text())
+        except (OSError, ValueError):
+            return State("ready", "not drawn yet", 1)
+        now = figure_inputs(Path(study.results), Path("data/houses"), [Path(r) for r in runs])
+        return State("done") if recorded == now else State("ready", "results changed since they were drawn", 1)
+
+    argv = ["figures", "--results", study.results, "--out", str(out)]
+    for r in runs:
+        argv += ["--runs", r]
+    return Job("figures", "figures", tuple(argv), tuple(sorted(set(reads))), (_norm(out),), 1, "figure sets", "figures", check)
+
+
+# -- the whole study ----------------------------------------------------------------------------------
+def expand(study: Study) -> list[Job]:
+    """Every job of the study, in a valid order, with `deps` filled in; one-line errors for
+    references to unknown trainings and for dependency cycles."""
+    jobs = [_houses_job("train", study.setup.houses.train, study.setup.houses.seed),
+            _houses_job("test", study.setup.houses.test, study.setup.houses.seed), *_demo_jobs(study)]  # fmt: skip
+    for t in study.trainings:
+        jobs += _training_jobs(t)
+    names = {t.name for t in study.trainings}
+    seen: set[str] = set()
+    for ev in study.evaluations:
+        for spec in ev.agents:
+            head = spec.partition("#")[0]
+            if re.fullmatch(r"[A-Za-z0-9_.-]+/(bc|ppo)", head) and head.split("/")[0] not in names:
+                raise ExploreNavError(f"evaluations: agent {spec!r} names no training of this study (trainings: {', '.join(sorted(names)) or 'none'})")
+            job = _eval_job(study, ev, spec)
+            if job.id in seen:
+                raise ExploreNavError(f"evaluations: {job.id} is listed twice")
+            seen.add(job.id)
+            jobs.append(job)
+    if study.figures is not None:
+        jobs.append(_figures_job(study, [w for j in jobs if j.kind not in ("houses", "demos", "dataset") for w in j.writes]))
+    _link(jobs)
+    return jobs
+
+
+def _inside(path: str, folder: str) -> bool:
+    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
+
+
+def _link(jobs: list[Job]) -> None:
+    """deps from paths: readers after writers, and writers of one path in listed order."""
+    for i, job in enumerate(jobs):
+        deps = []
+        for j, other in enumerate(jobs):
+            if other is job:
+                continue
+            feeds = any(_inside(r, w) for r in job.reads for w in other.writes)
+            shares = j < i and any(_inside(a, b) or _inside(b, a) for a in job.writes for b in other.writes)
+            if feeds or shares:
+                deps.append(other.id)
+        job.deps = deps
+    order = {j.id: k for k, j in enumerate(jobs)}
+    state = dict.fromkeys(order, 0)  # 0 unvisited, 1 on the stack, 2 finished
+    by_id = {j.id: j for j in jobs}
+
+    def visit(jid: str, path: list[str]) -> None:
+        if state[jid] == 1:
+            raise ExploreNavError(f"study: jobs depend on each other in a cycle: {' -> '.join([*path, jid])}")
+        if state[jid] == 0:
+            state[jid] = 1
+            for d in by_id[jid].deps:
+                visit(d, [*path, jid])
+            state[jid] = 2
+
+    for jid in order:
+        visit(jid, [])

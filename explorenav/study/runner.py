@@ -1,0 +1,341 @@
+"""Plan and run a study: every job in dependency order, on this machine or on a Ray cluster.
+
+`plan` gives each job its state (done, running, ready, waiting, stale,
+blocked) and an estimate of what the rest costs. `run` starts what is ready,
+at most `jobs` at a time locally, or as Ray tasks that each ask for the job's
+CPUs (and GPU), and goes on until nothing more can run. A job is one
+`explorenav` command in a subprocess, its output in STATE/logs/JOB.log. A job
+that fails is reported with the end of its log; the jobs that need it are
+skipped, the others go on; a rerun retries only what is not done. Killing the
+runner at any moment kills its jobs with it (their parent-death signal), and
+the next run resumes each job from its own checkpoints and episode files.
+
+On Ray, every node runs the job's command in the same working directory, so
+the results root (and the data, checkpoints and recipes) must be one shared
+filesystem mounted at the same path on every node (NFS, a cluster drive).
+Without one, each node writes its results to its own disk: jobs that need
+them fail on other nodes with "not found" errors, and the driver's plan does
+not see them. A job holds a lock file (STATE/locks) while it runs, written by
+the driver.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from explorenav.errors import ExploreNavError
+from explorenav.study.estimate import append_record, job_hours, measured_rates, read_records
+from explorenav.study.jobs import Job, State, expand
+from explorenav.study.spec import Study
+
+LOG_TAIL_LINES = 5
+POLL_S = 0.5
+
+
+# -- locks ------------------------------------------------------------------------------------------
+def _lock_path(study: Study, job: Job) -> Path:
+    return study.state_path / "locks" / (job.id.replace("/", "__") + ".lock")
+
+
+def lock_holder(study: Study, job: Job) -> dict | None:
+    """Who runs `job` now: the lock's {pid, host, started}, or None when unlocked or its process is gone."""
+    path = _lock_path(study, job)
+    try:
+        holder = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if holder.get("host") == socket.gethostname():
+        try:
+            os.kill(int(holder["pid"]), 0)
+        except (OSError, ValueError, KeyError):
+            return None  # a dead runner's lock
+    return holder
+
+
+def _take_lock(study: Study, job: Job) -> bool:
+    if lock_holder(study, job) is not None:
+        return False
+    path = _lock_path(study, job)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.unlink(missing_ok=True)
+    try:
+        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return False
+    with os.fdopen(fd, "w") as f:
+        json.dump({"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, f)
+    return True
+
+
+def _drop_lock(study: Study, job: Job) -> None:
+    _lock_path(study, job).unlink(missing_ok=True)
+
+
+# -- the plan ---------------------------------------------------------------------------------------
+@dataclass
+class Planned:
+    job: Job
+    state: State
+    hours: tuple[float, float] | None  # (wall, CPU) for the work left; None when never measured
+
+
+def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
+    """Every job with its state and estimate. A job whose inputs are not all done is waiting;
+    one whose input no job makes and that does not exist is blocked."""
+    jobs = jobs if jobs is not None else expand(study)
+    by_id = {j.id: j for j in jobs}
+    writers = {w for j in jobs for w in j.writes}
+    states: dict[str, State] = {}
+    for job in jobs:  # listed order is a valid dependency order
+        holder = lock_holder(study, job)
+        pending = [d for d in job.deps if states[d].name != "done"]
+        missing = [r for r in job.reads if not Path(r).exists() and not any(r == w or r.startswith(w + os.sep) for w in writers)]
+        if missing:
+            states[job.id] = State("blocked", f"{missing[0]} is missing and no job of the study makes it", runnable=False)
+        elif holder is not None:
+            states[job.id] = State("running", f"pid {holder['pid']} on {holder['host']} since {holder['started']}", _full_units(job, by_id))
+        elif pending:
+            more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
+            states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job, by_id))
+        else:
+            states[job.id] = job.check()
+    rates = measured_rates(jobs, read_records(study.records_path))
+    return [Planned(j, states[j.id], job_hours(j, states[j.id].units, rates) if states[j.id].units else (0.0, 0.0)) for j in jobs]
+
+
+def _full_units(job: Job, by_id: dict[str, Job]) -> float:
+    """The work of a job whose inputs are not ready: all of it, as far as the job can say without them."""
+    if job.kind in ("bc", "ppo"):
+        return job.check().units  # a training stage knows its budget from its recipe
+    if job.kind == "eval":
+        argv = list(job.argv)
+        steps, runs = int(argv[argv.index("--steps") + 1]), int(argv[argv.index("--runs") + 1])
+        episodes = int(argv[argv.index("--episodes") + 1]) if "--episodes" in argv else 100
+        etas = len(argv[argv.index("--noise") + 1].split(",")) if "--noise" in argv else (6 if "noise" in argv else 1)
+        return steps * runs * episodes * etas
+    if job.kind in ("spl", "localization"):
+        argv = list(job.argv)
+        return int(argv[argv.index("--houses") + 1]) if "--houses" in argv else 20
+    return 1
+
+
+def plan_json(planned: list[Planned]) -> dict:
+    counts: dict[str, int] = {}
+    for p in planned:
+        counts[p.state.name] = counts.get(p.state.name, 0) + 1
+    left = [p for p in planned if p.state.name != "done"]
+    known = [p.hours for p in left if p.hours is not None]
+    return {
+        "jobs": [
+            {"id": p.job.id, "kind": p.job.kind, "state": p.state.name, "detail": p.state.detail, "runnable": p.state.runnable,
+             "work_left": p.state.units, "unit": p.job.unit, "cpus": p.job.cpus, "gpus": p.job.gpus, "deps": p.job.deps,
+             "wall_hours": None if p.hours is None else round(p.hours[0], 3), "cpu_hours": None if p.hours is None else round(p.hours[1], 3),
+             "command": p.job.command}  # fmt: skip
+            for p in planned
+        ],
+        "counts": counts,
+        "remaining": {"jobs": len(left), "cpu_hours": round(sum(h[1] for h in known), 2), "wall_hours_one_at_a_time": round(sum(h[0] for h in known), 2),
+                      "jobs_without_estimate": [p.job.id for p in left if p.hours is None]},  # fmt: skip
+    }
+
+
+# -- executors --------------------------------------------------------------------------------------
+def _die_with_parent() -> None:
+    """In the job's process, before exec: SIGTERM when the process that started it dies (Linux prctl)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _start(argv: tuple[str, ...], cwd: str, log_path: str) -> subprocess.Popen:
+    Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+    log = open(log_path, "a")
+    log.write(f"\n== {time.strftime('%Y-%m-%d %H:%M:%S')} on {socket.gethostname()}: explorenav {' '.join(argv)}\n")
+    log.flush()
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "explorenav.cli", *argv], cwd=cwd, stdout=log, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, env=env, preexec_fn=_die_with_parent)  # fmt: skip
+    log.close()
+    return proc
+
+
+def run_command(argv: tuple[str, ...], cwd: str, log_path: str) -> dict:
+    """Run one job's command to the end (the body of a Ray task): exit code, wall time, node."""
+    t0 = time.perf_counter()
+    rc = _start(argv, cwd, log_path).wait()
+    return {"rc": rc, "wall_s": time.perf_counter() - t0, "node": socket.gethostname()}
+
+
+class LocalExecutor:
+    """Up to `slots` job processes on this machine."""
+
+    def __init__(self, slots: int):
+        self.slots = slots
+        self.running: dict[str, tuple[subprocess.Popen, float]] = {}
+
+    def free(self) -> bool:
+        return len(self.running) < self.slots
+
+    def submit(self, job: Job, cwd: str, log_path: str) -> None:
+        self.running[job.id] = (_start(job.argv, cwd, log_path), time.perf_counter())
+
+    def wait(self) -> list[tuple[str, dict]]:
+        while True:
+            finished = [(jid, p, t0) for jid, (p, t0) in self.running.items() if p.poll() is not None]
+            if finished:
+                for jid, _, _ in finished:
+                    del self.running[jid]
+                return [(jid, {"rc": p.returncode, "wall_s": time.perf_counter() - t0, "node": socket.gethostname()}) for jid, p, t0 in finished]
+            time.sleep(POLL_S)
+
+    def close(self) -> None:
+        for p, _ in self.running.values():
+            p.terminate()
+
+
+def _is_loopback(address: str) -> bool:
+    host = address.rsplit(":", 1)[0] if ":" in address else address
+    return host in ("127.0.0.1", "localhost", "::1")
+
+
+def connect_ray(address: str):
+    """ray, initialised: `local` starts an instance on this machine bound to 127.0.0.1; else joins ADDRESS."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no usage reports leave the machine
+    if address == "local" or _is_loopback(address):
+        # Ray replaces 127.0.0.1 by the machine's network address unless told this is a single-host setup.
+        os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
+    try:
+        import ray
+    except ImportError:
+        raise ExploreNavError("--ray needs the ray package: pip install 'explorenav[study]'") from None
+    kwargs = {"log_to_driver": False, "configure_logging": False}
+    try:
+        if address == "local":
+            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, _node_ip_address="127.0.0.1", **kwargs)
+        else:
+            ray.init(address=address, **kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as err:
+        raise ExploreNavError(f"--ray {address}: cannot connect ({str(err).splitlines()[0] if str(err) else type(err).__name__})") from None
+    return ray
+
+
+class RayExecutor:
+    """Each job a Ray task asking for its CPUs and GPUs; the cluster decides where and how many at once."""
+
+    def __init__(self, address: str, slots: int | None):
+        self.ray = connect_ray(address)
+        self.remote = self.ray.remote(run_command)
+        self.slots = slots
+        self.running: dict = {}  # ObjectRef -> job id
+        nodes = [n for n in self.ray.nodes() if n.get("Alive")]
+        self.max_cpus = max((n["Resources"].get("CPU", 0) for n in nodes), default=0)
+        self.max_gpus = max((n["Resources"].get("GPU", 0) for n in nodes), default=0)
+
+    def free(self) -> bool:
+        return self.slots is None or len(self.running) < self.slots
+
+    def submit(self, job: Job, cwd: str, log_path: str) -> None:
+        if job.gpus > self.max_gpus:
+            raise ExploreNavError(f"{job.id} needs {job.gpus} GPU and no node of the cluster has one")
+        cpus = min(job.cpus, self.max_cpus)  # a job asks for at most what the largest node has
+        ref = self.remote.options(num_cpus=cpus, num_gpus=job.gpus, max_retries=0).remote(job.argv, cwd, log_path)
+        self.running[ref] = job.id
+
+    def wait(self) -> list[tuple[str, dict]]:
+        done, _ = self.ray.wait(list(self.running), num_returns=1)
+        out = []
+        for ref in done:
+            jid = self.running.pop(ref)
+            try:
+                out.append((jid, self.ray.get(ref)))
+            except Exception as err:  # noqa: BLE001 - a lost node or worker: the job failed, the study goes on
+                out.append((jid, {"rc": -1, "wall_s": 0.0, "node": "?", "error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"}))
+        return out
+
+    def close(self) -> None:
+        self.ray.shutdown()
+
+
+# -- the run ----------------------------------------------------------------------------------------
+def _log_tail(path: Path, lines: int = LOG_TAIL_LINES) -> str:
+    try:
+        text = path.read_text(errors="replace").replace("\r", "\n").splitlines()
+    except OSError:
+        return ""
+    return "\n".join(f"    {line}" for line in [t for t in text if t.strip()][-lines:])
+
+
+def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: str | None = None) -> dict:
+    """Run every job that is not done, in dependency order; returns what ran, failed and was skipped.
+
+    `slots`: jobs at once (default: 1 on this machine; on Ray, as many as the cluster's CPUs allow).
+    `only`: run just the jobs whose id starts with this prefix (and none of the jobs they need).
+    `say`: where progress lines go (one line per start, finish and failure).
+    """
+    jobs = expand(study)
+    if slots is not None and slots < 1:
+        raise ExploreNavError(f"--jobs must be at least 1, got {slots}")
+    planned = {p.job.id: p for p in plan(study, jobs)}
+    done = {jid for jid, p in planned.items() if p.state.name == "done"}
+    skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items()
+                               if p.state.name in ("running", "blocked") or not p.state.runnable}  # fmt: skip
+    pending = [j for j in jobs if j.id not in done and j.id not in skipped and (only is None or j.id.startswith(only))]
+    executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
+    cwd = os.getcwd()
+    ran, failed = [], {}
+    started: dict[str, float] = {}
+    say(f"study {study.name}: {len(done)} of {len(jobs)} jobs done, {len(pending)} to run" + (f" on Ray ({ray_address})" if ray_address else f", {slots or 1} at a time"))
+    try:
+        while True:
+            for job in list(pending):
+                bad = [d for d in job.deps if d in failed or d in skipped]
+                if bad:
+                    pending.remove(job)
+                    skipped[job.id] = f"needs {bad[0]}, which {'failed' if bad[0] in failed else 'did not run'}"
+            ready = [j for j in pending if all(d in done for d in j.deps)]
+            for job in ready:
+                if not executor.free():
+                    break
+                pending.remove(job)
+                if not _take_lock(study, job):
+                    skipped[job.id] = "another runner holds its lock"
+                    continue
+                units = job.check().units  # the work left now that its inputs exist
+                log = study.state_path / "logs" / (job.id.replace("/", "__") + ".log")
+                started[job.id] = units
+                say(f"start  {job.id}: {job.command}  (log {log})")
+                executor.submit(job, cwd, str(log))
+            if not executor.running:
+                break
+            for jid, result in executor.wait():
+                job = next(j for j in jobs if j.id == jid)
+                _drop_lock(study, job)
+                log = study.state_path / "logs" / (jid.replace("/", "__") + ".log")
+                after = job.check() if result["rc"] == 0 else None
+                if after is not None and after.name == "done":
+                    done.add(jid)
+                    ran.append(jid)
+                    append_record(study.records_path, job, started[jid], result["wall_s"], result["node"])
+                    say(f"done   {jid} in {result['wall_s']:.0f} s on {result['node']}")
+                else:
+                    why = result.get("error") or (f"exit {result['rc']}" if result["rc"] != 0 else f"exit 0, but {after.name}: {after.detail}")
+                    failed[jid] = why
+                    say(f"FAILED {jid} ({why}); log {log}:\n{_log_tail(log)}")
+    finally:
+        for job in jobs:
+            if job.id in started and job.id not in done and job.id not in failed:
+                _drop_lock(study, job)
+        executor.close()
+    skipped.update({j.id: "needs a job that did not finish" for j in pending})
+    return {"ran": ran, "failed": failed, "skipped": skipped, "done": len(done), "jobs": len(jobs)}

@@ -1,0 +1,140 @@
+"""Study files: the whole reproduction as one validated YAML plan.
+
+A study lists what to build, train, evaluate and draw; `explorenav.study.jobs`
+expands it into jobs with their dependencies, which are found from the files
+each job reads and writes (a PPO stage that starts from another run's BC
+checkpoint waits for that stage). Every path is relative to the working
+directory, as in the recipes. Example (the shipped one is recipes/study/paper.yaml)::
+
+    name: paper
+    setup:
+      houses: {seed: 0, train: 20, test: 20}
+      demos: {count: 693, seed: 0}
+    trainings:
+      - {name: il_rl_map_rgb, recipe: recipes/cpu/il_rl_map_rgb.yaml, out: checkpoints/cpu/il_rl_map_rgb}
+    evaluations:
+      - {task: coverage, agents: [random, frontier, il_rl_map_rgb/ppo], steps: 1000, runs: 3}
+      - {task: noise, agents: [frontier], noise: [0.15, 0.2, 0.3], runs: 1, results: noise_high}
+    figures: {out: paper_figures}
+
+An agent is a baseline name, a checkpoint path, or TRAINING/STAGE: the checkpoint
+that stage of a listed training writes (bc: bc/best.pt, ppo: ppo/last.pt), with
+an optional #argmax. Unknown keys are one-line errors, as in the recipes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from explorenav.config import validated
+from explorenav.errors import ExploreNavError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class HousesSetup(_Strict):
+    seed: int = Field(0, ge=0, description="base seed of `explorenav houses generate`")
+    train: int = Field(20, ge=1, description="training houses")
+    test: int = Field(20, ge=1, description="test houses (the benchmark)")
+
+
+class DemosSetup(_Strict):
+    count: int = Field(693, ge=1, description="oracle demos (`explorenav demos generate`), then replayed into the dataset")
+    seed: int = Field(0, ge=0, description="demo seed")
+    file: str = Field("data/demos/oracle_train.jsonl", description="demo file")
+    dataset: str = Field("data/demos/dataset", description="replayed dataset folder (the bc stages' `demos`)")
+
+
+class Setup(_Strict):
+    houses: HousesSetup = HousesSetup()
+    demos: DemosSetup | None = Field(DemosSetup(), description="null when no training has a bc stage")
+
+
+class Training(_Strict):
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="how evaluations refer to it (NAME/bc, NAME/ppo)")
+    recipe: str = Field(..., description="recipe file")
+    out: str = Field(..., description="run folder (explorenav train --out)")
+    set: tuple[str, ...] = Field((), description="recipe overrides, as train --set")
+
+
+class Evaluation(_Strict):
+    task: Literal["coverage", "noise", "affordance", "spl", "localization"]
+    agents: tuple[str, ...] = Field(..., min_length=1, description="baseline names, checkpoint paths or TRAINING/STAGE")
+    steps: int = Field(1000, ge=1, description="coverage tasks: steps per episode")
+    runs: int = Field(3, ge=1, description="coverage tasks: passes over the episode set")
+    episodes: int | None = Field(None, ge=1, description="coverage tasks: the first N benchmark episodes (null: all 100)")
+    noise: tuple[float, ...] | None = Field(None, description="noise task: eta values (null: the default sweep 0-10%)")
+    houses: int | None = Field(None, ge=1, description="spl/localization: the first N test houses")
+    queries: int | None = Field(None, ge=1, description="spl/localization: the first K queries per house")
+    results: str | None = Field(None, description="results subfolder instead of the task's name (results/RESULTS/LABEL)")
+    workers: int = Field(2, ge=1, description="worker processes of the job (its CPU requirement)")
+
+    @model_validator(mode="after")
+    def _options_fit_task(self) -> "Evaluation":
+        coverage = self.task in ("coverage", "noise", "affordance")
+        if self.noise is not None and self.task != "noise":
+            raise ValueError("noise applies to task noise only")
+        if self.noise is not None and (not self.noise or len(set(self.noise)) != len(self.noise) or not all(0 <= e <= 1 for e in self.noise)):
+            raise ValueError("noise: distinct eta values in [0, 1]")
+        if not coverage and self.episodes is not None:
+            raise ValueError(f"episodes applies to the coverage tasks, not {self.task}")
+        if coverage and (self.houses is not None or self.queries is not None):
+            raise ValueError(f"houses and queries apply to spl and localization, not {self.task}")
+        return self
+
+
+class Figures(_Strict):
+    out: str = Field("paper_figures", description="`explorenav figures --out`")
+
+
+class Study(_Strict):
+    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="names the state folder and the records file")
+    results: str = Field("results", description="results root of the evaluations")
+    state_dir: str | None = Field(None, description="job logs and locks [default: runs/study/NAME]")
+    records: str | None = Field(None, description="measured job times, for estimates [default: RESULTS/study/NAME/records.jsonl]")
+    setup: Setup = Setup()
+    trainings: tuple[Training, ...] = ()
+    evaluations: tuple[Evaluation, ...] = ()
+    figures: Figures | None = Figures()
+
+    @model_validator(mode="after")
+    def _names_unique(self) -> "Study":
+        names = [t.name for t in self.trainings]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"trainings: name {dup[0]!r} is used twice")
+        outs = [str(Path(t.out)) for t in self.trainings]
+        dup = sorted({o for o in outs if outs.count(o) > 1})
+        if dup:
+            raise ValueError(f"trainings: out {dup[0]!r} is used twice")
+        return self
+
+    @property
+    def state_path(self) -> Path:
+        return Path(self.state_dir or Path("runs") / "study" / self.name)
+
+    @property
+    def records_path(self) -> Path:
+        return Path(self.records or Path(self.results) / "study" / self.name / "records.jsonl")
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file; every problem is a one-line ExploreNavError."""
+    path = Path(path)
+    if not path.is_file():
+        raise ExploreNavError(f"study {path}: no such file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ExploreNavError(f"study {path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
+    if not isinstance(data, dict):
+        raise ExploreNavError(f"study {path}: expected a mapping (name, setup, trainings, evaluations, figures)")
+    return validated(Study, data, f"study {path}")
