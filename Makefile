@@ -20,6 +20,11 @@ $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	@# torch first, pinned: this exact version is a CPU build on local disk; a looser spec pulls CUDA
 	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e .
+	touch $@
+
+$(VENV)/.installed-test: $(VENV)/.installed
+	@# the test extras: pytest, and ray for the study runner's cluster test (about 250 MB)
 	$(PY) -m pip install -q -e '.[test]'
 	touch $@
 
@@ -35,7 +40,7 @@ run: setup data/houses/train/train_019.json data/houses/test/test_019.json
 	$(EXPLORENAV) eval --task coverage --agent frontier --episodes 10 --runs 1 --workers 2 --out runs/quick_eval/frontier
 	$(EXPLORENAV) figures --out runs/figures
 
-test: setup
+test: $(VENV)/.installed-test
 	$(PY) -m pytest
 
 bench: setup data/houses/test/test_019.json

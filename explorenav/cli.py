@@ -649,7 +649,7 @@ def study_run(
     study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HELP),
     jobs: Optional[int] = typer.Option(None, help="jobs at once [default: 1 here; on Ray, what the cluster's CPUs allow]"),
     ray: Optional[str] = typer.Option(None, help="run each job as a Ray task: local (start Ray on this machine, bound to 127.0.0.1) or a cluster ADDRESS (host:port)"),
-    only: Optional[str] = typer.Option(None, help="run only the jobs whose id starts with this (e.g. train/il_rl_rgb)"),
+    only: list[str] = typer.Option([], help="run only the jobs whose id starts with this (e.g. train/il_rl_rgb); repeatable"),
     as_json: bool = typer.Option(False, "--json", help="print the outcome as JSON"),
 ) -> None:
     """Run what is not done, in dependency order; resumes after a kill; a failed job stops only the jobs that need it."""
@@ -658,7 +658,7 @@ def study_run(
 
     spec = load_study(study)
     say = lambda line: progress_console.print(line, highlight=False, markup=False, soft_wrap=True)  # noqa: E731
-    outcome = run(spec, jobs, ray, say=say, only=only)
+    outcome = run(spec, jobs, ray, say=say, only=tuple(only))
     if as_json:
         print(json.dumps(outcome, indent=1))
     else:

@@ -249,6 +249,6 @@ def test_exploration_key_names_a_checkpoint_by_content_and_action_mode(tmp_path)
     sampled = _explore_key(str(ckpt), entry, 10, "open")
     greedy = _explore_key(f"{ckpt}#argmax", entry, 10, "open")
     assert greedy["agent"]["action_mode"] == "argmax" and sampled["agent"]["action_mode"] == "sample"
-    assert greedy["agent"]["checkpoint_sha256"] == sampled["agent"]["checkpoint_sha256"]
+    assert greedy["agent"]["policy_sha256"] == sampled["agent"]["policy_sha256"]
     ckpt.write_bytes(b"retrained")
     assert _explore_key(str(ckpt), entry, 10, "open") != sampled  # same path, new weights: explored again

@@ -10,7 +10,7 @@ from explorenav.errors import ExploreNavError
 from explorenav.learn.recipe import apply_overrides, load_recipe, recipe_yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-RECIPES = sorted(ROOT.joinpath("recipes").rglob("*.yaml"))
+RECIPES = sorted(p for p in ROOT.joinpath("recipes").rglob("*.yaml") if p.parent.name != "study")
 CURVES = {
     "il_rl_map_rgb", "rl_map_rgb", "il_map_rgb", "il_rl_rgb", "rl_rgb", "il_rgb",
     "il_rl_map", "rl_map", "il_map", "il_rl_curiosity", "il_rl_extrinsic_1", "il_rl_extrinsic_4",

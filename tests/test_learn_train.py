@@ -24,7 +24,7 @@ from explorenav.learn.train import bench_train, train
 torch.set_num_threads(1)  # the learner's setting on small machines; 2 threads on a busy 2-core box crawl
 
 ROOT = Path(__file__).resolve().parent.parent
-RECIPES = sorted((ROOT / "recipes").rglob("*.yaml"))
+RECIPES = sorted(p for p in (ROOT / "recipes").rglob("*.yaml") if p.parent.name != "study")
 
 
 def _kinds(path: Path) -> list[str]:

@@ -102,6 +102,32 @@ def load_checkpoint(path: str | Path, what: str = "checkpoint") -> dict:
     return data
 
 
+def policy_digest(path: str | Path) -> str:
+    """SHA-256 of what acts: the model config, the RGB size and every weight (name, dtype, shape, bytes).
+
+    A training checkpoint and its weights-only file are the same agent; so are two checkpoints
+    that differ only in their optimiser, counters or recorded wall time."""
+    import hashlib
+    import json
+
+    data = load_checkpoint(path)
+    h = hashlib.sha256(json.dumps({"model_config": data["model_config"], "rgb_size": int(data.get("rgb_size", 80))}, sort_keys=True).encode())
+    for name, tensor in data["model"].items():
+        t = tensor.detach().cpu().contiguous()
+        h.update(f"{name}:{t.dtype}:{tuple(t.shape)}".encode())
+        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    return h.hexdigest()
+
+
+WEIGHTS_ONLY_KEYS = ("format", "stage", "model_config", "rgb_size", "model", "counters", "recipe", "code_version", "seed")
+
+
+def write_weights_only(src: str | Path, dst: str | Path) -> None:
+    """Copy of checkpoint `src` without what only a resumed run needs (optimiser, RNG states, stage extras)."""
+    data = load_checkpoint(src)
+    save_checkpoint(dst, {k: v for k, v in data.items() if k in WEIGHTS_ONLY_KEYS and k != "format"})
+
+
 def build_policy(data: dict, path: str | Path = "checkpoint"):
     """A PolicyNet (CPU, eval mode) from a loaded checkpoint dict."""
     from pydantic import ValidationError

@@ -29,12 +29,14 @@ from typing import Any, Callable
 
 import yaml
 
+from explorenav import locks
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.learn.recipe import Recipe, load_recipe, recipe_dict, recipe_yaml
 
 DEFAULT_RUNS_ROOT = "runs"
+TRAIN_LOCK = ".train.lock"  # OUT/.train.lock: held while a process trains in OUT (explorenav.locks)
 
 
 def resolve_recipe(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), device: str | None = None) -> Recipe:
@@ -210,6 +212,9 @@ def train(
     version = code_version()
     if meta_path.is_file() and not resume:
         raise ExploreNavError(f"{out} already holds a run (meta.json); pass --resume to continue it, or choose another --out")
+    busy = locks.holder(out / TRAIN_LOCK)
+    if busy is not None:
+        raise ExploreNavError(f"{out} is being trained by {locks.describe(busy)}")
     if resume and meta_path.is_file():
         try:
             old = yaml.safe_load(saved_recipe.read_text())
@@ -234,6 +239,12 @@ def train(
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(saved_recipe, recipe_yaml(recipe))
         meta = RunMeta.create(meta_path, recipe, version)
+    with locks.held(out / TRAIN_LOCK, str(out)):
+        return _run_stages(recipe, out, meta, resume, demo_dataset, progress, hooks, version, until)
+
+
+def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_dataset, progress, hooks, version: str, until: str | None) -> dict:
+    """The stages of `recipe` in order, skipping those meta.json marks done, stopping after `until`."""
 
     summary: dict[str, Any] = {"out_dir": str(out), "stages": {}}
     previous_ckpt: Path | None = None

@@ -31,6 +31,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from explorenav import locks
 from explorenav.errors import ExploreNavError
 from explorenav.study.estimate import append_record, job_hours, measured_rates, read_records
 from explorenav.study.jobs import Job, State, expand
@@ -46,37 +47,14 @@ def _lock_path(study: Study, job: Job) -> Path:
 
 
 def lock_holder(study: Study, job: Job) -> dict | None:
-    """Who runs `job` now: the lock's {pid, host, started}, or None when unlocked or its process is gone."""
-    path = _lock_path(study, job)
-    try:
-        holder = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if holder.get("host") == socket.gethostname():
-        try:
-            os.kill(int(holder["pid"]), 0)
-        except (OSError, ValueError, KeyError):
-            return None  # a dead runner's lock
-    return holder
+    """Who runs `job` now: this study's runner (its lock), or for a training stage any `explorenav train`
+    working in the run folder (its TRAIN_LOCK)."""
+    found = locks.holder(_lock_path(study, job))
+    if found is None and job.kind in ("bc", "ppo"):
+        from explorenav.learn.train import TRAIN_LOCK
 
-
-def _take_lock(study: Study, job: Job) -> bool:
-    if lock_holder(study, job) is not None:
-        return False
-    path = _lock_path(study, job)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.unlink(missing_ok=True)
-    try:
-        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        return False
-    with os.fdopen(fd, "w") as f:
-        json.dump({"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}, f)
-    return True
-
-
-def _drop_lock(study: Study, job: Job) -> None:
-    _lock_path(study, job).unlink(missing_ok=True)
+        found = locks.holder(Path(job.writes[0]).parent.parent / TRAIN_LOCK)
+    return found
 
 
 # -- the plan ---------------------------------------------------------------------------------------
@@ -101,7 +79,7 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
         if missing:
             states[job.id] = State("blocked", f"{missing[0]} is missing and no job of the study makes it", runnable=False)
         elif holder is not None:
-            states[job.id] = State("running", f"pid {holder['pid']} on {holder['host']} since {holder['started']}", _full_units(job, by_id))
+            states[job.id] = State("running", locks.describe(holder), _full_units(job, by_id))
         elif pending:
             more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
             states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job, by_id))
@@ -276,11 +254,11 @@ def _log_tail(path: Path, lines: int = LOG_TAIL_LINES) -> str:
     return "\n".join(f"    {line}" for line in [t for t in text if t.strip()][-lines:])
 
 
-def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: str | None = None) -> dict:
+def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: tuple[str, ...] = ()) -> dict:
     """Run every job that is not done, in dependency order; returns what ran, failed and was skipped.
 
     `slots`: jobs at once (default: 1 on this machine; on Ray, as many as the cluster's CPUs allow).
-    `only`: run just the jobs whose id starts with this prefix (and none of the jobs they need).
+    `only`: run just the jobs whose id starts with one of these prefixes (and none of the jobs they need).
     `say`: where progress lines go (one line per start, finish and failure).
     """
     jobs = expand(study)
@@ -290,7 +268,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     done = {jid for jid, p in planned.items() if p.state.name == "done"}
     skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items()
                                if p.state.name in ("running", "blocked") or not p.state.runnable}  # fmt: skip
-    pending = [j for j in jobs if j.id not in done and j.id not in skipped and (only is None or j.id.startswith(only))]
+    pending = [j for j in jobs if j.id not in done and j.id not in skipped and (not only or j.id.startswith(tuple(only)))]
     executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
     cwd = os.getcwd()
     ran, failed = [], {}
@@ -308,8 +286,8 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                 if not executor.free():
                     break
                 pending.remove(job)
-                if not _take_lock(study, job):
-                    skipped[job.id] = "another runner holds its lock"
+                if lock_holder(study, job) is not None or not locks.acquire(_lock_path(study, job)):
+                    skipped[job.id] = "another process is running it"
                     continue
                 units = job.check().units  # the work left now that its inputs exist
                 log = study.state_path / "logs" / (job.id.replace("/", "__") + ".log")
@@ -320,7 +298,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                 break
             for jid, result in executor.wait():
                 job = next(j for j in jobs if j.id == jid)
-                _drop_lock(study, job)
+                locks.release(_lock_path(study, job))
                 log = study.state_path / "logs" / (jid.replace("/", "__") + ".log")
                 after = job.check() if result["rc"] == 0 else None
                 if after is not None and after.name == "done":
@@ -335,7 +313,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     finally:
         for job in jobs:
             if job.id in started and job.id not in done and job.id not in failed:
-                _drop_lock(study, job)
+                locks.release(_lock_path(study, job))
         executor.close()
     skipped.update({j.id: "needs a job that did not finish" for j in pending})
     return {"ran": ran, "failed": failed, "skipped": skipped, "done": len(done), "jobs": len(jobs)}

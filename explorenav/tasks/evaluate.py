@@ -19,9 +19,11 @@ Results directory layout (all JSON/CSV, written atomically):
   OUT/curve.csv                  eta, step, mean, min, max (m², over runs)
 
 Every episode file records the FINGERPRINT of the job that made it
-(`job_fingerprint`: results format, task, the agent by name or by its
-checkpoint's SHA-256 and action mode, steps, eta, door mode, the episode's
-digest and seed). A re-run reuses a file only when its fingerprint matches,
+(`job_fingerprint`: results format, task, the agent by name or by the
+SHA-256 of its policy's config and weights, and its action mode, steps, eta,
+door mode, the episode's digest and seed). summary.json records the digest of
+all its jobs' fingerprints (`jobs_digest`): it is the shipped result, and a
+run whose summary is current runs nothing, episode files or not. A re-run reuses a file only when its fingerprint matches,
 so a killed evaluation resumes where it stopped; a missing, unreadable or
 stale file (other steps, another format...) is run again, and `run_jobs` says
 how many and why. A folder whose episodes another agent or checkpoint made is
@@ -33,6 +35,7 @@ pose-graph rounds ("posegraph_cost", PoseGraphFrontierAgent.cost_summary).
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import os
@@ -86,14 +89,21 @@ class EvalJob:
 
 
 def agent_identity(spec: str) -> dict:
-    """What an agent spec stands for: a baseline by name, a checkpoint by content (SHA-256) and action mode."""
+    """What an agent spec stands for: a baseline by name; a checkpoint by its policy (SHA-256 of its model
+    config and weights, learn.checkpoint.policy_digest) and action mode."""
     from explorenav.agents import checkpoint_spec, is_checkpoint_spec
-    from explorenav.io import file_sha256
 
     if not is_checkpoint_spec(spec):
         return {"baseline": spec}
     path, mode = checkpoint_spec(spec)
-    return {"checkpoint_sha256": file_sha256(path), "action_mode": mode}
+    return {"policy_sha256": _policy_digest(str(path), path.stat().st_mtime_ns, path.stat().st_size), "action_mode": mode}
+
+
+@functools.lru_cache(maxsize=64)
+def _policy_digest(path: str, mtime_ns: int, size: int) -> str:
+    from explorenav.learn.checkpoint import policy_digest
+
+    return policy_digest(path)
 
 
 def episode_digest(ep: dict) -> str:

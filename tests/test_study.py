@@ -1,0 +1,198 @@
+"""`explorenav study`: a tiny study planned, run here, run on a two-node Ray cluster, killed and resumed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from explorenav.errors import ExploreNavError
+from explorenav.study.jobs import expand
+from explorenav.study.runner import plan, plan_json, run
+from explorenav.study.spec import load_study
+
+RECIPE = """
+seed: 1
+env: {max_steps: 20}
+model: {variant: map, encoder: small}
+stages:
+  - {kind: ppo, total_steps: 40, n_envs: 1, rollouts_per_env: 1, workers: 0, epochs: 1, seq_len: 10, checkpoint_every: 1, torch_threads: 1, init: scratch}
+"""
+
+STUDY = """
+name: tiny
+setup:
+  houses: {seed: 0, train: 1, test: 1}
+  demos: null
+trainings:
+  - {name: tiny, recipe: tiny.yaml, out: runs/tiny}
+evaluations:
+  - {task: coverage, agents: [random, tiny/ppo], steps: 25, runs: 1, episodes: 2, workers: 1}
+  - {task: noise, agents: [straight], noise: [0.05], steps: 25, runs: 1, episodes: 2, workers: 1}
+figures: null
+"""
+
+
+def _write_study(root: Path, text: str = STUDY) -> Path:
+    (root / "tiny.yaml").write_text(RECIPE)
+    (root / "study.yaml").write_text(text)
+    return root / "study.yaml"
+
+
+def _results(root: Path) -> dict[str, bytes]:
+    """Every result file (episodes, summaries, curves), house and episode set, by path."""
+    files = [*root.glob("results/*/*/**/*.json"), *root.glob("results/*/*/*.csv"), *root.glob("data/**/*.json")]
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(files)}
+
+
+def _cli(root: Path, *args: str, **kw) -> subprocess.Popen:
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    return subprocess.Popen([sys.executable, "-m", "explorenav.cli", *args], cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def test_study_file_errors_are_one_line(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = _write_study(tmp_path, STUDY.replace("figures: null", "figures: null\nbogus: 1"))
+    with pytest.raises(ExploreNavError, match=r"^study .*study.yaml: bogus: unknown key"):
+        load_study(path)
+    path = _write_study(tmp_path, STUDY.replace("tiny/ppo", "other/ppo"))
+    with pytest.raises(ExploreNavError, match="agent 'other/ppo' names no training of this study"):
+        expand(load_study(path))
+    path = _write_study(tmp_path, STUDY.replace("noise: [0.05]", "noise: [0.05, 0.05]"))
+    with pytest.raises(ExploreNavError, match="distinct eta values"):
+        load_study(path)
+    with pytest.raises(ExploreNavError, match="no such file"):
+        load_study(tmp_path / "missing.yaml")
+
+
+def test_plan_links_jobs_by_paths_and_reports_states(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    study = load_study(_write_study(tmp_path))
+    jobs = {j.id: j for j in expand(study)}
+    assert jobs["train/tiny/ppo"].deps == ["houses/train"]
+    assert sorted(jobs["coverage/tiny-ppo-last"].deps) == ["houses/test", "train/tiny/ppo"]
+    assert jobs["coverage/tiny-ppo-last"].argv[:5] == ("eval", "--task", "coverage", "--agent", "runs/tiny/ppo/last.pt")
+    report = plan_json(plan(study))
+    states = {j["id"]: j["state"] for j in report["jobs"]}
+    assert states == {"houses/train": "ready", "houses/test": "ready", "train/tiny/ppo": "waiting", "coverage/random": "waiting",
+                      "coverage/tiny-ppo-last": "waiting", "noise/straight": "waiting"}  # fmt: skip
+    assert report["remaining"]["jobs_without_estimate"]  # nothing measured yet: no made-up estimate
+    json.dumps(report)
+
+
+def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):
+    ray = pytest.importorskip("ray")
+    from ray.cluster_utils import Cluster
+
+    # 1. This machine, no Ray.
+    here = tmp_path / "here"
+    here.mkdir()
+    _write_study(here)
+    done = _cli(here, "study", "run", "study.yaml", "--json")
+    out, err = done.communicate(timeout=600)
+    assert done.returncode == 0, err
+    outcome = json.loads(out)
+    assert sorted(outcome["ran"]) == sorted(["houses/train", "houses/test", "train/tiny/ppo", "coverage/random", "coverage/tiny-ppo-last", "noise/straight"])
+    records = [json.loads(x) for x in (here / "results/study/tiny/records.jsonl").read_text().splitlines()]
+    assert {r["job"] for r in records} == set(outcome["ran"]) and all(r["wall_s"] > 0 for r in records)
+    again = _cli(here, "study", "run", "study.yaml", "--json")
+    assert json.loads(again.communicate(timeout=300)[0])["ran"] == []  # resumed: nothing left
+    plan_out = _cli(here, "study", "plan", "study.yaml", "--json").communicate(timeout=300)[0]
+    assert {j["state"] for j in json.loads(plan_out)["jobs"]} == {"done"}
+
+    # 2. A two-node Ray cluster on 127.0.0.1; the runner is killed midway, then resumed.
+    os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"  # keep Ray on the loopback address
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False})
+    cluster.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+    try:
+        there = tmp_path / "there"
+        there.mkdir()
+        _write_study(there)
+        first = _cli(there, "study", "run", "study.yaml", "--ray", cluster.address)
+        records_file = there / "results/study/tiny/records.jsonl"
+        deadline = time.time() + 300
+        while time.time() < deadline and first.poll() is None:
+            if records_file.exists() and len(records_file.read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.2)
+        assert first.poll() is None, first.communicate()[1]
+        first.send_signal(signal.SIGKILL)
+        first.communicate()
+        finished_before = {json.loads(x)["job"] for x in records_file.read_text().splitlines()}
+        assert 3 <= len(finished_before) < 6
+        second = _cli(there, "study", "run", "study.yaml", "--ray", cluster.address, "--json")
+        out, err = second.communicate(timeout=600)
+        assert second.returncode == 0, err
+        outcome = json.loads(out)
+        assert not set(outcome["ran"]) & finished_before  # finished work is not redone
+        assert outcome["done"] == outcome["jobs"] == 6
+        nodes = {json.loads(x)["node"] for x in records_file.read_text().splitlines()}
+        assert nodes  # where each job ran is recorded
+    finally:
+        cluster.shutdown()
+        if ray.is_initialized():
+            ray.shutdown()
+
+    ours, theirs = _results(here), _results(there)
+    assert ours.keys() == theirs.keys() and any("tiny-ppo-last" in k for k in ours)
+    assert [k for k in ours if ours[k] != theirs[k]] == []
+    a, b = (torch.load(root / "runs/tiny/ppo/last.pt", weights_only=True)["model"] for root in (here, there))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_failed_job_stops_only_its_dependents(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    study = load_study(_write_study(tmp_path, STUDY.replace("tiny.yaml", "broken.yaml")))
+    broken = RECIPE.replace("encoder: small", "encoder: resnet18, imagenet_weights: missing.pth")  # train fails in its preflight
+    (tmp_path / "broken.yaml").write_text(broken)
+    lines = []
+    outcome = run(study, 1, say=lines.append)
+    assert list(outcome["failed"]) == ["train/tiny/ppo"]
+    assert outcome["skipped"]["coverage/tiny-ppo-last"].startswith("needs train/tiny/ppo")
+    assert {"houses/train", "houses/test", "coverage/random", "noise/straight"} <= set(outcome["ran"])
+    failure = next(line for line in lines if line.startswith("FAILED train/tiny/ppo"))
+    assert "missing.pth not found" in failure  # the end of the job's log is shown
+
+
+def test_train_refuses_a_folder_another_live_process_trains(tmp_path, monkeypatch):
+    from explorenav.learn.train import TRAIN_LOCK, train
+
+    monkeypatch.chdir(tmp_path)
+    _write_study(tmp_path)
+    sleeper = subprocess.Popen(["sleep", "30"])
+    try:
+        out = tmp_path / "runs" / "busy"
+        out.mkdir(parents=True)
+        (out / TRAIN_LOCK).write_text(json.dumps({"pid": sleeper.pid, "host": socket.gethostname(), "started": "now"}))
+        with pytest.raises(ExploreNavError, match=rf"is being trained by pid {sleeper.pid}"):
+            train(tmp_path / "tiny.yaml", [], out, resume=True, progress=False)
+        assert sorted(p.name for p in out.iterdir()) == [TRAIN_LOCK]  # nothing written
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    study = load_study(tmp_path / "study.yaml")
+    (tmp_path / "runs/tiny").mkdir(parents=True)
+    (tmp_path / "runs/tiny" / TRAIN_LOCK).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": "now"}))
+    states = {p.job.id: p.state for p in plan(study)}
+    assert states["train/tiny/ppo"].name == "running" and f"pid {os.getpid()}" in states["train/tiny/ppo"].detail
+
+
+def test_the_shipped_paper_study_expands(monkeypatch):
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(root)
+    jobs = {j.id: j for j in expand(load_study(root / "recipes/study/paper.yaml"))}
+    # the shared BC stage is one job, and the PPO-only agents that start from it wait for it
+    assert "train/il_rl_curiosity/bc" not in jobs
+    assert "train/il_rl_map_rgb/bc" in jobs["train/il_rl_curiosity/ppo"].deps
+    assert "train/il_rl_map_rgb/ppo" in jobs["coverage/il_rl_map_rgb-ppo-last"].deps
+    assert jobs["figures"].deps and all(j in jobs for j in jobs["figures"].deps)
+    assert sum(j.kind in ("bc", "ppo") for j in jobs.values()) == 13
