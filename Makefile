@@ -2,12 +2,13 @@
 #   make run   - set up, generate the default houses, evaluate the shipped checkpoint and
 #                frontier on 10 benchmark episodes, redraw every figure into runs/figures
 #   make test  - set up, run the test suite
+#   make reproduce - the whole paper study, resumable (explorenav study run recipes/study/paper.yaml)
 VENV ?= .venv
 PY := $(VENV)/bin/python
 EXPLORENAV := $(VENV)/bin/explorenav
 CHECKPOINT ?= checkpoints/cpu/il_rl_map_rgb/ppo/last.pt
 
-.PHONY: setup run test bench
+.PHONY: setup run test bench reproduce
 
 setup: $(VENV)/.installed
 
@@ -39,6 +40,10 @@ run: setup data/houses/train/train_019.json data/houses/test/test_019.json
 	$(EXPLORENAV) eval --task coverage --agent $(CHECKPOINT) --episodes 10 --runs 1 --workers 2 --out runs/quick_eval/learned
 	$(EXPLORENAV) eval --task coverage --agent frontier --episodes 10 --runs 1 --workers 2 --out runs/quick_eval/frontier
 	$(EXPLORENAV) figures --out runs/figures
+
+# the whole paper study (explorenav study plan recipes/study/paper.yaml shows what is left and its cost)
+reproduce: setup
+	$(EXPLORENAV) study run recipes/study/paper.yaml
 
 test: $(VENV)/.installed-test
 	$(PY) -m pytest

@@ -15,6 +15,14 @@ from rich.table import Table
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.errors import ExploreNavError
 
+
+def _usage_name(arg) -> str:
+    """Usage lines show a required argument as RUN, an optional one as [RUN] (typer 0.29 writes {RUN})."""
+    name = arg.display_name_raw if arg.required else f"[{arg.display_name_raw}]"
+    return name + ("..." if arg.nargs != 1 else "")
+
+
+typer.core.TyperArgument._usage_display_name = _usage_name
 app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None, help="ExploreNav: learned exploration for indoor navigation.")
 houses_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Generate, summarise and draw procedural houses.")
 bench_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Measure throughput (benchmarks, not tests).")
@@ -383,7 +391,7 @@ def evaluate(
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
     from explorenav.agents import check_agent_spec
-    from explorenav.tasks.evaluate import TASK_DOORS, plan_evaluation, run_jobs, summarise, summary_is_current
+    from explorenav.tasks.evaluate import TASK_DOORS, TIMING_FILE, plan_evaluation, run_jobs, summarise, summary_is_current
 
     _check_out(out, "folder")
     if posegraph:
@@ -435,7 +443,7 @@ def evaluate(
         ran, summary = 0, json.loads((out / "summary.json").read_text())
         progress_console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); nothing to run", highlight=False)
     else:
-        ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", progress_console).values())
+        ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", progress_console, timing=out / TIMING_FILE).values())
         summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
     if as_json:
         slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
@@ -555,7 +563,10 @@ def map_optimize(
 @app.command("train")
 def train_cmd(
     recipe: Path = typer.Option(..., help="YAML recipe (see recipes/)"),
-    set_: list[str] = typer.Option([], "--set", help="override a recipe key: section.key=value (repeatable)"),
+    set_: list[str] = typer.Option(
+        [], "--set", help="override a recipe key, the value read as YAML and validated: env.noise_eta=0.1, model.variant=rgb, "
+        "ppo.lr=3e-5 or bc.epochs=5 (ppo. and bc. name the recipe's stage of that kind), stages.0.epochs=2; repeatable"
+    ),
     out: Optional[Path] = typer.Option(None, help="run folder [default: runs/RECIPE_NAME]"),
     resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
     device: Optional[str] = typer.Option(None, help="cpu or cuda [default: the recipe's]"),

@@ -101,3 +101,12 @@ def write_json_atomic(path: str | os.PathLike, obj: Any) -> None:
 def file_sha256(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's bytes: pins the exact house a demo or benchmark refers to."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def append_jsonl(path: str | os.PathLike, obj: Any) -> None:
+    """Append one JSON line and sync it: a reader sees whole lines (a torn last one only after a crash)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        f.write(json.dumps(obj) + "\n")
+        f.flush()
+        os.fsync(f.fileno())

@@ -196,3 +196,13 @@ def test_the_shipped_paper_study_expands(monkeypatch):
     assert "train/il_rl_map_rgb/ppo" in jobs["coverage/il_rl_map_rgb-ppo-last"].deps
     assert jobs["figures"].deps and all(j in jobs for j in jobs["figures"].deps)
     assert sum(j.kind in ("bc", "ppo") for j in jobs.values()) == 13
+
+
+def test_ray_missing_is_a_one_line_error_naming_the_extra(monkeypatch):
+    from explorenav.study.runner import connect_ray
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
+    monkeypatch.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "1")
+    monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
+    with pytest.raises(ExploreNavError, match=r"needs the ray package: pip install 'explorenav\[study\]'"):
+        connect_ray("local")

@@ -2,12 +2,13 @@
 
 Each job belongs to a rate class (explorenav.study.jobs: a PPO stage of one
 input variant and reward, an evaluation of one agent kind...). A class's speed,
-in wall seconds per unit of work at the job's CPU count, comes from:
+in CPU seconds per unit of work, comes from:
 
 1. the study's records (RESULTS/study/NAME/records.jsonl): one line per job the
-   study runner finished, with its units of work and wall time;
-2. for training stages, the metrics of the study's run folders (time_s over
-   steps of ppo/metrics.csv, over epochs of bc/metrics.csv), however they ran.
+   study runner finished, with its units of work, wall time and CPUs;
+2. else what the jobs' own commands measured, however they were started: the
+   training logs (time_s of ppo/metrics.csv, bc/metrics.csv), the evaluations'
+   timing.jsonl, the downstream summaries' wall time.
 
 A class with no measurement has no estimate; the plan says how many jobs that
 leaves out instead of guessing.
@@ -17,11 +18,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import socket
 import time
 from pathlib import Path
 
+from explorenav.io import append_jsonl
 from explorenav.study.jobs import Job
 
 
@@ -45,15 +46,11 @@ def append_record(path: Path, job: Job, units: float, wall_s: float, node: str) 
     entry = {"job": job.id, "rate_class": job.rate_class, "units": units, "unit": job.unit, "wall_s": round(wall_s, 1),
              "cpus": job.cpus, "node": node, "host": socket.gethostname(), "code_version": code_version(),
              "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}  # fmt: skip
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as f:
-        f.write(json.dumps(entry) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+    append_jsonl(path, entry)
 
 
 def _metrics_rate(csv_path: Path, unit_column: str) -> tuple[float, float] | None:
-    """(units, seconds) of a training log: its last row's counter and time_s."""
+    """(units, wall seconds) of a training log: its last row's counter and time_s."""
     try:
         with open(csv_path) as f:
             rows = list(csv.DictReader(f))
@@ -63,33 +60,53 @@ def _metrics_rate(csv_path: Path, unit_column: str) -> tuple[float, float] | Non
         return None
 
 
+def _own_measurements(job: Job) -> list[tuple[float, float]]:
+    """(units, CPU seconds) measured by the job's own commands, however they were started: a training
+    stage's metrics.csv, an evaluation's timing.jsonl, a downstream summary's wall time."""
+    out = Path(job.writes[0])
+    if job.kind in ("bc", "ppo"):
+        found = _metrics_rate(out.parent / "metrics.csv", "steps" if job.kind == "ppo" else "epoch")
+        return [(found[0], found[1] * job.cpus)] if found and found[0] > 0 else []
+    if job.kind == "eval":
+        from explorenav.tasks.evaluate import TIMING_FILE
+
+        return [(t["episodes"] * t["steps"], t["wall_s"] * t["workers"]) for t in read_records(out / TIMING_FILE) if t.get("episodes")]
+    if job.kind in ("spl", "localization"):
+        try:
+            s = json.loads((out / "summary.json").read_text())
+        except (OSError, ValueError):
+            return []
+        return [(s["houses_run_now"], s["wall_seconds"] * job.cpus)] if s.get("houses_run_now") and s.get("wall_seconds") else []
+    return []
+
+
 def measured_rates(jobs: list[Job], records: list[dict]) -> dict[str, float]:
-    """Seconds per unit of each rate class that has a measurement (records first, then training logs)."""
+    """CPU seconds per unit of work of each rate class that has a measurement: the study's records,
+    else what the jobs' own commands measured."""
     totals: dict[str, list[float]] = {}
     for r in records:
         if r.get("units", 0) > 0 and r.get("rate_class"):
             t = totals.setdefault(r["rate_class"], [0.0, 0.0])
             t[0] += r["units"]
-            t[1] += r["wall_s"]
+            t[1] += r["wall_s"] * r.get("cpus", 1)
     rates = {cls: s / u for cls, (u, s) in totals.items() if u > 0}
-    logs: dict[str, list[float]] = {}
+    own: dict[str, list[float]] = {}
     for job in jobs:
-        if job.kind not in ("bc", "ppo") or job.rate_class in rates:
+        if job.rate_class in rates:
             continue
-        run = Path(job.writes[0]).parent.parent
-        found = _metrics_rate(run / job.kind / "metrics.csv", "steps" if job.kind == "ppo" else "epoch")
-        if found and found[0] > 0:
-            t = logs.setdefault(job.rate_class, [0.0, 0.0])
-            t[0] += found[0]
-            t[1] += found[1]
-    rates.update({cls: s / u for cls, (u, s) in logs.items()})
+        for units, cpu_s in _own_measurements(job):
+            t = own.setdefault(job.rate_class, [0.0, 0.0])
+            t[0] += units
+            t[1] += cpu_s
+    rates.update({cls: s / u for cls, (u, s) in own.items() if u > 0})
     return rates
 
 
 def job_hours(job: Job, units: float, rates: dict[str, float]) -> tuple[float, float] | None:
-    """(wall hours, CPU hours) of `units` of `job`'s work, or None when its class was never measured."""
+    """(wall hours, CPU hours) of `units` of `job`'s work at its CPU count, or None when its class
+    was never measured. Assumes a job's speed scales with its CPUs."""
     rate = rates.get(job.rate_class)
     if rate is None:
         return None
-    wall = units * rate / 3600
-    return wall, wall * job.cpus
+    cpu = units * rate / 3600
+    return cpu / job.cpus, cpu

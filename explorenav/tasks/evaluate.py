@@ -39,13 +39,14 @@ import functools
 import io
 import json
 import os
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
 from explorenav.procs import pool_options
 
 CHECKPOINT_STEPS = (500, 1000)
@@ -276,11 +277,15 @@ def run_job(job: EvalJob) -> str:
     return job.path
 
 
-def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) -> dict[str, int]:
+TIMING_FILE = "timing.jsonl"  # OUT/timing.jsonl: one line per run that ran episodes (not a result: estimates only)
+
+
+def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, timing: Path | None = None) -> dict[str, int]:
     """Run the jobs whose episode files are not theirs (EvalJob.status) in `workers` processes.
 
     Returns how many ran, by reason: {"missing": n, "stale": n, ...}; it says so on `console`
-    when some reran over files that were there (unreadable, stale, no frames).
+    when some reran over files that were there (unreadable, stale, no frames). `timing`: a file
+    to append {episodes, steps, workers, wall_s} to when episodes ran (explorenav.study.estimate).
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -298,6 +303,7 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) ->
         why = {"unreadable": "unreadable", "stale": "made by another job (fingerprint differs)", "no frames": "without frames"}
         console.print(f"rerunning {sum(again.values())} episode(s): " + ", ".join(f"{n} {why[k]}" for k, n in again.items()))
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+    t0 = time.perf_counter()
     with Progress(*columns, console=console, transient=False) as progress:
         bar = progress.add_task(progress_label, total=len(jobs), completed=len(jobs) - len(todo))
         if workers <= 1:
@@ -311,6 +317,8 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console) ->
                 for f in as_completed(futures):
                     f.result()
                     progress.advance(bar)
+    if timing is not None:
+        append_jsonl(timing, {"episodes": len(todo), "steps": todo[0].steps, "workers": workers, "wall_s": round(time.perf_counter() - t0, 2)})
     return reasons
 
 
