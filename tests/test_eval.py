@@ -106,11 +106,14 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
     m = tmp_path / "runs" / "cpu" / "il_rl_map_rgb" / "ppo"
     m.mkdir(parents=True)
     (m / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
+    other = tmp_path / "checkpoints" / "rl_map" / "ppo"
+    other.mkdir(parents=True)
+    (other / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,10.0\n")
     training_curves = paper.training_curves
-    paths = training_curves(tmp_path / "runs", tmp_path / "figs")
+    paths = training_curves([tmp_path / "runs", tmp_path / "checkpoints"], tmp_path / "figs")  # several roots, as `figures --runs`
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()
-    assert rows[1:] == ["cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0"]
+    assert rows[1:] == ["rl_map,2000,10.0,10.0", "cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0"]
     assert "no PPO metrics" in training_curves(tmp_path / "nothing", tmp_path / "figs")
 
 

@@ -219,12 +219,12 @@ def training_curves(runs: Path | list[Path], out: Path) -> list[Path] | str:
     the per-iteration means are drawn faint behind it.
     """
     roots = [Path(runs)] if isinstance(runs, (str, Path)) else [Path(r) for r in runs]
-    files = sorted(f for root in roots for f in root.glob("**/ppo/metrics.csv"))
+    files = sorted({(f, f.parent.parent.relative_to(root)) for root in roots for f in root.glob("**/ppo/metrics.csv")})
     if not files:
         return f"no PPO metrics under {', '.join(map(str, roots))} (run `explorenav train --recipe ...`)"
     fig, ax = plt.subplots(figsize=(5, 3.6))
     rows = []
-    for f in files:
+    for f, run in files:
         with open(f) as fh:
             data = [(int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
         if not data:
@@ -237,13 +237,14 @@ def training_curves(runs: Path | list[Path], out: Path) -> list[Path] | str:
         n = np.cumsum(np.insert(per_iter, 0, 0))
         lo = np.maximum(np.arange(1, len(cov) + 1) - k, 0)
         smooth = (c[1:] - c[lo]) / (n[1:] - n[lo])
-        label = str(f.parent.parent.relative_to(runs))
-        line = ax.plot(steps, cov, alpha=0.2, linewidth=0.7)[0]
-        ax.plot(steps, smooth, color=line.get_color(), label=f"{label} (mean of last {k * int(per_iter.max())} episodes)")
-        rows += [(label, int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(steps, cov, smooth)]
+        label = legend_name(f"{run.name}-ppo-last")
+        faint = f"per-iteration mean of {int(per_iter.max())} episodes (faint)" if not rows else None
+        line = ax.plot(steps, cov, alpha=0.2, linewidth=0.7, label=faint)[0]
+        ax.plot(steps, smooth, color=line.get_color(), label=f"{label}: mean of the last {k * int(per_iter.max())} episodes")
+        rows += [(str(run), int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(steps, cov, smooth)]
     if not rows:
         plt.close(fig)
-        return f"PPO metrics under {runs} are empty"
+        return f"PPO metrics under {', '.join(map(str, roots))} are empty"
     ax.set_xlabel("env steps (millions)")
     ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
     ax.set_ylabel("mean episode coverage (m², 500 steps)")

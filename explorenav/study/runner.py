@@ -78,7 +78,7 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
         missing = [r for r in job.reads if not Path(r).exists() and not any(r == w or r.startswith(w + os.sep) for w in writers)]
         if missing:
             states[job.id] = State("blocked", f"{missing[0]} is missing and no job of the study makes it", runnable=False)
-        elif holder is not None:
+        elif holder is not None and (pending or job.check().name != "done"):  # a run's lock covers its finished stages too
             states[job.id] = State("running", locks.describe(holder), _full_units(job, by_id))
         elif pending:
             more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
