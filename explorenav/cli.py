@@ -150,20 +150,25 @@ def rollout(
     door_mode: str = typer.Option("open", help="open, passable or closed"),
     out: Path = typer.Option(Path("runs/rollout"), help="output folder"),
     save_frames: bool = typer.Option(False, "--save-frames", help="also write frames.npz (depth, RGB, true and estimated poses; ~0.5 MB per 1000 steps) for `explorenav map`"),
+    video: Optional[Path] = typer.Option(None, help="also write the episode as an .mp4: the RGB view beside the agent's map, its path and the coverage so far"),
 ) -> None:
-    """Run one episode; write trajectory.csv, map.png and summary.json (and frames.npz with --save-frames)."""
+    """Run one episode; write trajectory.csv, map.png and summary.json (and frames.npz with --save-frames, a video with --video)."""
     from explorenav.agents import make_agent
     from explorenav.config import EnvConfig, validated
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
     from explorenav.seeding import agent_seed
-    from explorenav.tasks.rollout import run_episode, write_rollout
+    from explorenav.tasks.rollout import RecorderGroup, run_episode, write_rollout
 
     if steps < 1:
         _fail(f"--steps must be at least 1, got {steps}")
     if seed < 0:
         _fail(f"--seed must be non-negative, got {seed}")
     _check_out(out, "folder")
+    if video is not None:
+        if video.suffix != ".mp4":
+            _fail(f"--video {video}: write an .mp4 file")
+        _check_out(video, "file", "--video")
     layout = load_house(house)  # a bad file fails here, before anything is written
     cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
     the_agent = make_agent(agent, agent_seed(seed), house=layout, door_mode=door_mode, noise_eta=noise)
@@ -173,7 +178,20 @@ def rollout(
         from explorenav.slam.frames import FrameRecorder
 
         recorder = FrameRecorder(noise_eta=noise, house_file=house, door_mode=door_mode)
-    record = run_episode(env, the_agent, steps, seed, recorder=recorder)
+    clip = None
+    if video is not None:
+        from explorenav.agents import agent_label
+        from explorenav.tasks.video import VideoRecorder
+
+        clip = VideoRecorder(env, video, agent_label(agent))
+    try:
+        record = run_episode(env, the_agent, steps, seed, recorder=RecorderGroup(recorder, clip))
+    except BaseException:
+        if clip is not None:
+            clip.discard()
+        raise
+    if clip is not None:
+        clip.close()
     final = record.final
     summary = {
         "house": str(house),
@@ -191,7 +209,8 @@ def rollout(
         recorder.save(out)  # before summary.json, so a finished rollout always has its frames
     write_rollout(out, env, record, summary)
     env.close()
-    console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['collisions']} collisions → {out}")
+    console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['collisions']} collisions → {out}"
+                  + (f" (video {video})" if video is not None else ""))
 
 
 # -- demos ---------------------------------------------------------------------------------------

@@ -36,6 +36,22 @@ def test_rollout_writes_outputs(two_rooms_path, tmp_path):
     assert (out / "map.png").stat().st_size > 100
 
 
+def test_rollout_video_shows_every_step(two_rooms_path, tmp_path):
+    import cv2
+
+    video = tmp_path / "clips" / "ep.mp4"
+    r = runner.invoke(app, ["rollout", "--house", str(two_rooms_path), "--agent", "frontier", "--steps", "8", "--out", str(tmp_path / "r"), "--video", str(video)])
+    assert r.exit_code == 0, r.output
+    clip = cv2.VideoCapture(str(video))
+    assert int(clip.get(cv2.CAP_PROP_FRAME_COUNT)) == 9  # the start and every step
+    ok, frame = clip.read()
+    assert ok and frame.shape[0] == 360 and frame.shape[1] > 360  # the view beside the map
+    assert [p.name for p in video.parent.iterdir()] == ["ep.mp4"]  # no temporary file left
+    r = runner.invoke(app, ["rollout", "--house", str(two_rooms_path), "--out", str(tmp_path / "r2"), "--video", str(tmp_path / "ep.avi")])
+    assert isinstance(r.exception, ExploreNavError) and "write an .mp4 file" in str(r.exception)
+    assert not (tmp_path / "r2").exists()
+
+
 def test_rollout_runs_house_aware_oracle(two_rooms_path, tmp_path):
     out = tmp_path / "oracle"
     r = run("rollout", "--house", two_rooms_path, "--agent", "oracle", "--steps", 40, "--out", out)

@@ -53,6 +53,17 @@ class StepRecorder(Protocol):
     def add(self, obs: dict, info: dict) -> None: ...
 
 
+class RecorderGroup:
+    """Several recorders (frames, a video) fed as one; None entries are skipped."""
+
+    def __init__(self, *recorders: StepRecorder | None):
+        self.recorders = [r for r in recorders if r is not None]
+
+    def add(self, obs: dict, info: dict) -> None:
+        for r in self.recorders:
+            r.add(obs, info)
+
+
 def run_episode(
     env: ExploreNavEnv, agent: Agent, steps: int, seed: int, options: dict | None = None, recorder: StepRecorder | None = None
 ) -> EpisodeRecord:
