@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from explorenav.houses.schema import House, Wall
+from explorenav.houses.model import House, Wall
 
 DoorMode = Literal["open", "passable", "closed"]
 DOOR_MODES: tuple[str, ...] = ("open", "passable", "closed")

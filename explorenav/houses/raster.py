@@ -11,7 +11,7 @@ from scipy import ndimage
 
 from explorenav.constants import AGENT_RADIUS_M, MAP_RES_M
 from explorenav.houses.geometry import Boxes, DoorMode, collision_boxes
-from explorenav.houses.schema import House
+from explorenav.houses.model import House
 from explorenav.mapping.grid import GridSpec
 
 

@@ -27,6 +27,8 @@ or an eval run folder holding exactly one `*.frames.npz`.
 
 from __future__ import annotations
 
+import csv
+import io
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -223,3 +225,13 @@ def load_frames(path: str | Path) -> Frames:
             )
     except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as err:
         raise ExploreNavError(f"{p}: unreadable frames file ({err.__class__.__name__}); re-record with --save-frames") from None
+
+
+def poses_csv(poses: np.ndarray) -> str:
+    """(T, 3) poses as CSV: step, x_m, y_m, yaw_rad."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(("step", "x_m", "y_m", "yaw_rad"))
+    for t, (x, y, yaw) in enumerate(poses):
+        w.writerow((t, f"{x:.6f}", f"{y:.6f}", f"{yaw:.6f}"))
+    return buf.getvalue()

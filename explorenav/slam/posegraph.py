@@ -75,9 +75,10 @@ import open3d as o3d
 from explorenav.camera import CameraModel
 from explorenav.constants import DEPTH_CLIP_M, OBSTACLE_MAX_HEIGHT_M, OBSTACLE_MIN_HEIGHT_M
 from explorenav.errors import ExploreNavError
+from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.sim.odometry import NOISE_SCALE
 from explorenav.slam.cloud import frames_cloud, height_band, world_to_camera
-from explorenav.slam.frames import Frames, load_frames
+from explorenav.slam.frames import Frames, load_frames, poses_csv, resolve_frames_path
 from explorenav.slam.se2 import between, compose, integrate, wrap
 
 # Std of N(0, 1) truncated to [-1, 1]: sqrt(1 - 2 phi(1) / (Phi(1) - Phi(-1))).
@@ -606,10 +607,6 @@ def optimize_to_files(frames_path: str | Path, out_dir: str | Path | None = None
     overwrite each other. Returns the report (without the per-closure list,
     which is in the JSON file) and the written paths.
     """
-    from explorenav.io import write_json_atomic, write_text_atomic
-    from explorenav.slam.frames import resolve_frames_path
-    from explorenav.slam.reconstruct import poses_csv
-
     frames_file = resolve_frames_path(frames_path)
     poses, report = optimize(load_frames(frames_file), **params)
     out = Path(out_dir) if out_dir is not None else frames_file.parent

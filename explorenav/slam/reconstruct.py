@@ -34,8 +34,6 @@ Outputs in out_dir (P = true | estimated | optimized), written atomically:
 
 from __future__ import annotations
 
-import csv
-import io
 import time
 from pathlib import Path
 
@@ -54,7 +52,8 @@ from explorenav.mapping.egocentric import topdown_rgb
 from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyMap, padded_spec
 from explorenav.slam.cloud import frame_cloud, frames_cloud, o3d_intrinsic, rgbd_image, world_to_camera
-from explorenav.slam.frames import Frames, load_frames
+from explorenav.slam.frames import Frames, load_frames, poses_csv
+from explorenav.slam.posegraph import optimize
 
 POSE_SOURCES = ("true", "estimated", "optimized")
 MAP_MARGIN_M = 5.0  # as the env's map: room for drifted poses beyond the walls
@@ -94,8 +93,6 @@ def episode_poses(frames: Frames, which: str, **posegraph_options) -> tuple[np.n
     if which not in POSE_SOURCES:
         raise ExploreNavError(f"--poses must be one of {', '.join(POSE_SOURCES)}, got {which!r}")
     if which == "optimized":
-        from explorenav.slam.posegraph import optimize
-
         return optimize(frames, **posegraph_options)
     return frames.poses(which), None
 
@@ -237,15 +234,6 @@ def write_ply(path: Path, geometry) -> None:
             ok = o3d.io.write_point_cloud(str(tmp), geometry)
         if not ok:
             raise ExploreNavError(f"{path}: open3d could not write the PLY file")
-
-
-def poses_csv(poses: np.ndarray) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("step", "x_m", "y_m", "yaw_rad"))
-    for t, (x, y, yaw) in enumerate(poses):
-        w.writerow((t, f"{x:.6f}", f"{y:.6f}", f"{yaw:.6f}"))
-    return buf.getvalue()
 
 
 # -- the command --------------------------------------------------------------------------------

@@ -21,7 +21,6 @@ the driver.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
