@@ -350,7 +350,7 @@ def test_free_space_violation_flags_points_a_frame_saw_through():
 
 
 def test_study_records_reconstructs_and_summarises(tmp_path):
-    from explorenav.slam.study import run_study
+    from explorenav.tasks.slam_study import run_study
 
     path = save(two_rooms(), tmp_path)
     episode = {"index": 3, "house_file": str(path), "start_pose": [1.5, 1.5, 0.0]}

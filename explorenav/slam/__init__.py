@@ -12,9 +12,11 @@ optimisation; this package measures what that costs:
   (`optimize`, `optimize_to_files`);
 - agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses
   (`PoseGraphFrontierAgent`, baseline "frontier_pg");
-- study: `python -m explorenav.slam.study`, the measurement of the cost:
-  record frontier episodes, reconstruct them with true / dead-reckoned /
-  optimised poses, summarise.
+
+The measurement of what skipping the pose graph costs (record frontier
+episodes, reconstruct them with true / dead-reckoned / optimised poses,
+summarise) runs these on benchmark episodes, so it is a task:
+`python -m explorenav.tasks.slam_study`.
 
 Every reader takes an episode as a frames .npz file, a rollout folder (or
 its summary.json), or an eval episode JSON (frames beside it as

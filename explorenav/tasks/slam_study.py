@@ -1,6 +1,6 @@
 """What skipping pose-graph optimisation costs: record frontier episodes, then compare poses and maps.
 
-    python -m explorenav.slam.study --episodes 0,5,10 --etas 0.04,0.10 --out runs/slam_study
+    python -m explorenav.tasks.slam_study --episodes 0,5,10 --etas 0.04,0.10 --out runs/slam_study
 
 For each benchmark episode (data/episodes/test_coverage.json) and noise
 level: FrontierAgent explores for `steps` steps while FrameRecorder keeps the
