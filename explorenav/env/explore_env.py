@@ -191,6 +191,17 @@ class ExploreNavEnv(gym.Env):
             "step": self.steps,
         }
 
+    # -- what tasks may read --------------------------------------------------------------------
+    def house_layout(self, path: str | Path) -> House:
+        """The house at `path` as this env loaded it (for agents that are given the true layout)."""
+        return self._house(Path(path))[0]
+
+    def map_view(self, which: str = "true") -> tuple[np.ndarray, GridSpec]:
+        """A copy of the current map's labels (rows, cols; UNKNOWN/FREE/OCCUPIED) and its grid:
+        "true" is built from the true poses (coverage is scored on it), "agent" from the estimates."""
+        occ = {"true": self.true_map, "agent": self.agent_map}[which]
+        return occ.labels.copy(), occ.spec
+
     def render(self):
         if self.render_mode != "rgb_array" or not self._last:
             return None

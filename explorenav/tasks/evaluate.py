@@ -244,7 +244,7 @@ def run_job(job: EvalJob) -> str:
         _ENVS.clear()
         _ENVS[key] = ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps)
     env = _ENVS[key]
-    house = env._house(Path(job.house_file))[0]
+    house = env.house_layout(job.house_file)
     agent = make_agent(job.agent, seed=agent_seed(job.seed), house=house, door_mode=job.door_mode, noise_eta=job.noise_eta)
     recorder = None
     if job.save_frames:

@@ -84,11 +84,11 @@ def run_episode(
 
 def map_with_path(env: ExploreNavEnv, record: EpisodeRecord) -> np.ndarray:
     """The true map, north up, with the true path in red."""
-    occ = env.true_map
-    img = np.ascontiguousarray(topdown_rgb(occ.labels))
+    labels, spec = env.map_view("true")
+    img = np.ascontiguousarray(topdown_rgb(labels))
     xy = np.array([(r[2], r[3]) for r in record.rows])
-    row, col = occ.spec.world_to_cell(xy[:, 0], xy[:, 1])
-    pts = np.stack([col, occ.spec.rows - 1 - row], axis=1).astype(np.int32)
+    row, col = spec.world_to_cell(xy[:, 0], xy[:, 1])
+    pts = np.stack([col, spec.rows - 1 - row], axis=1).astype(np.int32)
     cv2.polylines(img, [pts], False, (255, 0, 0), 1)
     return img
 

@@ -55,14 +55,14 @@ class VideoRecorder:
         return cv2.cvtColor(view, cv2.COLOR_RGB2BGR)
 
     def _map(self, x_m: float, y_m: float, yaw_rad: float) -> np.ndarray:
-        occ = self.env.agent_map
-        img = cv2.cvtColor(np.ascontiguousarray(topdown_rgb(occ.labels)), cv2.COLOR_RGB2BGR)
+        labels, spec = self.env.map_view("agent")
+        img = cv2.cvtColor(np.ascontiguousarray(topdown_rgb(labels)), cv2.COLOR_RGB2BGR)
         scale = PANEL_PX / img.shape[0]
         img = cv2.resize(img, (max(1, round(img.shape[1] * scale)), PANEL_PX), interpolation=cv2.INTER_AREA)
 
         def px(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-            col = (xs - occ.spec.origin_x_m) / occ.spec.res_m * scale
-            row = (occ.spec.rows - (ys - occ.spec.origin_y_m) / occ.spec.res_m) * scale
+            col = (xs - spec.origin_x_m) / spec.res_m * scale
+            row = (spec.rows - (ys - spec.origin_y_m) / spec.res_m) * scale
             return np.stack([col, row], axis=1).round().astype(np.int32)
 
         xy = np.array(self.path_xy)
