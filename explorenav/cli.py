@@ -632,7 +632,7 @@ def figures(
     t = Table(title=f"figures → {out}")
     t.add_column("figure")
     t.add_column("status")
-    from explorenav.tasks.downstream import draw_downstream_figures
+    from explorenav.figures.downstream import draw_downstream_figures
 
     drawn = {**make_all(results, houses, runs, out), **draw_downstream_figures(results, out)}
     from explorenav.figures.inputs import INPUTS_FILE, figure_inputs

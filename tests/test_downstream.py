@@ -11,10 +11,10 @@ import pytest
 from conftest import GREY, WHITE, box_room, save
 
 from explorenav.errors import ExploreNavError
+from explorenav.figures.downstream import draw_downstream_figures
 from explorenav.houses.build import RoomRect, add_door, assemble_house, walls_from_rects
 from explorenav.planning.geodesic import geodesic_distance_m, plan_path
 from explorenav.tasks.downstream import (
-    draw_downstream_figures,
     load_query_set,
     make_query_set,
     run_localization,

@@ -21,8 +21,10 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from explorenav.agents import agent_label  # noqa: E402
+from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # noqa: E402
 from explorenav.figures.claims import CURVES, write_claims  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
+from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB, topdown_rgb  # noqa: E402
 from explorenav.seeding import agent_seed  # noqa: E402
 
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
@@ -78,59 +80,124 @@ def _summaries(results: Path, task: str) -> dict[str, dict]:
     return dict(sorted(found.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
 
 
-def _curves_figure(summaries: dict[str, dict], title: str, out: Path, name: str) -> list[Path]:
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    rows = []
-    for agent, s in summaries.items():
-        c = s["by_eta"]["0.00"]["curve"]
-        t = np.arange(len(c["mean"]))
-        ax.plot(t, c["mean"], label=f"{legend_name(agent)} ({_counts(s.get('episodes'), s['runs'])})")
-        ax.fill_between(t, c["min"], c["max"], alpha=0.25)
-        rows += [(agent, int(k), c["mean"][k], c["min"][k], c["max"][k]) for k in t]
+def _legend(agent: str, s: dict) -> str:
+    """'IL+RL Map+RGB (100 ep. × 3 runs)'."""
+    return f"{legend_name(agent)} ({_counts(s.get('episodes'), s['runs'])})"
+
+
+def _plot_curve(ax, curve: dict, label: str, **style) -> tuple[str, list[tuple]]:
+    """A mean line over its min–max band; its colour and the (step, mean, min, max) rows drawn."""
+    t = np.arange(len(curve["mean"]))
+    line = ax.plot(t, curve["mean"], label=label, **style)[0]
+    ax.fill_between(t, curve["min"], curve["max"], alpha=0.2, color=line.get_color())
+    return line.get_color(), [(int(k), curve["mean"][k], curve["min"][k], curve["max"][k]) for k in t]
+
+
+def _coverage_axes(ax, title: str) -> None:
     ax.set_xlabel("time step")
     ax.set_ylabel("coverage (m²)")
+    ax.set_ylim(bottom=0)
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
-    return _save(fig, out, name, ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 def coverage_vs_time(results: Path, out: Path) -> list[Path] | str:
-    s = _summaries(results, "coverage")
-    if not s:
+    summaries = _summaries(results, "coverage")
+    if not summaries:
         return f"no results in {results / 'coverage'} (run `explorenav eval --task coverage --agent NAME`)"
-    return _curves_figure(s, "Coverage on test houses (mean, min–max over runs)", out, "coverage_vs_time")
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    rows = []
+    for agent, s in summaries.items():
+        rows += [(agent, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], _legend(agent, s))[1]]
+    _coverage_axes(ax, "Coverage on test houses (mean, min–max over runs)")
+    return _save(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 def affordance(results: Path, out: Path) -> list[Path] | str:
-    s = _summaries(results, "affordance")
-    if not s:
+    """Each agent's coverage with doors open (solid, the coverage task) and drawn but passable (dashed)."""
+    passable = _summaries(results, "affordance")
+    if not passable:
         return f"no results in {results / 'affordance'} (run `explorenav eval --task affordance --agent NAME`)"
-    return _curves_figure(s, "Doors drawn but passable", out, "affordance_mismatch")
+    opened = _summaries(results, "coverage")
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    rows = []
+    for agent, s in passable.items():
+        colour, note = None, "; open not measured"
+        if agent in opened:
+            o = opened[agent]
+            label = f"{legend_name(agent)}, doors open ({_counts(o.get('episodes'), o['runs'])})"
+            colour, drawn = _plot_curve(ax, o["by_eta"]["0.00"]["curve"], label)
+            rows += [(agent, "open", *r) for r in drawn]
+            note = ""
+        else:
+            rows.append((agent, "open", "not measured", "", "", ""))
+        label = f"{legend_name(agent)}, doors passable ({_counts(s.get('episodes'), s['runs'])}{note})"
+        _, drawn = _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label, color=colour, linestyle="--")  # the open curve's colour
+        rows += [(agent, "passable", *r) for r in drawn]
+    _coverage_axes(ax, "Doors open (solid) vs drawn but passable (dashed)")
+    return _save(fig, out, "affordance_mismatch", ("agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
     summaries = _summaries(results, "noise")
     if not summaries:
         return f"no results in {results / 'noise'} (run `explorenav eval --task noise --agent NAME`)"
+    levels = sorted({e for s in summaries.values() for e in s["by_eta"]}, key=float)
+    x_pct = np.array([100 * float(e) for e in levels])
     fig, ax = plt.subplots(figsize=(5, 3.6))
     rows = []
     for agent, s in summaries.items():
-        etas = sorted(s["by_eta"], key=float)
-        x = np.array([100 * float(e) for e in etas])
-        m = np.array([s["by_eta"][e]["final"]["mean"] for e in etas])
-        lo = np.array([s["by_eta"][e]["final"]["min"] for e in etas])
-        hi = np.array([s["by_eta"][e]["final"]["max"] for e in etas])
+        # NaN at a level this agent lacks: no marker there, and the line breaks instead of bridging it
+        mean = np.array([s["by_eta"][e]["final"]["mean"] if e in s["by_eta"] else np.nan for e in levels])
         base = agent_label(s.get("agent", agent))  # the agent's own name, whatever folder holds the run
-        curve = CURVE_NAMES.get(base, base)
-        ax.errorbar(x, m, yerr=[m - lo, hi - m], marker="o", capsize=3, label=f"{legend_name(base)} ({_counts(s['episodes'], s['runs'])})")
-        rows += [(agent, curve, e, s["steps"], s["episodes"], s["runs"], mm, ll, hh) for e, mm, ll, hh in zip(etas, m, lo, hi)]
+        line = ax.plot(x_pct, mean, marker="o", label=_legend(base, s))[0]
+        measured = [e for e in levels if e in s["by_eta"]]
+        m, lo, hi = (np.array([s["by_eta"][e]["final"][k] for e in measured]) for k in ("mean", "min", "max"))
+        ax.errorbar([100 * float(e) for e in measured], m, yerr=[m - lo, hi - m], fmt="none", capsize=3, color=line.get_color())
+        rows += [(agent, CURVE_NAMES.get(base, base), e, s["steps"], s["episodes"], s["runs"], *v) for e, *v in zip(measured, m, lo, hi)]
+    ax.set_xticks(x_pct)
+    ax.set_ylim(0, 1.08 * max(r[-1] for r in rows))  # from 0: the drop with η at its true size
     ax.set_xlabel("noise η (%)")
     ax.set_ylabel("coverage at episode end (m²)")
     ax.set_title("Coverage under odometry noise")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)
     return _save(fig, out, "coverage_vs_noise", ("agent", "curve", "eta", "steps", "episodes", "runs", "mean_m2", "min_m2", "max_m2"), rows)
+
+
+SCALE_BARS_M = (1.0, 2.0, 5.0, 10.0, 20.0)
+HOUSE_ROW_MAX_HEIGHT_IN = 2.4  # the tallest house's height, less where the row would pass the width below
+HOUSE_ROW_MAX_WIDTH_IN = 13.0
+HOUSE_GAP_IN, HOUSE_TITLE_IN, HOUSE_BAR_IN = 0.3, 0.5, 0.4
+
+
+def _scale_bar(ax, width_m: float) -> None:
+    """A bar under an axes whose data units are metres: the longest of SCALE_BARS_M within a third of `width_m`."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    length_m = max([b for b in SCALE_BARS_M if b <= width_m / 3], default=SCALE_BARS_M[0])
+    bar = AnchoredSizeBar(ax.transData, length_m, f"{length_m:g} m", loc="upper left", bbox_to_anchor=(0, 0), bbox_transform=ax.transAxes,
+                          frameon=False, size_vertical=0, pad=0.1, borderpad=0.1, fontproperties={"size": 7})  # fmt: skip
+    ax.add_artist(bar)
+
+
+def _layout_row(images: list[np.ndarray], res_m: float) -> tuple:
+    """A figure with one axes per image, all at the same metres per inch: (fig, axes, m_per_inch)."""
+    sizes_m = [(img.shape[1] * res_m, img.shape[0] * res_m) for img in images]
+    m_per_in = max(sum(w for w, _ in sizes_m) / HOUSE_ROW_MAX_WIDTH_IN, max(h for _, h in sizes_m) / HOUSE_ROW_MAX_HEIGHT_IN)
+    fig_w_in = sum(w for w, _ in sizes_m) / m_per_in + HOUSE_GAP_IN * (len(images) + 1)
+    fig_h_in = max(h for _, h in sizes_m) / m_per_in + HOUSE_TITLE_IN + HOUSE_BAR_IN
+    fig = plt.figure(figsize=(fig_w_in, fig_h_in))
+    axes, x_in = [], HOUSE_GAP_IN
+    for img, (w_m, h_m) in zip(images, sizes_m):
+        ax = fig.add_axes((x_in / fig_w_in, HOUSE_BAR_IN / fig_h_in, w_m / m_per_in / fig_w_in, h_m / m_per_in / fig_h_in))
+        ax.imshow(img, cmap="gray", vmin=0, vmax=255, extent=(0, w_m, 0, h_m))
+        ax.set_xticks([])
+        ax.set_yticks([])
+        axes.append(ax)
+        x_in += w_m / m_per_in + HOUSE_GAP_IN
+    return fig, axes, m_per_in
 
 
 def house_layouts(houses: Path, out: Path) -> list[Path] | str:
@@ -140,23 +207,23 @@ def house_layouts(houses: Path, out: Path) -> list[Path] | str:
     train, test = sorted((houses / "train").glob("*.json")), sorted((houses / "test").glob("*.json"))
     if len(train) < 3 or len(test) < 3:
         return f"need at least 3 train and 3 test houses in {houses} (run `explorenav houses generate`)"
-    picks = [(p, "train") for p in train[:3]] + [(p, "test") for p in test[:3]]
-    fig, axes = plt.subplots(1, 6, figsize=(13, 2.6))
+    picks = [(load_house(p), "train") for p in train[:3]] + [(load_house(p), "test") for p in test[:3]]
+    images = [layout_image(house) for house, _ in picks]
+    fig, axes, m_per_in = _layout_row(images, MAP_RES_M)
     rows = []
-    for ax, (path, split) in zip(axes, picks):
-        house = load_house(path)
-        ax.imshow(layout_image(house), cmap="gray", vmin=0, vmax=255)
+    for ax, img, (house, split) in zip(axes, images, picks):
         ax.set_title(f"{house.id}\n{house.meta.traversable_area_m2:.0f} m²", fontsize=8)
-        ax.set_xticks([])
-        ax.set_yticks([])
-        rows.append((house.id, split, house.meta.traversable_area_m2))
-    paths = _save(fig, out, "house_layouts", ("house_id", "split", "traversable_area_m2"), rows)
+        rows.append((house.id, split, house.meta.traversable_area_m2, img.shape[1] * MAP_RES_M, img.shape[0] * MAP_RES_M))
+    _scale_bar(axes[0], images[0].shape[1] * MAP_RES_M)
+    fig.suptitle(f"Training and test houses, all at {m_per_in:.1f} m per inch", fontsize=9, y=1.0)
+    paths = _save(fig, out, "house_layouts", ("house_id", "split", "traversable_area_m2", "width_m", "height_m"), rows)
 
     areas = {split: [load_house(p).meta.traversable_area_m2 for p in files] for split, files in (("train", train), ("test", test))}
     fig, ax = plt.subplots(figsize=(5, 3.4))
     bins = np.arange(0, 700, 50)
     for split, a in areas.items():
         ax.hist(a, bins=bins, alpha=0.6, label=f"{split} (mean {np.mean(a):.1f} m²)")
+    ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))  # counts of houses
     ax.set_xlabel("traversable area (m²)")
     ax.set_ylabel("houses")
     ax.legend(fontsize=8)
@@ -165,47 +232,124 @@ def house_layouts(houses: Path, out: Path) -> list[Path] | str:
     return paths + _save(fig, out, "house_area_histogram", ("split", "index", "traversable_area_m2"), rows)
 
 
-def map_snapshots(houses: Path, out: Path, agent_name: str = "frontier", steps: int = 1000) -> list[Path] | str:
-    """One episode on test_000: the true map at four times, and the policy inputs at t and t+10."""
+# The map snapshots show the shipped learned agent (IL+RL Map+RGB), as the paper does; without it, frontier.
+SNAPSHOT_CHECKPOINT = Path("checkpoints/cpu/il_rl_map_rgb/ppo/last.pt")
+SNAPSHOT_FALLBACK = "frontier"
+SNAPSHOT_STEPS = 1000
+SNAPSHOT_HOUSE = Path("test/test_000.json")  # under the house root
+POLICY_INPUTS = {"rgb": "RGB view", "coarse_map": f"coarse map ({COARSE_EXTENT_M:g} m)", "fine_map": f"fine map ({FINE_EXTENT_M:g} m)"}
+PATH_COLOUR, AGENT_COLOUR = "red", "black"
+HEADING_ARROW_FRACTION = 0.08  # arrow length, of the house's width
+HOUSE_MARGIN_M = 0.3  # around the house bounds in the snapshots
+
+
+class _Snapshots:
+    """A run_episode recorder: the true map at `map_steps`, the policy inputs at `input_steps`."""
+
+    def __init__(self, env, map_steps: set[int], input_steps: set[int]):
+        self.env, self.map_steps, self.input_steps = env, map_steps, input_steps
+        self.maps: dict[int, np.ndarray] = {}
+        self.inputs: dict[int, dict[str, np.ndarray]] = {}
+
+    def add(self, obs: dict, info: dict) -> None:
+        t = info["step"]
+        if t in self.map_steps:
+            self.maps[t] = self.env.true_map.labels.copy()
+        if t in self.input_steps:
+            self.inputs[t] = {k: obs[k].copy() for k in POLICY_INPUTS}
+
+
+def _map_legend(agent_marker: str, agent_text: str, path: bool) -> list:
+    """Legend handles: the map colours (docs/world.md), the agent marker and, if drawn, the path."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    colours = {"unknown": UNKNOWN_RGB, "free": FREE_RGB, "occupied": OCCUPIED_RGB}
+    handles = [Patch(facecolor=np.array(rgb) / 255, edgecolor="0.5", label=name) for name, rgb in colours.items()]
+    if path:
+        handles.append(Line2D([], [], color=PATH_COLOUR, label="path"))
+    return handles + [Line2D([], [], linestyle="none", marker=agent_marker, color=AGENT_COLOUR, label=agent_text)]
+
+
+def _draw_snapshots(house, grid, poses: list[dict], maps: dict[int, np.ndarray], title: str) -> tuple:
+    """The true map at each snapshot step, cropped to the house, with the path so far and the agent's pose.
+
+    `poses`: the episode's trajectory rows (explorenav.tasks.rollout.TRAJECTORY_FIELDS), step 0 first.
+    """
+    extent = (grid.origin_x_m, grid.origin_x_m + grid.cols * grid.res_m, grid.origin_y_m, grid.origin_y_m + grid.rows * grid.res_m)
+    xmin, ymin, xmax, ymax = house.meta.bounds
+    arrow_m = HEADING_ARROW_FRACTION * (xmax - xmin)
+    fig, axes = plt.subplots(1, len(maps), figsize=(3 * len(maps), 3.6), squeeze=False, layout="constrained")
+    for ax, t in zip(axes[0], sorted(maps)):
+        ax.imshow(topdown_rgb(maps[t]), extent=extent, interpolation="nearest")
+        ax.plot([p["x_m"] for p in poses[: t + 1]], [p["y_m"] for p in poses[: t + 1]], color=PATH_COLOUR, linewidth=0.8)
+        x, y, yaw = poses[t]["x_m"], poses[t]["y_m"], poses[t]["yaw_rad"]
+        ax.plot(x, y, "o", color=AGENT_COLOUR, markersize=3)
+        head = (x + arrow_m * np.cos(yaw), y + arrow_m * np.sin(yaw))
+        ax.annotate("", xy=head, xytext=(x, y), arrowprops={"arrowstyle": "-|>", "color": AGENT_COLOUR, "lw": 1.5, "mutation_scale": 14})
+        ax.set_xlim(xmin - HOUSE_MARGIN_M, xmax + HOUSE_MARGIN_M)
+        ax.set_ylim(ymin - HOUSE_MARGIN_M, ymax + HOUSE_MARGIN_M)
+        ax.set_title(f"t = {t}: {poses[t]['true_coverage_m2']:.0f} m²", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    _scale_bar(axes[0][0], xmax - xmin)
+    fig.suptitle(title, fontsize=10)
+    fig.legend(handles=_map_legend("o", "agent (arrow: heading)", path=True), loc="outside lower center", ncol=5, fontsize=8, frameon=False)
+    rows = [(p["step"], p["x_m"], p["y_m"], p["yaw_rad"], p["true_coverage_m2"], int(p["step"] in maps)) for p in poses]
+    return fig, rows
+
+
+def _draw_policy_inputs(inputs: dict[int, dict[str, np.ndarray]], agent_name: str) -> tuple:
+    """RGB and both map crops at each input step, the agent at the crops' centre, facing up."""
+    fig, axes = plt.subplots(len(inputs), len(POLICY_INPUTS), figsize=(7, 0.6 + 2.4 * len(inputs)), squeeze=False, layout="constrained")
+    for r, t in enumerate(sorted(inputs)):
+        for ax, (key, name) in zip(axes[r], POLICY_INPUTS.items()):
+            img = inputs[t][key]
+            ax.imshow(img, interpolation="nearest")
+            if key != "rgb":
+                centre_px = (img.shape[1] - 1) / 2
+                ax.plot(centre_px, centre_px, "^", color=AGENT_COLOUR, markersize=5)
+            ax.set_title(f"{name}, t = {t}", fontsize=8)
+            ax.set_xticks([])
+            ax.set_yticks([])
+    fig.suptitle(f"Policy inputs of {agent_name}", fontsize=10)
+    fig.legend(handles=_map_legend("^", "agent (facing up)", path=False), loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+    rows = [(t, key, int((inputs[t][key] != 255).any(axis=2).sum())) for t in sorted(inputs) for key in POLICY_INPUTS if key != "rgb"]
+    return fig, rows
+
+
+def map_snapshots(houses: Path, out: Path, agent: str | None = None, steps: int | None = None) -> list[Path] | str:
+    """One episode on SNAPSHOT_HOUSE: the true map at four times, and the policy inputs at t and t+10.
+
+    `agent`: a baseline name or checkpoint (default: SNAPSHOT_CHECKPOINT if it exists, else frontier);
+    `steps` (at least 10; default SNAPSHOT_STEPS): the episode length.
+    """
     from explorenav.agents import make_agent
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
-    from explorenav.mapping.egocentric import topdown_rgb
+    from explorenav.tasks.rollout import TRAJECTORY_FIELDS, run_episode
 
-    path = houses / "test" / "test_000.json"
-    if not path.exists():
+    path = houses / SNAPSHOT_HOUSE
+    if not path.is_file():
         return f"{path} missing (run `explorenav houses generate --split test`)"
+    steps = SNAPSHOT_STEPS if steps is None else steps
+    missing = agent is None and not SNAPSHOT_CHECKPOINT.is_file()
+    spec = agent or (SNAPSHOT_FALLBACK if missing else str(SNAPSHOT_CHECKPOINT))
+    label, name = agent_label(spec), legend_name(agent_label(spec))
     house = load_house(path)
     env = ExploreNavEnv(houses=(str(path),), max_steps=steps)
-    agent = make_agent(agent_name, seed=agent_seed(0), house=house)
-    obs, info = env.reset(seed=0)
-    agent.reset(obs, info)
-    snap_at, snaps, inputs, rows = {steps // 10, steps // 4, steps // 2, steps}, {}, {}, []
-    input_t = 100
-    for t in range(1, steps + 1):
-        obs, _, _, _, info = env.step(agent.act(obs))
-        if t in (input_t, input_t + 10):
-            inputs[t] = {k: obs[k].copy() for k in ("rgb", "coarse_map", "fine_map")}
-        if t in snap_at:
-            snaps[t] = topdown_rgb(env.true_map.labels).copy()
-            rows.append((agent_name, house.id, t, round(info["true_coverage_m2"], 2)))
-    env.close()
-    fig, axes = plt.subplots(1, len(snaps), figsize=(3 * len(snaps), 3))
-    for ax, (t, img) in zip(axes, sorted(snaps.items())):
-        ax.imshow(img)
-        ax.set_title(f"t = {t}: {dict((r[2], r[3]) for r in rows)[t]:.0f} m²", fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    paths = _save(fig, out, "map_snapshots", ("agent", "house_id", "step", "true_coverage_m2"), rows)
-    fig, axes = plt.subplots(2, 3, figsize=(7, 4.8))
-    for r, t in enumerate(sorted(inputs)):
-        for c, key in enumerate(("rgb", "coarse_map", "fine_map")):
-            axes[r, c].imshow(inputs[t][key])
-            axes[r, c].set_title(f"{key}, t = {t}", fontsize=8)
-            axes[r, c].set_xticks([])
-            axes[r, c].set_yticks([])
-    known = [(t, key, int((inputs[t][key] != 255).any(axis=2).sum())) for t in sorted(inputs) for key in ("coarse_map", "fine_map")]
-    return paths + _save(fig, out, "policy_inputs", ("step", "input", "known_pixels"), known)
+    recorder = _Snapshots(env, {steps // 10, steps // 4, steps // 2, steps}, {steps // 10, steps // 10 + 10})
+    try:
+        record = run_episode(env, make_agent(spec, seed=agent_seed(0), house=house), steps, seed=0, recorder=recorder)
+        grid = env.true_map.spec
+    finally:
+        env.close()
+    title = f"{name} on {house.id}, {steps} steps" + (f" (no learned agent: {SNAPSHOT_CHECKPOINT} not found)" if missing else "")
+    fig, rows = _draw_snapshots(house, grid, [dict(zip(TRAJECTORY_FIELDS, r)) for r in record.rows], recorder.maps, title)
+    header = ("agent", "house_id", "step", "x_m", "y_m", "yaw_rad", "true_coverage_m2", "panel")
+    paths = _save(fig, out, "map_snapshots", header, [(label, house.id, *r) for r in rows])
+    fig, rows = _draw_policy_inputs(recorder.inputs, name)
+    return paths + _save(fig, out, "policy_inputs", ("agent", "step", "input", "known_pixels"), [(label, *r) for r in rows])
 
 
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve

@@ -26,7 +26,7 @@ file exists with the same queries, so a killed run resumes):
                                                with --out OUT: OUT/../no-exploration)
   RESULTS/spl/AGENT/summary.json, table.csv    SPL, success, path ratio per radius, both conditions
 
-`draw_downstream_figures` draws the localisation curves and the SPL table
+explorenav.figures.downstream draws the localisation curves and the SPL table
 from those summaries.
 """
 
@@ -224,12 +224,11 @@ def explore(agent: str, entry: dict, steps: int, cache: Path, door_mode: str = D
     t0 = time.perf_counter()
     env = ExploreNavEnv(houses=(entry["house_file"],), door_mode=door_mode, noise_eta=0.0, max_steps=steps)
     try:
-        house = env._house(Path(entry["house_file"]))[0]
+        house = env.house_layout(entry["house_file"])
         the_agent = make_agent(agent, seed=agent_seed(entry["explore_seed"]), house=house, door_mode=door_mode)
         record = run_episode(env, the_agent, steps, entry["explore_seed"], options={"start_pose": tuple(entry["explore_start"])})
         poses = np.array([r[2:5] for r in record.rows], dtype=np.float64)
-        m = env.true_map
-        labels, spec = m.labels.copy(), m.spec
+        labels, spec = env.map_view("true")
         meta = {
             "key": key,
             "house_id": entry["house_id"],
@@ -673,104 +672,3 @@ def summarise_spl(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
     write_text_atomic(out / "table.csv", buf.getvalue())
     return summary
 
-
-# -- figures -------------------------------------------------------------------------------------------
-def _agent_summaries(results: Path, task: str) -> dict[str, dict]:
-    from explorenav.figures.paper import AGENT_ORDER
-
-    found = {p.parent.name: json.loads(p.read_text()) for p in sorted((Path(results) / task).glob("*/summary.json")) if p.parent.name != NO_EXPLORATION}
-    rank = {a: i for i, a in enumerate(AGENT_ORDER)}
-    return dict(sorted(found.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
-
-
-def _pick_features(summaries: dict[str, dict]) -> str:
-    """The feature set most agents have results for; ties go to the paper's ImageNet features, then the default."""
-    from explorenav.tasks.localization import DEFAULT_FEATURES
-
-    counts: dict[str, int] = {}
-    for s in summaries.values():
-        for name in s["by_features"]:
-            counts[name] = counts.get(name, 0) + 1
-    pref = {"resnet18-imagenet": 0, DEFAULT_FEATURES: 1}
-    return min(counts, key=lambda n: (-counts[n], pref.get(n, 2), n)) if counts else DEFAULT_FEATURES
-
-
-def localization_figure(results: Path, out: Path) -> list[Path] | str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from explorenav.figures.paper import _save
-
-    summaries = _agent_summaries(results, "localization")
-    if not summaries:
-        return f"no results in {Path(results) / 'localization'} (run `explorenav eval --task localization --agent NAME`)"
-    features = _pick_features(summaries)
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.3), sharey=True)
-    rows = []
-    for agent, s in summaries.items():
-        e = s["by_features"].get(features)
-        if e is None:
-            continue
-        c = e["curve"]
-        for ax, key in zip(axes, ("top1", "top5")):
-            ax.plot(c["thresholds_m"], c[key], label=f"{agent} ({e['houses']}×{e['queries'] // max(e['houses'], 1)})")
-        rows += [(agent, features, e["houses"], e["queries"], t, a, b) for t, a, b in zip(c["thresholds_m"], c["top1"], c["top5"])]
-    for ax, title in zip(axes, ("Top-1", "Top-5")):
-        ax.set_title(f"{title} localisation ({features})", fontsize=9)
-        ax.set_xlabel("success threshold (m)")
-        ax.set_xlim(0, 5)
-        ax.set_ylim(0, 1)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("success rate")
-    axes[1].legend(fontsize=7, loc="lower right", title="agent (houses×queries)", title_fontsize=7)
-    return _save(fig, out, "localization_success", ("agent", "features", "houses", "queries", "threshold_m", "top1", "top5"), rows)
-
-
-def spl_table_figure(results: Path, out: Path) -> list[Path] | str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from explorenav.figures.paper import _save
-
-    summaries = _agent_summaries(results, "spl")
-    if not summaries:
-        return f"no results in {Path(results) / 'spl'} (run `explorenav eval --task spl --agent NAME`)"
-    cells, rows = [], []
-    for agent, s in summaries.items():
-        key = s["default_radius"]
-        n, w = s["no_exploration"]["by_radius"][key], s["with_exploration"]["by_radius"][key]
-        cells.append([agent, f"{s['houses']}×{s['queries'] // max(s['houses'], 1)}", f"{n['spl']:.2f}", f"{w['spl']:.2f}", f"{n['success_rate']:.2f} / {w['success_rate']:.2f}"])
-        for cond in ("no_exploration", "with_exploration"):
-            for r, v in s[cond]["by_radius"].items():
-                rows.append((agent, cond, r, s["houses"], s["queries"], s["max_steps"], v["spl"], v["success_rate"], v["path_ratio_mean"]))
-    radius = next(iter(summaries.values()))["default_radius"]
-    fig, ax = plt.subplots(figsize=(7.0, 0.7 + 0.3 * (len(cells) + 2)))
-    ax.axis("off")
-    table = ax.table(
-        cellText=cells,
-        colLabels=["exploration\nagent", "houses ×\nqueries", "SPL\n(no exploration)", "SPL\n(with exploration)", "success rate\nno / with"],
-        loc="center",
-        cellLoc="center",
-    )
-    table.auto_set_font_size(False)
-    table.set_fontsize(8)
-    table.scale(1, 1.4)
-    for j in range(5):
-        table[0, j].set_height(table[0, j].get_height() * 1.8)
-    for j, row in enumerate(cells, start=1):  # bold the better SPL, as the paper does
-        better = 3 if float(row[3]) >= float(row[2]) else 2
-        table[j, better].get_text().set_fontweight("bold")
-    ax.set_title(f"Navigation SPL (success within {radius} m)", fontsize=9)
-    return _save(fig, out, "spl_table", ("agent", "condition", "radius_m", "houses", "queries", "max_steps", "spl", "success_rate", "path_ratio_mean"), rows)
-
-
-def draw_downstream_figures(results_root: Path, out_dir: Path) -> dict[str, list[Path] | str]:
-    """Draw the localisation curves and the SPL table (PNG, PDF, CSV); a string value says what is missing."""
-    return {
-        "localization_success": localization_figure(Path(results_root), Path(out_dir)),
-        "spl_table": spl_table_figure(Path(results_root), Path(out_dir)),
-    }
