@@ -153,7 +153,7 @@ def rollout(
     video: Optional[Path] = typer.Option(None, help="also write the episode as an .mp4: the RGB view beside the agent's map, its path and the coverage so far"),
 ) -> None:
     """Run one episode; write trajectory.csv, map.png and summary.json (and frames.npz with --save-frames, a video with --video)."""
-    from explorenav.agents import make_agent
+    from explorenav.tasks.agents import make_agent
     from explorenav.config import EnvConfig, validated
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
@@ -409,7 +409,7 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
-    from explorenav.agents import check_agent_spec
+    from explorenav.tasks.agents import check_agent_spec
     from explorenav.tasks.evaluate import TASK_DOORS, TIMING_FILE, plan_evaluation, run_jobs, summarise, summary_is_current
 
     _check_out(out, "folder")

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from explorenav.agents import BASELINES, make_agent
+from explorenav.agents import BASELINES
+from explorenav.tasks.agents import make_agent
 from explorenav.agents.frontier import FrontierAgent, OracleAgent
 from explorenav.agents.frontier_paper import REACH_M, PaperFrontierAgent
 from explorenav.agents.straight import MAX_TURNS, StraightAgent

@@ -99,7 +99,7 @@ def test_meta_is_strict_json_when_validation_is_empty(two_rooms_path, tmp_path, 
 
 
 def test_non_finite_checkpoint_weights_are_refused_on_load(tmp_path):
-    from explorenav.agents import make_agent
+    from explorenav.tasks.agents import make_agent
     from explorenav.learn.checkpoint import save_checkpoint
     from explorenav.learn.policy import PolicyNet
     from explorenav.learn.recipe import ModelConfig

@@ -199,7 +199,8 @@ def test_policy_agent_samples_and_argmaxes(tmp_path, two_rooms_path):
 
 
 def test_checkpoint_spec_picks_the_action_mode(tmp_path, two_rooms_path):
-    from explorenav.agents import agent_label, make_agent
+    from explorenav.agents import agent_label
+    from explorenav.tasks.agents import make_agent
 
     path, _ = _checkpoint(tmp_path)
     assert not make_agent(str(path)).deterministic and not make_agent(f"{path}#sample").deterministic

@@ -91,7 +91,8 @@ def test_map_reconstruct_bad_arguments_write_nothing(saved_rollout, tmp_path):
 
 
 def test_frontier_pg_is_a_lazy_baseline_with_the_noise_eta():
-    from explorenav.agents import agent_label, check_agent_spec, make_agent
+    from explorenav.agents import agent_label
+    from explorenav.tasks.agents import check_agent_spec, make_agent
 
     check_agent_spec("frontier_pg")
     assert agent_label("frontier_pg") == "frontier_pg"
@@ -118,7 +119,7 @@ def bench_set(tmp_path):
 
 
 def test_eval_job_passes_the_noise_eta_and_records_the_pose_graph_cost(bench_set, monkeypatch):
-    import explorenav.agents as agents
+    import explorenav.tasks.agents as agents
     from explorenav.tasks.evaluate import plan_jobs, run_job
 
     root, episodes = bench_set

@@ -324,7 +324,7 @@ def map_snapshots(houses: Path, out: Path, agent: str | None = None, steps: int 
     `agent`: a baseline name or checkpoint (default: SNAPSHOT_CHECKPOINT if it exists, else frontier);
     `steps` (at least 10; default SNAPSHOT_STEPS): the episode length.
     """
-    from explorenav.agents import make_agent
+    from explorenav.tasks.agents import make_agent
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
     from explorenav.tasks.rollout import TRAJECTORY_FIELDS, run_episode

@@ -209,7 +209,7 @@ def load_exploration(path: Path) -> Exploration:
 
 def explore(agent: str, entry: dict, steps: int, cache: Path, door_mode: str = DOOR_MODE) -> Exploration:
     """Run (or load from `cache`, if made with the same agent, house, start, seed and steps) one exploration."""
-    from explorenav.agents import make_agent
+    from explorenav.tasks.agents import make_agent
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.tasks.rollout import run_episode
 
@@ -432,7 +432,7 @@ def run_house_jobs(jobs: list[HouseJob], workers: int, label: str, console=None)
 
 # -- orchestration (the CLI's entry points) -----------------------------------------------------------
 def _check_common(agent: str, workers: int, explore_steps: int, door_mode: str) -> str:
-    from explorenav.agents import agent_label, check_agent_spec
+    from explorenav.tasks.agents import check_agent_spec
     from explorenav.houses.geometry import DOOR_MODES
 
     check_agent_spec(agent)

@@ -232,7 +232,7 @@ _ENVS: dict = {}  # per worker process: one env per (house, door mode, eta)
 
 def run_job(job: EvalJob) -> str:
     """Run one episode in this process and write its file; returns the path."""
-    from explorenav.agents import make_agent
+    from explorenav.tasks.agents import make_agent
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.seeding import agent_seed
     from explorenav.tasks.rollout import run_episode

@@ -1,0 +1,60 @@
+"""Building an agent from its command-line spec: any baseline, the pose-graph frontier, or a checkpoint.
+
+Every task builds its agents here, so `--agent` means the same everywhere.
+The pose-graph frontier (gtsam, open3d) and learned policies (torch) are
+imported only when one is built, so listing or checking specs stays cheap.
+"""
+
+from __future__ import annotations
+
+from explorenav.agents import BASELINES, Agent
+from explorenav.agents.spec import checkpoint_spec, is_checkpoint_spec
+from explorenav.errors import ExploreNavError
+from explorenav.houses.schema import House
+
+POSEGRAPH_FRONTIER = "frontier_pg"  # frontier_tuned on its own pose-graph estimate (explorenav.slam.agent)
+HOUSE_AWARE = {"oracle"}  # baselines that are given the true house layout
+NOISE_AWARE = {POSEGRAPH_FRONTIER}  # baselines told the env's odometry noise eta (their pose-graph sigmas)
+
+
+def baseline_names() -> list[str]:
+    return sorted({*BASELINES, POSEGRAPH_FRONTIER})
+
+
+def _baseline_class(name: str) -> type:
+    if name == POSEGRAPH_FRONTIER:
+        from explorenav.slam.agent import PoseGraphFrontierAgent
+
+        return PoseGraphFrontierAgent
+    return BASELINES[name]
+
+
+def check_agent_spec(spec: str) -> None:
+    """Fail with a one-line error unless `spec` is a baseline name or an existing checkpoint file."""
+    if is_checkpoint_spec(spec):
+        path, _ = checkpoint_spec(spec)
+        if not path.is_file():
+            raise ExploreNavError(f"{path}: checkpoint not found")
+        return
+    if spec not in baseline_names():
+        raise ExploreNavError(f"unknown agent {spec!r} (known: {', '.join(baseline_names())}, or a checkpoint .pt path)")
+
+
+def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: str = "open", noise_eta: float | None = None) -> Agent:
+    """An agent by baseline name or checkpoint path; `house` (with the env's door mode) reaches only
+    agents allowed the true layout, `noise_eta` (the env's odometry noise) only NOISE_AWARE ones
+    (None: their own default)."""
+    check_agent_spec(name)
+    if is_checkpoint_spec(name):
+        from explorenav.learn.agent import PolicyAgent
+
+        path, mode = checkpoint_spec(name)
+        return PolicyAgent(path, seed=seed, deterministic=mode == "argmax")
+    cls = _baseline_class(name)
+    if name in HOUSE_AWARE:
+        if house is None:
+            raise ExploreNavError(f"agent {name!r} needs the house")
+        return cls(house=house, seed=seed, door_mode=door_mode)
+    if name in NOISE_AWARE and noise_eta is not None:
+        return cls(seed=seed, noise_eta=noise_eta)
+    return cls(seed=seed)
