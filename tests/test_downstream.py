@@ -229,6 +229,7 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     # --out keeps the no-exploration episodes beside it, away from the shared results
     mine = run_spl("straight", max_steps=150, out=tmp_path / "elsewhere" / "mine", **common)
     assert mine["no_exploration"]["by_radius"] == spl_sum["no_exploration"]["by_radius"] and (tmp_path / "elsewhere" / "no-exploration" / "box.json").exists()
+    assert (tmp_path / "elsewhere" / "mine" / "explore" / "box.npz").exists()  # with --out, the exploration cache is kept under it
     assert os.stat(none_file).st_mtime_ns == stamps[none_file]
     with pytest.raises(ExploreNavError, match="for the no-exploration results"):
         run_spl("straight", out=tmp_path / "elsewhere" / "no-exploration", **common)

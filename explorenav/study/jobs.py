@@ -216,11 +216,15 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
     if is_checkpoint_spec(agent):
         reads.append(_norm(checkpoint_spec(agent)[0]))
     if ev.task in ("spl", "localization"):
-        argv = ["eval", "--task", ev.task, "--agent", agent, "--workers", str(ev.workers), "--out", str(out)]
+        from explorenav.tasks.downstream import explore_cache_dir
+
+        # At its default place an agent's exploration cache is shared by its localisation and SPL runs.
+        default = _norm(out) == _norm(Path("results") / ev.task / label)
+        argv = ["eval", "--task", ev.task, "--agent", agent, "--workers", str(ev.workers)] + ([] if default else ["--out", str(out)])
         for opt, value in (("--houses", ev.houses), ("--queries", ev.queries)):
             if value is not None:
                 argv += [opt, str(value)]
-        writes = [_norm(out), _norm(Path(study.results) / "downstream_explore" / label)]
+        writes = [_norm(out), _norm(explore_cache_dir(Path(study.results), None if default else out, label))]
         if ev.task == "spl":
             from explorenav.tasks.downstream import NO_EXPLORATION
 
@@ -263,14 +267,16 @@ def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
 
 
 def _downstream_state(study: Study, ev: Evaluation, agent: str, out: Path) -> State:
+    from explorenav.agents import agent_label
     from explorenav.tasks.downstream import DEFAULT_QUERIES_FILE, job_done, plan_localization, plan_spl
 
     houses = ev.houses or study.setup.houses.test
     if not DEFAULT_QUERIES_FILE.is_file():
         return State("ready", "query set not built yet", houses)
     plan = plan_spl if ev.task == "spl" else plan_localization
+    default = _norm(out) == _norm(Path("results") / ev.task / agent_label(agent))
     try:
-        out, jobs = plan(agent, results=Path(study.results), out=out, workers=ev.workers, houses=ev.houses, queries=ev.queries)
+        out, jobs = plan(agent, results=Path(study.results), out=None if default else out, workers=ev.workers, houses=ev.houses, queries=ev.queries)
     except ExploreNavError as err:
         return State("stale", str(err), houses, runnable=False)
     todo = sum(not job_done(j) for j in jobs)

@@ -17,7 +17,7 @@ Protocol:
 Results layout (JSON and CSV, written atomically; a re-run skips houses whose
 file exists with the same queries, so a killed run resumes):
 
-  RESULTS/downstream_explore/AGENT/HOUSE.npz   the cached exploration
+  RESULTS/downstream_explore/AGENT/HOUSE.npz   the cached exploration (with --out OUT: OUT/explore/HOUSE.npz)
   RESULTS/localization/AGENT/FEATURES/HOUSE.json   per query: top-5 matches, errors
   RESULTS/localization/AGENT/summary.json      per feature set: top-1/top-5 curves 0-5 m
   RESULTS/localization/AGENT/curve.csv         features, threshold_m, top1, top5
@@ -116,11 +116,16 @@ def make_house_queries(house_file: Path, house_index: int, queries: int = QUERIE
     }
 
 
-def make_query_set(house_dir: Path, queries_per_house: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE) -> dict:
-    """The query set of every house file in `house_dir`; the same arguments always give the same set."""
+def make_query_set(house_dir: Path, queries_per_house: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE, console=None) -> dict:
+    """The query set of every house file in `house_dir`; the same arguments always give the same set.
+    `console`: a rich console to show progress on (a house takes a few seconds)."""
+    from rich.progress import track
+
     from explorenav.houses.schema import house_files
 
     files = house_files(Path(house_dir))
+    if console is not None:
+        files = list(track(files, description="building the query set (once)", console=console, transient=True))
     if not files:
         raise ExploreNavError(f"{house_dir}: no house files (run `explorenav houses generate --split test`)")
     return {
@@ -143,10 +148,10 @@ def load_query_set(path: Path) -> dict:
     return read_pinned_set(path, QUERIES_SCHEMA, QUERIES_VERSION, "downstream query set", "houses")
 
 
-def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAULT_TEST_HOUSES) -> dict:
-    """Load the set at `path`, creating it from `house_dir` the first time."""
+def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAULT_TEST_HOUSES, console=None) -> dict:
+    """Load the set at `path`, creating it from `house_dir` the first time (with progress on `console`)."""
     if not Path(path).exists():
-        write_json_atomic(path, make_query_set(Path(house_dir)))
+        write_json_atomic(path, make_query_set(Path(house_dir), console=console))
     return load_query_set(Path(path))
 
 
@@ -160,8 +165,8 @@ def select_queries(qset: dict, houses: int | None, queries: int | None) -> list[
     return [{**h, "queries": h["queries"][:queries]} for h in qset["houses"][:houses]]
 
 
-def _entries(queries_file: Path, house_dir: Path, houses: int | None, queries: int | None, door_mode: str) -> list[dict]:
-    qset = ensure_query_set(Path(queries_file), Path(house_dir))
+def _entries(queries_file: Path, house_dir: Path, houses: int | None, queries: int | None, door_mode: str, console=None) -> list[dict]:
+    qset = ensure_query_set(Path(queries_file), Path(house_dir), console)
     if qset["door_mode"] != door_mode:
         raise ExploreNavError(f"{queries_file}: the query set was made with door mode {qset['door_mode']!r}, not {door_mode!r}")
     return select_queries(qset, houses, queries)
@@ -466,6 +471,7 @@ def plan_localization(
     house_dir: Path = DEFAULT_TEST_HOUSES,
     explore_steps: int = DOWNSTREAM_EXPLORE_STEPS,
     door_mode: str = DOOR_MODE,
+    console=None,
 ) -> tuple[Path, list[HouseJob]]:
     """The results folder and per-house jobs of `run_localization` (same arguments); runs nothing.
 
@@ -480,9 +486,9 @@ def plan_localization(
     identity = agent_identity(agent)
     features = features or DEFAULT_FEATURES
     check_features(features, weights)
-    entries = _entries(queries_file, house_dir, houses, queries, door_mode)
+    entries = _entries(queries_file, house_dir, houses, queries, door_mode, console)
+    explore_dir = explore_cache_dir(results, out, label)
     out = Path(out) if out is not None else Path(results) / "localization" / label
-    explore_dir = Path(results) / "downstream_explore" / label
     jobs = [
         HouseJob(
             task="localization",
@@ -502,13 +508,19 @@ def plan_localization(
     return out, jobs
 
 
+def explore_cache_dir(results: Path, out: Path | None, label: str) -> Path:
+    """Where an agent's explorations are cached: OUT/explore with --out, else RESULTS/downstream_explore/LABEL,
+    shared by the agent's localisation and SPL runs."""
+    return Path(out) / "explore" if out is not None else Path(results) / "downstream_explore" / label
+
+
 def run_localization(agent: str, *, workers: int = 2, console=None, **options) -> dict:
     """Localisation of goal images after `agent` explored each house; writes OUT (default RESULTS/localization/AGENT).
 
     `options`: those of `plan_localization`. Returns the summary (also written to OUT/summary.json,
     curves to OUT/curve.csv).
     """
-    out, jobs = plan_localization(agent, workers=workers, **options)
+    out, jobs = plan_localization(agent, workers=workers, console=console, **options)
     label = agent_label(agent)
     t0 = time.perf_counter()
     ran = run_house_jobs(jobs, workers, f"localization: {label} ({jobs[0].features})", console)
@@ -572,6 +584,7 @@ def plan_spl(
     house_dir: Path = DEFAULT_TEST_HOUSES,
     explore_steps: int = DOWNSTREAM_EXPLORE_STEPS,
     door_mode: str = DOOR_MODE,
+    console=None,
 ) -> tuple[Path, list[HouseJob]]:
     """The results folder and per-house jobs of `run_spl` (same arguments); runs nothing.
 
@@ -592,13 +605,13 @@ def plan_spl(
     radii = tuple(sorted(float(r) for r in (radii_m or REPORT_RADII_M)))
     if not radii or radii[0] <= 0:
         raise ExploreNavError(f"success radii must be positive, got {radii_m}")
-    entries = _entries(queries_file, house_dir, houses, queries, door_mode)
+    entries = _entries(queries_file, house_dir, houses, queries, door_mode, console)
     # With --out, the no-exploration episodes go beside it, not into the shared RESULTS/spl folder.
     none_dir = (Path(out).parent if out is not None else Path(results) / "spl") / NO_EXPLORATION
+    explore_dir = explore_cache_dir(results, out, label)
     out = Path(out) if out is not None else Path(results) / "spl" / label
     if out.resolve() == none_dir.resolve():
         raise ExploreNavError(f"--out {out}: that folder is for the no-exploration results")
-    explore_dir = Path(results) / "downstream_explore" / label
     jobs = [
         HouseJob(
             task="spl",
@@ -623,7 +636,7 @@ def run_spl(agent: str, *, workers: int = 2, console=None, **options) -> dict:
 
     `options`: those of `plan_spl`. Returns the summary (OUT/summary.json, OUT/table.csv).
     """
-    out, jobs = plan_spl(agent, workers=workers, **options)
+    out, jobs = plan_spl(agent, workers=workers, console=console, **options)
     label = agent_label(agent)
     t0 = time.perf_counter()
     ran = run_house_jobs(jobs, workers, f"spl: {label}", console)
