@@ -1,0 +1,48 @@
+"""The `explorenav` command line: one module per command group, each command parsing its
+arguments and calling one function of the package."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+
+from explorenav.cli.bench import bench_app
+from explorenav.cli.demos import demos_app
+from explorenav.cli.episodes import evaluate, rollout
+from explorenav.cli.figures import figures
+from explorenav.cli.houses import houses_app
+from explorenav.cli.learn import card_cmd, train_cmd
+from explorenav.cli.slam import map_app
+from explorenav.cli.study import study_app
+from explorenav.errors import ExploreNavError
+
+
+def _usage_name(arg) -> str:
+    """Usage lines show a required argument as RUN, an optional one as [RUN] (typer 0.29 writes {RUN})."""
+    name = arg.display_name_raw if arg.required else f"[{arg.display_name_raw}]"
+    return name + ("..." if arg.nargs != 1 else "")
+
+
+typer.core.TyperArgument._usage_display_name = _usage_name
+
+app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None, help="ExploreNav: learned exploration for indoor navigation.")
+app.add_typer(houses_app, name="houses")
+app.command("rollout")(rollout)
+app.add_typer(demos_app, name="demos")
+app.command("eval")(evaluate)
+app.add_typer(map_app, name="map")
+app.command("train")(train_cmd)
+app.command("card")(card_cmd)
+app.command("figures")(figures)
+app.add_typer(study_app, name="study")
+app.add_typer(bench_app, name="bench")
+
+
+def main() -> None:
+    try:
+        app()
+    except ExploreNavError as err:
+        Console(stderr=True).print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        sys.exit(2)

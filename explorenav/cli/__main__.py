@@ -1,0 +1,5 @@
+"""`python -m explorenav.cli`."""
+
+from explorenav.cli import main
+
+main()

@@ -1,0 +1,78 @@
+"""`explorenav bench`: throughput benchmarks (not tests)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.table import Table
+
+from explorenav.cli.common import console, fail
+from explorenav.config import DEFAULT_HOUSE_ROOT
+
+bench_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Measure throughput (benchmarks, not tests).")
+
+
+@bench_app.command("env")
+def bench_env_cmd(
+    house: Optional[Path] = typer.Option(None, help=f"house file [default: first of {DEFAULT_HOUSE_ROOT}/test]"),
+    steps: int = typer.Option(2000, help="timed steps"),
+    image_size: int = typer.Option(80, help="image resolution"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """Render frames/s, full env steps/s and their ratio, on one core."""
+    from explorenav.bench import bench_env
+    from explorenav.houses.schema import house_files, load_house
+
+    if steps < 1:
+        fail(f"--steps must be at least 1, got {steps}")
+    house = house or house_files(Path(DEFAULT_HOUSE_ROOT) / "test")[0]
+    load_house(house)
+    result = bench_env(house, steps, image_size)
+    if as_json:
+        print(json.dumps(result))
+        return
+    t = Table(title=f"env benchmark on {house.name} ({image_size}×{image_size}, {steps} steps)")
+    for col in ("render fps", "env steps/s", "ratio", "non-render ms/step"):
+        t.add_column(col)
+    t.add_row(f"{result['render_fps']:.0f}", f"{result['env_steps_per_s']:.0f}", f"{result['ratio']:.2f}", f"{result['non_render_ms_per_step']:.2f}")
+    console.print(t)
+
+
+@bench_app.command("train")
+def bench_train_cmd(
+    recipe: Path = typer.Option(..., help="YAML recipe with a ppo stage"),
+    set_: list[str] = typer.Option([], "--set", help="override a recipe key (repeatable)"),
+    steps: int = typer.Option(4000, help="env steps to time (whole PPO iterations)"),
+    device: Optional[str] = typer.Option(None, help="cpu or cuda"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """End-to-end PPO env-steps/s (rollout and update together) and where the time goes."""
+    from explorenav.learn.train import bench_train
+
+    result = bench_train(recipe, set_, steps, device)
+    if as_json:
+        print(json.dumps(result))
+        return
+    console.print_json(data=result)
+
+
+@bench_app.command("bc")
+def bench_bc_cmd(
+    recipe: Path = typer.Option(..., help="YAML recipe with a bc stage"),
+    set_: list[str] = typer.Option([], "--set", help="override a recipe key (repeatable)"),
+    updates: int = typer.Option(40, help="optimiser steps to time"),
+    val_windows: int = typer.Option(32, help="validation windows to time"),
+    device: Optional[str] = typer.Option(None, help="cpu or cuda"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """Behavioural-cloning samples/s (demonstrated steps a second) and where the time goes."""
+    from explorenav.learn.train import bench_bc
+
+    result = bench_bc(recipe, set_, updates, val_windows, device)
+    if as_json:
+        print(json.dumps(result))
+        return
+    console.print_json(data=result)

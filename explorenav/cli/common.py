@@ -1,0 +1,32 @@
+"""What every command shares: the consoles, one-line failures, and the output-path check."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.console import Console
+
+from explorenav.errors import ExploreNavError
+
+console = Console()
+progress_console = Console(stderr=True)  # progress and status lines: stdout stays data under --json
+
+
+def fail(msg: str) -> None:
+    """Stop the command with a one-line error (exit code 2, see explorenav.cli.main)."""
+    raise ExploreNavError(msg)
+
+
+def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
+    """Before any work: `out` must be able to become a `kind` ("folder" or "file")."""
+    if out is None:
+        return
+    if kind == "folder" and out.exists() and not out.is_dir():
+        fail(f"{option} {out}: exists and is not a folder")
+    if kind == "file" and out.is_dir():
+        fail(f"{option} {out}: is a folder, not a file")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                fail(f"{option} {out}: {parent} is a file, not a folder")
+            break

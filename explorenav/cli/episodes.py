@@ -1,0 +1,238 @@
+"""`explorenav rollout` and `explorenav eval`: one episode, and the paper's evaluations."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.table import Table
+
+from explorenav.cli.common import check_out, console, fail, progress_console
+from explorenav.config import DEFAULT_HOUSE_ROOT
+
+
+# -- rollout ---------------------------------------------------------------------------------------
+def rollout(
+    house: Path = typer.Option(..., help="house file"),
+    agent: str = typer.Option("random", help="baseline name or a checkpoint PATH.pt[#argmax]"),
+    steps: int = typer.Option(500, help="episode length"),
+    seed: int = typer.Option(0, help="seed of the start pose, the agent and the noise"),
+    noise: float = typer.Option(0.0, help="odometry noise eta (0.1 = 10%)"),
+    door_mode: str = typer.Option("open", help="open, passable or closed"),
+    out: Path = typer.Option(Path("runs/rollout"), help="output folder"),
+    save_frames: bool = typer.Option(False, "--save-frames", help="also write frames.npz (depth, RGB, true and estimated poses; ~0.5 MB per 1000 steps) for `explorenav map`"),
+    video: Optional[Path] = typer.Option(None, help="also write the episode as an .mp4: the RGB view beside the agent's map, its path and the coverage so far"),
+) -> None:
+    """Run one episode; write trajectory.csv, map.png and summary.json (and frames.npz with --save-frames, a video with --video)."""
+    from explorenav.tasks.agents import make_agent
+    from explorenav.config import EnvConfig, validated
+    from explorenav.env.explore_env import ExploreNavEnv
+    from explorenav.houses.schema import load_house
+    from explorenav.seeding import agent_seed
+    from explorenav.tasks.rollout import RecorderGroup, run_episode, write_rollout
+
+    if steps < 1:
+        fail(f"--steps must be at least 1, got {steps}")
+    if seed < 0:
+        fail(f"--seed must be non-negative, got {seed}")
+    check_out(out, "folder")
+    if video is not None:
+        if video.suffix != ".mp4":
+            fail(f"--video {video}: write an .mp4 file")
+        check_out(video, "file", "--video")
+    layout = load_house(house)  # a bad file fails here, before anything is written
+    cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
+    the_agent = make_agent(agent, agent_seed(seed), house=layout, door_mode=door_mode, noise_eta=noise)
+    env = ExploreNavEnv(**cfg.model_dump())
+    recorder = None
+    if save_frames:
+        from explorenav.slam.frames import FrameRecorder
+
+        recorder = FrameRecorder(noise_eta=noise, house_file=house, door_mode=door_mode)
+    clip = None
+    if video is not None:
+        from explorenav.agents import agent_label
+        from explorenav.tasks.video import VideoRecorder
+
+        clip = VideoRecorder(env, video, agent_label(agent))
+    try:
+        record = run_episode(env, the_agent, steps, seed, recorder=RecorderGroup(recorder, clip))
+    except BaseException:
+        if clip is not None:
+            clip.discard()
+        raise
+    if clip is not None:
+        clip.close()
+    final = record.final
+    summary = {
+        "house": str(house),
+        "house_id": record.house_id,
+        "agent": agent,
+        "steps": steps,
+        "seed": seed,
+        "noise_eta": noise,
+        "door_mode": door_mode,
+        "true_coverage_m2": round(final["true_coverage_m2"], 4),
+        "coverage_m2": round(final["coverage_m2"], 4),
+        "collisions": sum(r[8] for r in record.rows),
+    }
+    if recorder is not None:
+        recorder.save(out)  # before summary.json, so a finished rollout always has its frames
+    write_rollout(out, env, record, summary)
+    env.close()
+    console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['collisions']} collisions → {out}"
+                  + (f" (video {video})" if video is not None else ""))
+
+
+# -- eval ----------------------------------------------------------------------------------------
+COVERAGE_TASKS = ("coverage", "noise", "affordance")
+DOWNSTREAM_TASKS = ("localization", "spl")
+DEFAULT_NOISE = "0,0.02,0.04,0.06,0.08,0.10"
+
+
+def _parse_noise(text: str) -> tuple[float, ...]:
+    etas = []
+    for part in text.split(","):
+        try:
+            eta = float(part)
+        except ValueError:
+            fail(f"--noise: {part.strip()!r} is not a number (expected a comma-separated list such as {DEFAULT_NOISE})")
+        if not 0.0 <= eta <= 1.0:
+            fail(f"--noise: {eta} is outside [0, 1] (0.1 means 10% noise)")
+        etas.append(eta)
+    if len(set(etas)) != len(etas):
+        fail(f"--noise: {text!r} repeats a value")
+    return tuple(etas)
+
+
+def _downstream_table(task: str, agent: str, summary: dict) -> Table:
+    if task == "spl":
+        t = Table(title=f"SPL — {agent}: {summary['houses']} houses × {summary['queries']} queries")
+        for col in ("map", "radius m", "SPL", "success", "path ratio"):
+            t.add_column(col)
+        for key, name in (("no_exploration", "no exploration"), ("with_exploration", "with exploration")):
+            for radius, v in summary[key]["by_radius"].items():
+                t.add_row(name, radius, f"{v['spl']:.3f}", f"{v['success_rate']:.2f}", f"{v['path_ratio_mean']:.2f}")
+        return t
+    t = Table(title=f"localization — {agent}")
+    for col in ("features", "threshold m", "top-1", "top-5"):
+        t.add_column(col)
+    for feat, v in summary["by_features"].items():
+        for thr in ("1.0", "2.0"):
+            if thr in v["at"]:
+                t.add_row(feat, thr, f"{v['at'][thr]['top1']:.3f}", f"{v['at'][thr]['top5']:.3f}")
+    return t
+
+
+def evaluate(
+    task: str = typer.Option(..., help="coverage, noise, affordance, localization or spl"),
+    agent: Optional[str] = typer.Option(None, help="baseline name (random, straight, frontier, frontier_pg, oracle) or a checkpoint PATH.pt[#argmax] (sampled actions by default, as the paper)"),
+    steps: int = typer.Option(1000, help="steps per episode"),
+    runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
+    noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),
+    episodes: Optional[int] = typer.Option(None, help="use only the first N episodes of the set"),
+    workers: int = typer.Option(2, help="worker processes"),
+    out: Optional[Path] = typer.Option(None, help="results folder [default: results/TASK/AGENT]"),
+    episodes_file: Path = typer.Option(Path("data/episodes/test_coverage.json"), help="benchmark episode set (made on first use)"),
+    house_dir: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT) / "test", help="test houses, used when the episode set is made"),
+    houses: Optional[int] = typer.Option(None, help="localization/spl: use only the first N test houses"),
+    queries: Optional[int] = typer.Option(None, help="localization/spl: use only the first K queries per house"),
+    features: Optional[str] = typer.Option(None, help="localization: colour-layout (default), resnet18-imagenet or resnet18-random"),
+    weights: Optional[Path] = typer.Option(None, help="localization: torchvision ResNet-18 ImageNet state dict"),
+    save_frames: bool = typer.Option(
+        False, "--save-frames", help="coverage/noise/affordance: also write each episode's frames (epNNN.frames.npz, ~0.5 MB per 1000 steps) for `explorenav map`"
+    ),
+    posegraph: bool = typer.Option(
+        False,
+        "--posegraph",
+        help="noise task: evaluate frontier_pg, frontier exploration whose map is rebuilt from gtsam pose-graph-optimised poses "
+        "(a closure round every every_k = 50 steps; ~0.1-0.2 s per round plus ~0.3 s per map rebuild, see README)",
+    ),
+    rotate_deg: Optional[float] = typer.Option(
+        None, help="coverage task: the benchmark houses and starts turned on the floor by this many degrees (data/houses/test_rotated_DEG/)"
+    ),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
+) -> None:
+    """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
+    from explorenav.tasks.agents import check_agent_spec
+    from explorenav.tasks.evaluate import TASK_DOORS, TIMING_FILE, plan_evaluation, run_jobs, summarise, summary_is_current
+
+    check_out(out, "folder")
+    if posegraph:
+        if task != "noise":
+            fail("--posegraph applies to --task noise only")
+        if agent not in (None, "frontier_tuned", "frontier_pg"):
+            fail(f"--posegraph evaluates frontier_pg (frontier_tuned + pose graph); it cannot be combined with --agent {agent}")
+        agent = "frontier_pg"
+    if agent is None:
+        fail("--agent is required (a baseline name or a checkpoint .pt; or --task noise --posegraph)")
+    if save_frames and task not in COVERAGE_TASKS:
+        fail(f"--save-frames applies to --task {'|'.join(COVERAGE_TASKS)} only")
+    if task in DOWNSTREAM_TASKS:
+        from explorenav.tasks.downstream import run_localization, run_spl
+
+        ignored = [name for name, value in (("--episodes", episodes), ("--noise", noise), ("--rotate-deg", rotate_deg)) if value is not None]
+        if ignored:
+            fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task} (use --houses and --queries)")
+        check_agent_spec(agent)
+        if task == "localization":
+            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights, console=progress_console)
+        else:
+            if features or weights:
+                fail("--features and --weights apply to --task localization only")
+            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=progress_console)
+        if as_json:
+            print(json.dumps(summary, indent=1))
+        else:
+            console.print(_downstream_table(task, agent, summary))
+        return
+    if houses is not None or queries is not None or features or weights:
+        fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
+    if task not in COVERAGE_TASKS:
+        fail(f"--task must be one of {', '.join((*COVERAGE_TASKS, *DOWNSTREAM_TASKS))}, got {task!r}")
+    if noise is not None and task != "noise":
+        fail("--noise applies to --task noise only")
+    if rotate_deg is not None and (task != "coverage" or not math.isfinite(rotate_deg)):
+        fail("--rotate-deg applies to --task coverage only, with a finite angle")
+    for name, value in (("--steps", steps), ("--runs", runs), ("--workers", workers), ("--episodes", episodes if episodes is not None else 1)):
+        if value < 1:
+            fail(f"{name} must be at least 1, got {value}")
+    check_agent_spec(agent)
+    if noise is not None and not noise.strip():
+        fail(f"--noise is empty (give comma-separated eta values such as {DEFAULT_NOISE}, or leave it out for that default)")
+    etas = _parse_noise(DEFAULT_NOISE if noise is None else noise) if task == "noise" else (0.0,)
+    out, jobs = plan_evaluation(task, agent, steps, runs, etas, episodes, out, episodes_file, house_dir, rotate_deg, save_frames)
+    check_out(out, "folder")
+    if not save_frames and summary_is_current(out, jobs):  # made from these very jobs (a fresh clone ships no episode files)
+        ran, summary = 0, json.loads((out / "summary.json").read_text())
+        progress_console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); nothing to run", highlight=False)
+    else:
+        ran = sum(run_jobs(jobs, workers, f"{task}: {agent}", progress_console, timing=out / TIMING_FILE).values())
+        summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]})
+    if as_json:
+        slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
+        print(json.dumps(slim, indent=1))
+        return
+    t = Table(title=f"{task} — {agent}: {summary['episodes']} episodes × {runs} runs × {steps} steps ({ran} run now) → {out}")
+    t.add_column("η")
+    checkpoints = [s for s in ("500", "1000") if s in next(iter(summary["by_eta"].values()))["at"]]
+    for s in checkpoints:
+        t.add_column(f"coverage@{s} m², mean (min–max)")
+    t.add_column(f"final @{steps} m²")
+    t.add_column("collisions")
+    for eta, v in summary["by_eta"].items():
+        cells = [f"{v['at'][s]['mean']:.1f} ({v['at'][s]['min']:.1f}–{v['at'][s]['max']:.1f})" for s in checkpoints]
+        f = v["final"]
+        t.add_row(eta, *cells, f"{f['mean']:.1f} ({f['min']:.1f}–{f['max']:.1f})", f"{v['collisions_mean']:.1f}")
+    console.print(t)
+    for eta, v in summary["by_eta"].items():
+        if "posegraph_cost" in v:
+            c = v["posegraph_cost"]
+            console.print(
+                f"pose graph η={eta}: {c['rounds_per_episode']:.1f} closure rounds/episode, {c['round_s_mean']:.3f} s each (max {c['round_s_max']:.2f}); "
+                f"{c['rebuilds_per_episode']:.1f} map rebuilds/episode, {c['rebuild_s_mean']:.3f} s each (max {c['rebuild_s_max']:.2f}); "
+                f"{c['closures_accepted_per_episode']:.1f} of {c['closures_tried_per_episode']:.1f} closures accepted/episode"
+            )

@@ -1,0 +1,36 @@
+"""`explorenav figures`: every paper figure and the claims table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.table import Table
+
+from explorenav.cli.common import check_out, console
+from explorenav.config import DEFAULT_HOUSE_ROOT
+
+
+def figures(
+    results: Path = typer.Option(Path("results"), help="results root (results/TASK/AGENT)"),
+    houses: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT), help="house root with train/ and test/"),
+    runs: list[Path] = typer.Option([Path("checkpoints"), Path("runs")], help="training run roots, searched for */ppo/metrics.csv (the training curve); repeatable"),
+    out: Path = typer.Option(Path("paper_figures"), help="output folder"),
+) -> None:
+    """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
+    from explorenav.figures.paper import make_all
+
+    check_out(out, "folder")
+    t = Table(title=f"figures → {out}")
+    t.add_column("figure")
+    t.add_column("status")
+    from explorenav.figures.downstream import draw_downstream_figures
+
+    drawn = {**make_all(results, houses, runs, out), **draw_downstream_figures(results, out)}
+    from explorenav.figures.inputs import INPUTS_FILE, figure_inputs
+    from explorenav.io import write_json_atomic
+
+    write_json_atomic(out / INPUTS_FILE, figure_inputs(results, houses, runs))  # last: what these figures were drawn from
+    for name, result in drawn.items():
+        t.add_row(name, f"[yellow]skipped:[/] {result}" if isinstance(result, str) else f"[green]written[/] ({len(result)} files)")
+    console.print(t)

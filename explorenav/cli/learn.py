@@ -1,0 +1,46 @@
+"""`explorenav train` and `explorenav card`: training runs and their model cards."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from explorenav.cli.common import check_out, console, fail
+
+
+def train_cmd(
+    recipe: Path = typer.Option(..., help="YAML recipe (see recipes/)"),
+    set_: list[str] = typer.Option(
+        [], "--set", help="override a recipe key, the value read as YAML and validated: env.noise_eta=0.1, model.variant=rgb, "
+        "ppo.lr=3e-5 or bc.epochs=5 (ppo. and bc. name the recipe's stage of that kind), stages.0.epochs=2; repeatable"
+    ),
+    out: Optional[Path] = typer.Option(None, help="run folder [default: runs/RECIPE_NAME]"),
+    resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
+    device: Optional[str] = typer.Option(None, help="cpu or cuda [default: the recipe's]"),
+    imagenet_weights: Optional[Path] = typer.Option(
+        None, help="torchvision ResNet-18 ImageNet state dict: loaded into the policy's resnet18 encoders and/or the curiosity features"
+    ),
+    until: Optional[str] = typer.Option(None, help="stop once this stage (bc or ppo) is done"),
+) -> None:
+    """Behavioural cloning and/or PPO as a recipe says; checkpoints resume after a kill."""
+    from explorenav.learn.train import train
+
+    if device not in (None, "cpu", "cuda"):
+        fail(f"--device must be cpu or cuda, got {device!r}")
+    check_out(out, "folder")
+    if until not in (None, "bc", "ppo"):
+        fail(f"--until must be bc or ppo, got {until!r}")
+    summary = train(recipe, set_, out, resume, device, imagenet_weights=imagenet_weights, until=until)
+    console.print_json(data=summary)
+
+
+def card_cmd(
+    run: Path = typer.Argument(..., metavar="RUN", help="training run folder (explorenav train --out)"),
+    results: Path = typer.Option(Path("results"), help="results root of `explorenav eval`"),
+) -> None:
+    """Write RUN/MODEL_CARD.md: recipe, steps, wall time, BC accuracy, training coverage, eval results."""
+    from explorenav.learn.card import write_model_card
+
+    console.print(f"wrote {write_model_card(run, results)}")
