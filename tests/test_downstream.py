@@ -241,7 +241,7 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
 
 def test_exploration_key_names_a_checkpoint_by_content_and_action_mode(tmp_path):
     """PATH#argmax used to crash here (the raw spec was hashed as a path)."""
-    from explorenav.tasks.downstream import _explore_key
+    from explorenav.tasks.downstream import explore_key
 
     import torch
 
@@ -250,11 +250,11 @@ def test_exploration_key_names_a_checkpoint_by_content_and_action_mode(tmp_path)
     ckpt = tmp_path / "run" / "ppo" / "last.pt"
     save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.zeros(3)}, "counters": {"elapsed_s": 1.0}})
     entry = {"house_sha256": "h", "explore_start": [0.0, 0.0, 0.0], "explore_seed": 1}
-    sampled = _explore_key(str(ckpt), entry, 10, "open")
-    greedy = _explore_key(f"{ckpt}#argmax", entry, 10, "open")
+    sampled = explore_key(str(ckpt), entry, 10, "open")
+    greedy = explore_key(f"{ckpt}#argmax", entry, 10, "open")
     assert greedy["agent"]["action_mode"] == "argmax" and sampled["agent"]["action_mode"] == "sample"
     assert greedy["agent"]["policy_sha256"] == sampled["agent"]["policy_sha256"]
     save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.zeros(3)}, "counters": {"elapsed_s": 9.0}})
-    assert _explore_key(str(ckpt), entry, 10, "open") == sampled  # the same policy, whatever else the file holds
+    assert explore_key(str(ckpt), entry, 10, "open") == sampled  # the same policy, whatever else the file holds
     save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.ones(3)}})
-    assert _explore_key(str(ckpt), entry, 10, "open") != sampled  # same path, new weights: explored again
+    assert explore_key(str(ckpt), entry, 10, "open") != sampled  # same path, new weights: explored again

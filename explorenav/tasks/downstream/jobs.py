@@ -1,0 +1,111 @@
+"""Per-house jobs of the downstream tasks: what each writes, when it is done, running them in processes, shared checks."""
+
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from explorenav.agents import agent_label
+from explorenav.errors import ExploreNavError
+from explorenav.procs import pool_options
+from explorenav.tasks.downstream.queries import DOOR_MODE, queries_digest
+
+
+NO_EXPLORATION = "no-exploration"  # the folder of the agent-independent no-prior-map navigation results
+
+
+@dataclass(frozen=True)
+class HouseJob:
+    task: str  # "localization" or "spl"
+    agent: str
+    entry: dict = field(hash=False)
+    path: str  # the result file
+    explore_path: str
+    explore_steps: int
+    door_mode: str = DOOR_MODE
+    features: str | None = None
+    weights: str | None = None
+    threads: int | None = None
+    none_path: str | None = None  # spl: the shared no-exploration result file
+    max_steps: int = 0
+    radii_m: tuple[float, ...] = ()
+    identity: dict = field(default_factory=dict, hash=False)  # evaluate.agent_identity(agent)
+
+    @property
+    def digest(self) -> str:
+        return queries_digest(self.entry)
+
+    @property
+    def made_by(self) -> dict:
+        """What a house result of this job records: the results format and the agent's identity."""
+        from explorenav.tasks.evaluate import RESULTS_FORMAT
+
+        return {"format": RESULTS_FORMAT, "agent": self.identity}
+
+
+def result_matches(path: str | None, digest: str, **expect) -> bool:
+    if path is None or not os.path.exists(path):
+        return False
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    return data.get("queries_digest") == digest and all(data.get(k) == v for k, v in expect.items())
+
+
+def job_done(job: HouseJob) -> bool:
+    """Whether the house's result files are this job's (queries, settings, agent identity, format)."""
+    if job.task == "localization":
+        return result_matches(job.path, job.digest, features=job.features, made_by=job.made_by)
+    nav = {"max_steps": job.max_steps, "radii_m": list(job.radii_m)}
+    return result_matches(job.path, job.digest, made_by=job.made_by, **nav) and result_matches(job.none_path, job.digest, **nav)
+
+
+def run_house_jobs(jobs: list[HouseJob], work: Callable[[HouseJob], None], workers: int, label: str, console=None) -> int:
+    """Run `work` on the jobs not yet done, in `workers` spawned processes; returns how many ran.
+    `work`: a module-level function (the pool pickles it by name) that writes one house's results."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    todo = [j for j in jobs if not job_done(j)]
+    if not todo:
+        return 0
+    console = console or Console(quiet=True)
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as progress:
+        bar = progress.add_task(label, total=len(jobs), completed=len(jobs) - len(todo))
+        if workers <= 1 or len(todo) == 1:
+            for job in todo:
+                work(job)
+                progress.advance(bar)
+        else:
+            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_options()) as pool:
+                for f in as_completed([pool.submit(work, j) for j in todo]):
+                    f.result()
+                    progress.advance(bar)
+    return len(todo)
+
+
+def check_common(agent: str, workers: int, explore_steps: int, door_mode: str) -> str:
+    from explorenav.tasks.agents import check_agent_spec
+    from explorenav.houses.geometry import DOOR_MODES
+
+    check_agent_spec(agent)
+    label = agent_label(agent)
+    if label == NO_EXPLORATION:
+        raise ExploreNavError(f"agent label {NO_EXPLORATION!r} is reserved for the no-exploration navigation results")
+    if workers < 1:
+        raise ExploreNavError(f"--workers must be at least 1, got {workers}")
+    if explore_steps < 1:
+        raise ExploreNavError(f"--explore-steps must be at least 1, got {explore_steps}")
+    if door_mode not in DOOR_MODES:
+        raise ExploreNavError(f"door mode must be one of {', '.join(DOOR_MODES)}, got {door_mode!r}")
+    return label
+
+
+def threads_per_worker(workers: int) -> int:
+    return max(1, (os.cpu_count() or 1) // workers)
