@@ -46,7 +46,7 @@ def _localization() -> dict:
 @pytest.fixture
 def fixture_results(tmp_path):
     results = tmp_path / "results"
-    for label, final in (("random", 30.0), ("frontier_tuned", 90.0)):
+    for label, final in (("random", 30.0), ("frontier_tuned", 90.0), ("il_rl_map_rgb-ppo-last", 60.0)):
         _write(results, "coverage", label, _coverage(final, agent=label))
     for label in ("frontier_tuned", "straight"):  # straight has no open-door result
         _write(results, "affordance", label, _coverage(60.0, agent=label, runs=1))
@@ -77,7 +77,7 @@ def test_every_figure_is_written(fixture_results, monkeypatch):
     out = root / "figs"
     status = {**paper.make_all(root / "results", root / "houses", [root / "runs"], out), **draw_downstream_figures(root / "results", out)}
     assert not [v for v in status.values() if isinstance(v, str)], status
-    figures = ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch", "house_layouts", "house_area_histogram", "map_snapshots", "policy_inputs",
+    figures = ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch", "ablations", "house_layouts", "house_area_histogram", "map_snapshots", "policy_inputs",
                "training_curve", "localization_success", "spl_table")  # fmt: skip
     for name in figures:
         for ext in ("png", "pdf", "csv"):
@@ -94,6 +94,19 @@ def test_noise_rows_only_at_measured_levels(fixture_results):
     for r in _rows(fixture_results / "figs" / "coverage_vs_noise.csv"):
         etas.setdefault(r["agent"], []).append(r["eta"])
     assert etas == {"frontier_tuned": ["0.00", "0.04", "0.10"], "frontier_pg": ["0.00", "0.10"]}
+
+
+def test_ablations_lay_out_the_papers_panels_and_name_what_is_missing(fixture_results):
+    paper.ablations(fixture_results / "results", fixture_results / "figs")
+    rows = _rows(fixture_results / "figs" / "ablations.csv")
+    panels = {}
+    for r in rows:
+        panels.setdefault(r["panel"], {}).setdefault(r["curve"], []).append(r["step"])
+    assert list(panels) == ["Training paradigm (Map+RGB)", "Inputs (IL+RL)", "Reward (IL+RL Map+RGB)"]
+    for curves in panels.values():
+        assert len(curves["IL+RL Map+RGB"]) == STEPS + 1  # measured in the fixture: drawn in every panel
+    assert panels["Inputs (IL+RL)"]["IL+RL RGB"] == ["not measured"]
+    assert "no coverage results" in paper.ablations(fixture_results / "nothing", fixture_results / "figs2")
 
 
 def test_affordance_pairs_open_and_passable(fixture_results):

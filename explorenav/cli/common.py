@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from rich.console import Console
 
 from explorenav.errors import ExploreNavError
 
-console = Console()
-progress_console = Console(stderr=True)  # progress and status lines: stdout stays data under --json
+
+
+def _console(stderr: bool) -> Console:
+    # Off a terminal rich wraps at 80 columns; logs and pipes get whole lines instead.
+    stream = sys.stderr if stderr else sys.stdout
+    return Console(stderr=stderr, width=None if stream.isatty() else 10_000)
+
+
+console = _console(stderr=False)
+progress_console = _console(stderr=True)  # progress and status lines: stdout stays data under --json
 
 
 def fail(msg: str) -> None:

@@ -114,6 +114,40 @@ def coverage_vs_time(results: Path, out: Path) -> list[Path] | str:
     return _save(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
+# The paper's ablation figure (§4.3): one panel per question, each curve a CURVES name.
+ABLATION_PANELS = (
+    ("Training paradigm (Map+RGB)", ("IL+RL Map+RGB", "IL Map+RGB", "RL Map+RGB")),
+    ("Inputs (IL+RL)", ("IL+RL Map+RGB", "IL+RL RGB", "IL+RL Map")),
+    ("Reward (IL+RL Map+RGB)", ("IL+RL Map+RGB", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")),
+)
+
+
+def ablations(results: Path, out: Path) -> list[Path] | str:
+    """The ablation figure as the paper lays it out: paradigm, inputs, reward; mean and min–max over runs.
+    A curve whose agent has no coverage results is named in its panel as not measured."""
+    summaries = _summaries(results, "coverage")
+    found = {name: next((summaries[l] for l in labels if l in summaries), None) for name, labels in CURVES.items()}
+    wanted = sorted({c for _, curves in ABLATION_PANELS for c in curves})
+    if not any(found.get(c) for c in wanted):
+        return f"no coverage results in {results / 'coverage'} for any ablation agent ({', '.join(wanted)})"
+    fig, axes = plt.subplots(1, len(ABLATION_PANELS), figsize=(13, 3.8), sharey=True)
+    rows = []
+    for ax, (title, curves) in zip(axes, ABLATION_PANELS):
+        missing = []
+        for name in curves:
+            s = found.get(name)
+            if s is None:
+                missing.append(name)
+                rows.append((title, name, "not measured", "", "", ""))
+                continue
+            label = f"{name} ({_counts(s.get('episodes'), s['runs'])})"
+            rows += [(title, name, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label)[1]]
+        if missing:
+            ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
+        _coverage_axes(ax, title)
+    return _save(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
+
+
 def affordance(results: Path, out: Path) -> list[Path] | str:
     """Each agent's coverage with doors open (solid, the coverage task) and drawn but passable (dashed)."""
     passable = _summaries(results, "affordance")
@@ -402,6 +436,7 @@ FIGURES: dict[str, Callable] = {
     "coverage_vs_time": lambda r, h, ru, o: coverage_vs_time(r, o),
     "coverage_vs_noise": lambda r, h, ru, o: coverage_vs_noise(r, o),
     "affordance_mismatch": lambda r, h, ru, o: affordance(r, o),
+    "ablations": lambda r, h, ru, o: ablations(r, o),
     "house_layouts": lambda r, h, ru, o: house_layouts(h, o),
     "map_snapshots": lambda r, h, ru, o: map_snapshots(h, o),
     "training_curve": lambda r, h, ru, o: training_curves(ru, o),
