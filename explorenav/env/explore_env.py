@@ -46,6 +46,7 @@ from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import OccupancyMap
 from explorenav.seeding import episode_streams
 from explorenav.sim.actions import NUM_ACTIONS
+from explorenav.sim.collision import sample_free_pose
 from explorenav.sim.odometry import NoisyOdometry
 from explorenav.sim.pose import Pose2
 from explorenav.sim.simulator import Simulator
@@ -112,15 +113,10 @@ class ExploreNavEnv(gym.Env):
         return Path(choice)
 
     def _sample_start(self, spec: GridSpec, cells: np.ndarray) -> Pose2:
-        for _ in range(100):
-            rng = self.start_rng
-            r, c = cells[int(rng.integers(len(cells)))]
-            x, y = spec.cell_center(int(r), int(c))
-            x += float(rng.uniform(-0.5, 0.5)) * spec.res_m
-            y += float(rng.uniform(-0.5, 0.5)) * spec.res_m
-            if self.sim.collider.is_free(x, y):
-                return Pose2(x, y, float(rng.uniform(-math.pi, math.pi)))
-        raise RuntimeError(f"{self.house_path}: found no collision-free start pose")
+        pose = sample_free_pose(self.start_rng, spec, cells, self.sim.collider, tries=100)
+        if pose is None:
+            raise RuntimeError(f"{self.house_path}: found no collision-free start pose")
+        return Pose2(*pose)
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -40,7 +40,7 @@ from torch import nn
 
 from explorenav.constants import CROP_SIZE_PX
 from explorenav.learn.recipe import ModelConfig
-from explorenav.learn.resnet import IMAGENET_MEAN, IMAGENET_STD, ResNet18, load_imagenet_weights
+from explorenav.learn.resnet import ResNet18, imagenet_affine, imagenet_normalize, load_imagenet_weights
 from explorenav.sim.actions import NUM_ACTIONS
 
 IMAGE_KEYS: dict[str, tuple[str, ...]] = {
@@ -111,10 +111,9 @@ class ImageEncoder(nn.Module):
 
     def __init__(self, kind: str, out_size: int, image_size: int, imagenet_weights: str | None = None):
         super().__init__()
-        mean = torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1) * 255.0
-        std = torch.tensor(IMAGENET_STD).view(1, 3, 1, 1) * 255.0
-        self.register_buffer("shift", mean, persistent=False)
-        self.register_buffer("inv_scale", 1.0 / std, persistent=False)
+        shift, inv_scale = imagenet_affine()
+        self.register_buffer("shift", shift, persistent=False)
+        self.register_buffer("inv_scale", inv_scale, persistent=False)
         self._stem_cache: tuple | None = None
         if kind == "resnet18":
             self.net: nn.Module = ResNet18(num_classes=out_size)
@@ -134,7 +133,7 @@ class ImageEncoder(nn.Module):
 
     def normalize(self, images: torch.Tensor) -> torch.Tensor:
         """uint8 (N, H, W, 3) -> (N, 3, H, W) float (x - mean) / std: the reference the fast path must equal."""
-        return (images.permute(0, 3, 1, 2).float() - self.shift) * self.inv_scale
+        return imagenet_normalize(images, (self.shift, self.inv_scale))
 
     def stem(self, images: torch.Tensor) -> torch.Tensor:
         """The first conv of normalize(images), computed without materialising the normalised images.

@@ -20,6 +20,19 @@ IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
 
+def imagenet_affine(device: torch.device | str | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """(shift, inv_scale), each (1, 3, 1, 1): ImageNet normalisation of 0-255 pixels is (x - shift) * inv_scale."""
+    shift = torch.tensor(IMAGENET_MEAN, device=device).view(1, 3, 1, 1) * 255.0
+    return shift, 1.0 / (torch.tensor(IMAGENET_STD, device=device).view(1, 3, 1, 1) * 255.0)
+
+
+def imagenet_normalize(images: torch.Tensor, affine: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
+    """uint8 (N, H, W, 3) -> float (N, 3, H, W), normalised as torchvision's ImageNet models expect;
+    `affine`: imagenet_affine()'s tensors, when the caller keeps them (as module buffers)."""
+    shift, inv_scale = affine if affine is not None else imagenet_affine(images.device)
+    return (images.permute(0, 3, 1, 2).float() - shift) * inv_scale
+
+
 class BasicBlock(nn.Module):
     """Two 3x3 convs with a residual connection; `downsample` (1x1 conv + BN) when the shape changes."""
 

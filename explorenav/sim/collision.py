@@ -50,3 +50,16 @@ class Collider:
         reach = np.hypot(self.center[:, 0] - x0_m, self.center[:, 1] - y0_m)
         near = np.nonzero(reach <= self.bound_r + length + self.radius_m)[0]
         return bool(self.clearance_m(pts, near).min() >= self.radius_m)
+
+
+def sample_free_pose(rng: np.random.Generator, spec, cells: np.ndarray, collider: Collider, tries: int) -> tuple[float, float, float] | None:
+    """A uniform pose on the grid cells `cells` ((N, 2) row, col of `spec`) where the body is free, yaw uniform;
+    None after `tries` draws. Each draw takes a cell, then an offset within it; the yaw only on success."""
+    for _ in range(tries):
+        r, c = cells[int(rng.integers(len(cells)))]
+        x, y = spec.cell_center(int(r), int(c))
+        x += float(rng.uniform(-0.5, 0.5)) * spec.res_m
+        y += float(rng.uniform(-0.5, 0.5)) * spec.res_m
+        if collider.is_free(x, y):
+            return x, y, float(rng.uniform(-math.pi, math.pi))
+    return None

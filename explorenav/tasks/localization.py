@@ -106,15 +106,13 @@ class ResNetFeatures:
     def embed(self, images: np.ndarray) -> np.ndarray:
         import torch
 
-        from explorenav.learn.resnet import IMAGENET_MEAN, IMAGENET_STD
+        from explorenav.learn.resnet import imagenet_normalize
 
-        mean = torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)
-        std = torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
         feats = []
         with torch.inference_mode():
             for i in range(0, len(images), self.batch):
-                x = torch.from_numpy(np.ascontiguousarray(images[i : i + self.batch])).permute(0, 3, 1, 2).float() / 255.0
-                feats.append(self.model.features((x - mean) / std).numpy())
+                x = torch.from_numpy(np.ascontiguousarray(images[i : i + self.batch]))
+                feats.append(self.model.features(imagenet_normalize(x)).numpy())
         return _unit_rows(np.concatenate(feats) if feats else np.zeros((0, 512), np.float32))
 
 

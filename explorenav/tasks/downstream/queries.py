@@ -12,6 +12,7 @@ from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
 from explorenav.io import canonical_json, file_sha256, write_json_atomic
+from explorenav.sim.collision import sample_free_pose
 
 
 QUERIES_SCHEMA = "explorenav.downstream_queries"
@@ -24,14 +25,11 @@ DOOR_MODE = "open"
 
 
 def _sample_pose(rng: np.random.Generator, spec, cells: np.ndarray, collider) -> list[float]:
-    for _ in range(1000):
-        r, c = cells[int(rng.integers(len(cells)))]
-        x, y = spec.cell_center(int(r), int(c))
-        x += float(rng.uniform(-0.5, 0.5)) * spec.res_m
-        y += float(rng.uniform(-0.5, 0.5)) * spec.res_m
-        if collider.is_free(x, y):
-            return [round(x, 6), round(y, 6), round(float(rng.uniform(-math.pi, math.pi)), 6)]
-    raise ExploreNavError("found no collision-free pose in 1000 draws")
+    """The env's start sampler (sim.collision.sample_free_pose), rounded to the 6 decimals the set stores."""
+    pose = sample_free_pose(rng, spec, cells, collider, tries=1000)
+    if pose is None:
+        raise ExploreNavError("found no collision-free pose in 1000 draws")
+    return [round(v, 6) for v in pose]
 
 
 def make_house_queries(house_file: Path, house_index: int, queries: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE) -> dict:
