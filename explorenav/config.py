@@ -33,3 +33,25 @@ def validated(model: type[BaseModel], values: dict, what: str) -> BaseModel:
         return model.model_validate(values)
     except ValidationError as err:
         raise ExploreNavError(f"{what}: {describe_validation_error(err)}") from None
+
+
+def read_yaml_mapping(path, what: str, sections: str) -> dict:
+    """The top-level mapping of a YAML settings file (a recipe, a study); one-line errors naming
+    `what` and the file for a missing file, bad YAML (with its line) or a top level that is not a
+    mapping of `sections`."""
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ExploreNavError(f"{what} {path}: no such file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ExploreNavError(f"{what} {path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
+    if not isinstance(data, dict):
+        raise ExploreNavError(f"{what} {path}: expected a mapping of sections ({sections})")
+    return data

@@ -33,7 +33,7 @@ from typing import Annotated, Any, Literal, Union
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from explorenav.config import EnvConfig, validated
+from explorenav.config import EnvConfig, read_yaml_mapping, validated
 from explorenav.errors import ExploreNavError
 
 
@@ -195,18 +195,7 @@ class Recipe(_Strict):
 # -- loading ----------------------------------------------------------------------------------------
 def read_recipe_dict(path: str | Path) -> dict:
     """The raw mapping of a recipe file; one-line errors for a missing file or bad YAML."""
-    path = Path(path)
-    if not path.is_file():
-        raise ExploreNavError(f"recipe {path}: no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ExploreNavError(f"recipe {path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
-    if not isinstance(data, dict):
-        raise ExploreNavError(f"recipe {path}: expected a mapping of sections (seed, device, env, model, stages)")
-    return data
+    return read_yaml_mapping(path, "recipe", "seed, device, env, model, stages")
 
 
 def apply_overrides(data: dict, sets: list[str] | tuple[str, ...]) -> dict:

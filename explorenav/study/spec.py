@@ -27,11 +27,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from explorenav.config import validated
-from explorenav.errors import ExploreNavError
+from explorenav.config import read_yaml_mapping, validated
 
 
 class _Strict(BaseModel):
@@ -126,15 +124,5 @@ class Study(_Strict):
 
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file; every problem is a one-line ExploreNavError."""
-    path = Path(path)
-    if not path.is_file():
-        raise ExploreNavError(f"study {path}: no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ExploreNavError(f"study {path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
-    if not isinstance(data, dict):
-        raise ExploreNavError(f"study {path}: expected a mapping (name, setup, trainings, evaluations, figures)")
+    data = read_yaml_mapping(path, "study", "name, setup, trainings, evaluations, figures")
     return validated(Study, data, f"study {path}")
