@@ -16,13 +16,11 @@ import pytest
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
 from explorenav.houses.build import DOOR_WIDTH_M
+from explorenav.houses.furnish import FURNITURE_RGB, FURNITURE_SIZE_M
 from explorenav.houses.generate import (
     AREA_RANGE_M2,
-    FURNITURE_RGB,
-    FURNITURE_SIZE_M,
     GENERATOR,
     MAX_GEOMETRY_PIECES,
-    MAX_HOUSE_SIDE_M,
     PAPER_MEAN_AREA_M2,
     ROOM_RGB,
     SPLITS,
@@ -31,6 +29,7 @@ from explorenav.houses.generate import (
     house_seed,
     target_area_m2,
 )
+from explorenav.houses.layout import MAX_HOUSE_SIDE_M
 from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import House, parse_house
 from explorenav.io import canonical_json

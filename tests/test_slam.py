@@ -15,9 +15,10 @@ from explorenav.errors import ExploreNavError
 from explorenav.sim.actions import Action
 from explorenav.sim.odometry import standard_truncated_normal
 from explorenav.sim.simulator import Simulator
+from explorenav.slam.closures import icp_pose2, keyframe_cloud
 from explorenav.slam.cloud import frame_cloud, world_to_camera
 from explorenav.slam.frames import FrameRecorder, depth_to_mm, load_frames
-from explorenav.slam.posegraph import PoseGraph, ate_rmse, icp_pose2, keyframe_cloud
+from explorenav.slam.posegraph import PoseGraph, ate_rmse
 from explorenav.slam.se2 import between, compose, integrate
 
 OFFICE_CHAIR = {"room": 0, "category": "cabinet", "center": (3.2, 1.0), "size_m": (0.6, 0.4, 1.0), "yaw_rad": 0.3, "rgb": (0.3, 0.3, 0.6)}
@@ -336,7 +337,7 @@ def test_posegraph_agent_without_noise_is_the_frontier_agent(tmp_path):
 
 
 def test_free_space_violation_flags_points_a_frame_saw_through():
-    from explorenav.slam.posegraph import Keyframe, free_space_violation
+    from explorenav.slam.closures import Keyframe, free_space_violation
 
     cam = CameraModel(80)
     depth = np.full((1, 80, 80), 2000, np.uint16)  # a wall 2 m ahead fills the view

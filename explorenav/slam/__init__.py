@@ -8,8 +8,10 @@ optimisation; this package measures what that costs:
 - cloud: depth frames to open3d point clouds (the camera conventions);
 - reconstruct: world point cloud, optional TSDF mesh and 2D map, scored
   against the house (`reconstruct`);
-- posegraph: a gtsam Pose2 factor graph with ICP loop closures
-  (`optimize`, `optimize_to_files`);
+- closures: keyframes and the loop-closure search (candidate pairs, ICP,
+  acceptance gates; `ClosureSearch`);
+- posegraph: a gtsam Pose2 factor graph over odometry and those closures
+  (`PoseGraph`, `optimize`, `optimize_to_files`);
 - agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses
   (`PoseGraphFrontierAgent`, baseline "frontier_pg");
 
