@@ -472,7 +472,7 @@ def test_two_fresh_runs_write_the_same_checkpoint_but_for_wall_time(two_rooms_pa
 
 
 def test_progress_off_a_terminal_is_plain_lines_on_stderr(capsys, monkeypatch):
-    from explorenav.learn.metrics import LiveProgress
+    from explorenav.progress import LiveProgress
 
     monkeypatch.setattr(LiveProgress, "LINE_EVERY_S", 0.0)
     p = LiveProgress("ppo", 4000, 0, enabled=True)  # pytest's stdout is not a terminal

@@ -36,7 +36,8 @@ from explorenav.errors import ExploreNavError
 from explorenav.io import remove_stale_temps
 from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from explorenav.learn.demo_stream import WindowStream, open_demo_dataset
-from explorenav.learn.metrics import LiveProgress, MetricsLog
+from explorenav.learn.metrics import MetricsLog
+from explorenav.progress import LiveProgress
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
 from explorenav.learn.recipe import BCStage, Recipe, recipe_dict

@@ -1,4 +1,4 @@
-"""Training logs and the live progress display.
+"""Training logs (the live progress display is explorenav.progress).
 
 MetricsLog keeps one row per iteration (PPO) or epoch (BC) and rewrites
 `metrics.csv` and `metrics.jsonl` atomically after every row, so a reader (or
@@ -15,7 +15,6 @@ import csv
 import io
 import json
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -90,78 +89,3 @@ class MetricsLog:
     def close(self) -> None:
         if self.tb is not None:
             self.tb.close()
-
-
-class LiveProgress:
-    """Progress of a long stage: steps done / total, rate, ETA and a line of the latest metrics.
-
-    On a terminal, a rich progress bar; otherwise (nohup, a pipe, a log file) a plain line on
-    stderr every LINE_EVERY_S seconds and at the end, never wrapped.
-    """
-
-    LINE_EVERY_S = 60.0
-
-    def __init__(self, title: str, total: int, done: int = 0, enabled: bool = True, unit: str = "steps"):
-        import sys
-
-        self.enabled = enabled
-        self.title = title
-        self.total = total
-        self.unit = unit
-        self.start_done = self.done = done
-        self.info = ""
-        self.t0 = self.last_line = time.perf_counter()
-        self.progress = None
-        self.plain = enabled and not sys.stdout.isatty()
-        if enabled and not self.plain:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-            self.progress = Progress(
-                TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                TextColumn("{task.fields[info]}"), transient=False,
-            )  # fmt: skip
-            self.progress.start()
-            self.task = self.progress.add_task(title, total=total, completed=done, rate="", info="")
-
-    def _rate(self) -> float:
-        dt = time.perf_counter() - self.t0
-        return (self.done - self.start_done) / dt if dt > 0 else 0.0
-
-    def update(self, done: int, info: str | None = None) -> None:
-        if not self.enabled:
-            return
-        self.done = done
-        if info is not None:
-            self.info = info
-        if self.plain:
-            if time.perf_counter() - self.last_line >= self.LINE_EVERY_S:
-                self._line()
-            return
-        fields = {"rate": f"{self._rate():,.0f} {self.unit}/s"}
-        if info is not None:
-            fields["info"] = info
-        self.progress.update(self.task, completed=done, **fields)
-
-    def _line(self) -> None:
-        import sys
-
-        self.last_line = time.perf_counter()
-        rate = self._rate()
-        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
-        clock = lambda s: "?" if not math.isfinite(s) else f"{int(s // 3600)}h{int(s % 3600 // 60):02d}m{int(s % 60):02d}s"  # noqa: E731
-        pct = 100.0 * self.done / self.total if self.total else 100.0
-        print(
-            f"{self.title}: {self.done:,}/{self.total:,} {self.unit} ({pct:.1f}%), {rate:,.1f} {self.unit}/s, "
-            f"elapsed {clock(time.perf_counter() - self.t0)}, ETA {clock(eta)}" + (f"; {self.info}" if self.info else ""),
-            file=sys.stderr,
-            flush=True,
-        )
-
-    def close(self) -> None:
-        if self.plain:
-            self._line()
-            self.plain = False
-        if self.progress is not None:
-            self.progress.stop()
-            self.progress = None

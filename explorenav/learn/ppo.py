@@ -49,7 +49,8 @@ from explorenav.io import remove_stale_temps
 from explorenav.learn.acting import action_seeds, sample_actions, state_arrays
 from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from explorenav.learn.envpool import EnvPool
-from explorenav.learn.metrics import LiveProgress, MetricsLog
+from explorenav.learn.metrics import MetricsLog
+from explorenav.progress import LiveProgress
 from explorenav.learn.policy import PolicyNet, small_batch_kernels
 from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
 from explorenav.learn.stage import StageTrainer, make_adam, stream_seed

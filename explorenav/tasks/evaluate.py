@@ -48,6 +48,7 @@ import numpy as np
 
 from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
 from explorenav.procs import pool_options
+from explorenav.progress import LiveProgress
 
 CHECKPOINT_STEPS = (500, 1000)
 RESULTS_FORMAT = 2  # 2: episode files carry their job's fingerprint
@@ -287,8 +288,6 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
     when some reran over files that were there (unreadable, stale, no frames). `timing`: a file
     to append {episodes, steps, workers, wall_s} to when episodes ran (explorenav.study.estimate).
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     reasons: dict[str, int] = {}
     todo = []
     for j in jobs:
@@ -302,21 +301,22 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
     if again:
         why = {"unreadable": "unreadable", "stale": "made by another job (fingerprint differs)", "no frames": "without frames"}
         console.print(f"rerunning {sum(again.values())} episode(s): " + ", ".join(f"{n} {why[k]}" for k, n in again.items()))
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
     t0 = time.perf_counter()
-    with Progress(*columns, console=console, transient=False) as progress:
-        bar = progress.add_task(progress_label, total=len(jobs), completed=len(jobs) - len(todo))
+    progress = LiveProgress(progress_label, len(jobs), len(jobs) - len(todo), unit="episodes", console=console)
+    try:
         if workers <= 1:
-            for job in todo:
+            for k, job in enumerate(todo, 1):
                 run_job(job)
-                progress.advance(bar)
+                progress.update(len(jobs) - len(todo) + k)
         else:
             # Jobs of one house run back to back so each worker reuses its scene.
             with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
                 futures = [pool.submit(run_job, j) for j in todo]
-                for f in as_completed(futures):
+                for k, f in enumerate(as_completed(futures), 1):
                     f.result()
-                    progress.advance(bar)
+                    progress.update(len(jobs) - len(todo) + k)
+    finally:
+        progress.close()
     if timing is not None:
         append_jsonl(timing, {"episodes": len(todo), "steps": todo[0].steps, "workers": workers, "wall_s": round(time.perf_counter() - t0, 2)})
     return reasons

@@ -12,6 +12,7 @@ from typing import Callable
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.procs import pool_options
+from explorenav.progress import LiveProgress
 from explorenav.tasks.downstream.queries import DOOR_MODE, queries_digest
 
 
@@ -68,25 +69,22 @@ def job_done(job: HouseJob) -> bool:
 def run_house_jobs(jobs: list[HouseJob], work: Callable[[HouseJob], None], workers: int, label: str, console=None) -> int:
     """Run `work` on the jobs not yet done, in `workers` spawned processes; returns how many ran.
     `work`: a module-level function (the pool pickles it by name) that writes one house's results."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     todo = [j for j in jobs if not job_done(j)]
     if not todo:
         return 0
-    console = console or Console(quiet=True)
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=False) as progress:
-        bar = progress.add_task(label, total=len(jobs), completed=len(jobs) - len(todo))
+    progress = LiveProgress(label, len(jobs), len(jobs) - len(todo), unit="houses", console=console, enabled=console is not None)
+    try:
         if workers <= 1 or len(todo) == 1:
-            for job in todo:
+            for k, job in enumerate(todo, 1):
                 work(job)
-                progress.advance(bar)
+                progress.update(len(jobs) - len(todo) + k)
         else:
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_options()) as pool:
-                for f in as_completed([pool.submit(work, j) for j in todo]):
+                for k, f in enumerate(as_completed([pool.submit(work, j) for j in todo]), 1):
                     f.result()
-                    progress.advance(bar)
+                    progress.update(len(jobs) - len(todo) + k)
+    finally:
+        progress.close()
     return len(todo)
 
 
