@@ -111,8 +111,11 @@ def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):
     # 2. A two-node Ray cluster on 127.0.0.1; the runner is killed midway, then resumed.
     os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"  # keep Ray on the loopback address
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False})
-    cluster.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+    try:
+        cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False})
+        cluster.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+    except Exception as err:  # noqa: BLE001 - a machine where Ray itself cannot start (no shared memory, ports)
+        pytest.skip(f"Ray cannot start a local cluster on this machine: {type(err).__name__}: {err}")
     try:
         there = tmp_path / "there"
         there.mkdir()

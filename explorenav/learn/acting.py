@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from explorenav.learn.policy import PolicyNet, small_batch_kernels
+from explorenav.learn.policy import PolicyNet
+from explorenav.learn.speed import small_batch_kernels
 from explorenav.learn.recipe import ModelConfig
 from explorenav.learn.stage import stream_seed
 

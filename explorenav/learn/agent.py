@@ -9,7 +9,8 @@ import numpy as np
 import torch
 
 from explorenav.learn.checkpoint import build_policy, load_checkpoint
-from explorenav.learn.policy import obs_to_tensors, small_batch_kernels
+from explorenav.learn.policy import obs_to_tensors
+from explorenav.learn.speed import small_batch_kernels
 
 
 class PolicyAgent:

@@ -30,17 +30,13 @@ before the step is processed). Logits (…, 6), values (…,).
 
 from __future__ import annotations
 
-import warnings
-from contextlib import contextmanager
-from typing import Iterator
-
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from explorenav.constants import CROP_SIZE_PX
 from explorenav.learn.recipe import ModelConfig
 from explorenav.learn.resnet import ResNet18, imagenet_affine, imagenet_normalize, load_imagenet_weights
+from explorenav.learn.speed import FoldedStem
 from explorenav.sim.actions import NUM_ACTIONS
 
 IMAGE_KEYS: dict[str, tuple[str, ...]] = {
@@ -56,16 +52,6 @@ def obs_keys(cfg: ModelConfig) -> tuple[str, ...]:
 
 
 RELU_GAIN = 2.0**0.5
-
-
-@contextmanager
-def small_batch_kernels() -> Iterator[None]:
-    """Acting on a few frames at a time on the CPU: PyTorch's own conv kernels beat
-    oneDNN's per-call set-up (batch of 2: 1.6 vs 2.0 ms a forward step)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the flags context warns about TF32 on Intel GPUs
-        with torch.backends.mkldnn.flags(enabled=False):
-            yield
 
 
 def orthogonal_init(layer: nn.Conv2d | nn.Linear, gain: float) -> None:
@@ -114,7 +100,7 @@ class ImageEncoder(nn.Module):
         shift, inv_scale = imagenet_affine()
         self.register_buffer("shift", shift, persistent=False)
         self.register_buffer("inv_scale", inv_scale, persistent=False)
-        self._stem_cache: tuple | None = None
+        self._folded = FoldedStem()
         if kind == "resnet18":
             self.net: nn.Module = ResNet18(num_classes=out_size)
             if imagenet_weights:
@@ -136,29 +122,8 @@ class ImageEncoder(nn.Module):
         return imagenet_normalize(images, (self.shift, self.inv_scale))
 
     def stem(self, images: torch.Tensor) -> torch.Tensor:
-        """The first conv of normalize(images), computed without materialising the normalised images.
-
-        conv(W, (x - m) * s) with zero padding = conv(W * s, x) - conv(W * s, m inside the image, 0 in
-        the padding): exact, border included. The second term is one image's worth of work (and,
-        without padding, a per-channel constant folded into the bias), and the per-pixel affine
-        (as slow as the conv itself on a CPU) disappears.
-        """
-        conv = self.net.stem
-        x = images.permute(0, 3, 1, 2).float()  # NHWC uint8 -> NCHW float with channels-last strides
-        w = conv.weight * self.inv_scale
-        if conv.padding in ((0, 0), 0, "valid"):  # no padding: the offset is one number per channel, a bias
-            bias = -(w * self.shift).sum((1, 2, 3))
-            bias = bias if conv.bias is None else conv.bias + bias
-            return F.conv2d(x, w, bias, conv.stride)
-        key = (conv.weight._version, conv.weight.data_ptr(), tuple(x.shape[-2:]))
-        if not torch.is_grad_enabled() and self._stem_cache is not None and self._stem_cache[0] == key:
-            w, offset = self._stem_cache[1]  # rollouts: weights unchanged since the last call
-        else:
-            mean_img = self.shift.expand(1, 3, *x.shape[-2:])
-            # negated on this one image, so the backward of the batch-sized op is a plain pass-through + sum
-            offset = -F.conv2d(mean_img, w, None, conv.stride, conv.padding).contiguous(memory_format=torch.channels_last)
-            self._stem_cache = (key, (w.detach(), offset.detach())) if not torch.is_grad_enabled() else None
-        return F.conv2d(x, w, conv.bias, conv.stride, conv.padding) + offset
+        """The first conv of normalize(images), with the normalisation folded into it (learn.speed.FoldedStem)."""
+        return self._folded(self.net.stem, images, self.shift, self.inv_scale)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         return self.net.forward_after_stem(self.stem(images))

@@ -51,7 +51,8 @@ from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpo
 from explorenav.learn.envpool import EnvPool
 from explorenav.learn.metrics import MetricsLog
 from explorenav.progress import LiveProgress
-from explorenav.learn.policy import PolicyNet, small_batch_kernels
+from explorenav.learn.policy import PolicyNet
+from explorenav.learn.speed import small_batch_kernels
 from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
 from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
 
