@@ -33,7 +33,11 @@ def test_recipe_validates_and_matches_its_name(path):
     shares_bc = ppo is not None and ppo.init == "checkpoints/cpu/il_rl_map_rgb/bc/best.pt"
     if shares_bc:
         assert path.parent.name == "cpu" and name.startswith("il_rl") and (ROOT / ppo.init).is_file()
-    assert kinds == (["ppo"] if shares_bc or name.startswith("rl_") else ["bc", "ppo"] if name.startswith("il_rl") else ["bc"])
+    # a continuation carries the shipped run's finished PPO stage to a larger budget
+    continues = ppo is not None and ppo.init_mode == "continue"
+    if continues:
+        assert ppo.init == "checkpoints/cpu/il_rl_map_rgb/ppo/last.pt" and (ROOT / ppo.init).is_file() and ppo.total_steps == 3_200_000
+    assert kinds == (["ppo"] if shares_bc or continues or name.startswith("rl_") else ["bc", "ppo"] if name.startswith("il_rl") else ["bc"])
     variant = "map_rgb" if not name.endswith(("_rgb", "_map")) or "_map_rgb" in name else name.rsplit("_", 1)[-1]
     assert r.model.variant == variant
     assert r.env.noise_eta == (0.10 if name.endswith("_noise10") else 0.0)

@@ -40,7 +40,10 @@ def demos():
 def test_recipe_smoke_run(recipe, two_rooms_path, tmp_path, demos):
     kinds = _kinds(recipe)
     out = tmp_path / "run"
-    summary = train(recipe, tiny_sets(two_rooms_path, bc="bc" in kinds, ppo="ppo" in kinds), out, demo_dataset=demos, progress=False)
+    sets = tiny_sets(two_rooms_path, bc="bc" in kinds, ppo="ppo" in kinds)
+    if "init_mode: continue" in recipe.read_text():
+        sets.append("ppo.init_mode=weights")  # a tiny budget cannot continue a 1.6M-step run (tested on its own below)
+    summary = train(recipe, sets, out, demo_dataset=demos, progress=False)
     meta = json.loads((out / "meta.json").read_text())
     assert list(meta["stages"]) == kinds and all(s["status"] == "done" for s in meta["stages"].values())
     assert meta["seed"] == 0 and meta["code_version"]
@@ -482,3 +485,45 @@ def test_progress_off_a_terminal_is_plain_lines_on_stderr(capsys, monkeypatch):
     lines = out.err.strip().splitlines()
     assert out.out == "" and len(lines) == 2
     assert lines[0].startswith("ppo: 2,000/4,000 steps (50.0%)") and "ETA" in lines[0] and lines[0].endswith("; cov 12.0 m²")
+
+
+CONTINUE_RECIPE = """
+seed: 5
+env: {max_steps: 20}
+model: {variant: map, encoder: small}
+stages:
+  - {kind: ppo, total_steps: 40, n_envs: 1, rollouts_per_env: 1, workers: 0, epochs: 1, seq_len: 10, torch_threads: 1, init: scratch}
+"""
+
+
+def test_ppo_continue_carries_a_finished_run_to_a_larger_budget(two_rooms_path, tmp_path):
+    """init_mode continue: a new folder picks up a finished run's whole state; the result equals one longer run."""
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(CONTINUE_RECIPE)
+    house = [f"env.houses=[{two_rooms_path}]"]
+    train(recipe, house, tmp_path / "a", progress=False)
+    more = [*house, "ppo.total_steps=80", f"ppo.init={tmp_path / 'a' / 'ppo' / 'last.pt'}", "ppo.init_mode=continue"]
+    train(recipe, more, tmp_path / "b", progress=False)
+    train(recipe, [*house, "ppo.total_steps=80"], tmp_path / "c", progress=False)
+    b, c = _state(tmp_path / "b/ppo/last.pt"), _state(tmp_path / "c/ppo/last.pt")
+    assert all(torch.equal(b[k], c[k]) for k in c)
+    counters = torch.load(tmp_path / "b/ppo/last.pt", weights_only=True)["counters"]
+    assert counters["steps"] == 80 and counters["iteration"] == 4
+    assert [json.loads(x)["iteration"] for x in (tmp_path / "b/ppo/metrics.jsonl").read_text().splitlines()] == [3, 4]
+    with pytest.raises(ExploreNavError, match="leaves nothing to continue"):
+        train(recipe, [*house, f"ppo.init={tmp_path / 'c' / 'ppo' / 'last.pt'}", "ppo.init_mode=continue", "ppo.total_steps=80"], tmp_path / "d", progress=False)
+    assert not (tmp_path / "d").exists()  # refused before anything is written
+
+
+def test_resume_accepts_a_run_saved_before_a_key_existed(two_rooms_path, tmp_path):
+    """A run folder written before `ppo.init_mode` was added resumes: the key's default is what the older code did."""
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(CONTINUE_RECIPE)
+    house = [f"env.houses=[{two_rooms_path}]"]
+    train(recipe, [*house, "ppo.total_steps=20"], tmp_path / "a", progress=False)
+    saved = tmp_path / "a" / "recipe.resolved.yaml"
+    saved.write_text("".join(line for line in saved.read_text().splitlines(keepends=True) if "init_mode" not in line))
+    out = train(recipe, [*house, "ppo.total_steps=20"], tmp_path / "a", resume=True, progress=False)
+    assert out["stages"]["ppo"]["status"] == "done (earlier)"
+    with pytest.raises(ExploreNavError, match="differs from the one .* at stages.0.clip"):
+        train(recipe, [*house, "ppo.total_steps=20", "ppo.clip=0.3"], tmp_path / "a", resume=True, progress=False)

@@ -198,7 +198,8 @@ def test_the_shipped_paper_study_expands(monkeypatch):
     assert "train/il_rl_map_rgb/bc" in jobs["train/il_rl_curiosity/ppo"].deps
     assert "train/il_rl_map_rgb/ppo" in jobs["coverage/il_rl_map_rgb-ppo-last"].deps
     assert jobs["figures"].deps and all(j in jobs for j in jobs["figures"].deps)
-    assert sum(j.kind in ("bc", "ppo") for j in jobs.values()) == 13
+    assert sum(j.kind in ("bc", "ppo") for j in jobs.values()) == 14
+    assert jobs["train/il_rl_map_rgb_3m2/ppo"].deps == ["houses/train", "train/il_rl_map_rgb/ppo"]  # continues the finished run
 
 
 def test_ray_missing_is_a_one_line_error_naming_the_extra(monkeypatch):

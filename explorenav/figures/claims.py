@@ -38,6 +38,7 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL+RL extrinsic 1/m²": ("il_rl_extrinsic_1-ppo-last",),
     "IL+RL extrinsic 4/m²": ("il_rl_extrinsic_4-ppo-last",),
     "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
+    "IL+RL Map+RGB, 3.2M PPO steps": ("il_rl_map_rgb_3m2-ppo-last",),
 }
 
 

@@ -190,6 +190,8 @@ class PPOTrainer(StageTrainer):
         self.updates = 0  # optimiser steps completed
         if resumed:
             self._load(self.ckpt_path)
+        elif init_checkpoint is not None and self.cfg.init_mode == "continue":
+            self._load(Path(init_checkpoint))  # train.preflight checked that it leaves steps to run
         elif init_checkpoint is not None:
             data = load_checkpoint(init_checkpoint, "init checkpoint")
             try:

@@ -149,6 +149,12 @@ class PPOStage(_Strict):
     init: str = Field(
         "previous", description="previous = the preceding stage's checkpoint if any, else scratch; scratch; or a checkpoint path"
     )
+    init_mode: Literal["weights", "continue"] = Field(
+        "weights",
+        description="weights: take only the init checkpoint's weights; continue: a ppo checkpoint's whole state too (optimiser, "
+        "counters, RNG, reward state), so this run goes on where that one stopped, its iterations counting towards total_steps "
+        "(a finished run carried to a larger budget in a new folder)",
+    )
     checkpoint_every: int = Field(1, gt=0, description="write ppo/last.pt every this many iterations (and at the end)")
     acting: Literal["auto", "workers", "learner"] = Field(
         "auto",

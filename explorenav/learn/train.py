@@ -94,6 +94,17 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
         )
     if ppo is not None and ppo.init not in ("previous", "scratch") and not Path(ppo.init).is_file():
         raise ExploreNavError(f"ppo.init: checkpoint {ppo.init} not found (or use previous / scratch)")
+    if ppo is not None and ppo.init_mode == "continue":
+        if ppo.init in ("previous", "scratch"):
+            raise ExploreNavError("ppo.init_mode continue: ppo.init must name the ppo checkpoint to continue")
+        from explorenav.learn.checkpoint import load_checkpoint
+
+        found = load_checkpoint(ppo.init, "ppo.init")
+        steps = found.get("counters", {}).get("steps", 0)
+        if found.get("stage") != "ppo":
+            raise ExploreNavError(f"ppo.init {ppo.init}: a {found.get('stage')} checkpoint; init_mode continue needs a ppo one")
+        if steps >= ppo.total_steps:
+            raise ExploreNavError(f"ppo.init {ppo.init}: already at {steps:,} steps; ppo.total_steps {ppo.total_steps:,} leaves nothing to continue")
 
 
 # What a resumed run may change: how it runs (not what it computes), and, while a stage is
@@ -114,6 +125,17 @@ def _leaf_differences(a: Any, b: Any, where: str = "") -> list[str]:
     return [where or "<top level>"] if a != b else []
 
 
+def _stage_default(kind: str, key: str) -> Any:
+    """The recipe schema's default of a stage key, as it appears in a resolved recipe (JSON types)."""
+    from explorenav.learn.recipe import BCStage, PPOStage
+
+    field = (BCStage if kind == "bc" else PPOStage).model_fields.get(key)
+    if field is None or field.is_required():
+        return object()  # equal to nothing
+    default = field.get_default(call_default_factory=True)
+    return default.model_dump(mode="json") if hasattr(default, "model_dump") else default
+
+
 def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict[str, list]:
     """The allowed differences between the saved and the given recipe, {path: [old, new]}; else a one-line error."""
     changes: dict[str, list] = {}
@@ -122,6 +144,9 @@ def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict
         allowed = path == "device"
         if len(parts) == 3 and parts[0] == "stages" and parts[1].isdigit() and int(parts[1]) < len(new.get("stages", [])):
             kind, key = new["stages"][int(parts[1])].get("kind"), parts[2]
+            saved_stage = old["stages"][int(parts[1])] if int(parts[1]) < len(old.get("stages", [])) else {}
+            if key not in saved_stage and new["stages"][int(parts[1])][key] == _stage_default(kind, key):
+                continue  # a key added to the recipes later, at the default that does what the older code did
             if key in RESUME_EXECUTION_KEYS:
                 allowed = True
             elif key in RESUME_BUDGET_KEYS.get(kind, ()):

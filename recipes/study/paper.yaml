@@ -12,6 +12,8 @@ setup:
   demos: {count: 693, seed: 0}
 trainings:
   - {name: il_rl_map_rgb, recipe: recipes/cpu/il_rl_map_rgb.yaml, out: checkpoints/cpu/il_rl_map_rgb}
+  # the same run carried on to the paper's 3.2M PPO steps, in its own folder (the ablations compare at 1.6M)
+  - {name: il_rl_map_rgb_3m2, recipe: recipes/cpu/il_rl_map_rgb_3m2.yaml, out: checkpoints/cpu/il_rl_map_rgb_3m2}
   - {name: il_rl_rgb, recipe: recipes/cpu/il_rl_rgb.yaml, out: checkpoints/cpu/il_rl_rgb}
   - {name: il_rl_map, recipe: recipes/cpu/il_rl_map.yaml, out: checkpoints/cpu/il_rl_map}
   - {name: il_rl_curiosity, recipe: recipes/cpu/il_rl_curiosity.yaml, out: checkpoints/cpu/il_rl_curiosity}
@@ -28,7 +30,7 @@ evaluations:
              il_rl_map_rgb/ppo, il_rl_rgb/ppo, il_rl_map/ppo, il_rl_curiosity/ppo,
              il_rl_map_rgb/bc, il_rl_rgb/bc, il_rl_map/bc,
              rl_map_rgb/ppo, rl_rgb/ppo, rl_map/ppo,
-             il_rl_extrinsic_1/ppo, il_rl_extrinsic_4/ppo, il_rl_map_rgb_noise10/ppo]
+             il_rl_extrinsic_1/ppo, il_rl_extrinsic_4/ppo, il_rl_map_rgb_noise10/ppo, il_rl_map_rgb_3m2/ppo]
     steps: 1000
     runs: 3
   # Odometry noise, eta = 0-10% (3 runs), and beyond the paper 15-30% (1 run).
