@@ -258,3 +258,19 @@ def test_exploration_key_names_a_checkpoint_by_content_and_action_mode(tmp_path)
     assert explore_key(str(ckpt), entry, 10, "open") == sampled  # the same policy, whatever else the file holds
     save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.ones(3)}})
     assert explore_key(str(ckpt), entry, 10, "open") != sampled  # same path, new weights: explored again
+
+
+def test_localization_on_the_training_split_keeps_its_own_queries_and_results(tmp_path, monkeypatch):
+    """--split train: a method is chosen on training houses, with their own query set, never the test houses'."""
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    monkeypatch.chdir(tmp_path)
+    save(box_room(), tmp_path / "data" / "houses" / "train")
+    args = ["eval", "--task", "localization", "--agent", "straight", "--split", "train", "--houses", "1", "--queries", "2", "--workers", "1", "--json"]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "data/episodes/train_downstream.json").is_file() and not (tmp_path / "data/episodes/test_downstream.json").exists()
+    summary = json.loads((tmp_path / "results/localization_train/straight/summary.json").read_text())
+    assert summary["by_features"]["colour-layout"]["queries"] == 2

@@ -10,6 +10,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
+from explorenav.agents import agent_label
 from explorenav.cli.common import check_out, console, fail, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
 
@@ -54,7 +55,6 @@ def rollout(
         recorder = FrameRecorder(noise_eta=noise, house_file=house, door_mode=door_mode)
     clip = None
     if video is not None:
-        from explorenav.agents import agent_label
         from explorenav.tasks.video import VideoRecorder
 
         clip = VideoRecorder(env, video, agent_label(agent))
@@ -140,6 +140,7 @@ def evaluate(
     house_dir: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT) / "test", help="test houses, used when the episode set is made"),
     houses: Optional[int] = typer.Option(None, help="localization/spl: use only the first N test houses"),
     queries: Optional[int] = typer.Option(None, help="localization/spl: use only the first K queries per house"),
+    split: str = typer.Option("test", help="localization/spl: test (the benchmark houses) or train (to choose a method without the test houses; results under results/TASK_train/)"),
     features: Optional[str] = typer.Option(None, help="localization: colour-layout (default), resnet18-imagenet or resnet18-random"),
     weights: Optional[Path] = typer.Option(None, help="localization: torchvision ResNet-18 ImageNet state dict"),
     save_frames: bool = typer.Option(
@@ -178,17 +179,26 @@ def evaluate(
         if ignored:
             fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task} (use --houses and --queries)")
         check_agent_spec(agent)
+        if split not in ("test", "train"):
+            fail(f"--split must be test or train, got {split!r}")
+        where = {}
+        if split == "train":  # its own query set and results, so no test-house number informs a choice
+            where = {"house_dir": Path(DEFAULT_HOUSE_ROOT) / "train", "queries_file": Path("data/episodes/train_downstream.json")}
+            out = out or Path("results") / f"{task}_train" / agent_label(agent)
         if task == "localization":
-            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights, console=progress_console)
+            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights,
+                                       console=progress_console, **where)  # fmt: skip
         else:
             if features or weights:
                 fail("--features and --weights apply to --task localization only")
-            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=progress_console)
+            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=progress_console, **where)
         if as_json:
             print(json.dumps(summary, indent=1))
         else:
             console.print(_downstream_table(task, agent, summary))
         return
+    if split != "test":
+        fail("--split applies to --task localization|spl only (the coverage benchmark is the test houses)")
     if houses is not None or queries is not None or features or weights:
         fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
     if task not in COVERAGE_TASKS:
