@@ -13,6 +13,11 @@ import sys
 import time
 
 
+def _rate_text(rate: float) -> str:
+    """Three significant digits below 100 a second (0.0731 houses/s), else whole numbers with separators."""
+    return f"{rate:.3g}" if rate < 100 else f"{rate:,.0f}"
+
+
 class LiveProgress:
     """Progress of a long stage: steps done / total, rate, ETA and a line of the latest metrics.
 
@@ -57,7 +62,7 @@ class LiveProgress:
             if time.perf_counter() - self.last_line >= self.LINE_EVERY_S:
                 self._line()
             return
-        fields = {"rate": f"{self._rate():,.1f} {self.unit}/s"}
+        fields = {"rate": f"{_rate_text(self._rate())} {self.unit}/s"}
         if info is not None:
             fields["info"] = info
         self.progress.update(self.task, completed=done, **fields)
@@ -69,7 +74,7 @@ class LiveProgress:
         clock = lambda s: "?" if not math.isfinite(s) else f"{int(s // 3600)}h{int(s % 3600 // 60):02d}m{int(s % 60):02d}s"  # noqa: E731
         pct = 100.0 * self.done / self.total if self.total else 100.0
         print(
-            f"{self.title}: {self.done:,}/{self.total:,} {self.unit} ({pct:.1f}%), {rate:,.1f} {self.unit}/s, "
+            f"{self.title}: {self.done:,}/{self.total:,} {self.unit} ({pct:.1f}%), {_rate_text(rate)} {self.unit}/s, "
             f"elapsed {clock(time.perf_counter() - self.t0)}, ETA {clock(eta)}" + (f"; {self.info}" if self.info else ""),
             file=sys.stderr,
             flush=True,
