@@ -22,17 +22,15 @@ Feature extractors (FEATURES):
 - "resnet18-random": the same ResNet-18 with a fixed random initialisation
   (seed 0), 128x128 input: fixed random features (Burda et al. 2018).
 
-Why colour-layout: on test houses 0-4 x 50 goals, 1500-step explorations,
-top-1 success at 1 m / 2 m was, for frontier: colour-layout 0.156 / 0.280,
-colour histogram (8^3 bins) 0.160 / 0.304, random ResNet-18 0.136 / 0.248;
-for straight: 0.068 / 0.136 vs histogram 0.052 / 0.112; for random: 0.024 /
-0.048 vs 0.028 / 0.064. Thumbnail sizes 4-16, RGB instead of Lab, and
-chroma weights all fell within +-1.5 points. The descriptors are within
-noise of one another (about +-2.5 points); the limit is the experience set
-itself: only 54% (frontier), 21% (straight), 10% (random) of the goals have
-any experience frame within 1 m. colour-layout is as good as any, needs no
-weights or training, and costs ~2 ms per image to render and embed (the
-random ResNet 30-45 ms at 128 px on this busy 2-core CPU).
+Why colour-layout, chosen on training houses only (`explorenav eval --task localization --split
+train --houses 5 --features F`, training houses 0-4 x 50 goals, 1500-step explorations;
+results/localization_train/): top-1 success at 1 m / 2 m was, for frontier_tuned,
+colour-layout 0.176 / 0.312 and random ResNet-18 0.180 / 0.344; for straight 0.072 / 0.156 and
+0.076 / 0.172. The random ResNet is ahead by 0.4-3.2 points, within the noise of 250 goals
+(a standard error of about 2.4 points at 0.18); it took 222-236 s to render and embed the 5
+houses' views against 18.4 s for colour-layout, which needs no weights. So colour-layout stays the
+default, and `--features resnet18-random` is there when the cost is acceptable. (An earlier
+comparison made on test houses 0-4 is not used.)
 """
 
 from __future__ import annotations
