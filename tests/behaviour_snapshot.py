@@ -4,7 +4,8 @@
 
 Runs, in a scratch folder, on one small generated house per split: a coverage
 evaluation, a noise evaluation (eta > 0), a rollout with frames, a short PPO
-run, a tiny localisation and SPL run, and `map optimize`; then writes the
+run, a tiny localisation and SPL run, and `map optimize`; the oracle's
+coverage and the pose-graph frontier under noise, so every map-based agent runs; then writes the
 SHA-256 of every file they wrote. Wall times are the only thing allowed to
 differ: JSON keys and CSV columns that hold them are dropped before hashing,
 and a checkpoint is hashed by its policy (learn.checkpoint.policy_digest) and
@@ -40,6 +41,8 @@ COMMANDS = [
     ["houses", "generate", "--split", "test", "--count", "1"],
     ["eval", "--task", "coverage", "--agent", "frontier", "--steps", "80", "--runs", "1", "--episodes", "2", "--workers", "1", "--out", "out/coverage"],
     ["eval", "--task", "noise", "--agent", "frontier_tuned", "--noise", "0.05", "--steps", "80", "--runs", "1", "--episodes", "2", "--workers", "1", "--out", "out/noise"],
+    ["eval", "--task", "coverage", "--agent", "oracle", "--steps", "80", "--runs", "1", "--episodes", "2", "--workers", "1", "--out", "out/oracle"],
+    ["eval", "--task", "noise", "--agent", "frontier_pg", "--noise", "0.08", "--steps", "120", "--runs", "1", "--episodes", "1", "--workers", "1", "--out", "out/noise_pg"],
     ["rollout", "--house", "data/houses/test/test_000.json", "--agent", "frontier", "--steps", "120", "--noise", "0.05", "--save-frames", "--out", "out/rollout"],
     ["train", "--recipe", "tiny.yaml", "--out", "out/train"],
     ["eval", "--task", "localization", "--agent", "straight", "--houses", "1", "--queries", "3", "--workers", "1", "--out", "out/localization"],

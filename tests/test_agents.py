@@ -69,10 +69,11 @@ def test_frontier_maps_with_estimated_poses_only(two_rooms_path):
     # The agent maps in its own frame: the start estimate (1.0, 1.5), facing +x as the env's frame
     # does, so its grid is the env's shifted by a whole number of 0.05 m cells.
     spec = env.agent_map.spec
-    assert agent.frame == pytest.approx(ROOM0_START)
-    dr = round((spec.origin_y_m - agent.map.spec.origin_y_m - agent.frame[1]) / spec.res_m)
-    dc = round((spec.origin_x_m - agent.map.spec.origin_x_m - agent.frame[0]) / spec.res_m)
-    mine = agent.map.labels[dr : dr + spec.rows, dc : dc + spec.cols]
+    own = agent.map.occupancy
+    assert agent.map.frame == pytest.approx(ROOM0_START)
+    dr = round((spec.origin_y_m - own.spec.origin_y_m - agent.map.frame[1]) / spec.res_m)
+    dc = round((spec.origin_x_m - own.spec.origin_x_m - agent.map.frame[0]) / spec.res_m)
+    mine = own.labels[dr : dr + spec.rows, dc : dc + spec.cols]
     same_as_estimated = np.mean(mine == env.agent_map.labels)
     same_as_true = np.mean(mine == env.true_map.labels)
     assert same_as_estimated > 0.999 and same_as_true < same_as_estimated - 0.005
@@ -126,22 +127,23 @@ def _paper_frontier_after_one_step(box_path):
 
 def test_paper_frontier_resamples_an_unreachable_point(box_path):
     agent, env, obs = _paper_frontier_after_one_step(box_path)
-    first = agent.target
+    first = agent.follower.target
     assert first is not None and agent.samples_drawn >= 1
     # Wall the target in on the agent's map: the next replan finds it unreachable and samples anew.
-    r, c = (int(v) for v in agent.plan_spec.world_to_cell(*first))
-    agent.pooled[r - 3 : r + 4, c - 3 : c + 4] = OCCUPIED
+    r, c = (int(v) for v in agent.map.spec.world_to_cell(*first))
+    agent.map.pooled[r - 3 : r + 4, c - 3 : c + 4] = OCCUPIED
     agent.steps_since_plan = 8
     drawn = agent.samples_drawn
     agent.act(obs)
-    assert agent.samples_drawn > drawn and agent.target != first
-    assert agent.target is None or math.dist(agent.target, first) > 0.1
+    target = agent.follower.target
+    assert agent.samples_drawn > drawn and target != first
+    assert target is None or math.dist(target, first) > 0.1
     env.close()
 
 
 def test_paper_frontier_counts_a_point_reached_within_reach(box_path):
     agent, env, obs = _paper_frontier_after_one_step(box_path)
-    agent.target = (0.5 * REACH_M, 0.0)  # in the agent's frame: just ahead of it
+    agent.follower.target = (0.5 * REACH_M, 0.0)  # in the agent's frame: just ahead of it
     agent.act(obs)
     assert agent.points_reached == 1
     env.close()

@@ -79,31 +79,33 @@ def test_straight_line_episode_spl_matches_hand_computation():
 
 def test_navigator_plan_layer_is_the_pooled_map():
     """The incremental 0.1 m planning layer (fused frames and a pasted prior) equals max-pooling the whole map."""
-    from explorenav.agents.frontier import PLAN_FACTOR, FrontierAgent, _block_max
+    from explorenav.agents.frontier import FrontierAgent
+    from explorenav.navigation import PLAN_FACTOR
+    from explorenav.navigation.planning_map import block_max
     from explorenav.camera import CameraModel
     from explorenav.sim.simulator import Simulator
 
     rng = np.random.default_rng(0)
     fine = rng.integers(0, 3, (24, 36)).astype(np.uint8)
-    assert np.array_equal(_block_max(fine, 2), fine.reshape(12, 2, 18, 2).max(axis=(1, 3)))
-    assert np.array_equal(_block_max(fine, 3), fine.reshape(8, 3, 12, 3).max(axis=(1, 3)))
-    assert not isinstance(GoalNavigator((1.0, 1.0)), FrontierAgent)  # it shares MapNavigator only
+    assert np.array_equal(block_max(fine, 2), fine.reshape(12, 2, 18, 2).max(axis=(1, 3)))
+    assert np.array_equal(block_max(fine, 3), fine.reshape(8, 3, 12, 3).max(axis=(1, 3)))
+    assert not isinstance(GoalNavigator((1.0, 1.0)), FrontierAgent)  # it composes the navigation parts only
     house = corner_door_house()
     sim = Simulator(house, "open", CameraModel())
     try:
         first = GoalNavigator((6.0, 0.6))
         r = navigate(sim, first, (2.0, 0.6, 0.0), max_steps=60)
-        second = GoalNavigator((2.0, 0.6), first.map.labels, first.map.spec)
+        second = GoalNavigator((2.0, 0.6), first.map.occupancy.labels, first.map.occupancy.spec)
         navigate(sim, second, (6.0, 0.6, math.pi), max_steps=5)
     finally:
         sim.close()
     assert r.arrivals["0.35"] is not None
     for nav in (first, second):
-        s, f = nav.plan_spec, PLAN_FACTOR
-        whole = nav.map.labels[: s.rows * f, : s.cols * f].reshape(s.rows, f, s.cols, f).max(axis=(1, 3))
-        assert np.array_equal(nav.pooled, whole)
+        s, f = nav.map.spec, PLAN_FACTOR
+        whole = nav.map.occupancy.labels[: s.rows * f, : s.cols * f].reshape(s.rows, f, s.cols, f).max(axis=(1, 3))
+        assert np.array_equal(nav.map.pooled, whole)
         rows, cols = np.nonzero(whole)
-        assert nav.seen_box == (rows.min(), cols.min(), rows.max() + 1, cols.max() + 1)
+        assert nav.map.seen_box == (rows.min(), cols.min(), rows.max() + 1, cols.max() + 1)
 
 
 def test_banded_goal_field_gives_the_full_fields_path():

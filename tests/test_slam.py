@@ -248,21 +248,23 @@ def test_posegraph_agent_rebuilds_its_map_and_moves_its_plan(tmp_path):
         true_poses.append(info["pose"])
     env.close()
     assert [s["accepted"] for s in agent.stats] == [1, 1] and all(s["rebuild_s"] > 0 for s in agent.stats)
-    assert agent.map.known_cells > 0 and agent.seen_box is not None
+    assert agent.map.occupancy.known_cells > 0 and agent.map.seen_box is not None
     # After the closure to the start, the agent's pose at step 40 matches the truth far better than dead reckoning.
     own, truth = agent.graph.poses[40], np.array(true_poses[40])
     assert np.hypot(*(own[:2] - truth[:2])) < 0.02
 
 
 def test_move_plan_keeps_the_target_where_the_agent_sees_it():
+    from explorenav.navigation import PathFollower
     from explorenav.slam.agent import PoseGraphFrontierAgent
 
     agent = PoseGraphFrontierAgent(seed=0)
-    agent.target, agent.path = (2.0, 1.0), np.array([[1.0, 0.0], [2.0, 1.0]])
+    agent.follower = PathFollower()
+    agent.follower.target, agent.follower.path = (2.0, 1.0), np.array([[1.0, 0.0], [2.0, 1.0]])
     before, after = np.array([1.0, 0.0, 0.0]), np.array([1.5, -0.5, math.pi / 2])
     agent._move_plan(before, after)
-    np.testing.assert_allclose(agent.target, (0.5, 0.5), atol=1e-12)  # 1 m ahead, 1 m left of the agent
-    np.testing.assert_allclose(agent.path, [[1.5, -0.5], [0.5, 0.5]], atol=1e-12)
+    np.testing.assert_allclose(agent.follower.target, (0.5, 0.5), atol=1e-12)  # 1 m ahead, 1 m left of the agent
+    np.testing.assert_allclose(agent.follower.path, [[1.5, -0.5], [0.5, 0.5]], atol=1e-12)
 
 
 def test_optimize_closes_the_loop_of_two_turns_in_place(tmp_path):

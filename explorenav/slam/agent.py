@@ -45,8 +45,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from explorenav.agents.frontier import REPLAN_EVERY, FrontierAgent
-from explorenav.mapping.occupancy import UNKNOWN
+from explorenav.agents.frontier import FrontierAgent
+from explorenav.navigation import REPLAN_EVERY
 from explorenav.slam.frames import depth_from_mm, depth_to_mm
 from explorenav.slam.posegraph import PoseGraph, PoseGraphParams, keyframe_cloud
 from explorenav.slam.se2 import between, compose
@@ -92,7 +92,7 @@ class PoseGraphFrontierAgent(FrontierAgent):
         lo = max(t - self.params.span + 1, 0)
         rel = between(self._est[t], np.array(self._est[lo : t + 1]))
         depth = np.stack(self._depth_mm[lo : t + 1])
-        camera = self.map.camera
+        camera = self.map.occupancy.camera
         self.graph.add_keyframe(t, keyframe_cloud(depth, rel, camera, self.params.voxel_m), depth, rel, camera)
 
     def _optimise(self, t: int) -> None:
@@ -105,7 +105,7 @@ class PoseGraphFrontierAgent(FrontierAgent):
         if accepted:
             t0 = time.perf_counter()
             self._rebuild_map(t)
-            self._move_plan(np.array(self.own_pose(before)), np.array(self.own_pose(self.graph.last_pose)))
+            self._move_plan(np.array(self.map.own_pose(before)), np.array(self.map.own_pose(self.graph.last_pose)))
             rebuild_s = time.perf_counter() - t0
         self.stats.append(
             {
@@ -121,11 +121,9 @@ class PoseGraphFrontierAgent(FrontierAgent):
     def _rebuild_map(self, t: int) -> None:
         """Re-fuse frames 0..t-1 at their optimised poses (frame t is fused by FrontierAgent.act)."""
         poses = self.graph.poses
-        self.map.reset()
-        self.pooled.fill(UNKNOWN)
-        self.seen_box = None
+        self.map.clear()
         for k in range(t):
-            self.fuse(depth_from_mm(self._depth_mm[k]), *self.own_pose(poses[k]))
+            self.map.fuse(depth_from_mm(self._depth_mm[k]), *self.map.own_pose(poses[k]))
         self.steps_since_plan = REPLAN_EVERY
 
     def _move_plan(self, before: np.ndarray, after: np.ndarray) -> None:
@@ -137,10 +135,11 @@ class PoseGraphFrontierAgent(FrontierAgent):
             as_poses = np.concatenate([xy, np.zeros((*xy.shape[:-1], 1))], axis=-1)
             return compose(after, between(before, as_poses))[..., :2]
 
-        if self.target is not None:
-            self.target = tuple(float(v) for v in move(np.array(self.target)))
-        if self.path is not None:
-            self.path = move(self.path)
+        follower = self.follower
+        if follower.target is not None:
+            follower.target = tuple(float(v) for v in move(np.array(follower.target)))
+        if follower.path is not None:
+            follower.path = move(follower.path)
 
     def cost_summary(self) -> dict:
         """Mean and max seconds of the closure rounds and map rebuilds so far."""

@@ -2,9 +2,9 @@
 
 Both navigators are the same `GoalNavigator`: FrontierAgent's mapping (its own
 OccupancyMap from depth, max-pooled to 0.1 m for planning), bump marks,
-obstacle-on-path check and path following (explorenav.agents.frontier's
-MapNavigator, the base it shares with FrontierAgent), with the frontier
-target replaced by the goal's true position. It plans with the
+obstacle-on-path check and path following (the parts of explorenav.navigation,
+which FrontierAgent composes too), with the frontier target replaced by the
+goal's true position. It plans with the
 shared planner (explorenav.planning.geodesic), unknown cells counted as free,
 obstacles grown by FrontierAgent's INFLATE_M (or by the body radius where
 that closes every way), keeps fusing depth as it moves, and replans after a
@@ -48,12 +48,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from explorenav.agents.frontier import INFLATE_M, PLAN_FACTOR, REPLAN_EVERY, MapNavigator
 from explorenav.constants import AGENT_RADIUS_M, TURN_RAD
 from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import House
 from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import OCCUPIED
+from explorenav.navigation import INFLATE_M, PLAN_FACTOR, REPLAN_EVERY, LookAround, PathFollower, PlanningMap, lift_inflation
 from explorenav.planning.geodesic import distance_field, geodesic_distance_m, inflate, path_from_field
 from explorenav.sim.actions import NUM_ACTIONS, Action
 from explorenav.sim.pose import Pose2
@@ -102,19 +102,22 @@ def shortest_path_m(traversable: np.ndarray, spec: GridSpec, start_xy, goal_xy) 
 
 
 # -- the navigator --------------------------------------------------------------------------------
-class GoalNavigator(MapNavigator):
-    """The frontier agent's machinery driven to a known goal position (see the module docstring).
+class GoalNavigator:
+    """The frontier agent's parts driven to a known goal position (see the module docstring).
 
     `prior_labels` / `prior_spec`: an occupancy map to start from (the
     exploration map), or None for an empty one. `act` never stops by itself;
     the caller ends the episode when the agent is near enough (`distance_to_goal`).
+    Parts, rebuilt each episode: `map` (PlanningMap, in the house's frame: it is
+    given the goal's position and a prior map there), `follower` (PathFollower),
+    `look_around` (LookAround).
     """
 
     name = "goal-navigator"
-    world_aligned = True  # it is given the goal's position and a prior map in the house's frame
 
     def __init__(self, goal_xy, prior_labels: np.ndarray | None = None, prior_spec: GridSpec | None = None, seed: int = 0):
-        super().__init__(seed)
+        self.rng = np.random.default_rng(seed)  # looking around, and the move that breaks a run of bumps
+        self.look_around = LookAround(self.rng)
         self.goal = (float(goal_xy[0]), float(goal_xy[1]))
         if (prior_labels is None) != (prior_spec is None):
             raise ValueError("prior_labels and prior_spec go together")
@@ -122,7 +125,11 @@ class GoalNavigator(MapNavigator):
         self.replans = 0
 
     def reset(self, obs, info) -> None:
-        super().reset(obs, info)
+        self.map = PlanningMap(obs["pose_estimate"], obs["depth"].shape[0], world_aligned=True)
+        self.follower = PathFollower()
+        self.look_around.stop()
+        self.steps_since_plan = REPLAN_EVERY
+        self.last_action = Action.FORWARD
         self.replans = 0
         self.bump_streak = 0
         self.grazes: list[tuple[float, float]] = []
@@ -131,7 +138,8 @@ class GoalNavigator(MapNavigator):
 
     def _paste_prior(self) -> None:
         """Copy the prior map into this episode's map (grids share the 0.05 m lattice) and refresh the pooled copy."""
-        src, dst = self.prior_spec, self.map.spec
+        occupancy = self.map.occupancy
+        src, dst = self.prior_spec, occupancy.spec
         if not math.isclose(src.res_m, dst.res_m):
             raise ValueError(f"prior map resolution {src.res_m} m differs from the navigator's {dst.res_m} m")
         dr = int(round((src.origin_y_m - dst.origin_y_m) / dst.res_m))
@@ -141,38 +149,39 @@ class GoalNavigator(MapNavigator):
         r1, c1 = min(dr + rows, dst.rows), min(dc + cols, dst.cols)
         if r1 <= r0 or c1 <= c0:
             return
-        self.map.labels[r0:r1, c0:c1] = self.prior_labels[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
-        self.map.known_cells = int(np.count_nonzero(self.map.labels))
+        occupancy.labels[r0:r1, c0:c1] = self.prior_labels[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
+        occupancy.known_cells = int(np.count_nonzero(occupancy.labels))
         f = PLAN_FACTOR
-        self.refresh_plan_layer(r0 // f, c0 // f, -(-r1 // f), -(-c1 // f))
+        self.map.refresh(r0 // f, c0 // f, -(-r1 // f), -(-c1 // f))
 
     def distance_to_goal(self, x_m: float, y_m: float) -> float:
         return math.dist((x_m, y_m), self.goal)
 
     def act(self, obs) -> int:
         x_m, y_m, yaw_rad = (float(v) for v in obs["pose_estimate"])
-        self.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        self.map.fuse(obs["depth"][..., 0], x_m, y_m, yaw_rad)
+        follower = self.follower
         bumped = bool(obs["bump"][0] == 1)
         self.bump_streak = self.bump_streak + 1 if bumped else 0
         correction = self._on_bump(x_m, y_m, yaw_rad) if bumped else None
-        stuck = self.path is not None and self.target != self.goal and self._at_path_end(x_m, y_m)
-        need_plan = self.path is None or bumped or self.path_blocked(x_m, y_m) or stuck
+        stuck = follower.path is not None and follower.target != self.goal and self._at_path_end(x_m, y_m)
+        need_plan = follower.path is None or bumped or follower.blocked(self.map, x_m, y_m) or stuck
         # With no path, or as near as the map allows to a goal it cannot reach, look around
         # (FrontierAgent's fallback: a full turn, then random primitives) and replan now and then.
-        if need_plan and (self.path is None or stuck) and not bumped and self.steps_since_plan < REPLAN_EVERY:
+        if need_plan and (follower.path is None or stuck) and not bumped and self.steps_since_plan < REPLAN_EVERY:
             need_plan = False
         if need_plan:
             self._plan_to_goal(x_m, y_m)
-            stuck = self.path is not None and self.target != self.goal and self._at_path_end(x_m, y_m)
+            stuck = follower.path is not None and follower.target != self.goal and self._at_path_end(x_m, y_m)
         self.steps_since_plan += 1
         if self.bump_streak >= SHAKE_AFTER_BUMPS:
             self.last_action = Action(int(self.rng.integers(NUM_ACTIONS)))  # the same move keeps failing
         elif correction is not None:
             self.last_action = correction
-        elif self.path is None or stuck:
-            self.last_action = self.fallback()
+        elif follower.path is None or stuck:
+            self.last_action = self.look_around.next_action()
         else:
-            self.last_action = self.follow(x_m, y_m, yaw_rad, FORWARD_TOL_RAD)
+            self.last_action = follower.next_action(x_m, y_m, yaw_rad, FORWARD_TOL_RAD)
         return int(self.last_action)
 
     def _on_bump(self, x_m: float, y_m: float, yaw_rad: float) -> Action | None:
@@ -184,10 +193,10 @@ class GoalNavigator(MapNavigator):
         passage barely wider than the body closes it for good. A bump with no mapped obstacle
         near, or the MAX_GRAZES-th graze within 0.5 m, is marked as FrontierAgent does.
         """
-        s = self.map.spec
+        s = self.map.occupancy.spec
         k = int(math.ceil(GRAZE_M / s.res_m))
         r, c = (int(v) for v in s.world_to_cell(x_m, y_m))
-        block = self.map.labels[max(r - k, 0) : r + k + 1, max(c - k, 0) : c + k + 1] == OCCUPIED
+        block = self.map.occupancy.labels[max(r - k, 0) : r + k + 1, max(c - k, 0) : c + k + 1] == OCCUPIED
         rr, cc = np.nonzero(block)
         xs = s.origin_x_m + (max(c - k, 0) + cc + 0.5) * s.res_m
         ys = s.origin_y_m + (max(r - k, 0) + rr + 0.5) * s.res_m
@@ -195,7 +204,7 @@ class GoalNavigator(MapNavigator):
         near = d <= GRAZE_M
         here = sum(math.dist(g, (x_m, y_m)) < 0.5 for g in self.grazes)
         if not near.any() or here >= MAX_GRAZES - 1:
-            self.mark_bump(x_m, y_m, yaw_rad)
+            self.map.mark_bump(x_m, y_m, yaw_rad, self.last_action)
             return None
         self.grazes.append((x_m, y_m))
         j = int(np.argmin(np.where(near, d, np.inf)))
@@ -203,12 +212,12 @@ class GoalNavigator(MapNavigator):
         return Action.STRAFE_RIGHT if side > 0 else Action.STRAFE_LEFT
 
     def _at_path_end(self, x_m: float, y_m: float) -> bool:
-        return math.dist((x_m, y_m), tuple(self.path[-1])) <= self.plan_spec.res_m
+        return math.dist((x_m, y_m), tuple(self.follower.path[-1])) <= self.map.spec.res_m
 
     def _traversable(self, occupied, bumps, window: GridSpec, x_m: float, y_m: float, inflate_m: float) -> np.ndarray:
         traversable = ~(inflate(occupied, window, inflate_m) | inflate(bumps, window, min(inflate_m, BUMP_INFLATE_M)))
-        self.lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
-        self.lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
+        lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+        lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
         r, c = (int(v) for v in window.world_to_cell(*self.goal))
         traversable[r, c] = not occupied[r, c]
         return traversable
@@ -223,8 +232,8 @@ class GoalNavigator(MapNavigator):
         """
         self.replans += 1
         self.steps_since_plan = 0
-        rows, cols, window = self.plan_area(x_m, y_m, self.goal)
-        occupied, bumps = self.planning_occupied(rows, cols), self.bump_marks[rows, cols]
+        rows, cols, window = self.map.plan_area(x_m, y_m, self.goal)
+        occupied, bumps = self.map.occupied(rows, cols), self.map.bump_marks[rows, cols]
         first = None
         for inflate_m in PLAN_INFLATIONS_M:
             traversable = self._traversable(occupied, bumps, window, x_m, y_m, inflate_m)
@@ -235,16 +244,16 @@ class GoalNavigator(MapNavigator):
             first = first or (traversable, dist_m)
             if path is not None:
                 target = self.goal
-                self.idle_steps = 0
+                self.look_around.stop()
                 break
         else:
             traversable, dist_m = first
             target = self._nearest_reachable(dist_m, window)
             path = None if target is None else path_from_field(dist_m, window, target)
         if path is None:
-            self.path = self.target = None
+            self.follower.drop()
             return
-        self.adopt_plan(target, path, window, traversable)
+        self.follower.adopt(target, path, window, traversable)
 
     def _goal_field(self, traversable: np.ndarray, window: GridSpec, x_m: float, y_m: float) -> tuple[np.ndarray, bool]:
         """(field, banded): the fast-marching field from the agent, marched only GOAL_BAND_FACTOR x the
