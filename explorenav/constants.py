@@ -38,3 +38,6 @@ REWARD_BETA_BUMP = 0.006
 TRAIN_EPISODE_STEPS = 500
 TEST_EPISODE_STEPS = 1000
 DOWNSTREAM_EXPLORE_STEPS = 1500
+
+# The paper's test-time odometry noise levels (Fig. 4): eta = 0 to 10%.
+NOISE_SWEEP_ETAS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)

@@ -13,6 +13,7 @@ from rich.table import Table
 from explorenav.agents import agent_label
 from explorenav.cli.common import check_out, console, fail, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
+from explorenav.constants import NOISE_SWEEP_ETAS
 
 
 # -- rollout ---------------------------------------------------------------------------------------
@@ -90,7 +91,7 @@ def rollout(
 # -- eval ----------------------------------------------------------------------------------------
 COVERAGE_TASKS = ("coverage", "noise", "affordance")
 DOWNSTREAM_TASKS = ("localization", "spl")
-DEFAULT_NOISE = "0,0.02,0.04,0.06,0.08,0.10"
+DEFAULT_NOISE = ",".join(f"{eta:g}" for eta in NOISE_SWEEP_ETAS)
 
 
 def _parse_noise(text: str) -> tuple[float, ...]:
@@ -159,7 +160,7 @@ def evaluate(
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
     from explorenav.tasks.agents import check_agent_spec
-    from explorenav.tasks.evaluate import TASK_DOORS, TIMING_FILE, plan_evaluation, run_jobs, summarise, summary_is_current
+    from explorenav.tasks.evaluate import TASK_DOORS, TIMING_FILE, plan_evaluation, run_jobs, summarise, summary_is_current, task_etas
 
     check_out(out, "folder")
     if posegraph:
@@ -213,7 +214,7 @@ def evaluate(
     check_agent_spec(agent)
     if noise is not None and not noise.strip():
         fail(f"--noise is empty (give comma-separated eta values such as {DEFAULT_NOISE}, or leave it out for that default)")
-    etas = _parse_noise(DEFAULT_NOISE if noise is None else noise) if task == "noise" else (0.0,)
+    etas = task_etas(task, None if noise is None else _parse_noise(noise))
     out, jobs = plan_evaluation(task, agent, steps, runs, etas, episodes, out, episodes_file, house_dir, rotate_deg, save_frames)
     check_out(out, "folder")
     if not save_frames and summary_is_current(out, jobs):  # made from these very jobs (a fresh clone ships no episode files)

@@ -60,6 +60,7 @@ class Job:
     check: Callable[[], State] = field(repr=False)
     gpus: int = 0
     deps: list[str] = field(default_factory=list)
+    size: float | None = None  # all of the job's work in `unit`, known when it is built (evaluations); None: ask `check`
 
     @property
     def command(self) -> str:
@@ -230,7 +231,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
             writes.append(_norm(out.parent / NO_EXPLORATION))
         check = lambda: _downstream_state(study, ev, agent, out)  # noqa: E731
-        unit, job_id = "houses", f"{ev.task}/{label}"
+        unit, job_id, size = "houses", f"{ev.task}/{label}", ev.houses or study.setup.houses.test
     else:
         argv = ["eval", "--task", ev.task, "--agent", agent, "--steps", str(ev.steps), "--runs", str(ev.runs), "--workers", str(ev.workers), "--out", str(out)]
         if ev.noise is not None:
@@ -239,16 +240,22 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
             argv += ["--episodes", str(ev.episodes)]
         writes = [_norm(out)]
         check = lambda: _coverage_state(ev, agent, out)  # noqa: E731
-        unit, job_id = "episode steps", f"{task_dir}/{label}"
+        from explorenav.tasks.episodes import STARTS_PER_HOUSE
+        from explorenav.tasks.evaluate import task_etas
+
+        episodes = ev.episodes or study.setup.houses.test * STARTS_PER_HOUSE
+        unit, job_id, size = "episode steps", f"{task_dir}/{label}", ev.steps * ev.runs * episodes * len(task_etas(ev.task, ev.noise))
+    # Coverage, noise and affordance run one episode loop at one speed per agent: one rate class serves all three.
+    rate_class = f"{ev.task if ev.task in ('spl', 'localization') else 'episodes'}:{_agent_class(study, spec)}"
     return Job(job_id, ev.task if ev.task in ("spl", "localization") else "eval", tuple(argv), tuple(reads), tuple(writes),
-               ev.workers, unit, f"{ev.task}:{_agent_class(study, spec)}", check)  # fmt: skip
+               ev.workers, unit, rate_class, check, size=size)  # fmt: skip
 
 
 def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
     from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE
-    from explorenav.tasks.evaluate import plan_evaluation, summary_is_current
+    from explorenav.tasks.evaluate import plan_evaluation, summary_is_current, task_etas
 
-    etas = tuple(ev.noise) if ev.noise is not None else ((0.0, 0.02, 0.04, 0.06, 0.08, 0.10) if ev.task == "noise" else (0.0,))
+    etas = task_etas(ev.task, ev.noise)
     try:
         out, jobs = plan_evaluation(ev.task, agent, ev.steps, ev.runs, etas, ev.episodes, out, DEFAULT_EPISODES_FILE, Path("data/houses/test"), write=False)
     except ExploreNavError as err:

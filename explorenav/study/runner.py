@@ -68,7 +68,6 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
     """Every job with its state and estimate. A job whose inputs are not all done is waiting;
     one whose input no job makes and that does not exist is blocked."""
     jobs = jobs if jobs is not None else expand(study)
-    by_id = {j.id: j for j in jobs}
     writers = {w for j in jobs for w in j.writes}
     states: dict[str, State] = {}
     for job in jobs:  # listed order is a valid dependency order
@@ -78,29 +77,22 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
         if missing:
             states[job.id] = State("blocked", f"{missing[0]} is missing and no job of the study makes it", runnable=False)
         elif holder is not None and (pending or job.check().name != "done"):  # a run's lock covers its finished stages too
-            states[job.id] = State("running", locks.describe(holder), _full_units(job, by_id))
+            states[job.id] = State("running", locks.describe(holder), _full_units(job))
         elif pending:
             more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
-            states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job, by_id))
+            states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job))
         else:
             states[job.id] = job.check()
     rates = measured_rates(jobs, read_records(study.records_path))
     return [Planned(j, states[j.id], job_hours(j, states[j.id].units, rates) if states[j.id].units else (0.0, 0.0)) for j in jobs]
 
 
-def _full_units(job: Job, by_id: dict[str, Job]) -> float:
-    """The work of a job whose inputs are not ready: all of it, as far as the job can say without them."""
+def _full_units(job: Job) -> float:
+    """The work of a job whose inputs are not ready, or that is running: all of it, as far as the job can say."""
+    if job.size is not None:
+        return job.size
     if job.kind in ("bc", "ppo"):
-        return job.check().units  # a training stage knows its budget from its recipe
-    if job.kind == "eval":
-        argv = list(job.argv)
-        steps, runs = int(argv[argv.index("--steps") + 1]), int(argv[argv.index("--runs") + 1])
-        episodes = int(argv[argv.index("--episodes") + 1]) if "--episodes" in argv else 100
-        etas = len(argv[argv.index("--noise") + 1].split(",")) if "--noise" in argv else (6 if "noise" in argv else 1)
-        return steps * runs * episodes * etas
-    if job.kind in ("spl", "localization"):
-        argv = list(job.argv)
-        return int(argv[argv.index("--houses") + 1]) if "--houses" in argv else 20
+        return job.check().units  # a training stage knows its budget (or what is left of it) from its recipe
     return 1
 
 

@@ -20,7 +20,10 @@ EPISODES_VERSION = 2  # 2: start poses from the env's own start stream (exploren
 DEFAULT_EPISODES_FILE = Path("data/episodes/test_coverage.json")
 
 
-def make_episode_set(house_dir: Path, starts_per_house: int = 5, seed: int = 0) -> dict:
+STARTS_PER_HOUSE = 5  # the benchmark: 5 start poses in each of the 20 test houses
+
+
+def make_episode_set(house_dir: Path, starts_per_house: int = STARTS_PER_HOUSE, seed: int = 0) -> dict:
     """Draw `starts_per_house` start poses per house with the env's own start sampler."""
     from explorenav.env.explore_env import ExploreNavEnv
 

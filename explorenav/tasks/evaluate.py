@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from explorenav.constants import NOISE_SWEEP_ETAS
 from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
 from explorenav.procs import pool_options
 from explorenav.progress import LiveProgress
@@ -176,6 +177,13 @@ def plan_jobs(
 
 
 TASK_DOORS = {"coverage": "open", "noise": "open", "affordance": "passable"}  # door mode of each coverage task
+
+
+def task_etas(task: str, noise: tuple[float, ...] | None = None) -> tuple[float, ...]:
+    """The noise levels a coverage task runs at: `noise` if given, else the paper's sweep for `noise`, 0 for the others."""
+    if noise is not None:
+        return tuple(noise)
+    return NOISE_SWEEP_ETAS if task == "noise" else (0.0,)
 
 
 def plan_evaluation(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,6 +87,24 @@ def run_house_jobs(jobs: list[HouseJob], work: Callable[[HouseJob], None], worke
     finally:
         progress.close()
     return len(todo)
+
+
+def run_and_summarise(
+    agent: str,
+    out: Path,
+    jobs: list[HouseJob],
+    work: Callable[[HouseJob], None],
+    summarise: Callable[[Path, list[HouseJob], dict], dict],
+    title: str,
+    workers: int,
+    console=None,
+) -> dict:
+    """Run the jobs not yet done (`run_house_jobs`), then return `summarise(out, jobs, meta)`, where meta holds
+    the agent, its label, how many houses ran now and the wall seconds."""
+    t0 = time.perf_counter()
+    ran = run_house_jobs(jobs, work, workers, title, console)
+    meta = {"agent": agent, "label": agent_label(agent), "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)}
+    return summarise(out, jobs, meta)
 
 
 def check_common(agent: str, workers: int, explore_steps: int, door_mode: str) -> str:

@@ -14,7 +14,7 @@ from explorenav.agents import agent_label
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import explore, explore_cache_dir
-from explorenav.tasks.downstream.jobs import HouseJob, check_common, run_house_jobs, threads_per_worker
+from explorenav.tasks.downstream.jobs import HouseJob, check_common, run_and_summarise, threads_per_worker
 from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, house_entries
 
 
@@ -125,10 +125,8 @@ def run_localization(agent: str, *, workers: int = 2, console=None, **options) -
     curves to OUT/curve.csv).
     """
     out, jobs = plan_localization(agent, workers=workers, console=console, **options)
-    label = agent_label(agent)
-    t0 = time.perf_counter()
-    ran = run_house_jobs(jobs, localize_house, workers, f"localization: {label} ({jobs[0].features})", console)
-    return summarise_localization(out, jobs, {"agent": agent, "label": label, "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)})
+    title = f"localization: {agent_label(agent)} ({jobs[0].features})"
+    return run_and_summarise(agent, out, jobs, localize_house, summarise_localization, title, workers, console)
 
 
 def summarise_localization(out: Path, jobs: list[HouseJob], meta: dict) -> dict:

@@ -15,7 +15,7 @@ from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import Exploration, explore, explore_cache_dir
-from explorenav.tasks.downstream.jobs import NO_EXPLORATION, HouseJob, check_common, result_matches, run_house_jobs
+from explorenav.tasks.downstream.jobs import NO_EXPLORATION, HouseJob, check_common, result_matches, run_and_summarise
 from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, house_entries
 
 
@@ -147,10 +147,7 @@ def run_spl(agent: str, *, workers: int = 2, console=None, **options) -> dict:
     `options`: those of `plan_spl`. Returns the summary (OUT/summary.json, OUT/table.csv).
     """
     out, jobs = plan_spl(agent, workers=workers, console=console, **options)
-    label = agent_label(agent)
-    t0 = time.perf_counter()
-    ran = run_house_jobs(jobs, navigate_house, workers, f"spl: {label}", console)
-    return summarise_spl(out, jobs, {"agent": agent, "label": label, "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)})
+    return run_and_summarise(agent, out, jobs, navigate_house, summarise_spl, f"spl: {agent_label(agent)}", workers, console)
 
 
 def summarise_spl(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
