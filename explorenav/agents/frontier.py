@@ -115,10 +115,7 @@ class FrontierAgent:
         if need_plan:
             self._replan(x_m, y_m, yaw_rad)
         self.steps_since_plan += 1
-        if follower.path is None:
-            self.last_action = self.look_around.next_action()
-        else:
-            self.last_action = follower.next_action(x_m, y_m, yaw_rad)
+        self.last_action = self.look_around.next_action() if follower.path is None else follower.next_action(x_m, y_m, yaw_rad)
         return int(self.last_action)
 
     def _blacklist(self, x_m: float, y_m: float) -> None:

@@ -87,10 +87,7 @@ class PaperFrontierAgent:
             if not self._plan_to(follower.target, x_m, y_m):
                 self._sample_and_plan(x_m, y_m)
         self.steps_since_plan += 1
-        if follower.path is None:
-            self.last_action = self.look_around.next_action()
-        else:
-            self.last_action = follower.next_action(x_m, y_m, yaw_rad)
+        self.last_action = self.look_around.next_action() if follower.path is None else follower.next_action(x_m, y_m, yaw_rad)
         return int(self.last_action)
 
     # -- one iteration: sample, plan --------------------------------------------------------------
