@@ -12,8 +12,6 @@ setup:
   demos: {count: 693, seed: 0}
 trainings:
   - {name: il_rl_map_rgb, recipe: recipes/cpu/il_rl_map_rgb.yaml, out: checkpoints/cpu/il_rl_map_rgb}
-  # the same run carried on to the paper's 3.2M PPO steps, in its own folder (the ablations compare at 1.6M)
-  - {name: il_rl_map_rgb_3m2, recipe: recipes/cpu/il_rl_map_rgb_3m2.yaml, out: checkpoints/cpu/il_rl_map_rgb_3m2}
   - {name: il_rl_rgb, recipe: recipes/cpu/il_rl_rgb.yaml, out: checkpoints/cpu/il_rl_rgb}
   - {name: il_rl_map, recipe: recipes/cpu/il_rl_map.yaml, out: checkpoints/cpu/il_rl_map}
   - {name: il_rl_curiosity, recipe: recipes/cpu/il_rl_curiosity.yaml, out: checkpoints/cpu/il_rl_curiosity}
@@ -23,6 +21,9 @@ trainings:
   - {name: rl_map_rgb, recipe: recipes/cpu/rl_map_rgb.yaml, out: checkpoints/cpu/rl_map_rgb}
   - {name: rl_rgb, recipe: recipes/cpu/rl_rgb.yaml, out: checkpoints/cpu/rl_rgb}
   - {name: rl_map, recipe: recipes/cpu/rl_map.yaml, out: checkpoints/cpu/rl_map}
+  # the shipped run carried on to the paper's 3.2M PPO steps, in its own folder (the ablations compare
+  # at 1.6M, so it trains last)
+  - {name: il_rl_map_rgb_3m2, recipe: recipes/cpu/il_rl_map_rgb_3m2.yaml, out: checkpoints/cpu/il_rl_map_rgb_3m2}
 evaluations:
   # The coverage figure and the ablations: 100 episodes x 1000 steps x 3 runs.
   - task: coverage
