@@ -288,7 +288,7 @@ class _Snapshots:
     def add(self, obs: dict, info: dict) -> None:
         t = info["step"]
         if t in self.map_steps:
-            self.maps[t] = self.env.true_map.labels.copy()
+            self.maps[t] = self.env.map_view("true")[0]
         if t in self.input_steps:
             self.inputs[t] = {k: obs[k].copy() for k in POLICY_INPUTS}
 
@@ -375,7 +375,7 @@ def map_snapshots(houses: Path, out: Path, agent: str | None = None, steps: int 
     recorder = _Snapshots(env, {steps // 10, steps // 4, steps // 2, steps}, {steps // 10, steps // 10 + 10})
     try:
         record = run_episode(env, make_agent(spec, seed=agent_seed(0), house=house), steps, seed=0, recorder=recorder)
-        grid = env.true_map.spec
+        grid = env.map_view("true")[1]
     finally:
         env.close()
     title = f"{name} on {house.id}, {steps} steps" + (f" (no learned agent: {SNAPSHOT_CHECKPOINT} not found)" if missing else "")
