@@ -88,6 +88,20 @@ def test_plan_links_jobs_by_paths_and_reports_states(tmp_path, monkeypatch):
     json.dumps(report)
 
 
+def test_finished_training_stays_done_when_its_inputs_are_deleted(tmp_path, monkeypatch):
+    """A fresh clone ships finished checkpoints but no generated data: they must not wait on it."""
+    import shutil
+
+    monkeypatch.chdir(tmp_path)
+    study = load_study(_write_study(tmp_path))
+    outcome = run(study, only=("houses/train", "train/"), say=lambda _line: None)
+    assert outcome["ran"] == ["houses/train", "train/tiny/ppo"] and not outcome["failed"]
+    shutil.rmtree(tmp_path / "data/houses/train")
+    states = {j["id"]: j["state"] for j in plan_json(plan(study))["jobs"]}
+    assert states["houses/train"] == "ready" and states["train/tiny/ppo"] == "done"
+    assert states["coverage/tiny-ppo-last"] == "waiting"  # an evaluation still needs its test houses
+
+
 def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):
     ray = pytest.importorskip("ray")
     from ray.cluster_utils import Cluster
