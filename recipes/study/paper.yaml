@@ -14,11 +14,11 @@ trainings:
   - {name: il_rl_map_rgb, recipe: recipes/cpu/il_rl_map_rgb.yaml, out: checkpoints/cpu/il_rl_map_rgb}
   - {name: il_rl_rgb, recipe: recipes/cpu/il_rl_rgb.yaml, out: checkpoints/cpu/il_rl_rgb}
   - {name: il_rl_map, recipe: recipes/cpu/il_rl_map.yaml, out: checkpoints/cpu/il_rl_map}
+  - {name: rl_map_rgb, recipe: recipes/cpu/rl_map_rgb.yaml, out: checkpoints/cpu/rl_map_rgb}
   - {name: il_rl_curiosity, recipe: recipes/cpu/il_rl_curiosity.yaml, out: checkpoints/cpu/il_rl_curiosity}
   - {name: il_rl_extrinsic_1, recipe: recipes/cpu/il_rl_extrinsic_1.yaml, out: checkpoints/cpu/il_rl_extrinsic_1}
   - {name: il_rl_extrinsic_4, recipe: recipes/cpu/il_rl_extrinsic_4.yaml, out: checkpoints/cpu/il_rl_extrinsic_4}
   - {name: il_rl_map_rgb_noise10, recipe: recipes/cpu/il_rl_map_rgb_noise10.yaml, out: checkpoints/cpu/il_rl_map_rgb_noise10}
-  - {name: rl_map_rgb, recipe: recipes/cpu/rl_map_rgb.yaml, out: checkpoints/cpu/rl_map_rgb}
   - {name: rl_rgb, recipe: recipes/cpu/rl_rgb.yaml, out: checkpoints/cpu/rl_rgb}
   - {name: rl_map, recipe: recipes/cpu/rl_map.yaml, out: checkpoints/cpu/rl_map}
   # the shipped run carried on to the paper's 3.2M PPO steps, in its own folder (the ablations compare
