@@ -228,6 +228,8 @@ def write_claims(results_root: Path, out: Path) -> list[Path]:
         "|---|---|---|---|",
     ]
     md += [f"| {c.claim} | {c.paper} | {c.ours} | {c.verdict} |" for c in rows]
+    md += ["", "What lies behind each verdict, and what it does not test (for example, whether an agent met drawn doors in training): "
+           "[docs/findings.md](../docs/findings.md)."]  # fmt: skip
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(("claim", "paper", "ours", "verdict"))
