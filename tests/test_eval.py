@@ -147,3 +147,24 @@ def test_eval_cli_refuses_to_mix_agents_in_one_folder(bench_set):
     assert runner.invoke(app, ["eval", "--task", "coverage", "--agent", "random", *base]).exit_code == 0
     r = runner.invoke(app, ["eval", "--task", "coverage", "--agent", "frontier", *base])
     assert isinstance(r.exception, ExploreNavError) and "holds episodes of another agent" in str(r.exception)
+
+
+def test_noise_sweep_takes_eta_zero_from_the_coverage_results(bench_set):
+    """A noise sweep's eta = 0 episodes are the coverage task's: taken from its current summary, and
+    byte-identical when the sweep has to run them itself."""
+    import shutil
+
+    root, _ = bench_set
+    cov, noise = root / "results" / "coverage" / "random", root / "results" / "noise" / "random"
+    base = ["--episodes-file", str(root / "episodes.json"), "--steps", "10", "--runs", "1", "--episodes", "2", "--workers", "1"]
+    assert runner.invoke(app, ["eval", "--task", "coverage", "--agent", "random", "--out", str(cov), *base]).exit_code == 0
+    r = runner.invoke(app, ["eval", "--task", "noise", "--agent", "random", "--noise", "0,0.1", "--out", str(noise), "--json", *base])
+    row = json.loads(r.output[r.output.index("{") :])["by_eta"]["0.00"]
+    assert not (noise / "eta_0.00").exists() and len(list((noise / "eta_0.10" / "run0").glob("ep*.json"))) == 2
+    assert row.pop("source") == str(cov / "summary.json")
+    assert row == {k: v for k, v in json.loads((cov / "summary.json").read_text())["by_eta"]["0.00"].items() if k != "curve"}
+    (cov / "summary.json").unlink()  # no current coverage results: the sweep runs eta = 0 itself
+    shutil.rmtree(noise)
+    assert runner.invoke(app, ["eval", "--task", "noise", "--agent", "random", "--noise", "0,0.1", "--out", str(noise), *base]).exit_code == 0
+    for ep in sorted((cov / "eta_0.00" / "run0").glob("ep*.json")):
+        assert (noise / "eta_0.00" / "run0" / ep.name).read_bytes() == ep.read_bytes()

@@ -253,7 +253,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
 def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
     from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE
-    from explorenav.tasks.evaluate import plan_evaluation, summary_is_current, task_etas
+    from explorenav.tasks.evaluate import jobs_to_run, plan_evaluation, shared_rows, summary_is_current, task_etas
 
     etas = task_etas(ev.task, ev.noise)
     try:
@@ -263,13 +263,14 @@ def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
     if summary_is_current(out, jobs):
         return State("done")
     counts: dict[str, int] = {}
-    for j in jobs:
+    own = jobs_to_run(jobs, shared_rows(ev.task, agent, out, jobs))  # a noise sweep's eta = 0 may be the coverage task's
+    for j in own:
         s = j.status()
         counts[s] = counts.get(s, 0) + 1
-    todo = len(jobs) - counts.get("done", 0)
+    todo = len(own) - counts.get("done", 0)
     if not todo:
         return State("ready", "summary to write", 0)
-    detail = f"{todo} of {len(jobs)} episodes to run" + "".join(f", {n} {k}" for k, n in counts.items() if k not in ("done", "missing"))
+    detail = f"{todo} of {len(own)} episodes to run" + "".join(f", {n} {k}" for k, n in counts.items() if k not in ("done", "missing"))
     return State("stale" if any(k in counts for k in ("stale", "unreadable")) else "ready", detail, todo * ev.steps)
 
 

@@ -27,7 +27,10 @@ run whose summary is current runs nothing, episode files or not. A re-run reuses
 so a killed evaluation resumes where it stopped; a missing, unreadable or
 stale file (other steps, another format...) is run again, and `run_jobs` says
 how many and why. A folder whose episodes another agent or checkpoint made is
-refused (`check_results_owner`): results of two agents never mix. With
+refused (`check_results_owner`): results of two agents never mix. A noise
+sweep's eta = 0 row is the coverage task's (the same episodes and seeds): it is
+taken from results/coverage/LABEL/summary.json when that is current
+(`shared_rows`), and run otherwise. With
 --save-frames the episodes that have no frames file are run again too. Episodes of frontier_pg also record the cost of its
 pose-graph rounds ("posegraph_cost", PoseGraphFrontierAgent.cost_summary).
 """
@@ -119,8 +122,15 @@ def episode_digest(ep: dict) -> str:
     return hashlib.sha256(canonical_json(entry).encode()).hexdigest()
 
 
+def fingerprint_task(task: str, eta: float) -> str:
+    """The task an episode belongs to. A noise sweep's eta = 0 episodes are the coverage task's (same env,
+    episodes and seeds, episode_seed): they carry its fingerprint, and the sweep takes their row from the
+    coverage results when those are current (`shared_rows`)."""
+    return "coverage" if task == "noise" and eta == 0 else task
+
+
 def job_fingerprint(task: str, identity: dict, steps: int, eta: float, door_mode: str, digest: str, run: int, seed: int) -> dict:
-    return {"format": RESULTS_FORMAT, "task": task, "agent": identity, "steps": steps, "noise_eta": eta,
+    return {"format": RESULTS_FORMAT, "task": fingerprint_task(task, eta), "agent": identity, "steps": steps, "noise_eta": eta,
             "door_mode": door_mode, "episode": digest, "run": run, "seed": seed}  # fmt: skip
 
 
@@ -236,6 +246,27 @@ def summary_is_current(out: Path, jobs: list[EvalJob]) -> bool:
     return s.get("format") == RESULTS_FORMAT and s.get("jobs_digest") == jobs_digest(jobs)
 
 
+def shared_rows(task: str, agent: str, out: Path, jobs: list[EvalJob]) -> dict[str, dict]:
+    """The rows of a noise sweep that the coverage results beside it already hold: {"0.00": its by_eta
+    entry, with "source"} when OUT/../../coverage/LABEL/summary.json was made from exactly this sweep's
+    eta = 0 jobs (same agent, episodes, runs and steps); else {}."""
+    from explorenav.agents import agent_label
+
+    zero = [j for j in jobs if j.noise_eta == 0]
+    if task != "noise" or not zero:
+        return {}
+    source = Path(out).parent.parent / "coverage" / agent_label(agent)
+    if not summary_is_current(source, zero):
+        return {}
+    row = json.loads((source / "summary.json").read_text())["by_eta"]["0.00"]
+    return {"0.00": {**row, "source": str(source / "summary.json")}}
+
+
+def jobs_to_run(jobs: list[EvalJob], shared: dict[str, dict]) -> list[EvalJob]:
+    """The jobs whose rows `shared_rows` does not supply."""
+    return [j for j in jobs if f"{j.noise_eta:.2f}" not in shared]
+
+
 _ENVS: dict = {}  # per worker process: one env per (house, door mode, eta)
 
 
@@ -348,13 +379,19 @@ def posegraph_cost(costs: list[dict]) -> dict:
     }
 
 
-def summarise(out: Path, jobs: list[EvalJob], meta: dict) -> dict:
-    """Aggregate episode files into summary.json and curve.csv."""
+def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict] | None = None) -> dict:
+    """Aggregate episode files into summary.json and curve.csv; the rows in `shared` (`shared_rows`) are
+    taken as they are instead of from episode files."""
     etas = sorted({j.noise_eta for j in jobs})
     runs = sorted({j.run for j in jobs})
     steps = jobs[0].steps
     by_eta, csv_rows = {}, []
     for eta in etas:
+        if f"{eta:.2f}" in (shared or {}):
+            row = by_eta[f"{eta:.2f}"] = shared[f"{eta:.2f}"]
+            c = row["curve"]
+            csv_rows += [(f"{eta:.2f}", s, f"{c['mean'][s]:.3f}", f"{c['min'][s]:.3f}", f"{c['max'][s]:.3f}") for s in range(steps + 1)]
+            continue
         per_run = []  # (runs, steps+1): mean over episodes
         collisions = []
         costs = []
