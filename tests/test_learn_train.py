@@ -515,6 +515,29 @@ def test_ppo_continue_carries_a_finished_run_to_a_larger_budget(two_rooms_path, 
     assert not (tmp_path / "d").exists()  # refused before anything is written
 
 
+def test_ship_makes_finished_checkpoints_weights_only_and_the_same_agent(two_rooms_path, tmp_path):
+    """`card --ship`: a finished stage's checkpoint loses its optimiser, not its policy; a continue from it is refused in one line."""
+    from explorenav.learn.card import ship_run
+    from explorenav.learn.checkpoint import policy_digest
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(CONTINUE_RECIPE)
+    house = [f"env.houses=[{two_rooms_path}]"]
+    train(recipe, [*house, "ppo.total_steps=20"], tmp_path / "a", progress=False)
+    last = tmp_path / "a" / "ppo" / "last.pt"
+    before, size = policy_digest(last), last.stat().st_size
+    assert torch.load(last, weights_only=True)["optimizer"] is not None
+    assert len(ship_run(tmp_path / "a")) == 1 and ship_run(tmp_path / "a") == []  # once
+    data = torch.load(last, weights_only=True)
+    assert "optimizer" not in data and "rng" not in data and data["counters"]["steps"] == 20
+    assert policy_digest(last) == before and last.stat().st_size < size / 2
+    out = train(recipe, [*house, "ppo.total_steps=20"], tmp_path / "a", resume=True, progress=False)
+    assert out["stages"]["ppo"]["status"] == "done (earlier)"
+    with pytest.raises(ExploreNavError, match="weights only .* init_mode continue needs the run's resumable"):
+        train(recipe, [*house, "ppo.total_steps=40", f"ppo.init={last}", "ppo.init_mode=continue"], tmp_path / "b", progress=False)
+    assert not (tmp_path / "b").exists()
+
+
 def test_resume_accepts_a_run_saved_before_a_key_existed(two_rooms_path, tmp_path):
     """A run folder written before `ppo.init_mode` was added resumes: the key's default is what the older code did."""
     recipe = tmp_path / "r.yaml"

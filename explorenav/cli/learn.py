@@ -39,8 +39,15 @@ def train_cmd(
 def card_cmd(
     run: Path = typer.Argument(..., metavar="RUN", help="training run folder (explorenav train --out)"),
     results: Path = typer.Option(Path("results"), help="results root of `explorenav eval`"),
+    ship: bool = typer.Option(
+        False, "--ship", help="first make RUN what ships: finished stages' checkpoints weights only (the same agents, so every "
+        "result stays current; a run continued with ppo.init_mode continue needs its resumable file), a finished bc stage's bc/last.pt removed",
+    ),
 ) -> None:
     """Write RUN/MODEL_CARD.md: recipe, steps, wall time, BC accuracy, training coverage, eval results."""
-    from explorenav.learn.card import write_model_card
+    from explorenav.learn.card import ship_run, write_model_card
 
+    if ship:
+        for line in ship_run(run) or [f"{run}: nothing to change (finished stages already weights only)"]:
+            console.print(line, highlight=False)
     console.print(f"wrote {write_model_card(run, results)}")

@@ -112,6 +112,7 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
         out += _bc_lines(_rows(run / "bc" / "metrics.csv"))
     if "ppo" in stages:
         out += _ppo_lines(_rows(run / "ppo" / "metrics.csv"), stages["ppo"].get("total_steps"))
+    out += _file_lines(run)
     for sub, name in (("bc", "best.pt"), ("ppo", "last.pt")):
         ckpt = run / sub / name
         if ckpt.is_file():
@@ -121,6 +122,53 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     if notes.is_file():
         out += ["", notes.read_text().rstrip()]
     return "\n".join(out) + "\n"
+
+
+def _checkpoint_kind(path: Path) -> str:
+    """'resumable' when the file carries its optimiser state, else 'weights only'."""
+    from explorenav.learn.checkpoint import load_checkpoint
+
+    return "resumable" if load_checkpoint(path).get("optimizer") is not None else "weights only"
+
+
+def _file_lines(run: Path) -> list[str]:
+    found = [run / sub / name for sub, name in (("bc", "best.pt"), ("bc", "last.pt"), ("ppo", "last.pt")) if (run / sub / name).is_file()]
+    if not found:
+        return []
+    return ["- checkpoint files: " + "; ".join(f"`{p.relative_to(run)}` {p.stat().st_size / 1e6:.1f} MB ({_checkpoint_kind(p)})" for p in found)]
+
+
+def ship_run(run_dir: str | Path) -> list[str]:
+    """Make a run folder what a repository ships: each finished stage's checkpoint weights only
+    (learn.checkpoint.write_weights_only; the same agent, its policy digest is checked unchanged) and a
+    finished bc stage's resumable bc/last.pt removed. An unfinished stage keeps its resumable checkpoint.
+    Returns one line per change. A run being trained is refused."""
+    from explorenav import locks
+    from explorenav.learn.checkpoint import load_checkpoint, policy_digest, write_weights_only
+    from explorenav.learn.train import TRAIN_LOCK
+
+    run = Path(run_dir)
+    meta_file = run / "meta.json"
+    if not meta_file.is_file():
+        raise ExploreNavError(f"{run}: not a training run folder (no meta.json)")
+    busy = locks.holder(run / TRAIN_LOCK)
+    if busy is not None:
+        raise ExploreNavError(f"{run} is being trained by {locks.describe(busy)}; ship it when the run has stopped")
+    done = {k for k, v in json.loads(meta_file.read_text())["stages"].items() if v.get("status") == "done"}
+    changes = []
+    for kind, name in (("bc", "best.pt"), ("ppo", "last.pt")):
+        path = run / kind / name
+        if kind not in done or not path.is_file() or load_checkpoint(path).get("optimizer") is None:
+            continue
+        before, size = policy_digest(path), path.stat().st_size
+        write_weights_only(path, path)
+        if policy_digest(path) != before:  # cannot happen unless write_weights_only drops a weight
+            raise ExploreNavError(f"{path}: the weights-only copy is not the same policy")
+        changes.append(f"{path}: {size / 1e6:.1f} -> {path.stat().st_size / 1e6:.1f} MB, weights only (policy digest unchanged)")
+    if "bc" in done and (run / "bc" / "last.pt").is_file():
+        (run / "bc" / "last.pt").unlink()
+        changes.append(f"{run / 'bc' / 'last.pt'}: removed (the finished bc stage's resumable checkpoint; bc/best.pt is the agent)")
+    return changes
 
 
 def write_model_card(run_dir: str | Path, results: str | Path = "results") -> Path:

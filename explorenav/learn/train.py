@@ -103,6 +103,9 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
         steps = found.get("counters", {}).get("steps", 0)
         if found.get("stage") != "ppo":
             raise ExploreNavError(f"ppo.init {ppo.init}: a {found.get('stage')} checkpoint; init_mode continue needs a ppo one")
+        if found.get("optimizer") is None:
+            raise ExploreNavError(f"ppo.init {ppo.init}: weights only (no optimiser state); init_mode continue needs the run's resumable "
+                                  "checkpoint (init_mode weights starts a new run from these weights)")
         if steps >= ppo.total_steps:
             raise ExploreNavError(f"ppo.init {ppo.init}: already at {steps:,} steps; ppo.total_steps {ppo.total_steps:,} leaves nothing to continue")
 
