@@ -44,3 +44,31 @@ def bench_env(house: Path, steps: int = 2000, image_size: int = 80, seed: int = 
         "non_render_ms_per_step": round(1000 * (env_s - render_s) / steps, 3),
         "final_coverage_m2": round(float(np.float64(info["true_coverage_m2"])), 2),
     }
+
+
+def bench_eval(agent: str, episodes: list[dict], steps: int) -> dict:
+    """A learned agent's evaluation episodes of one house, played side by side (one forward pass a step,
+    as `eval` runs them: explorenav.tasks.evaluate.run_group) and one at a time, in this process on one
+    core; episodes/s of both, and whether every episode file came out the same."""
+    import tempfile
+
+    from explorenav.tasks.evaluate import plan_jobs, run_group
+
+    timed = {}
+    with tempfile.TemporaryDirectory(prefix="explorenav-bench-eval-") as tmp:
+        for mode in ("side_by_side", "one_at_a_time"):
+            jobs = plan_jobs(agent, episodes, Path(tmp) / mode, 1, steps, (0.0,), "open")
+            t0 = time.perf_counter()
+            for group in [tuple(jobs)] if mode == "side_by_side" else [(j,) for j in jobs]:
+                run_group(group)
+            timed[mode] = (time.perf_counter() - t0, [Path(j.path).read_bytes() for j in jobs])
+    (batch_s, batch_files), (single_s, single_files) = timed["side_by_side"], timed["one_at_a_time"]
+    return {
+        "agent": agent,
+        "episodes": len(episodes),
+        "steps": steps,
+        "side_by_side_steps_per_s": round(len(episodes) * steps / batch_s, 1),
+        "one_at_a_time_steps_per_s": round(len(episodes) * steps / single_s, 1),
+        "speedup": round(single_s / batch_s, 3),
+        "same_episode_files": batch_files == single_files,
+    }

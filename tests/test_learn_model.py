@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -152,12 +155,12 @@ def test_policy_sizes_follow_the_paper():
     assert isinstance(net.fuse[1], torch.nn.ELU) and isinstance(net.policy_head[1], torch.nn.ELU)
 
 
-def _checkpoint(tmp_path, variant="map_rgb"):
+def _checkpoint(tmp_path, variant="map_rgb", decisive=True):
     torch.manual_seed(3)
     cfg = ModelConfig(variant=variant, encoder="small")
     net = PolicyNet(cfg)
     with torch.no_grad():  # make the policy decisive so argmax and sampling differ visibly
-        net.policy_head[-1].weight.mul_(300.0)
+        net.policy_head[-1].weight.mul_(300.0 if decisive else 1.0)
     path = tmp_path / "policy.pt"
     save_checkpoint(path, {"stage": "ppo", "model_config": cfg.model_dump(mode="json"), "rgb_size": 80, "model": net.state_dict()})
     return path, net
@@ -235,3 +238,25 @@ def test_policy_agent_errors_are_one_line(tmp_path):
     torch.save(data, tmp_path / "mismatch.pt")
     with pytest.raises(ExploreNavError, match="do not fit"):
         PolicyAgent(tmp_path / "mismatch.pt")
+
+
+def test_a_house_s_starts_played_side_by_side_match_one_at_a_time(tmp_path, two_rooms_path):
+    """Evaluation plays a learned agent's episodes of one house in one batch (POLICY_BATCH): each episode's
+    file equals the one its own PolicyAgent writes (one forward pass a step instead of one per episode)."""
+    from explorenav.tasks.episodes import ensure_episode_set
+    from explorenav.tasks.evaluate import job_groups, plan_jobs, run_group
+
+    path, _ = _checkpoint(tmp_path, decisive=False)  # near-uniform: every action is the episode's own generator's draw
+    houses = tmp_path / "houses"
+    houses.mkdir()
+    (houses / two_rooms_path.name).write_bytes(two_rooms_path.read_bytes())
+    episodes = ensure_episode_set(tmp_path / "episodes.json", houses)
+    batched = plan_jobs(str(path), episodes[:4], tmp_path / "a", runs=1, steps=30, etas=(0.0,), door_mode="open")
+    single = plan_jobs(str(path), episodes[:4], tmp_path / "b", runs=1, steps=30, etas=(0.0,), door_mode="open")
+    assert [len(g) for g in job_groups(batched)] == [4] and [len(g) for g in job_groups(plan_jobs("random", episodes[:4], tmp_path / "c", 1, 30, (0.0,), "open"))] == [1] * 4
+    run_group(tuple(batched))
+    for job in single:
+        run_group((job,))
+    files = [(Path(a.path).read_bytes(), Path(b.path).read_bytes()) for a, b in zip(batched, single)]
+    assert all(a == b for a, b in files)
+    assert len({json.loads(a)["trajectory"][-1][0] for a, _ in files}) > 1  # four different episodes

@@ -120,7 +120,7 @@ def bench_set(tmp_path):
 
 def test_eval_job_passes_the_noise_eta_and_records_the_pose_graph_cost(bench_set, monkeypatch):
     import explorenav.tasks.agents as agents
-    from explorenav.tasks.evaluate import plan_jobs, run_job
+    from explorenav.tasks.evaluate import plan_jobs, run_group
 
     root, episodes = bench_set
     seen = []
@@ -132,7 +132,7 @@ def test_eval_job_passes_the_noise_eta_and_records_the_pose_graph_cost(bench_set
 
     monkeypatch.setattr(agents, "make_agent", spy)
     (job,) = plan_jobs("frontier_pg", episodes[:1], root / "res", runs=1, steps=12, etas=(0.06,), door_mode="open")
-    ep = json.loads(open(run_job(job)).read())
+    ep = json.loads(open(run_group((job,))[0]).read())
     assert seen == [0.06]
     assert ep["agent"] == "frontier_pg" and ep["posegraph_cost"]["rounds"] == 0  # 12 steps < every_k
 

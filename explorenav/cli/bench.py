@@ -76,3 +76,29 @@ def bench_bc_cmd(
         print(json.dumps(result))
         return
     console.print_json(data=result)
+
+
+@bench_app.command("eval")
+def bench_eval_cmd(
+    agent: Path = typer.Option(..., help="policy checkpoint (.pt)"),
+    steps: int = typer.Option(300, help="steps an episode"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON"),
+) -> None:
+    """A learned agent's evaluation: the first benchmark house's episodes side by side (as `eval` plays them) against one at a time."""
+    from explorenav.bench import bench_eval
+    from explorenav.tasks.agents import check_agent_spec
+    from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, load_episode_set
+    from explorenav.tasks.evaluate import POLICY_BATCH
+
+    if steps < 1:
+        fail(f"--steps must be at least 1, got {steps}")
+    if agent.suffix != ".pt":
+        fail(f"--agent must be a policy checkpoint (.pt), got {agent}")
+    check_agent_spec(str(agent))
+    episodes = load_episode_set(DEFAULT_EPISODES_FILE)[:POLICY_BATCH]
+    result = bench_eval(str(agent), episodes, steps)
+    if as_json:
+        print(json.dumps(result))
+        return
+    console.print_json(data=result)
+

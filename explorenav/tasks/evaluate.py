@@ -27,7 +27,9 @@ run whose summary is current runs nothing, episode files or not. A re-run reuses
 so a killed evaluation resumes where it stopped; a missing, unreadable or
 stale file (other steps, another format...) is run again, and `run_jobs` says
 how many and why. A folder whose episodes another agent or checkpoint made is
-refused (`check_results_owner`): results of two agents never mix. A noise
+refused (`check_results_owner`): results of two agents never mix. A learned
+agent plays a house's starts side by side (`job_groups`, POLICY_BATCH), one
+forward pass a step for all of them. A noise
 sweep's eta = 0 row is the coverage task's (the same episodes and seeds): it is
 taken from results/coverage/LABEL/summary.json when that is current
 (`shared_rows`), and run otherwise. With
@@ -267,54 +269,90 @@ def jobs_to_run(jobs: list[EvalJob], shared: dict[str, dict]) -> list[EvalJob]:
     return [j for j in jobs if f"{j.noise_eta:.2f}" not in shared]
 
 
-_ENVS: dict = {}  # per worker process: one env per (house, door mode, eta)
+_ENVS: dict = {}  # per worker process: the envs of one (house, door mode, eta)
+POLICY_BATCH = 5  # a learned agent plays up to this many episodes of one house side by side (one forward pass a step)
 
 
-def run_job(job: EvalJob) -> str:
-    """Run one episode in this process and write its file; returns the path."""
-    from explorenav.tasks.agents import make_agent
+def job_groups(jobs: list[EvalJob]) -> list[tuple[EvalJob, ...]]:
+    """What one worker call runs: for a checkpoint agent, consecutive jobs of one house, door mode, eta and
+    run, up to POLICY_BATCH of them (a house's starts); one job each for a baseline."""
+    from explorenav.agents.spec import is_checkpoint_spec
+
+    groups: list[list[EvalJob]] = []
+    for j in jobs:
+        last = groups[-1] if groups else None
+        same = last is not None and is_checkpoint_spec(j.agent) and len(last) < POLICY_BATCH and \
+            (last[0].agent, last[0].house_file, last[0].door_mode, last[0].noise_eta, last[0].run) == (j.agent, j.house_file, j.door_mode, j.noise_eta, j.run)
+        if same:
+            last.append(j)
+        else:
+            groups.append([j])
+    return [tuple(g) for g in groups]
+
+
+def _worker_envs(job: EvalJob, n: int) -> list:
     from explorenav.env.explore_env import ExploreNavEnv
-    from explorenav.seeding import agent_seed
-    from explorenav.tasks.rollout import run_episode
 
     key = (job.house_file, job.door_mode, job.noise_eta)
     if key not in _ENVS:
-        for env in _ENVS.values():
-            env.close()
+        for envs in _ENVS.values():
+            for env in envs:
+                env.close()
         _ENVS.clear()
-        _ENVS[key] = ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps)
-    env = _ENVS[key]
-    house = env.house_layout(job.house_file)
-    agent = make_agent(job.agent, seed=agent_seed(job.seed), house=house, door_mode=job.door_mode, noise_eta=job.noise_eta)
-    recorder = None
-    if job.save_frames:
+        _ENVS[key] = []
+    envs = _ENVS[key]
+    while len(envs) < n:
+        envs.append(ExploreNavEnv(houses=(job.house_file,), door_mode=job.door_mode, noise_eta=job.noise_eta, max_steps=job.steps))
+    return envs[:n]
+
+
+def run_group(jobs: tuple[EvalJob, ...]) -> list[str]:
+    """Run a `job_groups` group in this process, its episodes side by side, and write their files; returns the paths."""
+    from explorenav.agents.spec import checkpoint_spec, is_checkpoint_spec
+    from explorenav.seeding import agent_seed
+    from explorenav.tasks.agents import make_agent
+    from explorenav.tasks.rollout import OneEpisode, run_episodes
+
+    first = jobs[0]
+    envs = _worker_envs(first, len(jobs))
+    if is_checkpoint_spec(first.agent):
+        from explorenav.learn.agent import PolicyBatch
+
+        path, mode = checkpoint_spec(first.agent)
+        agent = PolicyBatch(path, [agent_seed(j.seed) for j in jobs], deterministic=mode == "argmax")
+    else:
+        house = envs[0].house_layout(first.house_file)
+        agent = OneEpisode(make_agent(first.agent, seed=agent_seed(first.seed), house=house, door_mode=first.door_mode, noise_eta=first.noise_eta))
+    recorders = [None] * len(jobs)
+    if first.save_frames:
         from explorenav.slam.frames import FrameRecorder
 
-        recorder = FrameRecorder(noise_eta=job.noise_eta, house_file=job.house_file, door_mode=job.door_mode)
-    record = run_episode(env, agent, job.steps, job.seed, options={"start_pose": job.start_pose}, recorder=recorder)
-    rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
-    result = {
-        "house_id": job.house_id,
-        "index": job.index,
-        "run": job.run,
-        "start_pose": list(job.start_pose),
-        "seed": job.seed,
-        "steps": job.steps,
-        "noise_eta": job.noise_eta,
-        "door_mode": job.door_mode,
-        "agent": job.agent,
-        "fingerprint": json.loads(job.fingerprint),
-        "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
-        "coverage_m2": np.round(rows[:, 4], 4).tolist(),
-        "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
-        "trajectory": np.round(rows[:, 0:3], 4).tolist(),
-    }
-    if hasattr(agent, "cost_summary"):
-        result["posegraph_cost"] = agent.cost_summary()
-    if recorder is not None:
-        recorder.save(job.frames_path)  # frames first: a finished episode always has its frames
-    write_json_atomic(job.path, result)
-    return job.path
+        recorders = [FrameRecorder(noise_eta=j.noise_eta, house_file=j.house_file, door_mode=j.door_mode) for j in jobs]
+    records = run_episodes(envs, agent, first.steps, [j.seed for j in jobs], [{"start_pose": j.start_pose} for j in jobs], recorders)
+    for job, record, recorder in zip(jobs, records, recorders):
+        rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
+        result = {
+            "house_id": job.house_id,
+            "index": job.index,
+            "run": job.run,
+            "start_pose": list(job.start_pose),
+            "seed": job.seed,
+            "steps": job.steps,
+            "noise_eta": job.noise_eta,
+            "door_mode": job.door_mode,
+            "agent": job.agent,
+            "fingerprint": json.loads(job.fingerprint),
+            "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
+            "coverage_m2": np.round(rows[:, 4], 4).tolist(),
+            "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
+            "trajectory": np.round(rows[:, 0:3], 4).tolist(),
+        }
+        if hasattr(getattr(agent, "agent", None), "cost_summary"):
+            result["posegraph_cost"] = agent.agent.cost_summary()
+        if recorder is not None:
+            recorder.save(job.frames_path)  # frames first: a finished episode always has its frames
+        write_json_atomic(job.path, result)
+    return [j.path for j in jobs]
 
 
 TIMING_FILE = "timing.jsonl"  # OUT/timing.jsonl: one line per run that ran episodes (not a result: estimates only)
@@ -342,18 +380,19 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
         console.print(f"rerunning {sum(again.values())} episode(s): " + ", ".join(f"{n} {why[k]}" for k, n in again.items()))
     t0 = time.perf_counter()
     progress = LiveProgress(progress_label, len(jobs), len(jobs) - len(todo), unit="episodes", console=console)
+    finished = len(jobs) - len(todo)
     try:
         if workers <= 1:
-            for k, job in enumerate(todo, 1):
-                run_job(job)
-                progress.update(len(jobs) - len(todo) + k)
+            for group in job_groups(todo):
+                finished += len(run_group(group))
+                progress.update(finished)
         else:
             # Jobs of one house run back to back so each worker reuses its scene.
             with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
-                futures = [pool.submit(run_job, j) for j in todo]
-                for k, f in enumerate(as_completed(futures), 1):
-                    f.result()
-                    progress.update(len(jobs) - len(todo) + k)
+                futures = [pool.submit(run_group, g) for g in job_groups(todo)]
+                for f in as_completed(futures):
+                    finished += len(f.result())
+                    progress.update(finished)
     finally:
         progress.close()
     if timing is not None:

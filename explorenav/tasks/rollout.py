@@ -64,22 +64,55 @@ class RecorderGroup:
             r.add(obs, info)
 
 
+class BatchAgent(Protocol):
+    """Acts in G episodes at once (e.g. explorenav.learn.agent.PolicyBatch): lists hold one entry per episode."""
+
+    def reset_batch(self, obs: list[dict], infos: list[dict]) -> None: ...
+
+    def act_batch(self, obs: list[dict]) -> list[int]: ...
+
+
+class OneEpisode:
+    """An Agent as a BatchAgent of one episode."""
+
+    def __init__(self, agent: Agent):
+        self.agent = agent
+
+    def reset_batch(self, obs: list[dict], infos: list[dict]) -> None:
+        self.agent.reset(obs[0], infos[0])
+
+    def act_batch(self, obs: list[dict]) -> list[int]:
+        return [self.agent.act(obs[0])]
+
+
 def run_episode(
     env: ExploreNavEnv, agent: Agent, steps: int, seed: int, options: dict | None = None, recorder: StepRecorder | None = None
 ) -> EpisodeRecord:
     """Reset with `seed` (and `options`), then let `agent` act for `steps` steps; `recorder` gets every observation."""
-    obs, info = env.reset(seed=seed, options=options)
-    agent.reset(obs, info)
-    if recorder is not None:
-        recorder.add(obs, info)
-    record = EpisodeRecord(info["house_id"], [_row(0, "", info, obs, False)])
+    return run_episodes([env], OneEpisode(agent), steps, [seed], [options], [recorder])[0]
+
+
+def run_episodes(
+    envs: list[ExploreNavEnv], agent: BatchAgent, steps: int, seeds: list[int], options: list[dict | None], recorders: list[StepRecorder | None]
+) -> list[EpisodeRecord]:
+    """G episodes side by side, one env each, stepped together: episode g resets envs[g] with seeds[g] and
+    options[g], and `agent` gets the G observations of a step at once; recorders[g] sees episode g's."""
+    first = [env.reset(seed=seed, options=opt) for env, seed, opt in zip(envs, seeds, options)]
+    obs, infos = [o for o, _ in first], [i for _, i in first]
+    agent.reset_batch(obs, infos)
+    records = []
+    for g in range(len(envs)):
+        if recorders[g] is not None:
+            recorders[g].add(obs[g], infos[g])
+        records.append(EpisodeRecord(infos[g]["house_id"], [_row(0, "", infos[g], obs[g], False)]))
     for t in range(1, steps + 1):
-        action = agent.act(obs)
-        obs, _, _, _, info = env.step(action)
-        if recorder is not None:
-            recorder.add(obs, info)
-        record.rows.append(_row(t, ACTION_NAMES[action], info, obs, bool(obs["bump"][0])))
-    return record
+        actions = agent.act_batch(obs)
+        for g, (env, action) in enumerate(zip(envs, actions)):
+            obs[g], _, _, _, info = env.step(action)
+            if recorders[g] is not None:
+                recorders[g].add(obs[g], info)
+            records[g].rows.append(_row(t, ACTION_NAMES[action], info, obs[g], bool(obs[g]["bump"][0])))
+    return records
 
 
 def map_with_path(env: ExploreNavEnv, record: EpisodeRecord) -> np.ndarray:
