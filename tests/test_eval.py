@@ -168,3 +168,43 @@ def test_noise_sweep_takes_eta_zero_from_the_coverage_results(bench_set):
     assert runner.invoke(app, ["eval", "--task", "noise", "--agent", "random", "--noise", "0,0.1", "--out", str(noise), *base]).exit_code == 0
     for ep in sorted((cov / "eta_0.00" / "run0").glob("ep*.json")):
         assert (noise / "eta_0.00" / "run0" / ep.name).read_bytes() == ep.read_bytes()
+
+
+def test_a_finished_pass_carries_over_without_its_episode_files(bench_set, monkeypatch):
+    """OUT/parts/: each finished (eta, run) pass leaves a small aggregate, so a sweep stopped between passes
+    resumes on a fresh checkout (no episode files) with only the passes left, and sums up the same."""
+    import shutil
+
+    from rich.console import Console
+
+    import explorenav.tasks.evaluate as evaluate
+
+    root, episodes = bench_set
+    console = Console(quiet=True)
+    a, b = root / "a", root / "b"
+    jobs = plan_jobs("random", episodes[:3], a, runs=2, steps=12, etas=(0.0, 0.1), door_mode="open", task="noise")
+    real, calls = evaluate.run_group, []
+
+    def killed_after_four(group):
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        calls.append(group)
+        return real(group)
+
+    monkeypatch.setattr(evaluate, "run_group", killed_after_four)
+    with pytest.raises(KeyboardInterrupt):  # stopped after the first pass and one episode
+        run_jobs(jobs, 1, "x", console)
+    monkeypatch.setattr(evaluate, "run_group", real)
+    assert sorted(p.name for p in (a / "parts").iterdir()) == ["eta_0.00_run0.json"]
+    for d in a.glob("eta_*"):
+        shutil.rmtree(d)  # a fresh checkout: committed parts, no episode files
+    assert run_jobs(jobs, 1, "x", console) == {"missing": 9}
+    assert len(list((a / "parts").iterdir())) == 4
+    whole = plan_jobs("random", episodes[:3], b, runs=2, steps=12, etas=(0.0, 0.1), door_mode="open", task="noise")
+    run_jobs(whole, 1, "x", console)
+    assert summarise(a, jobs, {}) == summarise(b, whole, {})
+    assert not (a / "parts").exists()  # summary.json holds them now
+    stale = plan_jobs("random", episodes[:3], root / "c", runs=1, steps=12, etas=(0.0,), door_mode="open")
+    run_jobs(stale[:3], 1, "x", console)
+    longer = plan_jobs("random", episodes[:3], root / "c", runs=1, steps=14, etas=(0.0,), door_mode="open")
+    assert run_jobs(longer, 1, "x", console) == {"stale": 3}  # a part of other jobs is not theirs

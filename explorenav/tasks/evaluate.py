@@ -17,6 +17,10 @@ Results directory layout (all JSON/CSV, written atomically):
   OUT/summary.json               per eta: final and checkpoint coverage, mean
                                  with min-max over runs, and the mean curve
   OUT/curve.csv                  eta, step, mean, min, max (m², over runs)
+  OUT/parts/eta_0.00_run0.json   a finished pass's aggregate (`part_from_episodes`), all
+                                 the summary needs of its episodes: commit it and an
+                                 unfinished evaluation resumes on a fresh checkout with
+                                 the passes left; removed when summary.json is written
 
 Every episode file records the FINGERPRINT of the job that made it
 (`job_fingerprint`: results format, task, the agent by name or by the
@@ -264,9 +268,53 @@ def shared_rows(task: str, agent: str, out: Path, jobs: list[EvalJob]) -> dict[s
     return {"0.00": {**row, "source": str(source / "summary.json")}}
 
 
+PARTS_DIR = "parts"  # OUT/parts/eta_0.04_run1.json: one finished pass's aggregate, until summary.json is written
+
+
+def passes(jobs: list[EvalJob]) -> dict[tuple[float, int], list[EvalJob]]:
+    """The jobs by pass: (eta, run) -> that pass's episodes, in order."""
+    out: dict[tuple[float, int], list[EvalJob]] = {}
+    for j in jobs:
+        out.setdefault((j.noise_eta, j.run), []).append(j)
+    return out
+
+
+def part_path(job: EvalJob) -> Path:
+    """OUT/parts/eta_E_runR.json of the pass `job` belongs to (OUT: the folder above its eta_* folder)."""
+    return Path(job.path).parents[2] / PARTS_DIR / f"eta_{job.noise_eta:.2f}_run{job.run}.json"
+
+
+def part_from_episodes(jobs: list[EvalJob]) -> dict:
+    """One pass's aggregate, from its episode files: all `summarise` needs of them. A part is small and
+    not ignored by git, so a sweep's finished passes carry over to a fresh checkout; `summarise` removes
+    the parts once summary.json holds them."""
+    episodes = [json.loads(Path(j.path).read_text()) for j in jobs]
+    return {
+        "format": RESULTS_FORMAT,
+        "jobs_digest": jobs_digest(jobs),
+        "noise_eta": jobs[0].noise_eta,
+        "run": jobs[0].run,
+        "index": [j.index for j in jobs],
+        "finals": [round(e["true_coverage_m2"][-1], 3) for e in episodes],
+        "curve": np.mean([e["true_coverage_m2"] for e in episodes], axis=0).tolist(),  # mean over episodes, full precision
+        "collisions_mean": float(np.mean([e["collisions"][-1] for e in episodes])),
+        "posegraph_costs": [e["posegraph_cost"] for e in episodes if "posegraph_cost" in e],
+    }
+
+
+def current_part(jobs: list[EvalJob]) -> dict | None:
+    """The pass's part file when it was made from exactly these jobs, else None."""
+    try:
+        part = json.loads(part_path(jobs[0]).read_text())
+    except (OSError, ValueError):
+        return None
+    return part if part.get("format") == RESULTS_FORMAT and part.get("jobs_digest") == jobs_digest(jobs) else None
+
+
 def jobs_to_run(jobs: list[EvalJob], shared: dict[str, dict]) -> list[EvalJob]:
-    """The jobs whose rows `shared_rows` does not supply."""
-    return [j for j in jobs if f"{j.noise_eta:.2f}" not in shared]
+    """The jobs that neither `shared_rows` nor a current part file (`current_part`) supplies."""
+    settled = {k for k, js in passes(jobs).items() if current_part(js) is not None}
+    return [j for j in jobs if f"{j.noise_eta:.2f}" not in shared and (j.noise_eta, j.run) not in settled]
 
 
 _ENVS: dict = {}  # per worker process: the envs of one (house, door mode, eta)
@@ -367,11 +415,27 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
     """
     reasons: dict[str, int] = {}
     todo = []
-    for j in jobs:
+    by_pass = passes(jobs)
+    candidates = jobs_to_run(jobs, {})  # passes with a current part file are done, episode files or not
+    for j in candidates:
         status = j.status()
         if status != "done":
             reasons[status] = reasons.get(status, 0) + 1
             todo.append(j)
+    pending: dict[tuple[float, int], int] = {}
+    for j in todo:
+        pending[(j.noise_eta, j.run)] = pending.get((j.noise_eta, j.run), 0) + 1
+    for key in {(j.noise_eta, j.run) for j in candidates} - set(pending):  # finished before, no part yet
+        write_json_atomic(part_path(by_pass[key][0]), part_from_episodes(by_pass[key]))
+
+    def finished_group(group: tuple[EvalJob, ...]) -> None:
+        """Count a group's episodes off their pass; write the pass's part once it has none left."""
+        for j in group:
+            key = (j.noise_eta, j.run)
+            pending[key] -= 1
+            if pending[key] == 0:
+                write_json_atomic(part_path(j), part_from_episodes(by_pass[key]))
+
     if not todo:
         return reasons
     again = {k: v for k, v in reasons.items() if k != "missing"}
@@ -385,13 +449,15 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
         if workers <= 1:
             for group in job_groups(todo):
                 finished += len(run_group(group))
+                finished_group(group)
                 progress.update(finished)
         else:
             # Jobs of one house run back to back so each worker reuses its scene.
             with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
-                futures = [pool.submit(run_group, g) for g in job_groups(todo)]
+                futures = {pool.submit(run_group, g): g for g in job_groups(todo)}
                 for f in as_completed(futures):
                     finished += len(f.result())
+                    finished_group(futures[f])
                     progress.update(finished)
     finally:
         progress.close()
@@ -425,24 +491,18 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
     runs = sorted({j.run for j in jobs})
     steps = jobs[0].steps
     by_eta, csv_rows = {}, []
+    by_pass = passes(jobs)
     for eta in etas:
         if f"{eta:.2f}" in (shared or {}):
             row = by_eta[f"{eta:.2f}"] = shared[f"{eta:.2f}"]
             c = row["curve"]
             csv_rows += [(f"{eta:.2f}", s, f"{c['mean'][s]:.3f}", f"{c['min'][s]:.3f}", f"{c['max'][s]:.3f}") for s in range(steps + 1)]
             continue
-        per_run = []  # (runs, steps+1): mean over episodes
-        collisions = []
-        costs = []
-        finals = []  # per run, each episode's final true coverage (for paired comparisons)
-        for run in runs:
-            files = [j.path for j in jobs if j.noise_eta == eta and j.run == run]
-            curves = [json.loads(Path(p).read_text()) for p in files]
-            finals.append([round(c["true_coverage_m2"][-1], 3) for c in curves])
-            costs += [c["posegraph_cost"] for c in curves if "posegraph_cost" in c]
-            per_run.append(np.mean([c["true_coverage_m2"] for c in curves], axis=0))
-            collisions.append(np.mean([c["collisions"][-1] for c in curves]))
-        per_run = np.array(per_run)
+        parts = [current_part(by_pass[(eta, run)]) or part_from_episodes(by_pass[(eta, run)]) for run in runs]
+        finals = [p["finals"] for p in parts]  # per run, each episode's final true coverage (for paired comparisons)
+        costs = [c for p in parts for c in p["posegraph_costs"]]
+        collisions = [p["collisions_mean"] for p in parts]
+        per_run = np.array([p["curve"] for p in parts])  # (runs, steps+1): mean over episodes
         mean, lo, hi = per_run.mean(axis=0), per_run.min(axis=0), per_run.max(axis=0)
 
         def at(step: int) -> dict:
@@ -462,6 +522,10 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
     summary = {**meta, "format": RESULTS_FORMAT, "jobs_digest": jobs_digest(jobs), "runs": len(runs), "steps": steps,
                "episodes": len({j.index for j in jobs}), "by_eta": by_eta}  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
+    if (out / PARTS_DIR).is_dir():
+        import shutil
+
+        shutil.rmtree(out / PARTS_DIR)  # summary.json now holds every pass
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(("eta", "step", "mean_m2", "min_m2", "max_m2"))
