@@ -38,6 +38,10 @@ def test_noise_claim_against_frontier(tmp_path):
     _summary(tmp_path, "noise", "frontier", {"0.00": 190.0, "0.04": 115.0, "0.06": 110.0, "0.08": 125.0, "0.10": 100.0})
     row = _row(claims(tmp_path), "The learned policy overtakes Frontier")
     assert row.verdict == "does not hold: learned ≤ frontier at η = 0.08"
+    tuned = _row(claims(tmp_path), "Beyond the paper: the same against ExploreNav's tuned frontier")
+    assert tuned.verdict.startswith("not measured yet: Frontier (tuned) (noise, η=0.04)")
+    _summary(tmp_path, "noise", "frontier_tuned", {"0.00": 190.0, "0.04": 119.0, "0.06": 110.0, "0.08": 100.0, "0.10": 90.0})
+    assert _row(claims(tmp_path), "Beyond the paper").verdict == "holds"
 
 
 def test_write_claims_writes_markdown_and_csv(tmp_path):

@@ -25,6 +25,7 @@ CURVES: dict[str, tuple[str, ...]] = {
     "Random": ("random",),
     "Straight": ("straight",),
     "Frontier": ("frontier",),
+    "Frontier (tuned)": ("frontier_tuned",),
     "IL+RL Map+RGB": ("il_rl_map_rgb-ppo-last",),
     "IL+RL RGB": ("il_rl_rgb-ppo-last",),
     "IL+RL Map": ("il_rl_map-ppo-last",),
@@ -126,17 +127,9 @@ def claims(results_root: Path) -> list[Claim]:
         _order_claim(r, "The learned policy beats Straight and Random without noise", "IL+RL Map+RGB > Straight > Random",
                      ["IL+RL Map+RGB", "Straight", "Random"]),  # fmt: skip
     ]
-    # noise: overtaking frontier by 4%
-    etas = ["0.04", "0.06", "0.08", "0.10"]
-    missing = _missing(r, [(c, "noise", e) for c in ("IL+RL Map+RGB", "Frontier") for e in etas])
-    if missing:
-        rows.append(Claim("The learned policy overtakes Frontier once odometry noise reaches 4%", "learned > frontier from η = 4%", "—", "not measured yet: " + ", ".join(missing)))
-    else:
-        pairs = {e: (r.coverage("IL+RL Map+RGB", "noise", e), r.coverage("Frontier", "noise", e)) for e in etas}
-        ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items())
-        behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
-        verdict = "holds" if not behind else "does not hold: learned ≤ frontier at η = " + ", ".join(behind)
-        rows.append(Claim("The learned policy overtakes Frontier once odometry noise reaches 4%", "learned > frontier from η = 4%", ours, verdict))
+    # noise: overtaking frontier by 4%; beyond the paper, the same against the tuned frontier
+    rows.append(_overtake_claim(r, "Frontier", "The learned policy overtakes Frontier once odometry noise reaches 4%"))
+    rows.append(_overtake_claim(r, "Frontier (tuned)", "Beyond the paper: the same against ExploreNav's tuned frontier"))
     # noise: 117.4 (test-time noise) vs 98.9 (trained with noise)
     test_only = r.coverage("IL+RL Map+RGB", "noise", "0.10")
     trained = r.coverage("IL+RL Map+RGB, trained with 10% noise", "noise", "0.10")
@@ -170,6 +163,22 @@ def claims(results_root: Path) -> list[Claim]:
     rows.append(_spl_claim(r))
     rows.append(_localization_claim(r))
     return rows
+
+
+NOISE_CLAIM_ETAS = ("0.04", "0.06", "0.08", "0.10")  # "once odometry noise reaches 4%": every level from 4% on
+
+
+def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
+    """Holds when IL+RL Map+RGB's mean exceeds `frontier`'s at every eta of NOISE_CLAIM_ETAS."""
+    paper = "learned > frontier from η = 4%"
+    missing = _missing(results, [(c, "noise", e) for c in ("IL+RL Map+RGB", frontier) for e in NOISE_CLAIM_ETAS])
+    if missing:
+        return Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing))
+    pairs = {e: (results.coverage("IL+RL Map+RGB", "noise", e), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
+    old = any(s.old for pair in pairs.values() for s in pair)
+    ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items()) + (" [old format]" if old else "")
+    behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
+    return Claim(claim, paper, ours, "holds" if not behind else "does not hold: learned ≤ frontier at η = " + ", ".join(behind))
 
 
 def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[str]) -> Claim:
