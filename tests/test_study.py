@@ -98,8 +98,10 @@ def test_finished_training_stays_done_when_its_inputs_are_deleted(tmp_path, monk
     assert outcome["ran"] == ["houses/train", "train/tiny/ppo"] and not outcome["failed"]
     shutil.rmtree(tmp_path / "data/houses/train")
     states = {j["id"]: j["state"] for j in plan_json(plan(study))["jobs"]}
-    assert states["houses/train"] == "ready" and states["train/tiny/ppo"] == "done"
+    assert states["houses/train"] == "not needed" and states["train/tiny/ppo"] == "done"  # its only reader is done
     assert states["coverage/tiny-ppo-last"] == "waiting"  # an evaluation still needs its test houses
+    outcome = run(study, only=("houses/train",), say=lambda _line: None)
+    assert outcome["ran"] == [] and "houses/train" not in outcome["skipped"] and not (tmp_path / "data/houses/train").exists()
 
 
 def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):

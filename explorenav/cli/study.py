@@ -28,12 +28,12 @@ def study_plan(study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HEL
     if as_json:
         print(json.dumps(report, indent=1))
         return
-    colour = {"done": "green", "running": "cyan", "ready": "yellow", "waiting": "white", "stale": "magenta", "blocked": "red"}
+    colour = {"done": "green", "running": "cyan", "ready": "yellow", "waiting": "white", "stale": "magenta", "blocked": "red", "not needed": "dim"}
     t = Table(title=f"study {spec.name} ({study})")
     for col in ("job", "state", "detail", "CPUs", "CPU h left"):
         t.add_column(col, overflow="fold")
     for j in report["jobs"]:
-        hours = "–" if j["state"] == "done" else ("unmeasured" if j["cpu_hours"] is None else f"{j['cpu_hours']:.2f}")
+        hours = "–" if j["state"] in ("done", "not needed") else ("unmeasured" if j["cpu_hours"] is None else f"{j['cpu_hours']:.2f}")
         t.add_row(j["id"], f"[{colour[j['state']]}]{j['state']}[/]", j["detail"], str(j["cpus"]), hours)
     console.print(t)
     r = report["remaining"]

@@ -32,14 +32,16 @@ from typing import Callable
 from explorenav.errors import ExploreNavError
 from explorenav.study.spec import Evaluation, Study, Training
 
-STATES = ("done", "running", "ready", "waiting", "stale", "blocked")
+NOT_NEEDED = "not needed"  # unfinished, but every job that needs it is done (explorenav.study.runner.plan)
+STATES = ("done", "running", "ready", "waiting", "stale", "blocked", NOT_NEEDED)
 
 
 @dataclass(frozen=True)
 class State:
     """Where a job stands. name: done, ready (may run now), stale (its outputs were made by something
     else: it reruns them, or cannot run when `runnable` is False), waiting and running (set by the plan),
-    blocked (an input no job makes is missing). units: the work left, in the job's rate unit."""
+    blocked (an input no job makes is missing), not needed (set by the plan: every dependent is done).
+    units: the work left, in the job's rate unit."""
 
     name: str
     detail: str = ""

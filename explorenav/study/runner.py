@@ -33,7 +33,7 @@ from pathlib import Path
 from explorenav import locks
 from explorenav.errors import ExploreNavError
 from explorenav.study.estimate import append_record, job_hours, measured_rates, read_records
-from explorenav.study.jobs import Job, State, expand
+from explorenav.study.jobs import NOT_NEEDED, Job, State, expand
 from explorenav.study.spec import Study
 
 LOG_TAIL_LINES = 5
@@ -66,7 +66,8 @@ class Planned:
 
 def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
     """Every job with its state and estimate. A job whose inputs are not all done is waiting, unless
-    it is a finished training stage; one whose input no job makes and that does not exist is blocked."""
+    it is a finished training stage; one whose input no job makes and that does not exist is blocked;
+    an unfinished job whose every dependent is done is not needed (a fresh clone's demos)."""
     jobs = jobs if jobs is not None else expand(study)
     writers = {w for j in jobs for w in j.writes}
     states: dict[str, State] = {}
@@ -85,6 +86,14 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
             states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job))
         else:
             states[job.id] = job.check()
+    needed_by: dict[str, list[str]] = {}
+    for job in jobs:
+        for d in job.deps:
+            needed_by.setdefault(d, []).append(job.id)
+    for job in reversed(jobs):  # dependents first
+        users = needed_by.get(job.id, [])
+        if users and states[job.id].name not in ("done", "running") and all(states[u].name in ("done", NOT_NEEDED) for u in users):
+            states[job.id] = State(NOT_NEEDED, "every job that needs it is done", 0, runnable=False)  # e.g. the demos of finished BC stages
     rates = measured_rates(jobs, read_records(study.records_path))
     return [Planned(j, states[j.id], job_hours(j, states[j.id].units, rates) if states[j.id].units else (0.0, 0.0)) for j in jobs]
 
@@ -102,7 +111,7 @@ def plan_json(planned: list[Planned]) -> dict:
     counts: dict[str, int] = {}
     for p in planned:
         counts[p.state.name] = counts.get(p.state.name, 0) + 1
-    left = [p for p in planned if p.state.name != "done"]
+    left = [p for p in planned if p.state.name not in ("done", NOT_NEEDED)]
     known = [p.hours for p in left if p.hours is not None]
     return {
         "jobs": [
@@ -259,9 +268,10 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
         raise ExploreNavError(f"--jobs must be at least 1, got {slots}")
     planned = {p.job.id: p for p in plan(study, jobs)}
     done = {jid for jid, p in planned.items() if p.state.name == "done"}
+    unneeded = {jid for jid, p in planned.items() if p.state.name == NOT_NEEDED}
     skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items()
-                               if p.state.name in ("running", "blocked") or not p.state.runnable}  # fmt: skip
-    pending = [j for j in jobs if j.id not in done and j.id not in skipped and (not only or j.id.startswith(tuple(only)))]
+                               if jid not in unneeded and (p.state.name in ("running", "blocked") or not p.state.runnable)}  # fmt: skip
+    pending = [j for j in jobs if j.id not in done | unneeded and j.id not in skipped and (not only or j.id.startswith(tuple(only)))]
     executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
     cwd = os.getcwd()
     ran, failed = [], {}
