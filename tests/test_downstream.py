@@ -219,10 +219,12 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     assert w["success_rate"] == 1.0 and n["success_rate"] == 1.0 and 0.5 < w["spl"] <= 1.0
     none_file = root / "spl" / "no-exploration" / "box.json"
     stamps = {p: os.stat(p).st_mtime_ns for p in (explore_file, house_file, none_file)}
-    # a re-run reuses everything (one exploration serves both tasks)
-    assert run_localization("straight", **common)["houses_run_now"] == 0
-    assert run_spl("straight", max_steps=150, **common)["houses_run_now"] == 0
+    # a re-run reuses everything (one exploration serves both tasks) and rewrites the same summaries
+    summaries = {p: p.read_bytes() for p in (root / "localization" / "straight" / "summary.json", root / "spl" / "straight" / "summary.json")}
+    assert run_localization("straight", **common)["houses_run_now"] == 1  # the run that made the results
+    run_spl("straight", max_steps=150, **common)
     assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
+    assert all(p.read_bytes() == b for p, b in summaries.items())
     assert json.loads((root / "spl" / "straight" / "summary.json").read_text())["max_steps"] == 150
     with pytest.raises(ExploreNavError, match="--queries must be between 1 and 50"):
         run_spl("straight", **{**common, "queries": 51})

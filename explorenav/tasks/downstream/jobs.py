@@ -100,10 +100,17 @@ def run_and_summarise(
     console=None,
 ) -> dict:
     """Run the jobs not yet done (`run_house_jobs`), then return `summarise(out, jobs, meta)`, where meta holds
-    the agent, its label, how many houses ran now and the wall seconds."""
+    the agent, its label, and how many houses the last run that ran any ran, in how many wall seconds (a
+    re-run that runs nothing keeps the summary's, so it rewrites the same file and the study keeps its rate)."""
     t0 = time.perf_counter()
     ran = run_house_jobs(jobs, work, workers, title, console)
     meta = {"agent": agent, "label": agent_label(agent), "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)}
+    if ran == 0:
+        try:
+            previous = json.loads((Path(out) / "summary.json").read_text())
+            meta.update({k: previous[k] for k in ("houses_run_now", "wall_seconds")})
+        except (OSError, ValueError, KeyError):
+            pass
     return summarise(out, jobs, meta)
 
 
