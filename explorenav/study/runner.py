@@ -269,9 +269,10 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     planned = {p.job.id: p for p in plan(study, jobs)}
     done = {jid for jid, p in planned.items() if p.state.name == "done"}
     unneeded = {jid for jid, p in planned.items() if p.state.name == NOT_NEEDED}
-    skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items()
-                               if jid not in unneeded and (p.state.name in ("running", "blocked") or not p.state.runnable)}  # fmt: skip
-    pending = [j for j in jobs if j.id not in done | unneeded and j.id not in skipped and (not only or j.id.startswith(tuple(only)))]
+    chosen = {j.id for j in jobs if not only or j.id.startswith(tuple(only))}
+    skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items() if jid in chosen
+                               and jid not in unneeded and (p.state.name in ("running", "blocked") or not p.state.runnable)}  # fmt: skip
+    pending = [j for j in jobs if j.id in chosen and j.id not in done | unneeded and j.id not in skipped]
     executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
     cwd = os.getcwd()
     ran, failed = [], {}
