@@ -15,9 +15,11 @@ use to resume:
 - figures: OUT/inputs.json lists the digests of the results they read.
 
 Dependencies come from paths: a job that reads a path another job writes (or
-a file inside it) runs after it; two jobs that write the same path (the
-shared exploration cache, the no-exploration SPL episodes) run in the order
-listed.
+a file inside it) runs after it; two jobs that write the same path (an
+agent's exploration cache, shared by its localisation and SPL runs) run in the
+order listed. A path every job of a kind fills with the same content (the
+no-exploration SPL episodes) is made by the first such job, which alone the
+others wait for: one agent's pending training holds up no other agent.
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ class Job:
     gpus: int = 0
     deps: list[str] = field(default_factory=list)
     size: float | None = None  # all of the job's work in `unit`, known when it is built (evaluations); None: ask `check`
+    fills: tuple[str, ...] = ()  # paths whose content is the same whichever job writes them: the first job filling one makes it, the rest wait for that one only
 
     @property
     def command(self) -> str:
@@ -227,11 +230,11 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
         for opt, value in (("--houses", ev.houses), ("--queries", ev.queries)):
             if value is not None:
                 argv += [opt, str(value)]
-        writes = [_norm(out), _norm(explore_cache_dir(Path(study.results), None if default else out, label))]
+        writes, fills = [_norm(out), _norm(explore_cache_dir(Path(study.results), None if default else out, label))], ()
         if ev.task == "spl":
             from explorenav.tasks.downstream import NO_EXPLORATION
 
-            writes.append(_norm(out.parent / NO_EXPLORATION))
+            fills = (_norm(out.parent / NO_EXPLORATION),)  # the no-exploration episodes: the same for every agent
         check = lambda: _downstream_state(study, ev, agent, out)  # noqa: E731
         unit, job_id, size = "houses", f"{ev.task}/{label}", ev.houses or study.setup.houses.test
     else:
@@ -240,7 +243,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
             argv += ["--noise", ",".join(f"{e:g}" for e in ev.noise)]
         if ev.episodes is not None:
             argv += ["--episodes", str(ev.episodes)]
-        writes = [_norm(out)]
+        writes, fills = [_norm(out)], ()
         check = lambda: _coverage_state(ev, agent, out)  # noqa: E731
         from explorenav.tasks.episodes import STARTS_PER_HOUSE
         from explorenav.tasks.evaluate import task_etas
@@ -250,7 +253,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
     # Coverage, noise and affordance run one episode loop at one speed per agent: one rate class serves all three.
     rate_class = f"{ev.task if ev.task in ('spl', 'localization') else 'episodes'}:{_agent_class(study, spec)}"
     return Job(job_id, ev.task if ev.task in ("spl", "localization") else "eval", tuple(argv), tuple(reads), tuple(writes),
-               ev.workers, unit, rate_class, check, size=size)  # fmt: skip
+               ev.workers, unit, rate_class, check, size=size, fills=fills)  # fmt: skip
 
 
 def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
@@ -353,7 +356,12 @@ def _inside(path: str, folder: str) -> bool:
 
 
 def _link(jobs: list[Job]) -> None:
-    """deps from paths: readers after writers, and writers of one path in listed order."""
+    """deps from paths: readers after writers, writers of one path in listed order, and the jobs filling a
+    path after the first one that fills it."""
+    first_filler: dict[str, str] = {}
+    for job in jobs:
+        for f in job.fills:
+            first_filler.setdefault(f, job.id)
     for i, job in enumerate(jobs):
         deps = []
         for j, other in enumerate(jobs):
@@ -361,7 +369,8 @@ def _link(jobs: list[Job]) -> None:
                 continue
             feeds = any(_inside(r, w) for r in job.reads for w in other.writes)
             shares = j < i and any(_inside(a, b) or _inside(b, a) for a in job.writes for b in other.writes)
-            if feeds or shares:
+            filled = any(first_filler[f] == other.id for f in job.fills)
+            if feeds or shares or filled:
                 deps.append(other.id)
         job.deps = deps
     order = {j.id: k for k, j in enumerate(jobs)}
