@@ -334,21 +334,37 @@ def expand(study: Study) -> list[Job]:
     for t in study.trainings:
         jobs += _training_jobs(t)
     names = {t.name for t in study.trainings}
-    seen: set[str] = set()
+    evaluations: dict[str, tuple[Evaluation, Job]] = {}
     for ev in study.evaluations:
         for spec in ev.agents:
             head = spec.partition("#")[0]
             if re.fullmatch(r"[A-Za-z0-9_.-]+/(bc|ppo)", head) and head.split("/")[0] not in names:
                 raise ExploreNavError(f"evaluations: agent {spec!r} names no training of this study (trainings: {', '.join(sorted(names)) or 'none'})")
             job = _eval_job(study, ev, spec)
-            if job.id in seen:
+            if job.id in evaluations:
                 raise ExploreNavError(f"evaluations: {job.id} is listed twice")
-            seen.add(job.id)
+            evaluations[job.id] = (ev, job)
             jobs.append(job)
+    _after_coverage(evaluations)
     if study.figures is not None:
         jobs.append(_figures_job(study, [w for j in jobs if j.kind not in ("houses", "demos", "dataset") for w in j.writes]))
     _link(jobs)
     return jobs
+
+
+def _after_coverage(evaluations: dict[str, tuple[Evaluation, Job]]) -> None:
+    """A noise sweep through eta = 0 takes that pass from the same agent's coverage results
+    (explorenav.tasks.evaluate.shared_rows): it reads them, so it runs after a coverage job of the same
+    episodes, runs and steps."""
+    from explorenav.tasks.evaluate import task_etas
+
+    for ev, job in evaluations.values():
+        if ev.task != "noise" or 0 not in task_etas(ev.task, ev.noise):
+            continue
+        label = job.id.split("/", 1)[1]
+        found = evaluations.get(f"coverage/{label}")
+        if found is not None and (found[0].steps, found[0].runs, found[0].episodes) == (ev.steps, ev.runs, ev.episodes):
+            job.reads = (*job.reads, found[1].writes[0])
 
 
 def _inside(path: str, folder: str) -> bool:
