@@ -203,6 +203,7 @@ def test_train_refuses_a_folder_another_live_process_trains(tmp_path, monkeypatc
     (tmp_path / "runs/tiny" / TRAIN_LOCK).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": "now"}))
     states = {p.job.id: p.state for p in plan(study)}
     assert states["train/tiny/ppo"].name == "running" and f"pid {os.getpid()}" in states["train/tiny/ppo"].detail
+    assert all(s.name != "running" for jid, s in states.items() if jid != "train/tiny/ppo")
 
 
 def test_the_shipped_paper_study_expands(monkeypatch):

@@ -77,7 +77,7 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
         missing = [r for r in job.reads if not Path(r).exists() and not any(r == w or r.startswith(w + os.sep) for w in writers)]
         if missing:
             states[job.id] = State("blocked", f"{missing[0]} is missing and no job of the study makes it", runnable=False)
-        elif holder is not None and (pending or job.check().name != "done"):  # a run's lock covers its finished stages too
+        elif holder is not None and job.check().name != "done":  # a run's lock does not cover its finished stages
             states[job.id] = State("running", locks.describe(holder), _full_units(job))
         elif pending and job.kind in ("bc", "ppo") and (own := job.check()).name == "done":
             states[job.id] = own  # a finished training needs none of its inputs again (a fresh clone has no demos)
