@@ -6,7 +6,7 @@ env worker processes and recipe validation never pay for torch):
   recipe    YAML recipes: typed, validated settings of a training run (no torch)
   resnet    ResNet-18 with torchvision parameter names; ImageNet weight loading
   policy    the paper's policy network (encoders -> fc -> GRU -> policy/value heads)
-  agent     PolicyAgent: a checkpoint behind the Agent protocol
+  agent     PolicyAgent, PolicyBatch: a checkpoint behind the Agent protocol, one episode or several at once
   envpool   lock-step env workers (subprocesses or in-process; no torch)
   rewards   extrinsic reward-yielding locations (an env wrapper, no torch)
   curiosity forward-model prediction error in a frozen feature space
