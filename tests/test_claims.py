@@ -44,6 +44,35 @@ def test_noise_claim_against_frontier(tmp_path):
     assert _row(claims(tmp_path), "Beyond the paper").verdict == "holds"
 
 
+def _spl_summary(root, per_house: list[tuple[float, float]]):
+    d = root / "spl" / "il_rl_map_rgb-ppo-last"
+    d.mkdir(parents=True, exist_ok=True)
+    mean = lambda k: sum(h[k] for h in per_house) / len(per_house)  # noqa: E731
+    cond = lambda v: {"by_radius": {"0.20": {"spl": v}}}  # noqa: E731
+    (d / "summary.json").write_text(json.dumps({
+        "default_radius": "0.20", "no_exploration": cond(mean(0)), "with_exploration": cond(mean(1)),
+        "per_house": {f"test_{i:03d}": {"none_spl": a, "with_spl": b} for i, (a, b) in enumerate(per_house)}}))  # fmt: skip
+
+
+def test_spl_claim_needs_a_gain_in_most_houses(tmp_path):
+    from explorenav.figures.claims import sign_test_p
+
+    assert sign_test_p([1.0] * 16 + [-1.0] * 4) == 2 * sum(__import__("math").comb(20, i) for i in range(5)) / 2**20
+    assert sign_test_p([0.0, 0.0]) == 1.0 and sign_test_p([1.0, -1.0]) == 1.0
+    # a large mean gain from two houses of twenty, the rest a little lower: not shown
+    _spl_summary(tmp_path, [(0.5, 0.99)] * 2 + [(0.8, 0.79)] * 18)
+    row = _row(claims(tmp_path), "A map from exploration raises SPL")
+    assert row.verdict.startswith("not shown: higher in 2, lower in 18 houses") and "higher in 2 of 20 houses" in row.ours
+    _spl_summary(tmp_path, [(0.70, 0.75)] * 12 + [(0.70, 0.69)] * 8)  # more up than down, but not beyond chance
+    assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == "not shown: higher in 12, lower in 8 houses (sign test p = 0.5)"
+    # a small gain in 16 of 20 houses: holds, and the verdict says how small it is beside the paper's
+    _spl_summary(tmp_path, [(0.70, 0.73)] * 16 + [(0.70, 0.69)] * 4)
+    row = _row(claims(tmp_path), "A map from exploration raises SPL")
+    assert row.verdict.startswith("holds (sign test over houses p = 0.012)") and "gain 0.02 against the paper's 0.18" in row.verdict
+    _spl_summary(tmp_path, [(0.70, 0.60)] * 20)
+    assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == "does not hold"
+
+
 def test_write_claims_writes_markdown_and_csv(tmp_path):
     paths = write_claims(tmp_path / "results", tmp_path / "out")
     assert [p.name for p in paths] == ["claims.md", "claims.csv"]

@@ -34,7 +34,9 @@ def _coverage(final_m2: float, etas=("0.00",), agent: str | None = None, runs: i
 def _spl(no_spl: float, with_spl: float) -> dict:
     """A summary as explorenav.tasks.downstream.summarise_spl writes it."""
     cond = lambda v: {"by_radius": {"0.20": {"spl": v, "success_rate": 0.9, "path_ratio_mean": 1.1}}}  # noqa: E731
-    return {"houses": 2, "queries": 10, "max_steps": 500, "default_radius": "0.20", "no_exploration": cond(no_spl), "with_exploration": cond(with_spl)}
+    per_house = {f"test_{i:03d}": {"none_spl": no_spl, "with_spl": with_spl} for i in range(2)}
+    return {"houses": 2, "queries": 10, "max_steps": 500, "default_radius": "0.20", "no_exploration": cond(no_spl), "with_exploration": cond(with_spl),
+            "per_house": per_house}
 
 
 def _localization() -> dict:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -195,18 +196,38 @@ def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[
     return Claim(claim, paper, ours, "holds" + (f" (run ranges overlap with {', '.join(close)})" if close else ""))
 
 
-SPL_RADIUS_M = "0.20"  # Habitat's success radius, from the agent's centre
+SIGN_TEST_P = 0.05  # a paired gain counts only when a two-sided sign test over houses puts it below this
+
+
+def sign_test_p(gains: list[float]) -> float:
+    """Two-sided exact sign test: how likely a split of gains at least this lopsided is when up and down are
+    equally likely (ties dropped)."""
+    up, down = sum(g > 0 for g in gains), sum(g < 0 for g in gains)
+    n, k = up + down, min(up, down)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
 
 
 def _spl_claim(results: Results) -> Claim:
-    claim, paper = "A map from exploration raises SPL (learned policy's exploration)", "SPL 0.69 without, 0.87 with exploration"
+    """Holds when SPL with the exploration map is higher on the mean and in more houses than not, with a
+    sign test over the houses below SIGN_TEST_P; the size of the gain is reported beside the paper's."""
+    claim, paper = "A map from exploration raises SPL (learned policy's exploration)", "SPL 0.69 without, 0.87 with exploration (+0.18)"
     s = results.summary("spl", "il_rl_map_rgb-ppo-last")
     if s is None:
         return Claim(claim, paper, "—", "not measured yet: spl with il_rl_map_rgb-ppo-last")
-    radius = SPL_RADIUS_M if SPL_RADIUS_M in s["no_exploration"]["by_radius"] else s["default_radius"]
+    radius = s["default_radius"]  # the headline: Habitat's 0.2 m from the agent's centre; per_house is at it
     none, with_ = s["no_exploration"]["by_radius"][radius]["spl"], s["with_exploration"]["by_radius"][radius]["spl"]
-    verdict = "holds" if with_ > none else "does not hold"
-    return Claim(claim, paper, f"SPL {none:.2f} without, {with_:.2f} with (success within {radius} m)", verdict)
+    gains = [h["with_spl"] - h["none_spl"] for h in s["per_house"].values()]  # at the default (first) radius
+    up, down, p = sum(g > 0 for g in gains), sum(g < 0 for g in gains), sign_test_p(gains)
+    ours = f"SPL {none:.2f} without, {with_:.2f} with ({with_ - none:+.2f}; success within {radius} m); higher in {up} of {len(gains)} houses"
+    if with_ <= none:
+        verdict = "does not hold"
+    elif up <= down or p >= SIGN_TEST_P:
+        verdict = f"not shown: higher in {up}, lower in {down} houses (sign test p = {p:.2g})"
+    else:
+        verdict = f"holds (sign test over houses p = {p:.2g}), with a gain {with_ - none:.2f} against the paper's 0.18"
+    return Claim(claim, paper, ours, verdict)
 
 
 def _localization_claim(results: Results) -> Claim:

@@ -60,6 +60,10 @@ class PolicyBatch:
             return [int(torch.argmax(row)) for row in logits]
         return [int(torch.multinomial(torch.softmax(row.double(), dim=-1), 1, generator=g)) for row, g in zip(logits, self.generators)]
 
+    def episode_extras(self) -> list[dict]:
+        """The BatchAgent protocol: a policy records nothing beyond the episode itself."""
+        return [{} for _ in self.seeds]
+
 
 class PolicyAgent:
     """A PolicyBatch of one episode behind the Agent protocol (see PolicyBatch for sampling and errors)."""

@@ -141,6 +141,10 @@ class PoseGraphFrontierAgent(FrontierAgent):
         if follower.path is not None:
             follower.path = move(follower.path)
 
+    def episode_extras(self) -> dict:
+        """What an evaluation records of this episode besides coverage: {"posegraph_cost": cost_summary()}."""
+        return {"posegraph_cost": self.cost_summary()}
+
     def cost_summary(self) -> dict:
         """Mean and max seconds of the closure rounds and map rebuilds so far."""
         rounds = [s["round_s"] for s in self.stats]

@@ -38,7 +38,7 @@ sweep's eta = 0 row is the coverage task's (the same episodes and seeds): it is
 taken from results/coverage/LABEL/summary.json when that is current
 (`shared_rows`), and run otherwise. With
 --save-frames the episodes that have no frames file are run again too. Episodes of frontier_pg also record the cost of its
-pose-graph rounds ("posegraph_cost", PoseGraphFrontierAgent.cost_summary).
+pose-graph rounds ("posegraph_cost", PoseGraphFrontierAgent.episode_extras).
 """
 
 from __future__ import annotations
@@ -354,6 +354,27 @@ def _worker_envs(job: EvalJob, n: int) -> list:
     return envs[:n]
 
 
+def episode_result(job: EvalJob, record) -> dict:
+    """An episode file's content: the job, its fingerprint and the per-step curves (record: an EpisodeRecord)."""
+    rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
+    return {
+        "house_id": job.house_id,
+        "index": job.index,
+        "run": job.run,
+        "start_pose": list(job.start_pose),
+        "seed": job.seed,
+        "steps": job.steps,
+        "noise_eta": job.noise_eta,
+        "door_mode": job.door_mode,
+        "agent": job.agent,
+        "fingerprint": json.loads(job.fingerprint),
+        "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
+        "coverage_m2": np.round(rows[:, 4], 4).tolist(),
+        "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
+        "trajectory": np.round(rows[:, 0:3], 4).tolist(),
+    }
+
+
 def run_group(jobs: tuple[EvalJob, ...]) -> list[str]:
     """Run a `job_groups` group in this process, its episodes side by side, and write their files; returns the paths."""
     from explorenav.agents.spec import checkpoint_spec, is_checkpoint_spec
@@ -377,29 +398,10 @@ def run_group(jobs: tuple[EvalJob, ...]) -> list[str]:
 
         recorders = [FrameRecorder(noise_eta=j.noise_eta, house_file=j.house_file, door_mode=j.door_mode) for j in jobs]
     records = run_episodes(envs, agent, first.steps, [j.seed for j in jobs], [{"start_pose": j.start_pose} for j in jobs], recorders)
-    for job, record, recorder in zip(jobs, records, recorders):
-        rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
-        result = {
-            "house_id": job.house_id,
-            "index": job.index,
-            "run": job.run,
-            "start_pose": list(job.start_pose),
-            "seed": job.seed,
-            "steps": job.steps,
-            "noise_eta": job.noise_eta,
-            "door_mode": job.door_mode,
-            "agent": job.agent,
-            "fingerprint": json.loads(job.fingerprint),
-            "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
-            "coverage_m2": np.round(rows[:, 4], 4).tolist(),
-            "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
-            "trajectory": np.round(rows[:, 0:3], 4).tolist(),
-        }
-        if hasattr(getattr(agent, "agent", None), "cost_summary"):
-            result["posegraph_cost"] = agent.agent.cost_summary()
+    for job, record, recorder, extras in zip(jobs, records, recorders, agent.episode_extras()):
         if recorder is not None:
             recorder.save(job.frames_path)  # frames first: a finished episode always has its frames
-        write_json_atomic(job.path, result)
+        write_json_atomic(job.path, {**episode_result(job, record), **extras})
     return [j.path for j in jobs]
 
 

@@ -71,9 +71,14 @@ class BatchAgent(Protocol):
 
     def act_batch(self, obs: list[dict]) -> list[int]: ...
 
+    def episode_extras(self) -> list[dict]:
+        """After the episodes: extra fields for each one's result file (e.g. a cost the agent measured)."""
+        ...
+
 
 class OneEpisode:
-    """An Agent as a BatchAgent of one episode."""
+    """An Agent as a BatchAgent of one episode. An agent that measures something of its own per episode
+    offers it as `episode_extras() -> dict` (PoseGraphFrontierAgent: its pose-graph cost)."""
 
     def __init__(self, agent: Agent):
         self.agent = agent
@@ -83,6 +88,10 @@ class OneEpisode:
 
     def act_batch(self, obs: list[dict]) -> list[int]:
         return [self.agent.act(obs[0])]
+
+    def episode_extras(self) -> list[dict]:
+        extras = getattr(self.agent, "episode_extras", None)  # optional: most agents measure nothing of their own
+        return [extras() if extras is not None else {}]
 
 
 def run_episode(
