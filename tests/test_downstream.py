@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,12 +15,7 @@ from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import draw_downstream_figures
 from explorenav.houses.build import RoomRect, add_door, assemble_house, walls_from_rects
 from explorenav.planning.geodesic import geodesic_distance_m, plan_path
-from explorenav.tasks.downstream import (
-    load_query_set,
-    make_query_set,
-    run_localization,
-    run_spl,
-)
+from explorenav.tasks.downstream import DownstreamSetup, load_query_set, make_query_set, run_localization, run_spl
 from explorenav.tasks.localization import localization_errors, make_extractor, nearest_neighbours, success_curve
 from explorenav.tasks.spl import GoalNavigator, episode_spl, navigate, shortest_path_m, spl, summarise_episodes, true_traversable
 
@@ -174,7 +170,7 @@ def test_missing_imagenet_weights_is_a_clear_error(tmp_path):
         make_extractor("sift")
     # the orchestration fails the same way before doing any work
     with pytest.raises(ExploreNavError, match="need ImageNet weights"):
-        run_localization("random", results=tmp_path, features="resnet18-imagenet", queries_file=tmp_path / "q.json")
+        run_localization("random", DownstreamSetup(results=tmp_path, queries_file=tmp_path / "q.json"), features="resnet18-imagenet")
     assert not (tmp_path / "q.json").exists()
 
 
@@ -204,8 +200,8 @@ def test_queries_are_identical_across_runs(one_house, tmp_path):
 
 def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     root = tmp_path / "results"
-    common = dict(results=root, workers=1, queries=2, queries_file=tmp_path / "q.json", house_dir=one_house, explore_steps=40)
-    loc = run_localization("straight", **common)
+    common = DownstreamSetup(results=root, workers=1, queries=2, queries_file=tmp_path / "q.json", house_dir=one_house, explore_steps=40)
+    loc = run_localization("straight", common)
     e = loc["by_features"]["colour-layout"]
     assert e["houses"] == 1 and e["queries"] == 2 and e["experience_frames_mean"] == 41
     assert 0.0 <= e["at"]["1.0"]["top1"] <= e["at"]["1.0"]["top5"] <= 1.0
@@ -213,7 +209,7 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     explore_file = root / "downstream_explore" / "straight" / "box.npz"
     house_file = root / "localization" / "straight" / "colour-layout" / "box.json"
     assert explore_file.exists() and house_file.exists()
-    spl_sum = run_spl("straight", max_steps=150, **common)
+    spl_sum = run_spl("straight", common, max_steps=150)
     assert spl_sum["queries"] == 2 and set(spl_sum["with_exploration"]["by_radius"]) == {"0.20", "0.35", "0.50", "1.00"}
     w, n = spl_sum["with_exploration"]["by_radius"]["0.35"], spl_sum["no_exploration"]["by_radius"]["0.35"]
     assert w["success_rate"] == 1.0 and n["success_rate"] == 1.0 and 0.5 < w["spl"] <= 1.0
@@ -221,22 +217,22 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     stamps = {p: os.stat(p).st_mtime_ns for p in (explore_file, house_file, none_file)}
     # a re-run reuses everything (one exploration serves both tasks) and rewrites the same summaries
     summaries = {p: p.read_bytes() for p in (root / "localization" / "straight" / "summary.json", root / "spl" / "straight" / "summary.json")}
-    assert run_localization("straight", **common)["houses_run_now"] == 1  # the run that made the results
-    run_spl("straight", max_steps=150, **common)
+    assert run_localization("straight", common)["houses_run_now"] == 1  # the run that made the results
+    run_spl("straight", common, max_steps=150)
     assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
     assert all(p.read_bytes() == b for p, b in summaries.items())
     assert json.loads((root / "spl" / "straight" / "summary.json").read_text())["max_steps"] == 150
     with pytest.raises(ExploreNavError, match="--queries must be between 1 and 50"):
-        run_spl("straight", **{**common, "queries": 51})
+        run_spl("straight", replace(common, queries=51))
     with pytest.raises(ExploreNavError, match="unknown agent"):
-        run_spl("nobody", **common)
+        run_spl("nobody", common)
     # --out keeps the no-exploration episodes beside it, away from the shared results
-    mine = run_spl("straight", max_steps=150, out=tmp_path / "elsewhere" / "mine", **common)
+    mine = run_spl("straight", replace(common, out=tmp_path / "elsewhere" / "mine"), max_steps=150)
     assert mine["no_exploration"]["by_radius"] == spl_sum["no_exploration"]["by_radius"] and (tmp_path / "elsewhere" / "no-exploration" / "box.json").exists()
     assert (tmp_path / "elsewhere" / "mine" / "explore" / "box.npz").exists()  # with --out, the exploration cache is kept under it
     assert os.stat(none_file).st_mtime_ns == stamps[none_file]
     with pytest.raises(ExploreNavError, match="for the no-exploration results"):
-        run_spl("straight", out=tmp_path / "elsewhere" / "no-exploration", **common)
+        run_spl("straight", replace(common, out=tmp_path / "elsewhere" / "no-exploration"))
     figs = draw_downstream_figures(root, tmp_path / "figs")
     assert all(isinstance(v, list) for v in figs.values()), figs
     assert {p.name for v in figs.values() for p in v} >= {"localization_success.png", "localization_success.pdf", "localization_success.csv", "spl_table.png", "spl_table.pdf", "spl_table.csv"}

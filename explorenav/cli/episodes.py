@@ -175,7 +175,7 @@ def evaluate(
     if save_frames and task not in COVERAGE_TASKS:
         fail(f"--save-frames applies to --task {'|'.join(COVERAGE_TASKS)} only")
     if task in DOWNSTREAM_TASKS:
-        from explorenav.tasks.downstream import run_localization, run_spl
+        from explorenav.tasks.downstream import DownstreamSetup, run_localization, run_spl
 
         ignored = [name for name, value in (("--episodes", episodes), ("--noise", noise), ("--rotate-deg", rotate_deg)) if value is not None]
         if ignored:
@@ -187,13 +187,13 @@ def evaluate(
         if split == "train":  # its own query set and results, so no test-house number informs a choice
             where = {"house_dir": Path(DEFAULT_HOUSE_ROOT) / "train", "queries_file": Path("data/episodes/train_downstream.json")}
             out = out or Path("results") / f"{task}_train" / agent_label(agent)
+        setup = DownstreamSetup(out=out, workers=workers, houses=houses, queries=queries, **where)
         if task == "localization":
-            summary = run_localization(agent, out=out, workers=workers, houses=houses, queries=queries, features=features, weights=weights,
-                                       console=progress_console, **where)  # fmt: skip
+            summary = run_localization(agent, setup, features=features, weights=weights, console=progress_console)
         else:
             if features or weights:
                 fail("--features and --weights apply to --task localization only")
-            summary = run_spl(agent, out=out, workers=workers, houses=houses, queries=queries, console=progress_console, **where)
+            summary = run_spl(agent, setup, console=progress_console)
         if as_json:
             print(json.dumps(summary, indent=1))
         else:

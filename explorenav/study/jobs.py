@@ -281,7 +281,7 @@ def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
 
 def _downstream_state(study: Study, ev: Evaluation, agent: str, out: Path) -> State:
     from explorenav.agents import agent_label
-    from explorenav.tasks.downstream import DEFAULT_QUERIES_FILE, job_done, plan_localization, plan_spl
+    from explorenav.tasks.downstream import DEFAULT_QUERIES_FILE, DownstreamSetup, job_done, plan_localization, plan_spl
 
     houses = ev.houses or study.setup.houses.test
     if not DEFAULT_QUERIES_FILE.is_file():
@@ -289,7 +289,7 @@ def _downstream_state(study: Study, ev: Evaluation, agent: str, out: Path) -> St
     plan = plan_spl if ev.task == "spl" else plan_localization
     default = _norm(out) == _norm(Path("results") / ev.task / agent_label(agent))
     try:
-        out, jobs = plan(agent, results=Path(study.results), out=None if default else out, workers=ev.workers, houses=ev.houses, queries=ev.queries)
+        out, jobs = plan(agent, DownstreamSetup(results=Path(study.results), out=None if default else out, workers=ev.workers, houses=ev.houses, queries=ev.queries))
     except ExploreNavError as err:
         return State("stale", str(err), houses, runnable=False)
     todo = sum(not job_done(j) for j in jobs)

@@ -14,7 +14,9 @@ from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.procs import pool_options
 from explorenav.progress import LiveProgress
-from explorenav.tasks.downstream.queries import DOOR_MODE, queries_digest
+from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
+from explorenav.tasks.downstream.exploration import explore_cache_dir
+from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, house_entries, queries_digest
 
 
 NO_EXPLORATION = "no-exploration"  # the folder of the agent-independent no-prior-map navigation results
@@ -114,21 +116,47 @@ def run_and_summarise(
     return summarise(out, jobs, meta)
 
 
-def check_common(agent: str, workers: int, explore_steps: int, door_mode: str) -> str:
-    from explorenav.tasks.agents import check_agent_spec
-    from explorenav.houses.geometry import DOOR_MODES
+@dataclass(frozen=True)
+class DownstreamSetup:
+    """What a localisation or SPL run covers, the same for both tasks: where results go, which houses and
+    queries, how each house is explored, and in how many processes."""
 
-    check_agent_spec(agent)
-    label = agent_label(agent)
-    if label == NO_EXPLORATION:
-        raise ExploreNavError(f"agent label {NO_EXPLORATION!r} is reserved for the no-exploration navigation results")
-    if workers < 1:
-        raise ExploreNavError(f"--workers must be at least 1, got {workers}")
-    if explore_steps < 1:
-        raise ExploreNavError(f"--explore-steps must be at least 1, got {explore_steps}")
-    if door_mode not in DOOR_MODES:
-        raise ExploreNavError(f"door mode must be one of {', '.join(DOOR_MODES)}, got {door_mode!r}")
-    return label
+    results: Path = Path("results")  # results root
+    out: Path | None = None  # the task's results folder instead of RESULTS/TASK/LABEL
+    workers: int = 2
+    houses: int | None = None  # the first N houses of the query set
+    queries: int | None = None  # the first K queries of each house
+    queries_file: Path = DEFAULT_QUERIES_FILE
+    house_dir: Path = DEFAULT_TEST_HOUSES
+    explore_steps: int = DOWNSTREAM_EXPLORE_STEPS
+    door_mode: str = DOOR_MODE
+
+    def check(self, agent: str) -> str:
+        """The agent's results label, after one-line errors for an unknown agent or impossible settings."""
+        from explorenav.houses.geometry import DOOR_MODES
+        from explorenav.tasks.agents import check_agent_spec
+
+        check_agent_spec(agent)
+        label = agent_label(agent)
+        if label == NO_EXPLORATION:
+            raise ExploreNavError(f"agent label {NO_EXPLORATION!r} is reserved for the no-exploration navigation results")
+        if self.workers < 1:
+            raise ExploreNavError(f"--workers must be at least 1, got {self.workers}")
+        if self.explore_steps < 1:
+            raise ExploreNavError(f"--explore-steps must be at least 1, got {self.explore_steps}")
+        if self.door_mode not in DOOR_MODES:
+            raise ExploreNavError(f"door mode must be one of {', '.join(DOOR_MODES)}, got {self.door_mode!r}")
+        return label
+
+    def entries(self, console=None) -> list[dict]:
+        """The selected houses of the query set (built first if missing), each with its selected queries."""
+        return house_entries(self.queries_file, self.house_dir, self.houses, self.queries, self.door_mode, console)
+
+    def out_dir(self, task: str, label: str) -> Path:
+        return Path(self.out) if self.out is not None else Path(self.results) / task / label
+
+    def explore_dir(self, label: str) -> Path:
+        return explore_cache_dir(self.results, self.out, label)
 
 
 def threads_per_worker(workers: int) -> int:

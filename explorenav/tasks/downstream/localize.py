@@ -11,11 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from explorenav.agents import agent_label
-from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
 from explorenav.io import write_json_atomic, write_text_atomic
-from explorenav.tasks.downstream.exploration import explore, explore_cache_dir
-from explorenav.tasks.downstream.jobs import HouseJob, check_common, run_and_summarise, threads_per_worker
-from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, house_entries
+from explorenav.tasks.downstream.exploration import explore
+from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, run_and_summarise, threads_per_worker
 
 
 LOC_REPORT_M = ("0.5", "1.0", "2.0", "3.0", "5.0")
@@ -68,37 +66,23 @@ def localize_house(job: HouseJob) -> None:
 
 
 def plan_localization(
-    agent: str,
-    *,
-    results: Path = Path("results"),
-    out: Path | None = None,
-    workers: int = 2,
-    houses: int | None = None,
-    queries: int | None = None,
-    features: str | None = None,
-    weights: str | Path | None = None,
-    queries_file: Path = DEFAULT_QUERIES_FILE,
-    house_dir: Path = DEFAULT_TEST_HOUSES,
-    explore_steps: int = DOWNSTREAM_EXPLORE_STEPS,
-    door_mode: str = DOOR_MODE,
-    console=None,
+    agent: str, setup: DownstreamSetup = DownstreamSetup(), *, features: str | None = None, weights: str | Path | None = None, console=None
 ) -> tuple[Path, list[HouseJob]]:
     """The results folder and per-house jobs of `run_localization` (same arguments); runs nothing.
 
     `features`: one of explorenav.tasks.localization.FEATURES (default colour-layout);
     resnet18-imagenet needs `weights`, a torchvision resnet18 state dict file.
-    `houses` / `queries` limit the run to the first N houses and K queries per house.
     """
     from explorenav.tasks.evaluate import agent_identity
     from explorenav.tasks.localization import DEFAULT_FEATURES, check_features
 
-    label = check_common(agent, workers, explore_steps, door_mode)
+    label = setup.check(agent)
     identity = agent_identity(agent)
     features = features or DEFAULT_FEATURES
     check_features(features, weights)
-    entries = house_entries(queries_file, house_dir, houses, queries, door_mode, console)
-    explore_dir = explore_cache_dir(results, out, label)
-    out = Path(out) if out is not None else Path(results) / "localization" / label
+    entries = setup.entries(console)
+    explore_dir = setup.explore_dir(label)
+    out = setup.out_dir("localization", label)
     jobs = [
         HouseJob(
             task="localization",
@@ -106,11 +90,11 @@ def plan_localization(
             entry=e,
             path=str(out / features / f"{e['house_id']}.json"),
             explore_path=str(explore_dir / f"{e['house_id']}.npz"),
-            explore_steps=explore_steps,
-            door_mode=door_mode,
+            explore_steps=setup.explore_steps,
+            door_mode=setup.door_mode,
             features=features,
             weights=None if weights is None else str(weights),
-            threads=threads_per_worker(workers),
+            threads=threads_per_worker(setup.workers),
             identity=identity,
         )
         for e in entries
@@ -118,15 +102,15 @@ def plan_localization(
     return out, jobs
 
 
-def run_localization(agent: str, *, workers: int = 2, console=None, **options) -> dict:
-    """Localisation of goal images after `agent` explored each house; writes OUT (default RESULTS/localization/AGENT).
-
-    `options`: those of `plan_localization`. Returns the summary (also written to OUT/summary.json,
-    curves to OUT/curve.csv).
+def run_localization(
+    agent: str, setup: DownstreamSetup = DownstreamSetup(), *, features: str | None = None, weights: str | Path | None = None, console=None
+) -> dict:
+    """Localisation of goal images after `agent` explored each house of `setup`; writes OUT (default
+    RESULTS/localization/AGENT). Returns the summary (also written to OUT/summary.json, curves to OUT/curve.csv).
     """
-    out, jobs = plan_localization(agent, workers=workers, console=console, **options)
+    out, jobs = plan_localization(agent, setup, features=features, weights=weights, console=console)
     title = f"localization: {agent_label(agent)} ({jobs[0].features})"
-    return run_and_summarise(agent, out, jobs, localize_house, summarise_localization, title, workers, console)
+    return run_and_summarise(agent, out, jobs, localize_house, summarise_localization, title, setup.workers, console)
 
 
 def summarise_localization(out: Path, jobs: list[HouseJob], meta: dict) -> dict:

@@ -11,12 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from explorenav.agents import agent_label
-from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
-from explorenav.tasks.downstream.exploration import Exploration, explore, explore_cache_dir
-from explorenav.tasks.downstream.jobs import NO_EXPLORATION, HouseJob, check_common, result_matches, run_and_summarise
-from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, house_entries
+from explorenav.tasks.downstream.exploration import Exploration, explore
+from explorenav.tasks.downstream.jobs import NO_EXPLORATION, DownstreamSetup, HouseJob, result_matches, run_and_summarise
 
 
 def nav_episodes(entry: dict, house, door_mode: str, prior: Exploration | None, max_steps: int, radii_m) -> list[dict]:
@@ -81,25 +79,12 @@ def navigate_house(job: HouseJob) -> None:
 
 
 def plan_spl(
-    agent: str,
-    *,
-    results: Path = Path("results"),
-    out: Path | None = None,
-    workers: int = 2,
-    houses: int | None = None,
-    queries: int | None = None,
-    max_steps: int | None = None,
-    radii_m: tuple[float, ...] | None = None,
-    queries_file: Path = DEFAULT_QUERIES_FILE,
-    house_dir: Path = DEFAULT_TEST_HOUSES,
-    explore_steps: int = DOWNSTREAM_EXPLORE_STEPS,
-    door_mode: str = DOOR_MODE,
-    console=None,
+    agent: str, setup: DownstreamSetup = DownstreamSetup(), *, max_steps: int | None = None, radii_m: tuple[float, ...] | None = None, console=None
 ) -> tuple[Path, list[HouseJob]]:
     """The results folder and per-house jobs of `run_spl` (same arguments); runs nothing.
 
     The no-exploration episodes, which do not depend on the agent, go to RESULTS/spl/no-exploration
-    and are shared between agents (with `out` given: to OUT/../no-exploration).
+    and are shared between agents (with `setup.out` given: to OUT/../no-exploration).
     `max_steps`: step limit per episode (default 500); `radii_m`: success radii, the
     smallest being where the agent stops (default 0.2 m from the agent's centre, Habitat's;
     also reported at 0.35, 0.5 and 1.0).
@@ -107,7 +92,7 @@ def plan_spl(
     from explorenav.tasks.evaluate import agent_identity
     from explorenav.tasks.spl import MAX_NAV_STEPS, REPORT_RADII_M
 
-    label = check_common(agent, workers, explore_steps, door_mode)
+    label = setup.check(agent)
     identity = agent_identity(agent)
     max_steps = MAX_NAV_STEPS if max_steps is None else int(max_steps)
     if max_steps < 1:
@@ -115,11 +100,11 @@ def plan_spl(
     radii = tuple(sorted(float(r) for r in (radii_m or REPORT_RADII_M)))
     if not radii or radii[0] <= 0:
         raise ExploreNavError(f"success radii must be positive, got {radii_m}")
-    entries = house_entries(queries_file, house_dir, houses, queries, door_mode, console)
+    entries = setup.entries(console)
     # With --out, the no-exploration episodes go beside it, not into the shared RESULTS/spl folder.
-    none_dir = (Path(out).parent if out is not None else Path(results) / "spl") / NO_EXPLORATION
-    explore_dir = explore_cache_dir(results, out, label)
-    out = Path(out) if out is not None else Path(results) / "spl" / label
+    none_dir = (Path(setup.out).parent if setup.out is not None else Path(setup.results) / "spl") / NO_EXPLORATION
+    explore_dir = setup.explore_dir(label)
+    out = setup.out_dir("spl", label)
     if out.resolve() == none_dir.resolve():
         raise ExploreNavError(f"--out {out}: that folder is for the no-exploration results")
     jobs = [
@@ -129,8 +114,8 @@ def plan_spl(
             entry=e,
             path=str(out / f"{e['house_id']}.json"),
             explore_path=str(explore_dir / f"{e['house_id']}.npz"),
-            explore_steps=explore_steps,
-            door_mode=door_mode,
+            explore_steps=setup.explore_steps,
+            door_mode=setup.door_mode,
             none_path=str(none_dir / f"{e['house_id']}.json"),
             max_steps=max_steps,
             radii_m=radii,
@@ -141,13 +126,14 @@ def plan_spl(
     return out, jobs
 
 
-def run_spl(agent: str, *, workers: int = 2, console=None, **options) -> dict:
-    """Point-goal navigation SPL with `agent`'s exploration map and with no prior map.
-
-    `options`: those of `plan_spl`. Returns the summary (OUT/summary.json, OUT/table.csv).
+def run_spl(
+    agent: str, setup: DownstreamSetup = DownstreamSetup(), *, max_steps: int | None = None, radii_m: tuple[float, ...] | None = None, console=None
+) -> dict:
+    """Point-goal navigation SPL with `agent`'s exploration map and with no prior map, over the houses of
+    `setup` (`max_steps`, `radii_m`: as `plan_spl`). Returns the summary (OUT/summary.json, OUT/table.csv).
     """
-    out, jobs = plan_spl(agent, workers=workers, console=console, **options)
-    return run_and_summarise(agent, out, jobs, navigate_house, summarise_spl, f"spl: {agent_label(agent)}", workers, console)
+    out, jobs = plan_spl(agent, setup, max_steps=max_steps, radii_m=radii_m, console=console)
+    return run_and_summarise(agent, out, jobs, navigate_house, summarise_spl, f"spl: {agent_label(agent)}", setup.workers, console)
 
 
 def summarise_spl(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
