@@ -350,17 +350,3 @@ def test_free_space_violation_flags_points_a_frame_saw_through():
     assert free_space_violation(on_wall, kf) == 0.0
     assert free_space_violation(in_front, kf) == 1.0
     assert free_space_violation(on_wall + np.array([1.0, 0.0, 0.0]), kf) == 0.0  # behind the wall: unseen, no conflict
-
-
-def test_study_records_reconstructs_and_summarises(tmp_path):
-    from explorenav.tasks.slam_study import run_study
-
-    path = save(two_rooms(), tmp_path)
-    episode = {"index": 3, "house_file": str(path), "start_pose": [1.5, 1.5, 0.0]}
-    result = run_study([episode], [0.05], steps=12, out=tmp_path / "study")
-    assert (tmp_path / "study" / "frames" / "ep003_eta0.05.frames.npz").is_file()
-    assert (tmp_path / "study" / "study.json").is_file()
-    row = result["rows"][0]
-    assert set(row) >= {"true", "estimated", "optimized", "posegraph"}
-    assert row["true"]["map"]["cloud"]["iou_free"] >= row["estimated"]["map"]["cloud"]["iou_free"] - 1e-9
-    assert result["summary"]["0.05"]["episodes"] == 1

@@ -202,3 +202,41 @@ def test_noise_figure_draws_frontier_plus_pose_graph(tmp_path):
     assert pg == ["frontier_pg,frontier_tuned + pose graph,0.04,1000,20,1,191.0,190.0,192.0", "frontier_pg,frontier_tuned + pose graph,0.10,1000,20,1,186.0,185.0,187.0"]
     assert sum(r.startswith("frontier,frontier,") for r in rows) == 3
     assert "frontier_first20,frontier,0.10,1000,20,1,170.0,169.0,171.0" in rows
+
+
+def test_map_study_scores_every_noisy_episode_and_resumes(bench_set):
+    from rich.console import Console
+
+    from explorenav.tasks.evaluate import plan_jobs, run_jobs
+
+    root, episodes = bench_set
+    ev, out = root / "ev", root / "study"
+    run_jobs(plan_jobs("random", episodes[:1], ev, runs=1, steps=30, etas=(0.0,), door_mode="open"), 1, "x", Console(quiet=True))
+    r = run("map", "study", ev, "--out", out)
+    assert isinstance(r.exception, ExploreNavError) and "no episodes with η > 0" in str(r.exception) and not out.exists()
+    run_jobs(plan_jobs("random", episodes[:2], ev, runs=1, steps=30, etas=(0.08,), door_mode="open"), 1, "x", Console(quiet=True))
+    r = run("map", "study", ev, "--out", out)
+    assert isinstance(r.exception, ExploreNavError) and "2 of 2 episodes have no frames" in str(r.exception) and not out.exists()
+    jobs = plan_jobs("random", episodes[:2], ev, runs=1, steps=30, etas=(0.08,), door_mode="open", save_frames=True)
+    run_jobs(jobs, 1, "x", Console(quiet=True))
+    r = subprocess.run([sys.executable, "-m", "explorenav.cli", "map", "study", ev, "--out", out, "--json"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    summary = json.loads(r.stdout)  # stdout is the JSON document alone; progress went to stderr
+    s = summary["by_eta"]["0.08"]
+    assert list(summary["by_eta"]) == ["0.08"] and s["episodes"] == 2  # the eta 0 episode is not scored
+    assert s["optimized_better"] + s["optimized_worse"] <= 2 and s["closures"]["accepted"] <= s["closures"]["proposed"]
+    assert 0 < s["iou_median"]["cloud"]["true"]["free"] <= 1 and s["iou_median"]["cloud"]["true"]["free"] >= s["iou_median"]["cloud"]["estimated"]["free"] - 0.05
+    lines = (out / "episodes.csv").read_text().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("eta,run,episode,house_id,ate_dead_reckoning_m")
+    assert json.loads((out / "summary.json").read_text()) == summary
+    # a re-run reuses each row made from the same frames; a re-recorded episode is scored again
+    rows = sorted((out / "rows").glob("*.json"))
+    stamps = [os.stat(p).st_mtime_ns for p in rows]
+    assert run("map", "study", ev, "--out", out).exit_code == 0
+    assert [os.stat(p).st_mtime_ns for p in rows] == stamps
+    frames = jobs[1].frames_path
+    os.utime(frames)  # same bytes: still reused
+    data = open(frames, "rb").read()
+    open(frames, "wb").write(data + b"\0")  # other bytes: the row is redone (np.load ignores trailing bytes)
+    assert run("map", "study", ev, "--out", out).exit_code == 0
+    assert [os.stat(p).st_mtime_ns for p in rows][0] == stamps[0] and os.stat(rows[1]).st_mtime_ns != stamps[1]

@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from explorenav.cli.common import check_out, console, fail
+from explorenav.cli.common import check_out, console, fail, progress_console
 
 map_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Offline SLAM on episodes recorded with --save-frames: pose graph and 3D reconstruction.")
 
@@ -99,3 +99,34 @@ def map_optimize(
         return
     _posegraph_table(report)
     console.print(f"wrote {', '.join(str(p) for p in paths)}")
+
+
+@map_app.command("study")
+def map_study(
+    eval_out: Path = typer.Argument(..., metavar="EVAL_OUT", help="an eval --task noise folder recorded with --save-frames"),
+    out: Path = typer.Option(..., help="results folder (episodes.csv, summary.json, rows/ for resuming)"),
+    as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
+) -> None:
+    """Pose graph and reconstruction with true, dead-reckoned and optimised poses on every η > 0 episode: medians per η."""
+    from explorenav.progress import LiveProgress
+    from explorenav.tasks.slam_study import run_study, study_episodes
+
+    check_out(out, "folder")
+    total = len(study_episodes(eval_out))  # no episodes or missing frames fail here, before anything is written
+    progress = LiveProgress(f"map study {eval_out}", total, unit="episodes", console=progress_console)
+    try:
+        summary = run_study(eval_out, out, progress=lambda done, _: progress.update(done))
+    finally:
+        progress.close()
+    if as_json:
+        print(json.dumps(summary, indent=1))
+        return
+    t = Table(title=f"map study {eval_out} → {out} (medians)")
+    for col in ("η", "episodes", "ATE m dead / opt", "optimised better / worse", "closures accepted (wrong)", "IoU free cloud true / opt / dead"):
+        t.add_column(col)
+    for eta, s in summary["by_eta"].items():
+        iou = s["iou_median"]["cloud"]
+        t.add_row(eta, str(s["episodes"]), f"{s['ate_median_m']['dead_reckoning']:.3f} / {s['ate_median_m']['optimized']:.3f}",
+                  f"{s['optimized_better']} / {s['optimized_worse']}", f"{s['closures']['accepted']} ({s['closures']['accepted_wrong']})",
+                  f"{iou['true']['free']:.3f} / {iou['optimized']['free']:.3f} / {iou['estimated']['free']:.3f}")  # fmt: skip
+    console.print(t)

@@ -15,10 +15,10 @@ optimisation; this package measures what that costs:
 - agent: FrontierAgent on a map rebuilt from pose-graph-optimised poses
   (`PoseGraphFrontierAgent`, baseline "frontier_pg");
 
-The measurement of what skipping the pose graph costs (record frontier
-episodes, reconstruct them with true / dead-reckoned / optimised poses,
-summarise) runs these on benchmark episodes, so it is a task:
-`python -m explorenav.tasks.slam_study`.
+The measurement of what skipping the pose graph costs (reconstruct the
+episodes of an evaluation recorded with --save-frames from true /
+dead-reckoned / optimised poses, summarise) runs these on benchmark episodes,
+so it is a task: explorenav.tasks.slam_study, `explorenav map study`.
 
 Every reader takes an episode as a frames .npz file, a rollout folder (or
 its summary.json), or an eval episode JSON (frames beside it as

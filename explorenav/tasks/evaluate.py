@@ -312,8 +312,9 @@ def current_part(jobs: list[EvalJob]) -> dict | None:
 
 
 def jobs_to_run(jobs: list[EvalJob], shared: dict[str, dict]) -> list[EvalJob]:
-    """The jobs that neither `shared_rows` nor a current part file (`current_part`) supplies."""
-    settled = {k for k, js in passes(jobs).items() if current_part(js) is not None}
+    """The jobs that neither `shared_rows` nor a current part file (`current_part`) supplies. A part does
+    not settle jobs that record frames: those need their episode files and frames (EvalJob.status)."""
+    settled = {k for k, js in passes(jobs).items() if not any(j.save_frames for j in js) and current_part(js) is not None}
     return [j for j in jobs if f"{j.noise_eta:.2f}" not in shared and (j.noise_eta, j.run) not in settled]
 
 

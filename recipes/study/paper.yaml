@@ -44,6 +44,11 @@ evaluations:
     noise: [0.15, 0.20, 0.30]
     runs: 1
     results: noise_high
+  # Beyond the paper: frontier_tuned on its own gtsam pose graph (frontier_pg, docs/slam.md), 1 run.
+  - task: noise
+    agents: [frontier_pg]
+    noise: [0.04, 0.10]
+    runs: 1
   # Doors drawn but passable.
   - task: affordance
     agents: [frontier, frontier_tuned, il_rl_map_rgb/ppo, il_rl_rgb/ppo, il_rl_map/ppo, il_rl_curiosity/ppo,
