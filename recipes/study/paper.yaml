@@ -56,7 +56,7 @@ evaluations:
     runs: 3
   # Downstream: 20 test houses x 50 queries.
   - task: localization
-    agents: [il_rl_map_rgb/ppo, il_rl_curiosity/ppo, frontier, straight, random]
+    agents: [il_rl_map_rgb/ppo, il_rl_curiosity/ppo, frontier, frontier_tuned, straight, random]
   - task: spl
-    agents: [il_rl_map_rgb/ppo, il_rl_curiosity/ppo, frontier, straight, random]
+    agents: [il_rl_map_rgb/ppo, il_rl_curiosity/ppo, frontier, frontier_tuned, straight, random]
 figures: {out: paper_figures}
