@@ -16,7 +16,7 @@ import torch
 
 from explorenav.errors import ExploreNavError
 from explorenav.study.jobs import expand
-from explorenav.study.runner import plan, plan_json, run
+from explorenav.study.runner import plan, plan_json, run, selected
 from explorenav.study.spec import load_study
 
 RECIPE = """
@@ -102,6 +102,18 @@ def test_finished_training_stays_done_when_its_inputs_are_deleted(tmp_path, monk
     assert states["coverage/tiny-ppo-last"] == "waiting"  # an evaluation still needs its test houses
     outcome = run(study, only=("houses/train",), say=lambda _line: None)
     assert outcome["ran"] == [] and "houses/train" not in outcome["skipped"] and not (tmp_path / "data/houses/train").exists()
+
+
+def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):
+
+    assert selected("noise/frontier", ("noise/frontier",)) and not selected("noise/frontier_pg", ("noise/frontier",))
+    assert selected("train/tiny/ppo", ("train/tiny",)) and selected("train/tiny/ppo", ("train/",))
+    assert not selected("train/tiny/ppo", ("train/ti",)) and selected("train/tiny/ppo", ("train/ti*",))
+    monkeypatch.chdir(tmp_path)
+    study = load_study(_write_study(tmp_path))
+    with pytest.raises(ExploreNavError, match="--only coverage/rand selects no job"):
+        run(study, only=("coverage/random", "coverage/rand"), say=lambda _line: None)
+    assert not (tmp_path / "data").exists()  # refused before any work
 
 
 def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):

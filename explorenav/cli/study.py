@@ -48,7 +48,7 @@ def study_run(
     study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HELP),
     jobs: Optional[int] = typer.Option(None, help="jobs at once [default: 1 here; on Ray, what the cluster's CPUs allow]"),
     ray: Optional[str] = typer.Option(None, help="run each job as a Ray task: local (start Ray on this machine, bound to 127.0.0.1) or a cluster ADDRESS (host:port)"),
-    only: list[str] = typer.Option([], help="run only the jobs whose id starts with this (e.g. train/il_rl_rgb); repeatable"),
+    only: list[str] = typer.Option([], help="run only this job, folder of jobs or pattern (noise/frontier, train/il_rl_rgb, coverage/il_rl_*); repeatable"),
     as_json: bool = typer.Option(False, "--json", help="print the outcome as JSON"),
 ) -> None:
     """Run what is not done, in dependency order; resumes after a kill; a failed job stops only the jobs that need it."""

@@ -28,6 +28,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from pathlib import Path
 
 from explorenav import locks
@@ -256,11 +257,18 @@ def _log_tail(path: Path, lines: int = LOG_TAIL_LINES) -> str:
     return "\n".join(f"    {line}" for line in [t for t in text if t.strip()][-lines:])
 
 
+def selected(job_id: str, only: tuple[str, ...]) -> bool:
+    """Whether `--only` picks this job. Each entry is a job id (`noise/frontier`, not
+    `noise/frontier_pg`), a folder of ids (`train/il_rl_rgb`: its bc and ppo stages; `train/`: every
+    training) or a shell pattern (`coverage/il_rl_*`)."""
+    return not only or any(fnmatchcase(job_id, p) or fnmatchcase(job_id, p.rstrip("/") + "/*") for p in only)
+
+
 def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: tuple[str, ...] = ()) -> dict:
     """Run every job that is not done, in dependency order; returns what ran, failed and was skipped.
 
     `slots`: jobs at once (default: 1 on this machine; on Ray, as many as the cluster's CPUs allow).
-    `only`: run just the jobs whose id starts with one of these prefixes (and none of the jobs they need).
+    `only`: run just the jobs these select (`selected`), and none of the jobs they need.
     `say`: where progress lines go (one line per start, finish and failure).
     """
     jobs = expand(study)
@@ -269,7 +277,10 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     planned = {p.job.id: p for p in plan(study, jobs)}
     done = {jid for jid, p in planned.items() if p.state.name == "done"}
     unneeded = {jid for jid, p in planned.items() if p.state.name == NOT_NEEDED}
-    chosen = {j.id for j in jobs if not only or j.id.startswith(tuple(only))}
+    unmatched = [p for p in only if not any(selected(j.id, (p,)) for j in jobs)]
+    if unmatched:
+        raise ExploreNavError(f"--only {unmatched[0]} selects no job of study {study.name} (`explorenav study plan` lists them)")
+    chosen = {j.id for j in jobs if selected(j.id, only)}
     skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items() if jid in chosen
                                and jid not in unneeded and (p.state.name in ("running", "blocked") or not p.state.runnable)}  # fmt: skip
     pending = [j for j in jobs if j.id in chosen and j.id not in done | unneeded and j.id not in skipped]
