@@ -7,10 +7,14 @@ import json
 from explorenav.figures.claims import claims, write_claims
 
 
-def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread: float = 2.0):
+def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread: float = 2.0, houses: list[float] | None = None):
+    """A summary whose 100 benchmark episodes (20 houses x 5 starts) all end at the mean, or, with
+    `houses`, at mean + houses[h] in house h."""
     d = root / task / label
-    d.mkdir(parents=True)
-    at = {e: {"at": {"1000": {"mean": m, "min": m - spread, "max": m + spread}}} for e, m in by_eta.items()}
+    d.mkdir(parents=True, exist_ok=True)
+    offsets = houses or [0.0] * 20
+    finals = lambda m: {"index": list(range(100)), "runs": [[m + offsets[i // 5] for i in range(100)]] * runs}  # noqa: E731
+    at = {e: {"at": {"1000": {"mean": m, "min": m - spread, "max": m + spread}}, "final_by_episode": finals(m)} for e, m in by_eta.items()}
     (d / "summary.json").write_text(json.dumps({"agent": label, "runs": runs, "by_eta": at}))
 
 
@@ -22,7 +26,7 @@ def test_order_claim_holds_fails_and_names_what_is_missing(tmp_path):
     _summary(tmp_path, "coverage", "random", {"0.00": 25.0})
     _summary(tmp_path, "coverage", "straight", {"0.00": 50.0})
     _summary(tmp_path, "coverage", "il_rl_map_rgb-ppo-last", {"0.00": 120.0})
-    assert _row(claims(tmp_path), "The learned policy beats Straight").verdict == "holds"
+    assert _row(claims(tmp_path), "The learned policy beats Straight").verdict.startswith("holds (paired by house")
     order = _row(claims(tmp_path), "Noise-free coverage order")
     assert order.verdict.startswith("not measured yet") and "Frontier (coverage)" in order.verdict and "IL+RL Curiosity" in order.verdict
     for label, value in (("frontier", 190.0), ("il_rl_rgb-ppo-last", 130.0), ("il_rl_curiosity-ppo-last", 40.0)):
@@ -30,6 +34,22 @@ def test_order_claim_holds_fails_and_names_what_is_missing(tmp_path):
     order = _row(claims(tmp_path), "Noise-free coverage order")
     assert order.verdict == "does not hold: IL+RL Map+RGB 120.0 ≤ IL+RL RGB 130.0"
     assert "Frontier 190.0 (188.0–192.0, 3 runs)" in order.ours
+
+
+def test_a_lead_in_the_means_must_hold_up_house_by_house(tmp_path):
+    _summary(tmp_path, "coverage", "il_rl_map_rgb-ppo-last", {"0.00": 120.0})
+    _summary(tmp_path, "coverage", "il_rl_rgb-ppo-last", {"0.00": 70.0})
+    # Map alone: 4 m² lower on the mean, yet higher in 8 of the 20 houses (a 40 m² lead in 12 of them)
+    _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 116.0}, houses=[-40.0 / 3] * 12 + [10.0] * 8)
+    row = _row(claims(tmp_path), "RGB and map inputs each help")
+    assert row.verdict == "not shown: IL+RL Map+RGB / IL+RL Map: higher in 12, lower in 8 houses (sign test p = 0.5)"
+    _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 116.0}, houses=[5.0] * 2 + [-0.5] * 18)
+    assert _row(claims(tmp_path), "RGB and map inputs each help").verdict == "holds (paired by house, sign test p ≤ 0.0004)"
+    # an older summary without per-episode finals cannot be paired: its lead is not shown
+    (tmp_path / "coverage/il_rl_rgb-ppo-last/summary.json").write_text(json.dumps(
+        {"agent": "il_rl_rgb-ppo-last", "runs": 3, "by_eta": {"0.00": {"at": {"1000": {"mean": 70.0, "min": 68.0, "max": 72.0}}}}}))  # fmt: skip
+    assert _row(claims(tmp_path), "RGB and map inputs each help").verdict == (
+        "not shown: IL+RL Map+RGB / IL+RL RGB: no per-episode results to pair")
 
 
 def test_noise_claim_against_frontier(tmp_path):
@@ -41,7 +61,7 @@ def test_noise_claim_against_frontier(tmp_path):
     tuned = _row(claims(tmp_path), "Beyond the paper: the same against ExploreNav's tuned frontier")
     assert tuned.verdict.startswith("not measured yet: Frontier (tuned) (noise, η=0.04)")
     _summary(tmp_path, "noise", "frontier_tuned", {"0.00": 190.0, "0.04": 119.0, "0.06": 110.0, "0.08": 100.0, "0.10": 90.0})
-    assert _row(claims(tmp_path), "Beyond the paper").verdict == "holds"
+    assert _row(claims(tmp_path), "Beyond the paper").verdict == "holds (paired by house, sign test p ≤ 1.9e-06)"
 
 
 def _spl_summary(root, per_house: list[tuple[float, float]]):

@@ -5,8 +5,11 @@ Every number comes from a results summary (`explorenav eval`); a claim whose
 results are missing says "not measured yet" and names what is missing. Means
 are over the runs of an evaluation (3 for the benchmark's 100 episodes),
 coverage in m² at the end of 1000-step episodes; "(a–b)" is the min–max over
-runs. A comparison holds when the means are in the paper's order; where the
-run ranges overlap the verdict says so.
+runs. A comparison of two agents holds when the means are in the paper's order
+and the lead holds up paired by house: per benchmark house, the mean over its
+starts and runs, higher in more houses than lower, with a two-sided sign test
+over the houses below SIGN_TEST_P. Means in order that fail the test read
+"not shown", with the split of houses.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from explorenav.io import write_text_atomic
+from explorenav.tasks.episodes import STARTS_PER_HOUSE
 from explorenav.tasks.evaluate import RESULTS_FORMAT
 
 # Results label (explorenav.agents.agent_label) of each curve of the paper's figures, first found wins.
@@ -77,15 +81,34 @@ class Results:
         path = self.root / task / label / "summary.json"
         return json.loads(path.read_text()) if path.is_file() else None
 
-    def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Stat | None:
-        """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated."""
+    def _curve_summary(self, curve: str, task: str, eta: str, step: str = "1000") -> dict | None:
+        """The summary of the first label of `curve` evaluated in `task` at `eta` up to `step`."""
         for label in CURVES.get(curve, (curve,)):
             s = self.summary(task, label)
-            if s is None or eta not in s["by_eta"] or step not in s["by_eta"][eta]["at"]:
-                continue
-            v = s["by_eta"][eta]["at"][step]
-            return Stat(v["mean"], v["min"], v["max"], s["runs"], old=s.get("format", 1) < RESULTS_FORMAT)
+            if s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]:
+                return s
         return None
+
+    def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Stat | None:
+        """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated."""
+        s = self._curve_summary(curve, task, eta, step)
+        if s is None:
+            return None
+        v = s["by_eta"][eta]["at"][step]
+        return Stat(v["mean"], v["min"], v["max"], s["runs"], old=s.get("format", 1) < RESULTS_FORMAT)
+
+    def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00") -> dict[int, float] | None:
+        """A curve's final coverage (m²) per benchmark house (episode index // STARTS_PER_HOUSE, as the
+        episode set is laid out), the mean over the house's starts and runs; None when not evaluated or
+        when the summary has no per-episode finals (older results)."""
+        s = self._curve_summary(curve, task, eta)
+        per = s["by_eta"][eta].get("final_by_episode") if s else None
+        if per is None:
+            return None
+        values: dict[int, list[float]] = {}
+        for k, index in enumerate(per["index"]):
+            values.setdefault(index // STARTS_PER_HOUSE, []).extend(run[k] for run in per["runs"])
+        return {house: sum(v) / len(v) for house, v in values.items()}
 
 
 def _missing(results: Results, needs: list[tuple[str, str, str]]) -> list[str]:
@@ -93,8 +116,41 @@ def _missing(results: Results, needs: list[tuple[str, str, str]]) -> list[str]:
     return [f"{c} ({t}{', η=' + e if e != '0.00' else ''})" for c, t, e in needs if results.coverage(c, t, e) is None]
 
 
-def _overlap(a: Stat, b: Stat) -> bool:
-    return a.lo <= b.hi and b.lo <= a.hi
+@dataclass(frozen=True)
+class Paired:
+    """`a` against `b`, paired by house: in how many houses a's mean is higher and lower, and the sign test."""
+
+    a: str
+    b: str
+    up: int
+    down: int
+    p: float | None  # None: nothing to pair (older results without per-episode finals)
+
+    @property
+    def shown(self) -> bool:
+        return self.p is not None and self.up > self.down and self.p < SIGN_TEST_P
+
+    def __str__(self) -> str:
+        if self.p is None:
+            return f"{self.a} / {self.b}: no per-episode results to pair"
+        return f"{self.a} / {self.b}: higher in {self.up}, lower in {self.down} houses (sign test p = {self.p:.2g})"
+
+
+def paired(results: Results, a: str, b: str, task: str = "coverage", eta: str = "0.00") -> Paired:
+    """`a`'s lead over `b` in final coverage, house by house (both must cover the same houses)."""
+    ha, hb = results.house_means(a, task, eta), results.house_means(b, task, eta)
+    if ha is None or hb is None or set(ha) != set(hb):
+        return Paired(a, b, 0, 0, None)
+    gains = [ha[h] - hb[h] for h in sorted(ha)]
+    return Paired(a, b, sum(g > 0 for g in gains), sum(g < 0 for g in gains), sign_test_p(gains))
+
+
+def _verdict(tests: list[Paired]) -> str:
+    """'holds' when every lead is shown paired by house, else 'not shown' naming those that are not."""
+    weak = [t for t in tests if not t.shown]
+    if weak:
+        return "not shown: " + "; ".join(str(t) for t in weak)
+    return f"holds (paired by house, sign test p ≤ {max(t.p for t in tests):.2g})"
 
 
 def _order_claim(results: Results, claim: str, paper: str, order: list[str], task: str = "coverage", eta: str = "0.00") -> Claim:
@@ -107,8 +163,7 @@ def _order_claim(results: Results, claim: str, paper: str, order: list[str], tas
     wrong = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in zip(order, order[1:]) if stats[a].mean <= stats[b].mean]
     if wrong:
         return Claim(claim, paper, ours, "does not hold: " + "; ".join(wrong))
-    close = [f"{a} / {b}" for a, b in zip(order, order[1:]) if _overlap(stats[a], stats[b])]
-    return Claim(claim, paper, ours, "holds" + (f" (run ranges overlap: {', '.join(close)})" if close else ""))
+    return Claim(claim, paper, ours, _verdict([paired(results, a, b, task, eta) for a, b in zip(order, order[1:])]))
 
 
 def _loss(clean: Stat, hurt: Stat) -> float:
@@ -179,7 +234,10 @@ def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
     old = any(s.old for pair in pairs.values() for s in pair)
     ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items()) + (" [old format]" if old else "")
     behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
-    return Claim(claim, paper, ours, "holds" if not behind else "does not hold: learned ≤ frontier at η = " + ", ".join(behind))
+    if behind:
+        return Claim(claim, paper, ours, "does not hold: learned ≤ frontier at η = " + ", ".join(behind))
+    tests = [paired(results, "IL+RL Map+RGB", frontier, "noise", e) for e in NOISE_CLAIM_ETAS]
+    return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]))
 
 
 def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[str]) -> Claim:
@@ -192,8 +250,7 @@ def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[
     worse = [f"{best} {stats[best].mean:.1f} ≤ {c} {stats[c].mean:.1f}" for c in others if stats[best].mean <= stats[c].mean]
     if worse:
         return Claim(claim, paper, ours, "does not hold: " + "; ".join(worse))
-    close = [c for c in others if _overlap(stats[best], stats[c])]
-    return Claim(claim, paper, ours, "holds" + (f" (run ranges overlap with {', '.join(close)})" if close else ""))
+    return Claim(claim, paper, ours, _verdict([paired(results, best, c) for c in others]))
 
 
 SIGN_TEST_P = 0.05  # a paired gain counts only when a two-sided sign test over houses puts it below this
@@ -253,6 +310,8 @@ def write_claims(results_root: Path, out: Path) -> list[Path]:
         "Written by `explorenav figures` from the summaries under `results/` (see explorenav/figures/claims.py for each rule).",
         "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs).",
         "[old format]: from results made before episode fingerprints and independent random streams; to be regenerated.",
+        f"A lead in the means holds only if it holds up house by house (the mean over a house's starts and runs higher in more of the 20 "
+        f"houses than lower, two-sided sign test p < {SIGN_TEST_P}); otherwise it reads \"not shown\", with the split of houses.",
         "",
         "| claim | paper | ExploreNav | verdict |",
         "|---|---|---|---|",
