@@ -104,6 +104,35 @@ def test_finished_training_stays_done_when_its_inputs_are_deleted(tmp_path, monk
     assert outcome["ran"] == [] and "houses/train" not in outcome["skipped"] and not (tmp_path / "data/houses/train").exists()
 
 
+def test_map_study_job_follows_its_recorded_evaluation_and_checks_the_frames(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    slam = "  - {task: noise, agents: [straight], noise: [0, 0.05], steps: 25, runs: 1, episodes: 2, workers: 1, save_frames: true, results: slam/rec, map_study: slam}\n"
+    with pytest.raises(ExploreNavError, match="map_study needs task noise with save_frames"):
+        load_study(_write_study(tmp_path, STUDY.replace("figures: null", slam.replace("save_frames: true, ", "") + "figures: null")))
+    with pytest.raises(ExploreNavError, match="save_frames applies to the coverage tasks, not spl"):
+        load_study(_write_study(tmp_path, STUDY.replace("figures: null", "  - {task: spl, agents: [straight], save_frames: true}\nfigures: null")))
+    study = load_study(_write_study(tmp_path, STUDY.replace("figures: null\n", slam + "figures: {out: figs}\n")))
+    jobs = {j.id: j for j in expand(study)}
+    record, scores = jobs["slam/rec/straight"], jobs["slam/straight"]
+    assert "--save-frames" in record.argv and scores.argv == ("map", "study", "results/slam/rec/straight", "--out", "results/slam/straight")
+    assert scores.deps == ["slam/rec/straight"] and scores.size == 2  # the eta > 0 episodes only
+    assert "slam/straight" not in jobs["figures"].deps and "slam/rec/straight" in jobs["figures"].deps
+    assert scores.check().detail == "not run yet"
+    out = tmp_path / "results/slam/straight"
+    out.mkdir(parents=True)
+    (out / "summary.json").write_text("{}")
+    assert scores.check().name == "done"  # a fresh checkout: frames are not shipped, the written summary stands
+    frames = tmp_path / "results/slam/rec/straight/eta_0.05/run0/ep000.frames.npz"
+    frames.parent.mkdir(parents=True)
+    frames.write_bytes(b"recorded again")
+    assert (scores.check().name, scores.check().detail) == ("ready", "1 of 1 episodes to score")
+    from explorenav.io import file_sha256
+
+    (out / "rows").mkdir()
+    (out / "rows/eta_0.05_run0_ep000.json").write_text(json.dumps({"frames_sha256": file_sha256(frames), "row": {}}))
+    assert scores.check().name == "done"
+
+
 def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):
 
     assert selected("noise/frontier", ("noise/frontier",)) and not selected("noise/frontier_pg", ("noise/frontier",))

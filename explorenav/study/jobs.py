@@ -12,6 +12,7 @@ use to resume:
 - an evaluation: every episode file carries this job's fingerprint
   (explorenav.tasks.evaluate) and summary.json was made from them;
 - spl / localisation: every house file is this agent's, on these queries;
+- a map study: its summary exists, and its rows were made from the frames recorded now (if any);
 - figures: OUT/inputs.json lists the digests of the results they read.
 
 Dependencies come from paths: a job that reads a path another job writes (or
@@ -54,7 +55,7 @@ class State:
 @dataclass
 class Job:
     id: str
-    kind: str  # houses, demos, dataset, bc, ppo, eval, spl, localization, figures
+    kind: str  # houses, demos, dataset, bc, ppo, eval, spl, localization, map_study, figures
     argv: tuple[str, ...]  # arguments of `explorenav`
     reads: tuple[str, ...]
     writes: tuple[str, ...]
@@ -243,6 +244,8 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
             argv += ["--noise", ",".join(f"{e:g}" for e in ev.noise)]
         if ev.episodes is not None:
             argv += ["--episodes", str(ev.episodes)]
+        if ev.save_frames:
+            argv += ["--save-frames"]
         writes, fills = [_norm(out)], ()
         check = lambda: _coverage_state(ev, agent, out)  # noqa: E731
         from explorenav.tasks.episodes import STARTS_PER_HOUSE
@@ -262,7 +265,8 @@ def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
 
     etas = task_etas(ev.task, ev.noise)
     try:
-        out, jobs = plan_evaluation(ev.task, agent, ev.steps, ev.runs, etas, ev.episodes, out, DEFAULT_EPISODES_FILE, Path("data/houses/test"), write=False)
+        out, jobs = plan_evaluation(ev.task, agent, ev.steps, ev.runs, etas, ev.episodes, out, DEFAULT_EPISODES_FILE, Path("data/houses/test"),
+                                    save_frames=ev.save_frames, write=False)  # fmt: skip
     except ExploreNavError as err:
         return State("stale", str(err), 0, runnable=False)
     if summary_is_current(out, jobs):
@@ -302,6 +306,39 @@ def _downstream_state(study: Study, ev: Evaluation, agent: str, out: Path) -> St
     if ev.task == "localization" and jobs[0].features not in summary.get("by_features", {}):
         return State("ready", "summary to write", 0)
     return State("done")
+
+
+# -- map study -----------------------------------------------------------------------------------------
+def _map_study_job(study: Study, ev: Evaluation, eval_job: Job) -> Job:
+    """`explorenav map study` on the noisy episodes an evaluation recorded with their frames."""
+    from explorenav.tasks.episodes import STARTS_PER_HOUSE
+    from explorenav.tasks.evaluate import task_etas
+
+    source = Path(eval_job.writes[0])
+    out = Path(study.results) / ev.map_study / source.name
+    noisy = sum(e > 0 for e in task_etas(ev.task, ev.noise))
+    size = noisy * ev.runs * (ev.episodes or study.setup.houses.test * STARTS_PER_HOUSE)
+    return Job(f"{ev.map_study}/{source.name}", "map_study", ("map", "study", str(source), "--out", str(out)), (_norm(source),),
+               (_norm(out),), 1, "episodes", "map_study", lambda: _map_study_state(source, out, size), size=size)  # fmt: skip
+
+
+def _map_study_state(source: Path, out: Path, size: int) -> State:
+    """Done when OUT/summary.json exists and every noisy episode's row was made from the frames recorded
+    now; the frames are not shipped, so without them a written summary stands."""
+    from explorenav.io import file_sha256
+    from explorenav.tasks.slam_study import ROWS_DIR
+
+    if not (out / "summary.json").is_file():
+        return State("ready", "not run yet", size)
+    frames = sorted(p for p in source.glob("eta_*/run*/ep*.frames.npz") if float(p.parts[-3].removeprefix("eta_")) > 0)
+    stale = 0
+    for f in frames:
+        try:
+            row = json.loads((out / ROWS_DIR / f"{f.parts[-3]}_{f.parts[-2]}_{f.name.removesuffix('.frames.npz')}.json").read_text())
+        except (OSError, ValueError):
+            row = {}
+        stale += row.get("frames_sha256") != file_sha256(f)
+    return State("ready", f"{stale} of {len(frames)} episodes to score", stale) if stale else State("done")
 
 
 # -- figures ------------------------------------------------------------------------------------------
@@ -345,9 +382,11 @@ def expand(study: Study) -> list[Job]:
                 raise ExploreNavError(f"evaluations: {job.id} is listed twice")
             evaluations[job.id] = (ev, job)
             jobs.append(job)
+            if ev.map_study is not None:
+                jobs.append(_map_study_job(study, ev, job))
     _after_coverage(evaluations)
     if study.figures is not None:
-        jobs.append(_figures_job(study, [w for j in jobs if j.kind not in ("houses", "demos", "dataset") for w in j.writes]))
+        jobs.append(_figures_job(study, [w for j in jobs if j.kind not in ("houses", "demos", "dataset", "map_study") for w in j.writes]))
     _link(jobs)
     return jobs
 

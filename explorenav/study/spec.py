@@ -72,6 +72,9 @@ class Evaluation(_Strict):
     queries: int | None = Field(None, ge=1, description="spl/localization: the first K queries per house")
     results: str | None = Field(None, description="results subfolder instead of the task's name (results/RESULTS/LABEL)")
     workers: int = Field(2, ge=1, description="worker processes of the job (its CPU requirement)")
+    save_frames: bool = Field(False, description="coverage tasks: record every episode's frames (eval --save-frames)")
+    map_study: str | None = Field(None, description="noise task with save_frames: then `explorenav map study` on each agent's noisy "
+                                  "episodes, into results/MAP_STUDY/LABEL (pose graph and reconstruction, docs/slam.md)")  # fmt: skip
 
     @model_validator(mode="after")
     def _options_fit_task(self) -> "Evaluation":
@@ -84,6 +87,10 @@ class Evaluation(_Strict):
             raise ValueError(f"episodes applies to the coverage tasks, not {self.task}")
         if coverage and (self.houses is not None or self.queries is not None):
             raise ValueError(f"houses and queries apply to spl and localization, not {self.task}")
+        if self.save_frames and not coverage:
+            raise ValueError(f"save_frames applies to the coverage tasks, not {self.task}")
+        if self.map_study is not None and (self.task != "noise" or not self.save_frames):
+            raise ValueError("map_study needs task noise with save_frames: true (it reads the recorded frames)")
         return self
 
 

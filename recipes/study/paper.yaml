@@ -49,6 +49,23 @@ evaluations:
     agents: [frontier_pg]
     noise: [0.04, 0.10]
     runs: 1
+  # Beyond the paper, docs/slam.md: the first 20 benchmark episodes with their frames, then the pose
+  # graph and reconstruction (true, dead-reckoned, optimised poses) on every noisy one; and frontier_pg
+  # on the same episodes.
+  - task: noise
+    agents: [frontier_tuned]
+    noise: [0, 0.04, 0.10]
+    runs: 1
+    episodes: 20
+    save_frames: true
+    results: slam/noise_first20
+    map_study: slam
+  - task: noise
+    agents: [frontier_pg]
+    noise: [0, 0.04, 0.10]
+    runs: 1
+    episodes: 20
+    results: slam/noise_first20
   # Doors drawn but passable.
   - task: affordance
     agents: [frontier, frontier_tuned, il_rl_map_rgb/ppo, il_rl_rgb/ppo, il_rl_map/ppo, il_rl_curiosity/ppo,
