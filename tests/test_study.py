@@ -116,12 +116,14 @@ def test_map_study_job_follows_its_recorded_evaluation_and_checks_the_frames(tmp
     record, scores = jobs["slam/rec/straight"], jobs["slam/straight"]
     assert "--save-frames" in record.argv and scores.argv == ("map", "study", "results/slam/rec/straight", "--out", "results/slam/straight")
     assert scores.deps == ["slam/rec/straight"] and scores.size == 2  # the eta > 0 episodes only
-    assert "slam/straight" not in jobs["figures"].deps and "slam/rec/straight" in jobs["figures"].deps
+    assert not {"slam/straight", "slam/rec/straight"} & set(jobs["figures"].deps)  # the figures read neither
     assert scores.check().detail == "not run yet"
     out = tmp_path / "results/slam/straight"
     out.mkdir(parents=True)
     (out / "summary.json").write_text("{}")
     assert scores.check().name == "done"  # a fresh checkout: frames are not shipped, the written summary stands
+    states = {j["id"]: j["state"] for j in plan_json(plan(study))["jobs"]}
+    assert states["slam/rec/straight"] == "not needed"  # so the frames are not recorded again for nothing
     frames = tmp_path / "results/slam/rec/straight/eta_0.05/run0/ep000.frames.npz"
     frames.parent.mkdir(parents=True)
     frames.write_bytes(b"recorded again")

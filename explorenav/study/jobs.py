@@ -386,7 +386,10 @@ def expand(study: Study) -> list[Job]:
                 jobs.append(_map_study_job(study, ev, job))
     _after_coverage(evaluations)
     if study.figures is not None:
-        jobs.append(_figures_job(study, [w for j in jobs if j.kind not in ("houses", "demos", "dataset", "map_study") for w in j.writes]))
+        # the figures read no frame recordings and no map study (docs/slam.md's tables are theirs)
+        recorders = {job.id for ev, job in evaluations.values() if ev.save_frames}
+        reads = [w for j in jobs if j.kind not in ("houses", "demos", "dataset", "map_study") and j.id not in recorders for w in j.writes]
+        jobs.append(_figures_job(study, reads))
     _link(jobs)
     return jobs
 

@@ -67,7 +67,7 @@ class Planned:
 
 def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
     """Every job with its state and estimate. A job whose inputs are not all done is waiting, unless
-    it is a finished training stage; one whose input no job makes and that does not exist is blocked;
+    it is a finished training stage or map study; one whose input no job makes and that does not exist is blocked;
     an unfinished job whose every dependent is done is not needed (a fresh clone's demos)."""
     jobs = jobs if jobs is not None else expand(study)
     writers = {w for j in jobs for w in j.writes}
@@ -80,8 +80,8 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
             states[job.id] = State("blocked", f"{missing[0]} is missing and no job of the study makes it", runnable=False)
         elif holder is not None and job.check().name != "done":  # a run's lock does not cover its finished stages
             states[job.id] = State("running", locks.describe(holder), _full_units(job))
-        elif pending and job.kind in ("bc", "ppo") and (own := job.check()).name == "done":
-            states[job.id] = own  # a finished training needs none of its inputs again (a fresh clone has no demos)
+        elif pending and job.kind in ("bc", "ppo", "map_study") and (own := job.check()).name == "done":
+            states[job.id] = own  # finished, it needs none of its inputs again (a fresh clone has no demos and no frames)
         elif pending:
             more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
             states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job))
