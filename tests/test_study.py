@@ -135,6 +135,23 @@ def test_map_study_job_follows_its_recorded_evaluation_and_checks_the_frames(tmp
     assert scores.check().name == "done"
 
 
+def test_localization_on_training_houses_is_its_own_job_per_descriptor(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ExploreNavError, match="split applies to spl and localization, not coverage"):
+        load_study(_write_study(tmp_path, STUDY.replace("episodes: 2, workers: 1}", "episodes: 2, workers: 1, split: train}", 1)))
+    with pytest.raises(ExploreNavError, match="features applies to localization, not spl"):
+        load_study(_write_study(tmp_path, STUDY.replace("figures: null", "  - {task: spl, agents: [straight], features: colour-layout}\nfigures: null")))
+    extra = "".join(f"  - {{task: localization, split: train, houses: 1, agents: [straight], features: {f}}}\n" for f in ("colour-layout", "resnet18-random"))
+    jobs = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}
+    first, second = jobs["localization_train/straight/colour-layout"], jobs["localization_train/straight/resnet18-random"]
+    assert first.argv == ("eval", "--task", "localization", "--agent", "straight", "--workers", "2", "--houses", "1", "--features", "colour-layout",
+                          "--split", "train")  # fmt: skip
+    assert first.reads == ("data/houses/train",) and first.deps == ["houses/train"] and first.size == 1
+    assert first.writes == ("results/localization_train/straight", "results/localization_train/straight/explore")
+    assert second.deps == ["houses/train", first.id]  # same folder: one after the other
+    assert first.check().detail == "query set not built yet"
+
+
 def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):
 
     assert selected("noise/frontier", ("noise/frontier",)) and not selected("noise/frontier_pg", ("noise/frontier",))

@@ -181,13 +181,7 @@ def evaluate(
         if ignored:
             fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task} (use --houses and --queries)")
         check_agent_spec(agent)
-        if split not in ("test", "train"):
-            fail(f"--split must be test or train, got {split!r}")
-        where = {}
-        if split == "train":  # its own query set and results, so no test-house number informs a choice
-            where = {"house_dir": Path(DEFAULT_HOUSE_ROOT) / "train", "queries_file": Path("data/episodes/train_downstream.json")}
-            out = out or Path("results") / f"{task}_train" / agent_label(agent)
-        setup = DownstreamSetup(out=out, workers=workers, houses=houses, queries=queries, **where)
+        setup = DownstreamSetup.on_split(split, task, agent, out=out, workers=workers, houses=houses, queries=queries)
         if task == "localization":
             summary = run_localization(agent, setup, features=features, weights=weights, console=progress_console)
         else:

@@ -217,27 +217,30 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
     agent = resolve_agent(study, spec)
     label = agent_label(agent)
-    task_dir = ev.results or ev.task
+    task_dir = ev.results or (ev.task if ev.split == "test" else f"{ev.task}_train")
     out = Path(study.results) / task_dir / label
     reads = [_norm(Path("data/houses/test"))]
     if is_checkpoint_spec(agent):
         reads.append(_norm(checkpoint_spec(agent)[0]))
     if ev.task in ("spl", "localization"):
-        from explorenav.tasks.downstream import explore_cache_dir
-
         # At its default place an agent's exploration cache is shared by its localisation and SPL runs.
-        default = _norm(out) == _norm(Path("results") / ev.task / label)
+        default = _norm(out) == _norm(Path("results") / task_dir / label)
         argv = ["eval", "--task", ev.task, "--agent", agent, "--workers", str(ev.workers)] + ([] if default else ["--out", str(out)])
-        for opt, value in (("--houses", ev.houses), ("--queries", ev.queries)):
+        for opt, value in (("--houses", ev.houses), ("--queries", ev.queries), ("--features", ev.features)):
             if value is not None:
                 argv += [opt, str(value)]
-        writes, fills = [_norm(out), _norm(explore_cache_dir(Path(study.results), None if default else out, label))], ()
+        if ev.split != "test":
+            argv += ["--split", ev.split]
+        setup = _downstream_setup(study, ev, agent, out, default)
+        reads[0] = _norm(setup.house_dir)  # the training houses with --split train
+        writes, fills = [_norm(out), _norm(setup.explore_dir(label))], ()
         if ev.task == "spl":
             from explorenav.tasks.downstream import NO_EXPLORATION
 
             fills = (_norm(out.parent / NO_EXPLORATION),)  # the no-exploration episodes: the same for every agent
-        check = lambda: _downstream_state(study, ev, agent, out)  # noqa: E731
-        unit, job_id, size = "houses", f"{ev.task}/{label}", ev.houses or study.setup.houses.test
+        houses = ev.houses or (study.setup.houses.test if ev.split == "test" else study.setup.houses.train)
+        check = lambda: _downstream_state(ev, agent, setup, houses)  # noqa: E731
+        unit, job_id, size = "houses", f"{task_dir}/{label}" + (f"/{ev.features}" if ev.features else ""), houses
     else:
         argv = ["eval", "--task", ev.task, "--agent", agent, "--steps", str(ev.steps), "--runs", str(ev.runs), "--workers", str(ev.workers), "--out", str(out)]
         if ev.noise is not None:
@@ -283,17 +286,24 @@ def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
     return State("stale" if any(k in counts for k in ("stale", "unreadable")) else "ready", detail, todo * ev.steps)
 
 
-def _downstream_state(study: Study, ev: Evaluation, agent: str, out: Path) -> State:
-    from explorenav.agents import agent_label
-    from explorenav.tasks.downstream import DEFAULT_QUERIES_FILE, DownstreamSetup, job_done, plan_localization, plan_spl
+def _downstream_setup(study: Study, ev: Evaluation, agent: str, out: Path, default: bool):
+    """The DownstreamSetup the job's command builds (explorenav eval --task spl|localization)."""
+    from explorenav.tasks.downstream import DownstreamSetup
 
-    houses = ev.houses or study.setup.houses.test
-    if not DEFAULT_QUERIES_FILE.is_file():
+    return DownstreamSetup.on_split(ev.split, ev.task, agent, results=Path(study.results), out=None if default else out, workers=ev.workers,
+                                    houses=ev.houses, queries=ev.queries)  # fmt: skip
+
+
+def _downstream_state(ev: Evaluation, agent: str, setup, houses: int) -> State:
+    from explorenav.tasks.downstream import job_done, plan_localization, plan_spl
+
+    if not Path(setup.queries_file).is_file():
         return State("ready", "query set not built yet", houses)
-    plan = plan_spl if ev.task == "spl" else plan_localization
-    default = _norm(out) == _norm(Path("results") / ev.task / agent_label(agent))
     try:
-        out, jobs = plan(agent, DownstreamSetup(results=Path(study.results), out=None if default else out, workers=ev.workers, houses=ev.houses, queries=ev.queries))
+        if ev.task == "spl":
+            out, jobs = plan_spl(agent, setup)
+        else:
+            out, jobs = plan_localization(agent, setup, features=ev.features)
     except ExploreNavError as err:
         return State("stale", str(err), houses, runnable=False)
     todo = sum(not job_done(j) for j in jobs)

@@ -23,8 +23,8 @@ Feature extractors (FEATURES):
   (seed 0), 128x128 input: fixed random features (Burda et al. 2018).
 
 Why colour-layout, chosen on training houses only (`explorenav eval --task localization --split
-train --houses 5 --features F`, training houses 0-4 x 50 goals, 1500-step explorations;
-results/localization_train/): top-1 success at 1 m / 2 m was, for frontier_tuned,
+train --houses 5 --features F`, or the study's `localization_train/` jobs; training houses 0-4 x 50
+goals, 1500-step explorations; results/localization_train/): top-1 success at 1 m / 2 m was, for frontier_tuned,
 colour-layout 0.176 / 0.312 and random ResNet-18 0.180 / 0.344; for straight 0.072 / 0.156 and
 0.076 / 0.172. The random ResNet is ahead by 0.4-3.2 points, within the noise of 250 goals
 (a standard error of about 2.4 points at 0.18); it took 222-236 s to render and embed the 5

@@ -71,6 +71,18 @@ evaluations:
     agents: [frontier, frontier_tuned, il_rl_map_rgb/ppo, il_rl_rgb/ppo, il_rl_map/ppo, il_rl_curiosity/ppo,
              il_rl_extrinsic_1/ppo, il_rl_extrinsic_4/ppo, il_rl_map_rgb_noise10/ppo]
     runs: 3
+  # The localisation descriptor, chosen without the test houses: training houses 0-4 x 50 queries
+  # (results/localization_train/, the docstring of explorenav/tasks/localization.py).
+  - task: localization
+    split: train
+    houses: 5
+    agents: [frontier_tuned, straight]
+    features: colour-layout
+  - task: localization
+    split: train
+    houses: 5
+    agents: [frontier_tuned, straight]
+    features: resnet18-random
   # Downstream: 20 test houses x 50 queries.
   - task: localization
     agents: [il_rl_map_rgb/ppo, il_rl_curiosity/ppo, frontier, frontier_tuned, straight, random]

@@ -16,7 +16,8 @@ from explorenav.procs import pool_options
 from explorenav.progress import LiveProgress
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
 from explorenav.tasks.downstream.exploration import explore_cache_dir
-from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, house_entries, queries_digest
+from explorenav.tasks.downstream.queries import (DEFAULT_QUERIES_FILE, DEFAULT_TEST_HOUSES, DOOR_MODE, TRAIN_HOUSES, TRAIN_QUERIES_FILE, house_entries,
+                                                  queries_digest)  # fmt: skip
 
 
 NO_EXPLORATION = "no-exploration"  # the folder of the agent-independent no-prior-map navigation results
@@ -130,6 +131,18 @@ class DownstreamSetup:
     house_dir: Path = DEFAULT_TEST_HOUSES
     explore_steps: int = DOWNSTREAM_EXPLORE_STEPS
     door_mode: str = DOOR_MODE
+
+    @classmethod
+    def on_split(cls, split: str, task: str, agent: str, **settings) -> "DownstreamSetup":
+        """The benchmark's test houses (split test), or the training houses with their own query set and
+        results under RESULTS/TASK_train/LABEL (split train), so that a method is chosen without the test houses."""
+        if split == "test":
+            return cls(**settings)
+        if split != "train":
+            raise ExploreNavError(f"--split must be test or train, got {split!r}")
+        if settings.get("out") is None:
+            settings["out"] = Path(settings.get("results", cls.results)) / f"{task}_train" / agent_label(agent)
+        return cls(house_dir=TRAIN_HOUSES, queries_file=TRAIN_QUERIES_FILE, **settings)
 
     def check(self, agent: str) -> str:
         """The agent's results label, after one-line errors for an unknown agent or impossible settings."""

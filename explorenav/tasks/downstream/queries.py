@@ -19,6 +19,9 @@ QUERIES_SCHEMA = "explorenav.downstream_queries"
 QUERIES_VERSION = 1
 DEFAULT_QUERIES_FILE = Path("data/episodes/test_downstream.json")
 DEFAULT_TEST_HOUSES = Path(DEFAULT_HOUSE_ROOT) / "test"
+# --split train: the training houses with their own query set, to choose a method without the test houses
+TRAIN_QUERIES_FILE = Path("data/episodes/train_downstream.json")
+TRAIN_HOUSES = Path(DEFAULT_HOUSE_ROOT) / "train"
 QUERIES_PER_HOUSE = 50
 MIN_GEODESIC_M = 1.0  # navigation starts at least this far (true geodesic) from the goal
 DOOR_MODE = "open"
