@@ -335,20 +335,14 @@ def _map_study_job(study: Study, ev: Evaluation, eval_job: Job) -> Job:
 def _map_study_state(source: Path, out: Path, size: int) -> State:
     """Done when OUT/summary.json exists and every noisy episode's row was made from the frames recorded
     now; the frames are not shipped, so without them a written summary stands."""
-    from explorenav.io import file_sha256
-    from explorenav.tasks.slam_study import ROWS_DIR
+    from explorenav.tasks.slam_study import cached_row
 
     if not (out / "summary.json").is_file():
         return State("ready", "not run yet", size)
-    frames = sorted(p for p in source.glob("eta_*/run*/ep*.frames.npz") if float(p.parts[-3].removeprefix("eta_")) > 0)
-    stale = 0
-    for f in frames:
-        try:
-            row = json.loads((out / ROWS_DIR / f"{f.parts[-3]}_{f.parts[-2]}_{f.name.removesuffix('.frames.npz')}.json").read_text())
-        except (OSError, ValueError):
-            row = {}
-        stale += row.get("frames_sha256") != file_sha256(f)
-    return State("ready", f"{stale} of {len(frames)} episodes to score", stale) if stale else State("done")
+    recorded = [p.with_name(p.name.removesuffix(".frames.npz") + ".json") for p in source.glob("eta_*/run*/ep*.frames.npz")
+                if float(p.parts[-3].removeprefix("eta_")) > 0]  # fmt: skip
+    stale = sum(cached_row(out, episode) is None for episode in recorded)
+    return State("ready", f"{stale} of {len(recorded)} episodes to score", stale) if stale else State("done")
 
 
 # -- figures ------------------------------------------------------------------------------------------

@@ -110,22 +110,31 @@ def summarise(rows: list[dict]) -> dict:
     return out
 
 
+def row_file(out: Path, episode: Path) -> Path:
+    """Where the study keeps an episode's row: OUT/rows/eta_E_runR_epNNN.json."""
+    return Path(out) / ROWS_DIR / f"{episode.parts[-3]}_{episode.parts[-2]}_{episode.stem}.json"
+
+
+def cached_row(out: Path, episode: Path) -> dict | None:
+    """The episode's kept row, if it was made from the frames recorded beside it now."""
+    try:
+        cached = json.loads(row_file(out, episode).read_text())
+    except (OSError, ValueError):
+        return None
+    return cached.get("row") if cached.get("frames_sha256") == file_sha256(episode.with_suffix(".frames.npz")) else None
+
+
 def run_study(eval_out: Path, out: Path, progress: Callable[[int, int], None] | None = None) -> dict:
     """Rows of every η > 0 episode of `eval_out` (reusing OUT/rows/ files made from the same frames), then
     OUT/episodes.csv and OUT/summary.json; returns the summary. `progress(done, total)` after each episode."""
     episodes = study_episodes(eval_out)
     rows = []
     for k, episode in enumerate(episodes, 1):
-        frames_sha = file_sha256(episode.with_suffix(".frames.npz"))
-        row_path = Path(out) / ROWS_DIR / f"{episode.parts[-3]}_{episode.parts[-2]}_{episode.stem}.json"
-        try:
-            cached = json.loads(row_path.read_text())
-        except (OSError, ValueError):
-            cached = None
-        if cached is None or cached.get("frames_sha256") != frames_sha:
-            cached = {"frames_sha256": frames_sha, "row": episode_row(episode)}
-            write_json_atomic(row_path, cached)
-        rows.append(cached["row"])
+        row = cached_row(out, episode)
+        if row is None:
+            row = episode_row(episode)
+            write_json_atomic(row_file(out, episode), {"frames_sha256": file_sha256(episode.with_suffix(".frames.npz")), "row": row})
+        rows.append(row)
         if progress is not None:
             progress(k, len(episodes))
     buf = io.StringIO()
