@@ -281,6 +281,9 @@ def test_the_shipped_paper_study_expands(monkeypatch):
     assert "coverage/frontier" in jobs["noise/frontier"].deps and "coverage/frontier" not in jobs["noise_high/frontier"].deps
     # the no-exploration SPL episodes are the same for every agent: made by the first SPL job, which alone the others wait for
     assert jobs["spl/straight"].deps == ["houses/test", "localization/straight", "spl/il_rl_map_rgb-ppo-last"]
+    # docs/slam.md's tables: the recording, then its map study; the descriptor choice on training houses
+    assert jobs["slam/frontier_tuned"].deps == ["slam/noise_first20/frontier_tuned"]
+    assert jobs["localization_train/straight/resnet18-random"].deps == ["houses/train", "localization_train/straight/colour-layout"]
 
 
 def test_ray_missing_is_a_one_line_error_naming_the_extra(monkeypatch):
