@@ -152,6 +152,21 @@ def test_localization_on_training_houses_is_its_own_job_per_descriptor(tmp_path,
     assert first.check().detail == "query set not built yet"
 
 
+def test_an_evaluation_is_estimated_at_its_own_agent_s_speed_where_measured(tmp_path):
+    from explorenav.study.estimate import job_hours, measured_rates
+    from explorenav.study.jobs import Job, State
+
+    def job(jid: str, agent: str) -> Job:
+        return Job(jid, "eval", (), (), (str(tmp_path / jid),), 2, "episode steps", "episodes:policy", lambda: State("ready"), agent=agent)
+
+    jobs = [job("coverage/fast", "fast"), job("coverage/slow", "slow"), job("noise/fast", "fast"), job("noise/new", "new")]
+    records = [{"job": "coverage/fast", "rate_class": "episodes:policy", "units": 1000, "wall_s": 10, "cpus": 2},
+               {"job": "coverage/slow", "rate_class": "episodes:policy", "units": 1000, "wall_s": 30, "cpus": 2}]  # fmt: skip
+    rates = measured_rates(jobs, records)
+    assert job_hours(jobs[2], 3_600_000, rates) == pytest.approx((10.0, 20.0))  # the same agent's 0.02 CPU s a step, not the class's 0.04
+    assert job_hours(jobs[3], 3_600_000, rates) == pytest.approx((20.0, 40.0))  # an agent never measured: its class
+
+
 def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):
 
     assert selected("noise/frontier", ("noise/frontier",)) and not selected("noise/frontier_pg", ("noise/frontier",))

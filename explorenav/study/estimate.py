@@ -10,8 +10,11 @@ in CPU seconds per unit of work, comes from:
    training logs (time_s of ppo/metrics.csv, bc/metrics.csv), the evaluations'
    timing.jsonl, the downstream summaries' wall time.
 
-A class with no measurement has no estimate; the plan says how many jobs that
-leaves out instead of guessing.
+An evaluation whose agent was itself measured in its rate class (a noise sweep
+after the same agent's coverage run) takes that agent's speed instead: agents
+of one class differ (a policy that bumps often, a frontier that stays in its
+room). A class with no measurement has no estimate; the plan says how many
+jobs that leaves out instead of guessing.
 """
 
 from __future__ import annotations
@@ -80,32 +83,44 @@ def _own_measurements(job: Job) -> list[tuple[float, float]]:
     return []
 
 
+def _agent_key(rate_class: str, agent: str) -> str:
+    return f"{rate_class}@{agent}"
+
+
 def measured_rates(jobs: list[Job], records: list[dict]) -> dict[str, float]:
-    """CPU seconds per unit of work of each rate class that has a measurement: the study's records,
-    else what the jobs' own commands measured."""
+    """CPU seconds per unit of work of each rate class that has a measurement (and of each evaluated agent
+    within its class, keyed CLASS@AGENT): the study's records, else what the jobs' own commands measured."""
+    agent_of = {j.id: j.agent for j in jobs if j.agent}
+
+    def add(totals: dict[str, list[float]], key: str, units: float, cpu_s: float) -> None:
+        t = totals.setdefault(key, [0.0, 0.0])
+        t[0] += units
+        t[1] += cpu_s
+
     totals: dict[str, list[float]] = {}
     for r in records:
         if r.get("units", 0) > 0 and r.get("rate_class"):
-            t = totals.setdefault(r["rate_class"], [0.0, 0.0])
-            t[0] += r["units"]
-            t[1] += r["wall_s"] * r.get("cpus", 1)
-    rates = {cls: s / u for cls, (u, s) in totals.items() if u > 0}
+            cpu_s = r["wall_s"] * r.get("cpus", 1)
+            add(totals, r["rate_class"], r["units"], cpu_s)
+            if agent_of.get(r.get("job")):
+                add(totals, _agent_key(r["rate_class"], agent_of[r["job"]]), r["units"], cpu_s)
+    rates = {key: s / u for key, (u, s) in totals.items() if u > 0}
     own: dict[str, list[float]] = {}
     for job in jobs:
-        if job.rate_class in rates:
+        keys = [k for k in (job.rate_class, _agent_key(job.rate_class, job.agent) if job.agent else None) if k and k not in rates]
+        if not keys:
             continue
         for units, cpu_s in _own_measurements(job):
-            t = own.setdefault(job.rate_class, [0.0, 0.0])
-            t[0] += units
-            t[1] += cpu_s
-    rates.update({cls: s / u for cls, (u, s) in own.items() if u > 0})
+            for key in keys:
+                add(own, key, units, cpu_s)
+    rates.update({key: s / u for key, (u, s) in own.items() if u > 0})
     return rates
 
 
 def job_hours(job: Job, units: float, rates: dict[str, float]) -> tuple[float, float] | None:
     """(wall hours, CPU hours) of `units` of `job`'s work at its CPU count, or None when its class
     was never measured. Assumes a job's speed scales with its CPUs."""
-    rate = rates.get(job.rate_class)
+    rate = rates.get(_agent_key(job.rate_class, job.agent), rates.get(job.rate_class))
     if rate is None:
         return None
     cpu = units * rate / 3600

@@ -67,6 +67,7 @@ class Job:
     deps: list[str] = field(default_factory=list)
     size: float | None = None  # all of the job's work in `unit`, known when it is built (evaluations); None: ask `check`
     fills: tuple[str, ...] = ()  # paths whose content is the same whichever job writes them: the first job filling one makes it, the rest wait for that one only
+    agent: str = ""  # an evaluation's agent label: its own measured speed, where there is one, beats its rate class's
 
     @property
     def command(self) -> str:
@@ -259,7 +260,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
     # Coverage, noise and affordance run one episode loop at one speed per agent: one rate class serves all three.
     rate_class = f"{ev.task if ev.task in ('spl', 'localization') else 'episodes'}:{_agent_class(study, spec)}"
     return Job(job_id, ev.task if ev.task in ("spl", "localization") else "eval", tuple(argv), tuple(reads), tuple(writes),
-               ev.workers, unit, rate_class, check, size=size, fills=fills)  # fmt: skip
+               ev.workers, unit, rate_class, check, size=size, fills=fills, agent=label)  # fmt: skip
 
 
 def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
