@@ -102,15 +102,31 @@ def _coverage_axes(ax, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
+# The curves of the paper's coverage figure (§4.2, left); every other evaluated agent is drawn beside it.
+PAPER_COVERAGE_CURVES = ("Random", "Straight", "IL+RL Curiosity", "IL+RL RGB", "IL+RL Map+RGB", "Frontier")
+# 20 distinct colours, the saturated half of tab20 first, so that up to 20 curves never share one
+DISTINCT_COLOURS = plt.get_cmap("tab20").colors[0::2] + plt.get_cmap("tab20").colors[1::2]
+
+
 def coverage_vs_time(results: Path, out: Path) -> list[Path] | str:
     summaries = _summaries(results, "coverage")
     if not summaries:
         return f"no results in {results / 'coverage'} (run `explorenav eval --task coverage --agent NAME`)"
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+    paper = {label for name in PAPER_COVERAGE_CURVES for label in CURVES[name]}
+    panels = [("The paper's curves", [a for a in summaries if a in paper]), ("Other agents", [a for a in summaries if a not in paper])]
+    panels = [(title, agents) for title, agents in panels if agents]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.4), sharey=True, squeeze=False)
+    colour = {agent: DISTINCT_COLOURS[i % len(DISTINCT_COLOURS)] for i, agent in enumerate(summaries)}
     rows = []
-    for agent, s in summaries.items():
-        rows += [(agent, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], _legend(agent, s))[1]]
-    _coverage_axes(ax, "Coverage on test houses (mean, min–max over runs)")
+    for ax, (title, agents) in zip(axes[0], panels):
+        for agent in agents:
+            s = summaries[agent]
+            rows += [(agent, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], _legend(agent, s), color=colour[agent])[1]]
+        _coverage_axes(ax, title)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False)  # below: the curves stay visible
+    fig.suptitle("Coverage on test houses (mean, min–max over runs)")
+    order = {agent: i for i, agent in enumerate(summaries)}
+    rows.sort(key=lambda r: order[r[0]])  # the CSV in the summaries' order, whatever the panel
     return _save(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
