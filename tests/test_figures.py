@@ -98,6 +98,17 @@ def test_noise_rows_only_at_measured_levels(fixture_results):
     assert etas == {"frontier_tuned": ["0.00", "0.04", "0.10"], "frontier_pg": ["0.00", "0.10"]}
 
 
+def test_noise_figure_carries_each_agent_past_ten_percent(fixture_results):
+    results = fixture_results / "results"
+    _write(results, "noise_high", "frontier_tuned", _coverage(90.0, ("0.15", "0.30"), "frontier_tuned", runs=1))
+    _write(results, "noise_high", "straight", _coverage(40.0, ("0.15",), "straight", runs=1))  # no 0-10% sweep: drawn anyway
+    paper.coverage_vs_noise(results, fixture_results / "figs")
+    rows = _rows(fixture_results / "figs" / "coverage_vs_noise.csv")
+    runs = {(r["agent"], r["eta"]): r["runs"] for r in rows}
+    assert [e for a, e in runs if a == "frontier_tuned"] == ["0.00", "0.04", "0.10", "0.15", "0.30"]
+    assert runs[("frontier_tuned", "0.10")] == "3" and runs[("frontier_tuned", "0.30")] == "1" and runs[("straight", "0.15")] == "1"
+
+
 def test_ablations_lay_out_the_papers_panels_and_name_what_is_missing(fixture_results):
     paper.ablations(fixture_results / "results", fixture_results / "figs")
     rows = _rows(fixture_results / "figs" / "ablations.csv")

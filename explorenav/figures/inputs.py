@@ -11,11 +11,15 @@ from pathlib import Path
 from explorenav.io import file_sha256
 
 INPUTS_FILE = "inputs.json"
+NOISE_BEYOND = "noise_high"  # results folder of the sweep past the paper's 10% (η = 15-30%), drawn with the noise figure
+# the results folders the figures and the claims table read (not the SLAM tables, benchmarks or checks of docs/)
+DRAWN_TASKS = ("coverage", "noise", NOISE_BEYOND, "affordance", "localization", "spl")
 
 
 def figure_inputs(results: Path, houses: Path, runs: list[Path]) -> dict[str, str]:
     """{path: SHA-256} of the results summaries, the training logs and the house files, sorted by path."""
-    files = [*Path(results).glob("*/*/summary.json"), *Path(houses).glob("train/*.json"), *Path(houses).glob("test/*.json")]
+    files = [p for task in DRAWN_TASKS for p in (Path(results) / task).glob("*/summary.json")]
+    files += [*Path(houses).glob("train/*.json"), *Path(houses).glob("test/*.json")]
     for root in runs:
         files += [*Path(root).glob("*/ppo/metrics.csv"), *Path(root).glob("*/bc/metrics.csv")]
     return {str(p): file_sha256(p) for p in sorted(set(files))}

@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # noqa: E402
 from explorenav.figures.claims import CURVES, write_claims  # noqa: E402
+from explorenav.figures.inputs import NOISE_BEYOND  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB, topdown_rgb  # noqa: E402
 from explorenav.seeding import agent_seed  # noqa: E402
@@ -190,22 +191,27 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
 
 
 def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
-    summaries = _summaries(results, "noise")
-    if not summaries:
+    summaries, beyond = _summaries(results, "noise"), _summaries(results, NOISE_BEYOND)
+    if not summaries and not beyond:
         return f"no results in {results / 'noise'} (run `explorenav eval --task noise --agent NAME`)"
-    levels = sorted({e for s in summaries.values() for e in s["by_eta"]}, key=float)
+    # each agent's levels: (eta, the summary it comes from); the paper's range first, then beyond it
+    levels_of = {agent: {e: s for s in (beyond.get(agent), summaries.get(agent)) if s for e in s["by_eta"]} for agent in {**summaries, **beyond}}
+    levels = sorted({e for lv in levels_of.values() for e in lv}, key=float)
     x_pct = np.array([100 * float(e) for e in levels])
     fig, ax = plt.subplots(figsize=(5, 3.6))
     rows = []
-    for agent, s in summaries.items():
+    for agent, lv in levels_of.items():
         # NaN at a level this agent lacks: no marker there, and the line breaks instead of bridging it
-        mean = np.array([s["by_eta"][e]["final"]["mean"] if e in s["by_eta"] else np.nan for e in levels])
-        base = agent_label(s.get("agent", agent))  # the agent's own name, whatever folder holds the run
-        line = ax.plot(x_pct, mean, marker="o", label=_legend(base, s))[0]
-        measured = [e for e in levels if e in s["by_eta"]]
-        m, lo, hi = (np.array([s["by_eta"][e]["final"][k] for e in measured]) for k in ("mean", "min", "max"))
+        mean = np.array([lv[e]["by_eta"][e]["final"]["mean"] if e in lv else np.nan for e in levels])
+        main = summaries.get(agent) or beyond[agent]
+        base = agent_label(main.get("agent", agent))  # the agent's own name, whatever folder holds the run
+        runs = sorted({s["runs"] for s in lv.values()}, reverse=True)
+        label = _legend(base, main) if len(runs) == 1 else f"{legend_name(base)} ({_counts(main.get('episodes'), runs[0])}; η > 10%: {_counts(None, runs[1])})"
+        line = ax.plot(x_pct, mean, marker="o", label=label)[0]
+        measured = [e for e in levels if e in lv]
+        m, lo, hi = (np.array([lv[e]["by_eta"][e]["final"][k] for e in measured]) for k in ("mean", "min", "max"))
         ax.errorbar([100 * float(e) for e in measured], m, yerr=[m - lo, hi - m], fmt="none", capsize=3, color=line.get_color())
-        rows += [(agent, CURVE_NAMES.get(base, base), e, s["steps"], s["episodes"], s["runs"], *v) for e, *v in zip(measured, m, lo, hi)]
+        rows += [(agent, CURVE_NAMES.get(base, base), e, lv[e]["steps"], lv[e]["episodes"], lv[e]["runs"], *v) for e, *v in zip(measured, m, lo, hi)]
     ax.set_xticks(x_pct)
     ax.set_ylim(0, 1.08 * max(r[-1] for r in rows))  # from 0: the drop with η at its true size
     ax.set_xlabel("noise η (%)")

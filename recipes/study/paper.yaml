@@ -43,7 +43,7 @@ evaluations:
     agents: [frontier, frontier_tuned, il_rl_map_rgb/ppo]
     noise: [0.15, 0.20, 0.30]
     runs: 1
-    results: noise_high
+    results: noise_high              # drawn with the noise figure (explorenav.figures.inputs.NOISE_BEYOND)
   # Beyond the paper: frontier_tuned on its own gtsam pose graph (frontier_pg, docs/slam.md), 1 run.
   - task: noise
     agents: [frontier_pg]
