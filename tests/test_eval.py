@@ -77,6 +77,20 @@ def test_eval_cli_and_figures(bench_set):
     assert "skipped" in r.output  # house layouts need 3+3 houses: named, not faked
 
 
+def test_eval_on_training_houses_has_its_own_episode_set_and_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    train = tmp_path / "data/houses/train"
+    train.mkdir(parents=True)
+    save(two_rooms(), train)
+    r = runner.invoke(app, ["eval", "--task", "coverage", "--split", "train", "--agent", "random", "--steps", "8", "--runs", "1", "--episodes", "2",
+                            "--workers", "1", "--json"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.output[r.output.index("{") :])["episodes"] == 2
+    assert (tmp_path / "results/coverage_train/random/summary.json").is_file() and not (tmp_path / "results/coverage").exists()
+    made = load_episode_set(tmp_path / "data/episodes/train_coverage.json")
+    assert {Path(e["house_file"]).parent for e in made} == {Path("data/houses/train")} and not (tmp_path / "data/episodes/test_coverage.json").exists()
+
+
 @pytest.mark.parametrize(
     "args,message",
     [
@@ -85,6 +99,8 @@ def test_eval_cli_and_figures(bench_set):
         (["--task", "noise", "--noise", "0,2"], "outside [0, 1]"),
         (["--noise", "0.1"], "--noise applies to --task noise only"),
         (["--steps", "0"], "--steps must be at least 1"),
+        (["--split", "val"], "--split must be test or train, got 'val'"),
+        (["--split", "train", "--episodes-file", "mine.json"], "--split train uses the training houses' episode set"),
     ],
 )
 def test_eval_bad_arguments(args, message, tmp_path):

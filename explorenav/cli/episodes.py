@@ -14,6 +14,7 @@ from explorenav.agents import agent_label
 from explorenav.cli.common import check_out, console, fail, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import NOISE_SWEEP_ETAS
+from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
 
 
 # -- rollout ---------------------------------------------------------------------------------------
@@ -137,11 +138,11 @@ def evaluate(
     episodes: Optional[int] = typer.Option(None, help="use only the first N episodes of the set"),
     workers: int = typer.Option(2, help="worker processes"),
     out: Optional[Path] = typer.Option(None, help="results folder [default: results/TASK/AGENT]"),
-    episodes_file: Path = typer.Option(Path("data/episodes/test_coverage.json"), help="benchmark episode set (made on first use)"),
+    episodes_file: Path = typer.Option(DEFAULT_EPISODES_FILE, help="benchmark episode set (made on first use)"),
     house_dir: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT) / "test", help="test houses, used when the episode set is made"),
     houses: Optional[int] = typer.Option(None, help="localization/spl: use only the first N test houses"),
     queries: Optional[int] = typer.Option(None, help="localization/spl: use only the first K queries per house"),
-    split: str = typer.Option("test", help="localization/spl: test (the benchmark houses) or train (to choose a method without the test houses; results under results/TASK_train/)"),
+    split: str = typer.Option("test", help="test (the benchmark houses) or train (the training houses, with their own episode or query set: to choose a method, or measure a generalisation gap, without the test houses; results under results/TASK_train/)"),
     features: Optional[str] = typer.Option(None, help="localization: colour-layout (default), resnet18-imagenet or resnet18-random"),
     weights: Optional[Path] = typer.Option(None, help="localization: torchvision ResNet-18 ImageNet state dict"),
     save_frames: bool = typer.Option(
@@ -193,8 +194,13 @@ def evaluate(
         else:
             console.print(_downstream_table(task, agent, summary))
         return
-    if split != "test":
-        fail("--split applies to --task localization|spl only (the coverage benchmark is the test houses)")
+    if split not in ("test", "train"):
+        fail(f"--split must be test or train, got {split!r}")
+    if split == "train":
+        if episodes_file != DEFAULT_EPISODES_FILE or house_dir != Path(DEFAULT_HOUSE_ROOT) / "test" or rotate_deg is not None:
+            fail(f"--split train uses the training houses' episode set ({TRAIN_EPISODES_FILE}); drop --episodes-file, --house-dir and --rotate-deg")
+        episodes_file, house_dir = TRAIN_EPISODES_FILE, Path(DEFAULT_HOUSE_ROOT) / "train"
+        out = out or Path("results") / f"{task}_train" / agent_label(agent)
     if houses is not None or queries is not None or features or weights:
         fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
     if task not in COVERAGE_TASKS:

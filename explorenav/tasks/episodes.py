@@ -18,6 +18,7 @@ from explorenav.io import file_sha256, write_json_atomic
 EPISODES_SCHEMA = "explorenav.episodes"
 EPISODES_VERSION = 2  # 2: start poses from the env's own start stream (explorenav.seeding)
 DEFAULT_EPISODES_FILE = Path("data/episodes/test_coverage.json")
+TRAIN_EPISODES_FILE = Path("data/episodes/train_coverage.json")  # eval --split train: the same draw on the training houses
 
 
 STARTS_PER_HOUSE = 5  # the benchmark: 5 start poses in each of the 20 test houses
