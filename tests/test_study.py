@@ -135,10 +135,8 @@ def test_map_study_job_follows_its_recorded_evaluation_and_checks_the_frames(tmp
     assert scores.check().name == "done"
 
 
-def test_localization_on_training_houses_is_its_own_job_per_descriptor(tmp_path, monkeypatch):
+def test_evaluations_on_training_houses_are_their_own_jobs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(ExploreNavError, match="split applies to spl and localization, not coverage"):
-        load_study(_write_study(tmp_path, STUDY.replace("episodes: 2, workers: 1}", "episodes: 2, workers: 1, split: train}", 1)))
     with pytest.raises(ExploreNavError, match="features applies to localization, not spl"):
         load_study(_write_study(tmp_path, STUDY.replace("figures: null", "  - {task: spl, agents: [straight], features: colour-layout}\nfigures: null")))
     extra = "".join(f"  - {{task: localization, split: train, houses: 1, agents: [straight], features: {f}}}\n" for f in ("colour-layout", "resnet18-random"))
@@ -150,6 +148,11 @@ def test_localization_on_training_houses_is_its_own_job_per_descriptor(tmp_path,
     assert first.writes == ("results/localization_train/straight", "results/localization_train/straight/explore")
     assert second.deps == ["houses/train", first.id]  # same folder: one after the other
     assert first.check().detail == "query set not built yet"
+    # the coverage tasks too: the training houses' episode set, in COVERAGE_train
+    extra = "  - {task: coverage, split: train, agents: [straight], steps: 25, runs: 1, episodes: 2, workers: 1}\n"
+    jobs = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}
+    job = jobs["coverage_train/straight"]
+    assert "--split train" in job.command and "results/coverage_train/straight" in job.argv and job.deps == ["houses/train"]
 
 
 def test_an_evaluation_is_estimated_at_its_own_agent_s_speed_where_measured(tmp_path):

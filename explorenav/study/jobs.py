@@ -244,6 +244,9 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
         unit, job_id, size = "houses", f"{task_dir}/{label}" + (f"/{ev.features}" if ev.features else ""), houses
     else:
         argv = ["eval", "--task", ev.task, "--agent", agent, "--steps", str(ev.steps), "--runs", str(ev.runs), "--workers", str(ev.workers), "--out", str(out)]
+        if ev.split != "test":
+            argv += ["--split", ev.split]
+            reads[0] = _norm(Path("data/houses") / ev.split)
         if ev.noise is not None:
             argv += ["--noise", ",".join(f"{e:g}" for e in ev.noise)]
         if ev.episodes is not None:
@@ -255,7 +258,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
         from explorenav.tasks.episodes import STARTS_PER_HOUSE
         from explorenav.tasks.evaluate import task_etas
 
-        episodes = ev.episodes or study.setup.houses.test * STARTS_PER_HOUSE
+        episodes = ev.episodes or (study.setup.houses.test if ev.split == "test" else study.setup.houses.train) * STARTS_PER_HOUSE
         unit, job_id, size = "episode steps", f"{task_dir}/{label}", ev.steps * ev.runs * episodes * len(task_etas(ev.task, ev.noise))
     # Coverage, noise and affordance run one episode loop at one speed per agent: one rate class serves all three.
     rate_class = f"{ev.task if ev.task in ('spl', 'localization') else 'episodes'}:{_agent_class(study, spec)}"
@@ -264,12 +267,13 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
 
 def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
-    from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE
+    from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
     from explorenav.tasks.evaluate import jobs_to_run, plan_evaluation, shared_rows, summary_is_current, task_etas
 
     etas = task_etas(ev.task, ev.noise)
+    episodes_file = TRAIN_EPISODES_FILE if ev.split == "train" else DEFAULT_EPISODES_FILE
     try:
-        out, jobs = plan_evaluation(ev.task, agent, ev.steps, ev.runs, etas, ev.episodes, out, DEFAULT_EPISODES_FILE, Path("data/houses/test"),
+        out, jobs = plan_evaluation(ev.task, agent, ev.steps, ev.runs, etas, ev.episodes, out, episodes_file, Path("data/houses") / ev.split,
                                     save_frames=ev.save_frames, write=False)  # fmt: skip
     except ExploreNavError as err:
         return State("stale", str(err), 0, runnable=False)
@@ -410,7 +414,7 @@ def _after_coverage(evaluations: dict[str, tuple[Evaluation, Job]]) -> None:
             continue
         label = job.id.split("/", 1)[1]
         found = evaluations.get(f"coverage/{label}")
-        if found is not None and (found[0].steps, found[0].runs, found[0].episodes) == (ev.steps, ev.runs, ev.episodes):
+        if found is not None and (found[0].steps, found[0].runs, found[0].episodes, found[0].split) == (ev.steps, ev.runs, ev.episodes, ev.split):
             job.reads = (*job.reads, found[1].writes[0])
 
 

@@ -70,8 +70,8 @@ class Evaluation(_Strict):
     noise: tuple[float, ...] | None = Field(None, description="noise task: eta values (null: the default sweep 0-10%)")
     houses: int | None = Field(None, ge=1, description="spl/localization: the first N test houses")
     queries: int | None = Field(None, ge=1, description="spl/localization: the first K queries per house")
-    split: Literal["test", "train"] = Field("test", description="spl/localization: the test houses, or the training houses with their "
-                                            "own query set (eval --split train; results/TASK_train/LABEL)")  # fmt: skip
+    split: Literal["test", "train"] = Field("test", description="the test houses, or the training houses with their own episode or "
+                                            "query set (eval --split train; results/TASK_train/LABEL)")  # fmt: skip
     features: str | None = Field(None, description="localization: the image descriptor (eval --features; null: the default)")
     results: str | None = Field(None, description="results subfolder instead of the task's name (results/RESULTS/LABEL)")
     workers: int = Field(2, ge=1, description="worker processes of the job (its CPU requirement)")
@@ -90,8 +90,6 @@ class Evaluation(_Strict):
             raise ValueError(f"episodes applies to the coverage tasks, not {self.task}")
         if coverage and (self.houses is not None or self.queries is not None):
             raise ValueError(f"houses and queries apply to spl and localization, not {self.task}")
-        if coverage and self.split != "test":
-            raise ValueError(f"split applies to spl and localization, not {self.task} (the coverage benchmark is the test houses)")
         if self.features is not None and self.task != "localization":
             raise ValueError(f"features applies to localization, not {self.task}")
         if self.save_frames and not coverage:

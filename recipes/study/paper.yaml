@@ -66,6 +66,13 @@ evaluations:
     runs: 1
     episodes: 20
     results: slam/noise_first20
+  # Beyond the paper: what RL fine-tuning gains on the training houses against the test houses
+  # (docs/findings.md, "RL fine-tuning made the RGB-only agent worse"), 25 episodes, 1 run.
+  - task: coverage
+    split: train
+    agents: [il_rl_rgb/bc, il_rl_rgb/ppo, il_rl_map_rgb/bc, il_rl_map_rgb/ppo]
+    episodes: 25
+    runs: 1
   # Doors drawn but passable.
   - task: affordance
     agents: [frontier, frontier_tuned, il_rl_map_rgb/ppo, il_rl_rgb/ppo, il_rl_map/ppo, il_rl_curiosity/ppo,
