@@ -220,7 +220,8 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
     label = agent_label(agent)
     task_dir = ev.results or (ev.task if ev.split == "test" else f"{ev.task}_train")
     out = Path(study.results) / task_dir / label
-    reads = [_norm(Path("data/houses/test"))]
+    split_houses = getattr(study.setup.houses, ev.split)  # how many houses the split has
+    reads = [_norm(Path("data/houses") / ev.split)]
     if is_checkpoint_spec(agent):
         reads.append(_norm(checkpoint_spec(agent)[0]))
     if ev.task in ("spl", "localization"):
@@ -233,20 +234,18 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
         if ev.split != "test":
             argv += ["--split", ev.split]
         setup = _downstream_setup(study, ev, agent, out, default)
-        reads[0] = _norm(setup.house_dir)  # the training houses with --split train
         writes, fills = [_norm(out), _norm(setup.explore_dir(label))], ()
         if ev.task == "spl":
             from explorenav.tasks.downstream import NO_EXPLORATION
 
             fills = (_norm(out.parent / NO_EXPLORATION),)  # the no-exploration episodes: the same for every agent
-        houses = ev.houses or (study.setup.houses.test if ev.split == "test" else study.setup.houses.train)
+        houses = ev.houses or split_houses
         check = lambda: _downstream_state(ev, agent, setup, houses)  # noqa: E731
         unit, job_id, size = "houses", f"{task_dir}/{label}" + (f"/{ev.features}" if ev.features else ""), houses
     else:
         argv = ["eval", "--task", ev.task, "--agent", agent, "--steps", str(ev.steps), "--runs", str(ev.runs), "--workers", str(ev.workers), "--out", str(out)]
         if ev.split != "test":
             argv += ["--split", ev.split]
-            reads[0] = _norm(Path("data/houses") / ev.split)
         if ev.noise is not None:
             argv += ["--noise", ",".join(f"{e:g}" for e in ev.noise)]
         if ev.episodes is not None:
@@ -258,7 +257,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
         from explorenav.tasks.episodes import STARTS_PER_HOUSE
         from explorenav.tasks.evaluate import task_etas
 
-        episodes = ev.episodes or (study.setup.houses.test if ev.split == "test" else study.setup.houses.train) * STARTS_PER_HOUSE
+        episodes = ev.episodes or split_houses * STARTS_PER_HOUSE
         unit, job_id, size = "episode steps", f"{task_dir}/{label}", ev.steps * ev.runs * episodes * len(task_etas(ev.task, ev.noise))
     # Coverage, noise and affordance run one episode loop at one speed per agent: one rate class serves all three.
     rate_class = f"{ev.task if ev.task in ('spl', 'localization') else 'episodes'}:{_agent_class(study, spec)}"
