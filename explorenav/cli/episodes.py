@@ -14,6 +14,7 @@ from explorenav.agents import agent_label
 from explorenav.cli.common import check_out, console, fail, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import NOISE_SWEEP_ETAS
+from explorenav.tasks import task_folder
 from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
 
 
@@ -200,7 +201,7 @@ def evaluate(
         if episodes_file != DEFAULT_EPISODES_FILE or house_dir != Path(DEFAULT_HOUSE_ROOT) / "test" or rotate_deg is not None:
             fail(f"--split train uses the training houses' episode set ({TRAIN_EPISODES_FILE}); drop --episodes-file, --house-dir and --rotate-deg")
         episodes_file, house_dir = TRAIN_EPISODES_FILE, Path(DEFAULT_HOUSE_ROOT) / "train"
-        out = out or Path("results") / f"{task}_train" / agent_label(agent)
+        out = out or Path("results") / task_folder(task, split) / agent_label(agent)
     if houses is not None or queries is not None or features or weights:
         fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
     if task not in COVERAGE_TASKS:

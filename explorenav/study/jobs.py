@@ -34,6 +34,7 @@ from typing import Callable
 
 from explorenav.errors import ExploreNavError
 from explorenav.study.spec import Evaluation, Study, Training
+from explorenav.tasks import task_folder
 
 NOT_NEEDED = "not needed"  # unfinished, but every job that needs it is done (explorenav.study.runner.plan)
 STATES = ("done", "running", "ready", "waiting", "stale", "blocked", NOT_NEEDED)
@@ -218,7 +219,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
     agent = resolve_agent(study, spec)
     label = agent_label(agent)
-    task_dir = ev.results or (ev.task if ev.split == "test" else f"{ev.task}_train")
+    task_dir = ev.results or task_folder(ev.task, ev.split)
     out = Path(study.results) / task_dir / label
     split_houses = getattr(study.setup.houses, ev.split)  # how many houses the split has
     reads = [_norm(Path("data/houses") / ev.split)]

@@ -13,6 +13,7 @@ from typing import Callable
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.procs import pool_options
+from explorenav.tasks import task_folder
 from explorenav.progress import LiveProgress
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
 from explorenav.tasks.downstream.exploration import explore_cache_dir
@@ -141,7 +142,7 @@ class DownstreamSetup:
         if split != "train":
             raise ExploreNavError(f"--split must be test or train, got {split!r}")
         if settings.get("out") is None:
-            settings["out"] = Path(settings.get("results", cls.results)) / f"{task}_train" / agent_label(agent)
+            settings["out"] = Path(settings.get("results", cls.results)) / task_folder(task, split) / agent_label(agent)
         return cls(house_dir=TRAIN_HOUSES, queries_file=TRAIN_QUERIES_FILE, **settings)
 
     def check(self, agent: str) -> str:
