@@ -93,6 +93,31 @@ def test_spl_claim_needs_a_gain_in_most_houses(tmp_path):
     assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == "does not hold"
 
 
+def _localization_summary(root, label, per_house: list[float]):
+    """A localisation summary whose house h has top-1 success within 1 m per_house[h]."""
+    d = root / "localization" / label
+    d.mkdir(parents=True, exist_ok=True)
+    houses = {f"test_{h:03d}": {"top1_1m": v} for h, v in enumerate(per_house)}
+    top1 = sum(per_house) / len(per_house)
+    (d / "summary.json").write_text(json.dumps({"by_features": {"colour-layout": {"at": {"1.0": {"top1": top1}}, "per_house": houses}}}))
+
+
+def test_localization_claim_reports_what_is_measured_and_pairs_by_house(tmp_path):
+    _localization_summary(tmp_path, "il_rl_map_rgb-ppo-last", [0.10] * 20)
+    _localization_summary(tmp_path, "random", [0.04] * 20)
+    row = _row(claims(tmp_path), "Localisation is better")
+    assert row.verdict == "not measured yet: localization with curiosity (il_rl_curiosity-ppo-last)"
+    assert row.ours == "learned 0.100, random 0.040 (top-1 within 1 m, colour-layout)"
+    # curiosity: lower on the mean, but higher in 8 of the 20 houses
+    _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.12] * 8 + [0.02] * 12)
+    assert _row(claims(tmp_path), "Localisation is better").verdict == (
+        "not shown: learned / curiosity: higher in 12, lower in 8 houses (sign test p = 0.5)")
+    _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.06] * 20)
+    assert _row(claims(tmp_path), "Localisation is better").verdict.startswith("holds (paired by house")
+    _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.2] * 20)
+    assert _row(claims(tmp_path), "Localisation is better").verdict == "does not hold: learned ≤ curiosity"
+
+
 def test_write_claims_writes_markdown_and_csv(tmp_path):
     paths = write_claims(tmp_path / "results", tmp_path / "out")
     assert [p.name for p in paths] == ["claims.md", "claims.csv"]

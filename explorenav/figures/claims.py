@@ -288,17 +288,26 @@ def _spl_claim(results: Results) -> Claim:
 
 
 def _localization_claim(results: Results) -> Claim:
+    """Holds when the learned policy's top-1 success within 1 m is higher than curiosity's and random's on
+    the mean and, paired by house, in more houses than not with a sign test below SIGN_TEST_P."""
     claim, paper = "Localisation is better after the learned policy's exploration than after curiosity or random", "learned > curiosity, random (top-1)"
     labels = {"learned": "il_rl_map_rgb-ppo-last", "curiosity": "il_rl_curiosity-ppo-last", "random": "random"}
     found = {k: results.summary("localization", v) for k, v in labels.items()}
-    missing = [f"{k} ({labels[k]})" for k, s in found.items() if s is None]
+    feats = next(iter(found["learned"]["by_features"])) if found["learned"] else None
+    top1 = {k: s["by_features"][feats]["at"]["1.0"]["top1"] for k, s in found.items() if s is not None and feats in s["by_features"]}
+    ours = (", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})") if top1 else "—"
+    missing = [f"{k} ({labels[k]})" for k in labels if k not in top1]
     if missing:
-        return Claim(claim, paper, "—", "not measured yet: localization with " + ", ".join(missing))
-    feats = next(iter(found["learned"]["by_features"]))
-    top1 = {k: s["by_features"][feats]["at"]["1.0"]["top1"] for k, s in found.items()}
-    ours = ", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})"
-    verdict = "holds" if top1["learned"] > max(top1["curiosity"], top1["random"]) else "does not hold"
-    return Claim(claim, paper, ours, verdict)
+        return Claim(claim, paper, ours, "not measured yet: localization with " + ", ".join(missing))
+    behind = [k for k in ("curiosity", "random") if top1["learned"] <= top1[k]]
+    if behind:
+        return Claim(claim, paper, ours, "does not hold: learned ≤ " + ", ".join(behind))
+    per = {k: found[k]["by_features"][feats]["per_house"] for k in labels}
+    tests = []
+    for other in ("curiosity", "random"):
+        gains = [per["learned"][h]["top1_1m"] - per[other][h]["top1_1m"] for h in sorted(per["learned"]) if h in per[other]]
+        tests.append(Paired("learned", other, sum(g > 0 for g in gains), sum(g < 0 for g in gains), sign_test_p(gains)))
+    return Claim(claim, paper, ours, _verdict(tests))
 
 
 def write_claims(results_root: Path, out: Path) -> list[Path]:
