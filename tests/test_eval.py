@@ -119,18 +119,23 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
     import explorenav.figures.paper as paper
 
     monkeypatch.setattr(paper, "TRAINING_CURVE_WINDOW_EPISODES", 8)  # 2 iterations of 4 episodes
-    m = tmp_path / "runs" / "cpu" / "il_rl_map_rgb" / "ppo"
-    m.mkdir(parents=True)
-    (m / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
-    other = tmp_path / "checkpoints" / "rl_map" / "ppo"
-    other.mkdir(parents=True)
-    (other / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,10.0\n")
+    def run(folder, metrics: str, status: str = "done"):
+        (folder / "ppo").mkdir(parents=True)
+        (folder / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + metrics)
+        (folder / "meta.json").write_text(json.dumps({"stages": {"ppo": {"status": status}}}))
+
+    run(tmp_path / "runs" / "cpu" / "il_rl_map_rgb", "1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
+    run(tmp_path / "checkpoints" / "rl_map", "1,2000,4,10.0\n")
+    run(tmp_path / "checkpoints" / "rl_rgb", "1,2000,4,15.0\n", status="running")  # still training: not drawn
     training_curves = paper.training_curves
     paths = training_curves([tmp_path / "runs", tmp_path / "checkpoints"], tmp_path / "figs")  # several roots, as `figures --runs`
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()
     assert rows[1:] == ["rl_map,2000,10.0,10.0", "cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0"]
-    assert "no PPO metrics" in training_curves(tmp_path / "nothing", tmp_path / "figs")
+    assert "no finished PPO stage" in training_curves(tmp_path / "nothing", tmp_path / "figs")
+    from explorenav.figures.inputs import figure_inputs
+
+    assert not any("rl_rgb" in p for p in figure_inputs(tmp_path / "results", tmp_path / "houses", [tmp_path / "checkpoints"]))
 
 
 def test_episodes_are_reused_only_by_the_job_that_made_them(bench_set):

@@ -14,7 +14,7 @@ from explorenav.config import DEFAULT_HOUSE_ROOT
 def figures(
     results: Path = typer.Option(Path("results"), help="results root (results/TASK/AGENT)"),
     houses: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT), help="house root with train/ and test/"),
-    runs: list[Path] = typer.Option([Path("checkpoints"), Path("runs")], help="training run roots, searched for */ppo/metrics.csv (the training curve); repeatable"),
+    runs: list[Path] = typer.Option([Path("checkpoints"), Path("runs")], help="training run roots, searched for RUN/ppo/metrics.csv of finished PPO stages (the training curve); repeatable"),
     out: Path = typer.Option(Path("paper_figures"), help="output folder"),
 ) -> None:
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""

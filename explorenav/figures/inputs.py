@@ -6,6 +6,7 @@ done while the digests still match (explorenav.study.jobs).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from explorenav.io import file_sha256
@@ -21,5 +22,20 @@ def figure_inputs(results: Path, houses: Path, runs: list[Path]) -> dict[str, st
     files = [p for task in DRAWN_TASKS for p in (Path(results) / task).glob("*/summary.json")]
     files += [*Path(houses).glob("train/*.json"), *Path(houses).glob("test/*.json")]
     for root in runs:
-        files += [*Path(root).glob("*/ppo/metrics.csv"), *Path(root).glob("*/bc/metrics.csv")]
+        files += finished_stage_logs(root, "ppo") + finished_stage_logs(root, "bc")
     return {str(p): file_sha256(p) for p in sorted(set(files))}
+
+
+def finished_stage_logs(root: Path, stage: str) -> list[Path]:
+    """RUN/STAGE/metrics.csv of every run under `root` (at any depth) whose meta.json says that stage is done:
+    a run still training, or killed, is left out, so figures change only when a stage finishes."""
+    logs = []
+    for metrics in sorted(Path(root).glob(f"**/{stage}/metrics.csv")):
+        meta = metrics.parent.parent / "meta.json"
+        try:
+            done = json.loads(meta.read_text())["stages"][stage]["status"] == "done"
+        except (OSError, ValueError, KeyError, TypeError):
+            done = False
+        if done:
+            logs.append(metrics)
+    return logs

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # noqa: E402
 from explorenav.figures.claims import CURVES, write_claims  # noqa: E402
-from explorenav.figures.inputs import NOISE_BEYOND  # noqa: E402
+from explorenav.figures.inputs import NOISE_BEYOND, finished_stage_logs  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB, topdown_rgb  # noqa: E402
 from explorenav.seeding import agent_seed  # noqa: E402
@@ -412,16 +412,17 @@ TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
 
 
 def training_curves(runs: Path | list[Path], out: Path) -> list[Path] | str:
-    """Mean episode true coverage against env steps, one line per PPO run under `runs` (one root or several).
+    """Mean episode true coverage against env steps, one line per finished PPO stage under `runs` (one root
+    or several; a run still training is left out until its stage is done).
 
     Each PPO iteration logs the mean of its few episodes (4 in the cpu recipes), so the
     solid line is a trailing mean over the last TRAINING_CURVE_WINDOW_EPISODES episodes;
     the per-iteration means are drawn faint behind it.
     """
     roots = [Path(runs)] if isinstance(runs, (str, Path)) else [Path(r) for r in runs]
-    files = sorted({(f, f.parent.parent.relative_to(root)) for root in roots for f in root.glob("**/ppo/metrics.csv")})
+    files = sorted({(f, f.parent.parent.relative_to(root)) for root in roots for f in finished_stage_logs(root, "ppo")})
     if not files:
-        return f"no PPO metrics under {', '.join(map(str, roots))} (run `explorenav train --recipe ...`)"
+        return f"no finished PPO stage under {', '.join(map(str, roots))} (run `explorenav train --recipe ...`)"
     fig, ax = plt.subplots(figsize=(5, 3.6))
     rows = []
     for f, run in files:
