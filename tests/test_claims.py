@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from explorenav.figures.claims import claims, write_claims
+from explorenav.tasks.evaluate import RESULTS_FORMAT
 
 
 def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread: float = 2.0, houses: list[float] | None = None):
@@ -15,7 +16,7 @@ def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread:
     offsets = houses or [0.0] * 20
     finals = lambda m: {"index": list(range(100)), "runs": [[m + offsets[i // 5] for i in range(100)]] * runs}  # noqa: E731
     at = {e: {"at": {"1000": {"mean": m, "min": m - spread, "max": m + spread}}, "final_by_episode": finals(m)} for e, m in by_eta.items()}
-    (d / "summary.json").write_text(json.dumps({"agent": label, "runs": runs, "by_eta": at}))
+    (d / "summary.json").write_text(json.dumps({"agent": label, "runs": runs, "by_eta": at, "format": RESULTS_FORMAT}))
 
 
 def _row(rows, start):
@@ -62,6 +63,20 @@ def test_noise_claim_against_frontier(tmp_path):
     assert tuned.verdict.startswith("not measured yet: Frontier (tuned) (noise, η=0.04)")
     _summary(tmp_path, "noise", "frontier_tuned", {"0.00": 190.0, "0.04": 119.0, "0.06": 110.0, "0.08": 100.0, "0.10": 90.0})
     assert _row(claims(tmp_path), "Beyond the paper").verdict == "holds (paired by house, sign test p ≤ 1.9e-06)"
+
+
+def test_noise_cost_claim_compares_each_agents_own_loss(tmp_path):
+    _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {"0.00": 120.0, "0.10": 118.8})
+    assert _row(claims(tmp_path), "Noise hurts Frontier").verdict.startswith("not measured yet: Frontier (noise")
+    _summary(tmp_path, "noise", "frontier", {"0.00": 200.0, "0.10": 180.0})
+    row = _row(claims(tmp_path), "Noise hurts Frontier")
+    assert row.ours == "Frontier 200.0 → 180.0 (-10.0%; lower in 20 of 20 houses); IL+RL Map+RGB 120.0 → 118.8 (-1.0%; lower in 20 of 20 houses)"
+    assert row.verdict == "holds (paired by house, sign test p ≤ 1.9e-06)"
+    old = tmp_path / "noise/frontier/summary.json"
+    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "format"}))  # made before fingerprints
+    assert _row(claims(tmp_path), "Noise hurts Frontier").ours.endswith("[old format]")
+    _summary(tmp_path, "noise", "frontier", {"0.00": 200.0, "0.10": 199.0})  # loses 0.5%: less than the learned policy
+    assert _row(claims(tmp_path), "Noise hurts Frontier").verdict == "does not hold: Frontier loses 0.5%, the learned policy 1.0%"
 
 
 def _spl_summary(root, per_house: list[tuple[float, float]]):

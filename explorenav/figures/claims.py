@@ -138,7 +138,11 @@ class Paired:
 
 def paired(results: Results, a: str, b: str, task: str = "coverage", eta: str = "0.00") -> Paired:
     """`a`'s lead over `b` in final coverage, house by house (both must cover the same houses)."""
-    ha, hb = results.house_means(a, task, eta), results.house_means(b, task, eta)
+    return paired_houses(a, results.house_means(a, task, eta), b, results.house_means(b, task, eta))
+
+
+def paired_houses(a: str, ha: dict[int, float] | None, b: str, hb: dict[int, float] | None) -> Paired:
+    """`a`'s lead over `b` from their per-house means (Results.house_means)."""
     if ha is None or hb is None or set(ha) != set(hb):
         return Paired(a, b, 0, 0, None)
     gains = [ha[h] - hb[h] for h in sorted(ha)]
@@ -186,6 +190,7 @@ def claims(results_root: Path) -> list[Claim]:
     # noise: overtaking frontier by 4%; beyond the paper, the same against the tuned frontier
     rows.append(_overtake_claim(r, "Frontier", "The learned policy overtakes Frontier once odometry noise reaches 4%"))
     rows.append(_overtake_claim(r, "Frontier (tuned)", "Beyond the paper: the same against ExploreNav's tuned frontier"))
+    rows.append(_noise_cost_claim(r))
     # noise: 117.4 (test-time noise) vs 98.9 (trained with noise)
     test_only = r.coverage("IL+RL Map+RGB", "noise", "0.10")
     trained = r.coverage("IL+RL Map+RGB, trained with 10% noise", "noise", "0.10")
@@ -238,6 +243,27 @@ def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
         return Claim(claim, paper, ours, "does not hold: learned ≤ frontier at η = " + ", ".join(behind))
     tests = [paired(results, "IL+RL Map+RGB", frontier, "noise", e) for e in NOISE_CLAIM_ETAS]
     return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]))
+
+
+def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
+    """Holds when Frontier loses a larger share of its coverage from η = 0 to `eta` than IL+RL Map+RGB,
+    and its loss holds up house by house (lower at `eta` in more houses than not, sign test)."""
+    claim = f"Noise hurts Frontier more than the learned policy (η = 0 → {float(eta):.0%})"
+    paper = "frontier falls steeply with noise; the learned policy stays flat (117.4 m² at 10%)"
+    agents = ("Frontier", "IL+RL Map+RGB")
+    missing = _missing(results, [(c, "noise", e) for c in agents for e in ("0.00", eta)])
+    if missing:
+        return Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing))
+    parts, loss, tests = [], {}, {}
+    for c in agents:
+        clean, noisy = results.coverage(c, "noise", "0.00"), results.coverage(c, "noise", eta)
+        loss[c] = _loss(clean, noisy)
+        tests[c] = paired_houses(f"{c} at η=0", results.house_means(c, "noise", "0.00"), f"η={eta}", results.house_means(c, "noise", eta))
+        parts.append(f"{c} {clean.mean:.1f} → {noisy.mean:.1f} ({-100 * loss[c]:+.1f}%; lower in {tests[c].up} of {tests[c].up + tests[c].down} houses)")
+    ours = "; ".join(parts) + (" [old format]" if any(results.coverage(c, "noise", e).old for c in agents for e in ("0.00", eta)) else "")
+    if loss["Frontier"] <= loss["IL+RL Map+RGB"]:
+        return Claim(claim, paper, ours, f"does not hold: Frontier loses {100 * loss['Frontier']:.1f}%, the learned policy {100 * loss['IL+RL Map+RGB']:.1f}%")
+    return Claim(claim, paper, ours, _verdict([tests["Frontier"]]))
 
 
 def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[str]) -> Claim:
