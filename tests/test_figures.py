@@ -64,6 +64,7 @@ def fixture_results(tmp_path):
     metrics = tmp_path / "runs" / "cpu" / "il_rl_map_rgb" / "ppo" / "metrics.csv"
     metrics.parent.mkdir(parents=True)
     metrics.write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
+    (metrics.parent.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')  # a finished stage: drawn
     return tmp_path
 
 
