@@ -141,8 +141,8 @@ def paired(results: Results, a: str, b: str, task: str = "coverage", eta: str = 
     return paired_houses(a, results.house_means(a, task, eta), b, results.house_means(b, task, eta))
 
 
-def paired_houses(a: str, ha: dict[int, float] | None, b: str, hb: dict[int, float] | None) -> Paired:
-    """`a`'s lead over `b` from their per-house means (Results.house_means)."""
+def paired_houses(a: str, ha: dict | None, b: str, hb: dict | None) -> Paired:
+    """`a`'s lead over `b` from their per-house values ({house: value}, as Results.house_means gives)."""
     if ha is None or hb is None or set(ha) != set(hb):
         return Paired(a, b, 0, 0, None)
     gains = [ha[h] - hb[h] for h in sorted(ha)]
@@ -328,12 +328,8 @@ def _localization_claim(results: Results) -> Claim:
     behind = [k for k in ("curiosity", "random") if top1["learned"] <= top1[k]]
     if behind:
         return Claim(claim, paper, ours, "does not hold: learned ≤ " + ", ".join(behind))
-    per = {k: found[k]["by_features"][feats]["per_house"] for k in labels}
-    tests = []
-    for other in ("curiosity", "random"):
-        gains = [per["learned"][h]["top1_1m"] - per[other][h]["top1_1m"] for h in sorted(per["learned"]) if h in per[other]]
-        tests.append(Paired("learned", other, sum(g > 0 for g in gains), sum(g < 0 for g in gains), sign_test_p(gains)))
-    return Claim(claim, paper, ours, _verdict(tests))
+    per = {k: {h: v["top1_1m"] for h, v in found[k]["by_features"][feats]["per_house"].items()} for k in labels}
+    return Claim(claim, paper, ours, _verdict([paired_houses("learned", per["learned"], other, per[other]) for other in ("curiosity", "random")]))
 
 
 def write_claims(results_root: Path, out: Path) -> list[Path]:
