@@ -147,7 +147,13 @@ def test_evaluations_on_training_houses_are_their_own_jobs(tmp_path, monkeypatch
     assert first.reads == ("data/houses/train",) and first.deps == ["houses/train"] and first.size == 1
     assert first.writes == ("results/localization_train/straight", "results/localization_train/straight/explore")
     assert second.deps == ["houses/train", first.id]  # same folder: one after the other
-    assert first.check().detail == "query set not built yet"
+    assert (first.check().detail, first.check().units) == ("query set to build; 1 of 1 houses without a result file", 1)
+    (tmp_path / "data/houses/train").mkdir(parents=True)
+    (tmp_path / "data/houses/train/train_000.json").write_text("{}")
+    (tmp_path / "results/localization_train/straight/colour-layout").mkdir(parents=True)
+    (tmp_path / "results/localization_train/straight/colour-layout/train_000.json").write_text("{}")
+    # a fresh clone with shipped per-house results: still to run (it builds the set and checks them), but counted as no work
+    assert (first.check().name, first.check().units) == ("ready", 0) and second.check().units == 1
     # the coverage tasks too: the training houses' episode set, in COVERAGE_train
     extra = "  - {task: coverage, split: train, agents: [straight], steps: 25, runs: 1, episodes: 2, workers: 1}\n"
     jobs = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}

@@ -241,7 +241,7 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
             fills = (_norm(out.parent / NO_EXPLORATION),)  # the no-exploration episodes: the same for every agent
         houses = ev.houses or split_houses
-        check = lambda: _downstream_state(ev, agent, setup, houses)  # noqa: E731
+        check = lambda: _downstream_state(ev, agent, out, setup, houses)  # noqa: E731
         unit, job_id, size = "houses", f"{task_dir}/{label}" + (f"/{ev.features}" if ev.features else ""), houses
     else:
         argv = ["eval", "--task", ev.task, "--agent", agent, "--steps", str(ev.steps), "--runs", str(ev.runs), "--workers", str(ev.workers), "--out", str(out)]
@@ -299,11 +299,11 @@ def _downstream_setup(study: Study, ev: Evaluation, agent: str, out: Path, defau
                                     houses=ev.houses, queries=ev.queries)  # fmt: skip
 
 
-def _downstream_state(ev: Evaluation, agent: str, setup, houses: int) -> State:
+def _downstream_state(ev: Evaluation, agent: str, out: Path, setup, houses: int) -> State:
     from explorenav.tasks.downstream import job_done, plan_localization, plan_spl
 
     if not Path(setup.queries_file).is_file():
-        return State("ready", "query set not built yet", houses)
+        return _state_without_queries(ev, out, setup, houses)
     try:
         if ev.task == "spl":
             out, jobs = plan_spl(agent, setup)
@@ -321,6 +321,17 @@ def _downstream_state(ev: Evaluation, agent: str, setup, houses: int) -> State:
     if ev.task == "localization" and jobs[0].features not in summary.get("by_features", {}):
         return State("ready", "summary to write", 0)
     return State("done")
+
+
+def _state_without_queries(ev: Evaluation, out: Path, setup, houses: int) -> State:
+    """Before the query set is built (a fresh clone) the per-house results can't be checked yet; count as work only
+    the houses that have no result file, since the run builds the set and then reuses every current file."""
+    from explorenav.tasks.localization import DEFAULT_FEATURES
+
+    folder = out / (ev.features or DEFAULT_FEATURES) if ev.task == "localization" else out
+    house_ids = [p.stem for p in sorted(Path(setup.house_dir).glob("*.json"))][:houses]
+    missing = houses - len(house_ids) + sum(not (folder / f"{h}.json").is_file() for h in house_ids)  # houses not generated yet count too
+    return State("ready", f"query set to build; {missing} of {houses} houses without a result file", missing)
 
 
 # -- map study -----------------------------------------------------------------------------------------
