@@ -141,6 +141,9 @@ def test_json_commands_print_only_json(tmp_path):
     assert _json_stdout(["houses", "stats", houses, "--json"], tmp_path)["count"] == 1
     assert _json_stdout(["demos", "stats", tmp_path / "demos.jsonl", "--json"], tmp_path)
     assert _json_stdout(["bench", "env", "--house", houses / "two_rooms.json", "--steps", "20", "--json"], tmp_path)["steps"] == 20
+    recipe = Path(__file__).parents[1] / "recipes/cpu/il_rl_map_rgb.yaml"
+    sets = [a for s in tiny_sets(houses / "two_rooms.json", steps=40, rollouts=1, bc=False) for a in ("--set", s)]
+    assert _json_stdout(["bench", "train", "--recipe", recipe, *sets, "--steps", "40", "--json"], tmp_path)["steps"] == 40
 
 
 def test_downstream_tasks_reject_coverage_options(tmp_path):

@@ -15,6 +15,14 @@ from explorenav.config import DEFAULT_HOUSE_ROOT
 bench_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Measure throughput (benchmarks, not tests).")
 
 
+def _report(result: dict, as_json: bool) -> None:
+    """The benchmark's result: one JSON document on stdout with --json, else pretty-printed."""
+    if as_json:
+        print(json.dumps(result))
+    else:
+        console.print_json(data=result)
+
+
 @bench_app.command("env")
 def bench_env_cmd(
     house: Optional[Path] = typer.Option(None, help=f"house file [default: first of {DEFAULT_HOUSE_ROOT}/test]"),
@@ -53,10 +61,7 @@ def bench_train_cmd(
     from explorenav.learn.train import bench_train
 
     result = bench_train(recipe, set_, steps, device)
-    if as_json:
-        print(json.dumps(result))
-        return
-    console.print_json(data=result)
+    _report(result, as_json)
 
 
 @bench_app.command("bc")
@@ -72,10 +77,7 @@ def bench_bc_cmd(
     from explorenav.learn.train import bench_bc
 
     result = bench_bc(recipe, set_, updates, val_windows, device)
-    if as_json:
-        print(json.dumps(result))
-        return
-    console.print_json(data=result)
+    _report(result, as_json)
 
 
 @bench_app.command("eval")
@@ -97,8 +99,5 @@ def bench_eval_cmd(
     check_agent_spec(str(agent))
     episodes = load_episode_set(DEFAULT_EPISODES_FILE)[:POLICY_BATCH]
     result = bench_eval(str(agent), episodes, steps)
-    if as_json:
-        print(json.dumps(result))
-        return
-    console.print_json(data=result)
+    _report(result, as_json)
 
