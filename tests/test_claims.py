@@ -139,6 +139,13 @@ def test_write_claims_writes_markdown_and_csv(tmp_path):
     csv_rows = (tmp_path / "out/claims.csv").read_text().splitlines()
     assert csv_rows[0] == "claim,paper,ours,verdict" and len(csv_rows) == 1 + len(claims(tmp_path / "results"))
     assert all("not measured yet" in r for r in csv_rows[1:])
+    assert "[old format]" not in (tmp_path / "out/claims.md").read_text()  # its legend only where a row is marked
+    _summary(tmp_path / "results", "noise", "frontier", {"0.00": 200.0, "0.10": 180.0})
+    _summary(tmp_path / "results", "noise", "il_rl_map_rgb-ppo-last", {"0.00": 120.0, "0.10": 118.8})
+    old = tmp_path / "results/noise/frontier/summary.json"
+    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "format"}))
+    write_claims(tmp_path / "results", tmp_path / "out")
+    assert "[old format]: from results made before" in (tmp_path / "out/claims.md").read_text()
 
 
 def test_legends_use_the_papers_names():

@@ -340,7 +340,8 @@ def write_claims(results_root: Path, out: Path) -> list[Path]:
         "",
         "Written by `explorenav figures` from the summaries under `results/` (see explorenav/figures/claims.py for each rule).",
         "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs).",
-        "[old format]: from results made before episode fingerprints and independent random streams; to be regenerated.",
+        *(["[old format]: from results made before episode fingerprints and independent random streams; to be regenerated."]
+          if any("[old format]" in c.ours for c in rows) else []),
         f"A lead in the means holds only if it holds up house by house (the mean over a house's starts and runs higher in more of the 20 "
         f"houses than lower, two-sided sign test p < {SIGN_TEST_P}); otherwise it reads \"not shown\", with the split of houses.",
         "",
