@@ -326,11 +326,16 @@ def _downstream_state(ev: Evaluation, agent: str, out: Path, setup, houses: int)
 def _state_without_queries(ev: Evaluation, out: Path, setup, houses: int) -> State:
     """Before the query set is built (a fresh clone) the per-house results can't be checked yet; count as work only
     the houses that have no result file, since the run builds the set and then reuses every current file."""
+    from explorenav.houses.schema import house_files
+    from explorenav.tasks.downstream import result_folder
     from explorenav.tasks.localization import DEFAULT_FEATURES
 
-    folder = out / (ev.features or DEFAULT_FEATURES) if ev.task == "localization" else out
-    house_ids = [p.stem for p in sorted(Path(setup.house_dir).glob("*.json"))][:houses]
-    missing = houses - len(house_ids) + sum(not (folder / f"{h}.json").is_file() for h in house_ids)  # houses not generated yet count too
+    folder = result_folder(out, ev.task, ev.features or DEFAULT_FEATURES)
+    try:
+        house_ids = [p.stem for p in house_files(setup.house_dir)][:houses]
+    except ExploreNavError:  # the houses are not generated yet: every house is work
+        house_ids = []
+    missing = houses - len(house_ids) + sum(not (folder / f"{h}.json").is_file() for h in house_ids)
     return State("ready", f"query set to build; {missing} of {houses} houses without a result file", missing)
 
 

@@ -24,6 +24,12 @@ from explorenav.tasks.downstream.queries import (DEFAULT_QUERIES_FILE, DEFAULT_T
 NO_EXPLORATION = "no-exploration"  # the folder of the agent-independent no-prior-map navigation results
 
 
+def result_folder(out: Path, task: str, features: str) -> Path:
+    """The folder of one house file each (HOUSE_ID.json) in a task's results folder `out`: localisation keeps one
+    per descriptor (`features`), SPL writes them in `out` itself."""
+    return Path(out) / features if task == "localization" else Path(out)
+
+
 @dataclass(frozen=True)
 class HouseJob:
     task: str  # "localization" or "spl"

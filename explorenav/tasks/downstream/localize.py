@@ -13,7 +13,7 @@ import numpy as np
 from explorenav.agents import agent_label
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import explore
-from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, run_and_summarise, threads_per_worker
+from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, result_folder, run_and_summarise, threads_per_worker
 
 
 LOC_REPORT_M = ("0.5", "1.0", "2.0", "3.0", "5.0")
@@ -88,7 +88,7 @@ def plan_localization(
             task="localization",
             agent=agent,
             entry=e,
-            path=str(out / features / f"{e['house_id']}.json"),
+            path=str(result_folder(out, "localization", features) / f"{e['house_id']}.json"),
             explore_path=str(explore_dir / f"{e['house_id']}.npz"),
             explore_steps=setup.explore_steps,
             door_mode=setup.door_mode,
