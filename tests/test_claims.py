@@ -74,7 +74,9 @@ def test_noise_cost_claim_compares_each_agents_own_loss(tmp_path):
     assert row.verdict == "holds (paired by house, sign test p ≤ 1.9e-06)"
     old = tmp_path / "noise/frontier/summary.json"
     old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "format"}))  # made before fingerprints
-    assert _row(claims(tmp_path), "Noise hurts Frontier").ours.endswith("[old format]")
+    marked = _row(claims(tmp_path), "Noise hurts Frontier")
+    assert marked.ours.endswith("[old format]") and marked.old
+    assert not _row(claims(tmp_path), "The learned policy beats Straight").old  # rows that quote only current results
     _summary(tmp_path, "noise", "frontier", {"0.00": 200.0, "0.10": 199.0})  # loses 0.5%: less than the learned policy
     assert _row(claims(tmp_path), "Noise hurts Frontier").verdict == "does not hold: Frontier loses 0.5%, the learned policy 1.0%"
 

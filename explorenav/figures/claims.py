@@ -69,6 +69,7 @@ class Claim:
     paper: str
     ours: str
     verdict: str
+    old: bool = False  # `ours` quotes a summary that predates fingerprinted results (marked "[old format]")
 
 
 class Results:
@@ -162,12 +163,13 @@ def _order_claim(results: Results, claim: str, paper: str, order: list[str], tas
     missing = _missing(results, [(c, task, eta) for c in order])
     stats = {c: results.coverage(c, task, eta) for c in order}
     ours = "; ".join(f"{c} {stats[c]}" for c in order if stats[c] is not None)
+    old = any(s.old for s in stats.values() if s is not None)
     if missing:
-        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing))
+        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
     wrong = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in zip(order, order[1:]) if stats[a].mean <= stats[b].mean]
     if wrong:
-        return Claim(claim, paper, ours, "does not hold: " + "; ".join(wrong))
-    return Claim(claim, paper, ours, _verdict([paired(results, a, b, task, eta) for a, b in zip(order, order[1:])]))
+        return Claim(claim, paper, ours, "does not hold: " + "; ".join(wrong), old)
+    return Claim(claim, paper, ours, _verdict([paired(results, a, b, task, eta) for a, b in zip(order, order[1:])]), old)
 
 
 def _loss(clean: Stat, hurt: Stat) -> float:
@@ -199,10 +201,10 @@ def claims(results_root: Path) -> list[Claim]:
     if test_only is None or trained is None:
         need = [n for n, s in (("IL+RL Map+RGB (noise, η=0.10)", test_only), ("IL+RL Map+RGB trained with 10% noise (noise, η=0.10)", trained)) if s is None]
         ours = f"test-time noise only {test_only}" if test_only else "—"
-        rows.append(Claim(claim, paper, ours, "not measured yet: " + ", ".join(need)))
+        rows.append(Claim(claim, paper, ours, "not measured yet: " + ", ".join(need), bool(test_only and test_only.old)))
     else:
         verdict = "holds" if trained.mean < test_only.mean else "does not hold"
-        rows.append(Claim(claim, paper, f"{test_only} vs {trained}", verdict))
+        rows.append(Claim(claim, paper, f"{test_only} vs {trained}", verdict, test_only.old or trained.old))
     # passable doors
     need = [(c, t, "0.00") for c in ("Frontier", "IL+RL Map+RGB") for t in ("coverage", "affordance")]
     missing = _missing(r, need)
@@ -240,9 +242,9 @@ def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
     ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items()) + (" [old format]" if old else "")
     behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
     if behind:
-        return Claim(claim, paper, ours, "does not hold: learned ≤ frontier at η = " + ", ".join(behind))
+        return Claim(claim, paper, ours, "does not hold: learned ≤ frontier at η = " + ", ".join(behind), old)
     tests = [paired(results, "IL+RL Map+RGB", frontier, "noise", e) for e in NOISE_CLAIM_ETAS]
-    return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]))
+    return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]), old)
 
 
 def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
@@ -260,10 +262,11 @@ def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
         loss[c] = _loss(clean, noisy)
         tests[c] = paired_houses(f"{c} at η=0", results.house_means(c, "noise", "0.00"), f"η={eta}", results.house_means(c, "noise", eta))
         parts.append(f"{c} {clean.mean:.1f} → {noisy.mean:.1f} ({-100 * loss[c]:+.1f}%; lower in {tests[c].up} of {tests[c].up + tests[c].down} houses)")
-    ours = "; ".join(parts) + (" [old format]" if any(results.coverage(c, "noise", e).old for c in agents for e in ("0.00", eta)) else "")
+    old = any(results.coverage(c, "noise", e).old for c in agents for e in ("0.00", eta))
+    ours = "; ".join(parts) + (" [old format]" if old else "")
     if loss["Frontier"] <= loss["IL+RL Map+RGB"]:
-        return Claim(claim, paper, ours, f"does not hold: Frontier loses {100 * loss['Frontier']:.1f}%, the learned policy {100 * loss['IL+RL Map+RGB']:.1f}%")
-    return Claim(claim, paper, ours, _verdict([tests["Frontier"]]))
+        return Claim(claim, paper, ours, f"does not hold: Frontier loses {100 * loss['Frontier']:.1f}%, the learned policy {100 * loss['IL+RL Map+RGB']:.1f}%", old)
+    return Claim(claim, paper, ours, _verdict([tests["Frontier"]]), old)
 
 
 def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[str]) -> Claim:
@@ -271,12 +274,13 @@ def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[
     missing = _missing(results, [(c, "coverage", "0.00") for c in (best, *others)])
     stats = {c: results.coverage(c) for c in (best, *others)}
     ours = "; ".join(f"{c} {s}" for c, s in stats.items() if s is not None)
+    old = any(s.old for s in stats.values() if s is not None)
     if missing:
-        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing))
+        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
     worse = [f"{best} {stats[best].mean:.1f} ≤ {c} {stats[c].mean:.1f}" for c in others if stats[best].mean <= stats[c].mean]
     if worse:
-        return Claim(claim, paper, ours, "does not hold: " + "; ".join(worse))
-    return Claim(claim, paper, ours, _verdict([paired(results, best, c) for c in others]))
+        return Claim(claim, paper, ours, "does not hold: " + "; ".join(worse), old)
+    return Claim(claim, paper, ours, _verdict([paired(results, best, c) for c in others]), old)
 
 
 SIGN_TEST_P = 0.05  # a paired gain counts only when a two-sided sign test over houses puts it below this
@@ -341,7 +345,7 @@ def write_claims(results_root: Path, out: Path) -> list[Path]:
         "Written by `explorenav figures` from the summaries under `results/` (see explorenav/figures/claims.py for each rule).",
         "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs).",
         *(["[old format]: from results made before episode fingerprints and independent random streams; to be regenerated."]
-          if any("[old format]" in c.ours for c in rows) else []),
+          if any(c.old for c in rows) else []),
         f"A lead in the means holds only if it holds up house by house (the mean over a house's starts and runs higher in more of the 20 "
         f"houses than lower, two-sided sign test p < {SIGN_TEST_P}); otherwise it reads \"not shown\", with the split of houses.",
         "",
