@@ -154,6 +154,15 @@ def test_evaluations_on_training_houses_are_their_own_jobs(tmp_path, monkeypatch
     (tmp_path / "results/localization_train/straight/colour-layout/train_000.json").write_text("{}")
     # a fresh clone with shipped per-house results: still to run (it builds the set and checks them), but counted as no work
     assert (first.check().name, first.check().units) == ("ready", 0) and second.check().units == 1
+    # SPL: a house is work until both its result and its shared no-exploration result are there
+    extra = "  - {task: spl, split: train, houses: 1, agents: [straight]}\n"
+    spl = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}["spl_train/straight"]
+    (tmp_path / "results/spl_train/straight").mkdir(parents=True)
+    (tmp_path / "results/spl_train/straight/train_000.json").write_text("{}")
+    assert spl.check().units == 1
+    (tmp_path / "results/spl_train/no-exploration").mkdir(parents=True)
+    (tmp_path / "results/spl_train/no-exploration/train_000.json").write_text("{}")
+    assert (spl.check().detail, spl.check().units) == ("query set to build; 0 of 1 houses without a result file", 0)
     # the coverage tasks too: the training houses' episode set, in COVERAGE_train
     extra = "  - {task: coverage, split: train, agents: [straight], steps: 25, runs: 1, episodes: 2, workers: 1}\n"
     jobs = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}

@@ -325,17 +325,21 @@ def _downstream_state(ev: Evaluation, agent: str, out: Path, setup, houses: int)
 
 def _state_without_queries(ev: Evaluation, out: Path, setup, houses: int) -> State:
     """Before the query set is built (a fresh clone) the per-house results can't be checked yet; count as work only
-    the houses that have no result file, since the run builds the set and then reuses every current file."""
+    the houses that lack a result file (for SPL also the shared no-exploration one), since the run builds the set
+    and then reuses every current file."""
     from explorenav.houses.schema import house_files
     from explorenav.tasks.downstream import result_folder
+    from explorenav.tasks.downstream.jobs import NO_EXPLORATION
     from explorenav.tasks.localization import DEFAULT_FEATURES
 
-    folder = result_folder(out, ev.task, ev.features or DEFAULT_FEATURES)
+    folders = [result_folder(out, ev.task, ev.features or DEFAULT_FEATURES)]
+    if ev.task == "spl":
+        folders.append(Path(out).parent / NO_EXPLORATION)
     try:
         house_ids = [p.stem for p in house_files(setup.house_dir)][:houses]
     except ExploreNavError:  # the houses are not generated yet: every house is work
         house_ids = []
-    missing = houses - len(house_ids) + sum(not (folder / f"{h}.json").is_file() for h in house_ids)
+    missing = houses - len(house_ids) + sum(any(not (f / f"{h}.json").is_file() for f in folders) for h in house_ids)
     return State("ready", f"query set to build; {missing} of {houses} houses without a result file", missing)
 
 
