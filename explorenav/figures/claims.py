@@ -158,12 +158,17 @@ def _verdict(tests: list[Paired]) -> str:
     return f"holds (paired by house, sign test p ≤ {max(t.p for t in tests):.2g})"
 
 
+def _any_old(stats) -> bool:
+    """Whether any of the measured statistics (None: not measured) comes from an old-format summary."""
+    return any(s.old for s in stats if s is not None)
+
+
 def _order_claim(results: Results, claim: str, paper: str, order: list[str], task: str = "coverage", eta: str = "0.00") -> Claim:
     """Holds when the curves' means fall in `order` (first highest)."""
     missing = _missing(results, [(c, task, eta) for c in order])
     stats = {c: results.coverage(c, task, eta) for c in order}
     ours = "; ".join(f"{c} {stats[c]}" for c in order if stats[c] is not None)
-    old = any(s.old for s in stats.values() if s is not None)
+    old = _any_old(stats.values())
     if missing:
         return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
     wrong = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in zip(order, order[1:]) if stats[a].mean <= stats[b].mean]
@@ -238,7 +243,7 @@ def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
     if missing:
         return Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing))
     pairs = {e: (results.coverage("IL+RL Map+RGB", "noise", e), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
-    old = any(s.old for pair in pairs.values() for s in pair)
+    old = _any_old(s for pair in pairs.values() for s in pair)
     ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items()) + (" [old format]" if old else "")
     behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
     if behind:
@@ -274,7 +279,7 @@ def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[
     missing = _missing(results, [(c, "coverage", "0.00") for c in (best, *others)])
     stats = {c: results.coverage(c) for c in (best, *others)}
     ours = "; ".join(f"{c} {s}" for c, s in stats.items() if s is not None)
-    old = any(s.old for s in stats.values() if s is not None)
+    old = _any_old(stats.values())
     if missing:
         return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
     worse = [f"{best} {stats[best].mean:.1f} ≤ {c} {stats[c].mean:.1f}" for c in others if stats[best].mean <= stats[c].mean]

@@ -237,9 +237,9 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
         setup = _downstream_setup(study, ev, agent, out, default)
         writes, fills = [_norm(out), _norm(setup.explore_dir(label))], ()
         if ev.task == "spl":
-            from explorenav.tasks.downstream import NO_EXPLORATION
+            from explorenav.tasks.downstream import no_exploration_folder
 
-            fills = (_norm(out.parent / NO_EXPLORATION),)  # the no-exploration episodes: the same for every agent
+            fills = (_norm(no_exploration_folder(out)),)  # the no-exploration episodes: the same for every agent
         houses = ev.houses or split_houses
         check = lambda: _downstream_state(ev, agent, out, setup, houses)  # noqa: E731
         unit, job_id, size = "houses", f"{task_dir}/{label}" + (f"/{ev.features}" if ev.features else ""), houses
@@ -328,13 +328,12 @@ def _state_without_queries(ev: Evaluation, out: Path, setup, houses: int) -> Sta
     the houses that lack a result file (for SPL also the shared no-exploration one), since the run builds the set
     and then reuses every current file."""
     from explorenav.houses.schema import house_files
-    from explorenav.tasks.downstream import result_folder
-    from explorenav.tasks.downstream.jobs import NO_EXPLORATION
+    from explorenav.tasks.downstream import no_exploration_folder, result_folder
     from explorenav.tasks.localization import DEFAULT_FEATURES
 
     folders = [result_folder(out, ev.task, ev.features or DEFAULT_FEATURES)]
     if ev.task == "spl":
-        folders.append(Path(out).parent / NO_EXPLORATION)
+        folders.append(no_exploration_folder(out))
     try:
         house_ids = [p.stem for p in house_files(setup.house_dir)][:houses]
     except ExploreNavError:  # the houses are not generated yet: every house is work

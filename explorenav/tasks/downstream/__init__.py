@@ -34,11 +34,11 @@ from those summaries.
 """
 
 from explorenav.tasks.downstream.exploration import Exploration, explore, explore_cache_dir, explore_key, load_exploration
-from explorenav.tasks.downstream.jobs import NO_EXPLORATION, DownstreamSetup, HouseJob, job_done, result_folder, run_house_jobs
+from explorenav.tasks.downstream.jobs import NO_EXPLORATION, DownstreamSetup, HouseJob, job_done, no_exploration_folder, result_folder, run_house_jobs
 from explorenav.tasks.downstream.localize import plan_localization, run_localization, summarise_localization
 from explorenav.tasks.downstream.navigate import plan_spl, run_spl, summarise_spl
 from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, ensure_query_set, load_query_set, make_query_set, queries_digest, select_queries
 
-__all__ = ["DEFAULT_QUERIES_FILE", "DownstreamSetup", "Exploration", "HouseJob", "NO_EXPLORATION", "ensure_query_set", "explore", "explore_cache_dir", "explore_key",
+__all__ = ["DEFAULT_QUERIES_FILE", "DownstreamSetup", "Exploration", "HouseJob", "NO_EXPLORATION", "no_exploration_folder", "ensure_query_set", "explore", "explore_cache_dir", "explore_key",
            "job_done", "load_exploration", "load_query_set", "make_query_set", "plan_localization", "plan_spl", "queries_digest", "result_folder", "run_house_jobs",
            "run_localization", "run_spl", "select_queries", "summarise_localization", "summarise_spl"]  # fmt: skip

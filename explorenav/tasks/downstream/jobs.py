@@ -30,6 +30,12 @@ def result_folder(out: Path, task: str, features: str) -> Path:
     return Path(out) / features if task == "localization" else Path(out)
 
 
+def no_exploration_folder(spl_out: Path) -> Path:
+    """The folder of the no-exploration SPL episodes (HOUSE_ID.json): beside an agent's SPL results folder `spl_out`,
+    shared by every agent whose results sit in the same parent."""
+    return Path(spl_out).parent / NO_EXPLORATION
+
+
 @dataclass(frozen=True)
 class HouseJob:
     task: str  # "localization" or "spl"

@@ -14,7 +14,7 @@ from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import Exploration, explore
-from explorenav.tasks.downstream.jobs import NO_EXPLORATION, DownstreamSetup, HouseJob, result_matches, run_and_summarise
+from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, no_exploration_folder, result_matches, run_and_summarise
 
 
 def nav_episodes(entry: dict, house, door_mode: str, prior: Exploration | None, max_steps: int, radii_m) -> list[dict]:
@@ -101,10 +101,9 @@ def plan_spl(
     if not radii or radii[0] <= 0:
         raise ExploreNavError(f"success radii must be positive, got {radii_m}")
     entries = setup.entries(console)
-    # With --out, the no-exploration episodes go beside it, not into the shared RESULTS/spl folder.
-    none_dir = (Path(setup.out).parent if setup.out is not None else Path(setup.results) / "spl") / NO_EXPLORATION
     explore_dir = setup.explore_dir(label)
     out = setup.out_dir("spl", label)
+    none_dir = no_exploration_folder(out)  # with --out, beside it, not in the shared RESULTS/spl folder
     if out.resolve() == none_dir.resolve():
         raise ExploreNavError(f"--out {out}: that folder is for the no-exploration results")
     jobs = [
