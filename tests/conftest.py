@@ -19,16 +19,16 @@ def box_room(width_m: float = 4.0, depth_m: float = 4.0, furniture: list[dict] |
     return assemble_house("box", 0, "custom", "test", rects, walls_from_rects(rects), furniture or [])
 
 
-def two_rooms():
-    """Rooms [0,4]x[0,3] and [4,8]x[0,3] joined by a 0.9 m door centred at (4, 1.5)."""
+def two_rooms(door_y_m: float = 1.5, name: str = "two_rooms"):
+    """Rooms [0,4]x[0,3] and [4,8]x[0,3] joined by a 0.9 m door in the wall x = 4, centred at y = `door_y_m`."""
     rects = [
         RoomRect(0, "living_room", 0.0, 0.0, 4.0, 3.0, GREY, WHITE),
         RoomRect(1, "bedroom", 4.0, 0.0, 8.0, 3.0, (0.5, 0.4, 0.3), (0.6, 0.7, 0.9)),
     ]
     walls = walls_from_rects(rects)
     shared = next(i for i, w in enumerate(walls) if min(w.rooms) >= 0)
-    add_door(walls, shared, 1.5, door_id=0)
-    return assemble_house("two_rooms", 0, "custom", "test", rects, walls, [])
+    add_door(walls, shared, door_y_m, door_id=0)
+    return assemble_house(name, 0, "custom", "test", rects, walls, [])
 
 
 def save(house, directory: Path) -> Path:

@@ -9,11 +9,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import GREY, WHITE, box_room, save
+from conftest import box_room, save, two_rooms
 
 from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import draw_downstream_figures
-from explorenav.houses.build import RoomRect, add_door, assemble_house, walls_from_rects
 from explorenav.planning.geodesic import geodesic_distance_m, plan_path
 from explorenav.tasks.downstream import DownstreamSetup, load_query_set, make_query_set, run_localization, run_spl
 from explorenav.tasks.localization import localization_errors, make_extractor, nearest_neighbours, success_curve
@@ -22,14 +21,7 @@ from explorenav.tasks.spl import GoalNavigator, episode_spl, navigate, shortest_
 
 def corner_door_house():
     """Rooms [0,4]x[0,3] and [4,8]x[0,3]; the 0.9 m door in the wall x = 4 spans y in [1.95, 2.85]."""
-    rects = [
-        RoomRect(0, "living_room", 0.0, 0.0, 4.0, 3.0, GREY, WHITE),
-        RoomRect(1, "bedroom", 4.0, 0.0, 8.0, 3.0, (0.5, 0.4, 0.3), (0.6, 0.7, 0.9)),
-    ]
-    walls = walls_from_rects(rects)
-    shared = next(i for i, w in enumerate(walls) if min(w.rooms) >= 0)
-    add_door(walls, shared, 2.4, door_id=0)
-    return assemble_house("corner_door", 0, "custom", "test", rects, walls, [])
+    return two_rooms(door_y_m=2.4, name="corner_door")
 
 
 # -- SPL ---------------------------------------------------------------------------------------------
