@@ -45,3 +45,15 @@ def box_path(tmp_path) -> Path:
 @pytest.fixture
 def two_rooms_path(tmp_path) -> Path:
     return save(two_rooms(), tmp_path)
+
+
+@pytest.fixture
+def bench_set(tmp_path):
+    """A two-house test split (two_rooms, box) under tmp_path/houses/test and its episode set: (tmp_path, episodes)."""
+    from explorenav.tasks.episodes import ensure_episode_set
+
+    houses = tmp_path / "houses" / "test"
+    houses.mkdir(parents=True)
+    save(two_rooms(), houses)
+    save(box_room(), houses)
+    return tmp_path, ensure_episode_set(tmp_path / "episodes.json", houses)

@@ -7,25 +7,15 @@ import os
 from pathlib import Path
 
 import pytest
-from conftest import box_room, save, two_rooms
+from conftest import save, two_rooms
 from typer.testing import CliRunner
 
 from explorenav.cli import app
 from explorenav.errors import ExploreNavError
-from explorenav.tasks.episodes import ensure_episode_set, load_episode_set
+from explorenav.tasks.episodes import load_episode_set
 from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
 
 runner = CliRunner()
-
-
-@pytest.fixture
-def bench_set(tmp_path):
-    houses = tmp_path / "houses" / "test"
-    houses.mkdir(parents=True)
-    save(two_rooms(), houses)
-    save(box_room(), houses)
-    episodes = ensure_episode_set(tmp_path / "episodes.json", houses)
-    return tmp_path, episodes
 
 
 def test_episode_set_is_fixed_and_checked(bench_set):

@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import box_room, save, two_rooms
+from conftest import save, two_rooms
 from typer.testing import CliRunner
 
 from explorenav.cli import app
@@ -105,17 +105,6 @@ def test_frontier_pg_is_a_lazy_baseline_with_the_noise_eta():
     code = "import sys, explorenav.agents; print('gtsam' in sys.modules, 'open3d' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
-
-
-@pytest.fixture
-def bench_set(tmp_path):
-    from explorenav.tasks.episodes import ensure_episode_set
-
-    houses = tmp_path / "houses" / "test"
-    houses.mkdir(parents=True)
-    save(two_rooms(), houses)
-    save(box_room(), houses)
-    return tmp_path, ensure_episode_set(tmp_path / "episodes.json", houses)
 
 
 def test_eval_job_passes_the_noise_eta_and_records_the_pose_graph_cost(bench_set, monkeypatch):

@@ -160,4 +160,7 @@ class Scene:
             self.client = -1
 
     def __del__(self):
-        self.close()
+        # At interpreter exit pybullet's module attributes may already be gone (pb.error is None);
+        # the server dies with the process then, so there is nothing left to close.
+        if getattr(pb, "error", None) is not None:
+            self.close()
