@@ -38,19 +38,38 @@ def test_order_claim_holds_fails_and_names_what_is_missing(tmp_path):
 
 
 def test_a_lead_in_the_means_must_hold_up_house_by_house(tmp_path):
-    _summary(tmp_path, "coverage", "il_rl_map_rgb-ppo-last", {"0.00": 120.0})
-    _summary(tmp_path, "coverage", "il_rl_rgb-ppo-last", {"0.00": 70.0})
-    # Map alone: 4 m² lower on the mean, yet higher in 8 of the 20 houses (a 40 m² lead in 12 of them)
-    _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 116.0}, houses=[-40.0 / 3] * 12 + [10.0] * 8)
-    row = _row(claims(tmp_path), "RGB and map inputs each help")
-    assert row.verdict == "not shown: IL+RL Map+RGB / IL+RL Map: higher in 12, lower in 8 houses (sign test p = 0.5)"
-    _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 116.0}, houses=[5.0] * 2 + [-0.5] * 18)
-    assert _row(claims(tmp_path), "RGB and map inputs each help").verdict == "holds (paired by house, sign test p ≤ 0.0004)"
+    _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 120.0})
+    _summary(tmp_path, "coverage", "il_rl_map-bc-best", {"0.00": 70.0})
+    # RL only: 4 m² lower on the mean, yet higher in 8 of the 20 houses (a 40 m² lead in 12 of them)
+    _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 116.0}, houses=[-40.0 / 3] * 12 + [10.0] * 8)
+    row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;")
+    assert row.verdict == "not shown: IL+RL Map / RL Map: higher in 12, lower in 8 houses (sign test p = 0.5)"
+    _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 116.0}, houses=[5.0] * 2 + [-0.5] * 18)
+    assert _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;").verdict == "holds (paired by house, sign test p ≤ 0.0004)"
     # an older summary without per-episode finals cannot be paired: its lead is not shown
-    (tmp_path / "coverage/il_rl_rgb-ppo-last/summary.json").write_text(json.dumps(
-        {"agent": "il_rl_rgb-ppo-last", "runs": 3, "by_eta": {"0.00": {"at": {"1000": {"mean": 70.0, "min": 68.0, "max": 72.0}}}}}))  # fmt: skip
-    assert _row(claims(tmp_path), "RGB and map inputs each help").verdict == (
-        "not shown: IL+RL Map+RGB / IL+RL RGB: no per-episode results to pair")
+    (tmp_path / "coverage/il_rl_map-bc-best/summary.json").write_text(json.dumps(
+        {"agent": "il_rl_map-bc-best", "runs": 3, "by_eta": {"0.00": {"at": {"1000": {"mean": 70.0, "min": 68.0, "max": 72.0}}}}}))  # fmt: skip
+    assert _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;").verdict == "not shown: IL+RL Map / IL Map: no per-episode results to pair"
+
+
+def test_a_pair_out_of_order_fails_a_claim_before_the_rest_is_measured(tmp_path):
+    _summary(tmp_path, "coverage", "il_rl_map_rgb-bc-best", {"0.00": 80.0})
+    assert _row(claims(tmp_path), "The RGB input helps").verdict.startswith("not measured yet: RL Map+RGB (coverage), RL Map (coverage), IL Map (coverage)")
+    _summary(tmp_path, "coverage", "il_rl_map-bc-best", {"0.00": 90.0})
+    assert _row(claims(tmp_path), "The RGB input helps").verdict == (
+        "does not hold: IL Map+RGB 80.0 ≤ IL Map 90.0; not measured yet: RL Map+RGB (coverage), RL Map (coverage), "
+        "IL+RL Map+RGB (coverage), IL+RL Map (coverage)")
+
+
+def test_variance_claim_compares_run_ranges_of_rl_only_and_il_rl(tmp_path):
+    for x, label in (("map_rgb", "Map+RGB"), ("rgb", "RGB"), ("map", "Map")):
+        _summary(tmp_path, "coverage", f"il_rl_{x}-ppo-last", {"0.00": 100.0}, spread=2.0)
+        _summary(tmp_path, "coverage", f"rl_{x}-ppo-last", {"0.00": 50.0}, spread=5.0)
+    row = _row(claims(tmp_path), "RL only varies more")
+    assert row.ours == "Map+RGB: RL 10.0 vs IL+RL 4.0 m²; RGB: RL 10.0 vs IL+RL 4.0 m²; Map: RL 10.0 vs IL+RL 4.0 m²"
+    assert row.verdict.startswith("holds (no significance test); ranges over 3 evaluation runs")
+    _summary(tmp_path, "coverage", "rl_rgb-ppo-last", {"0.00": 50.0}, spread=1.0)
+    assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("does not hold: RL only's range ≤ IL+RL's for RGB; ranges")
 
 
 def test_noise_claim_against_frontier(tmp_path):

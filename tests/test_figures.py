@@ -116,10 +116,11 @@ def test_ablations_lay_out_the_papers_panels_and_name_what_is_missing(fixture_re
     panels = {}
     for r in rows:
         panels.setdefault(r["panel"], {}).setdefault(r["curve"], []).append(r["step"])
-    assert list(panels) == ["Training paradigm (Map+RGB)", "Inputs (IL+RL)", "Reward (IL+RL Map+RGB)"]
+    assert list(panels) == ["RGB input: Map+RGB vs Map", "Map input: Map+RGB vs RGB", "Reward (IL+RL Map+RGB)"]
     for curves in panels.values():
         assert len(curves["IL+RL Map+RGB"]) == STEPS + 1  # measured in the fixture: drawn in every panel
-    assert panels["Inputs (IL+RL)"]["IL+RL RGB"] == ["not measured"]
+    assert list(panels["RGB input: Map+RGB vs Map"]) == ["RL Map+RGB", "RL Map", "IL Map+RGB", "IL Map", "IL+RL Map+RGB", "IL+RL Map"]
+    assert panels["Map input: Map+RGB vs RGB"]["IL+RL RGB"] == ["not measured"]
     assert "no coverage results" in paper.ablations(fixture_results / "nothing", fixture_results / "figs2")
 
 

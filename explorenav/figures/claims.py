@@ -46,6 +46,9 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
     "IL+RL Map+RGB, 3.2M PPO steps": ("il_rl_map_rgb_3m2-ppo-last",),
 }
+# The ablation grid (paper §4.3): each training paradigm with each input; "PARADIGM INPUT" names a curve.
+PARADIGMS = ("RL", "IL", "IL+RL")
+INPUTS = ("Map+RGB", "RGB", "Map")
 
 
 @dataclass(frozen=True)
@@ -222,12 +225,20 @@ def claims(results_root: Path) -> list[Claim]:
         verdict = "holds" if lf > 2 * max(ll, 0.0) and lf > ll + 0.1 else "does not hold"
         rows.append(Claim(claim, paper, f"coverage lost: frontier {100 * lf:.0f}%, learned {100 * ll:.0f}%", verdict + " (rule: frontier loses > 2× and > 10 points more)"))
     # ablations
+    # ablations: "in all settings, pre-training with imitation learning helps ..., though training with RL
+    # improves coverage further"; the RGB input (left) and the map input (centre) each help; the reward (right)
     rows += [
-        _pairwise(r, "IL+RL beats RL only and IL only (Map+RGB; ablation, left)", "IL+RL > IL and IL+RL > RL", "IL+RL Map+RGB", ["IL Map+RGB", "RL Map+RGB"]),
-        _pairwise(r, "RGB and map inputs each help (IL+RL; ablation, centre)", "Map+RGB > RGB and Map+RGB > Map", "IL+RL Map+RGB", ["IL+RL RGB", "IL+RL Map"]),
-        _pairwise(r, "The coverage reward beats extrinsic rewards (IL+RL Map+RGB; ablation, right)", "coverage > extrinsic at 1/m² and 4/m²", "IL+RL Map+RGB",
-                  ["IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²"]),  # fmt: skip
-    ]
+        _pairs_claim(r, f"IL+RL beats IL only and RL only ({x}; ablation)", "IL+RL > IL and IL+RL > RL, for every input",
+                     [(f"IL+RL {x}", f"IL {x}"), (f"IL+RL {x}", f"RL {x}")])
+        for x in INPUTS
+    ]  # fmt: skip
+    rows += [
+        _pairs_claim(r, "The RGB input helps (ablation, left)", "Map+RGB > Map, for RL, IL and IL+RL", [(f"{p} Map+RGB", f"{p} Map") for p in PARADIGMS]),
+        _pairs_claim(r, "The map input helps (ablation, centre)", "Map+RGB > RGB, for RL, IL and IL+RL", [(f"{p} Map+RGB", f"{p} RGB") for p in PARADIGMS]),
+        _variance_claim(r),
+        _pairs_claim(r, "The coverage reward beats extrinsic rewards (IL+RL Map+RGB; ablation, right)", "coverage > extrinsic at 1/m² and 4/m²",
+                     [("IL+RL Map+RGB", "IL+RL extrinsic 1/m²"), ("IL+RL Map+RGB", "IL+RL extrinsic 4/m²")]),
+    ]  # fmt: skip
     rows.append(_spl_claim(r))
     rows.append(_localization_claim(r))
     return rows
@@ -274,18 +285,45 @@ def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
     return Claim(claim, paper, ours, _verdict([tests["Frontier"]]), old)
 
 
-def _pairwise(results: Results, claim: str, paper: str, best: str, others: list[str]) -> Claim:
-    """Holds when `best`'s mean exceeds each of `others`'."""
-    missing = _missing(results, [(c, "coverage", "0.00") for c in (best, *others)])
-    stats = {c: results.coverage(c) for c in (best, *others)}
+def _does_not_hold(why: str, missing: list[str]) -> str:
+    """A failed claim's verdict; what is not measured yet is named too (it cannot save the claim)."""
+    return "does not hold: " + why + ("; not measured yet: " + ", ".join(missing) if missing else "")
+
+
+def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]]) -> Claim:
+    """Holds when, in every (a, b) of `pairs`, a's mean coverage exceeds b's and the lead holds up paired by
+    house. A measured pair out of order fails the claim even while other curves are not measured yet."""
+    curves = list(dict.fromkeys(c for pair in pairs for c in pair))
+    stats = {c: results.coverage(c) for c in curves}
     ours = "; ".join(f"{c} {s}" for c, s in stats.items() if s is not None)
     old = _any_old(stats.values())
+    missing = _missing(results, [(c, "coverage", "0.00") for c in curves])
+    worse = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in pairs if stats[a] and stats[b] and stats[a].mean <= stats[b].mean]
+    if worse:
+        return Claim(claim, paper, ours, _does_not_hold("; ".join(worse), missing), old)
     if missing:
         return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
-    worse = [f"{best} {stats[best].mean:.1f} ≤ {c} {stats[c].mean:.1f}" for c in others if stats[best].mean <= stats[c].mean]
-    if worse:
-        return Claim(claim, paper, ours, "does not hold: " + "; ".join(worse), old)
-    return Claim(claim, paper, ours, _verdict([paired(results, best, c) for c in others]), old)
+    return Claim(claim, paper, ours, _verdict([paired(results, a, b) for a, b in pairs]), old)
+
+
+def _variance_claim(results: Results) -> Claim:
+    """Holds when, for every input, RL only's range of mean coverage over runs (max − min, m²) is wider than
+    IL+RL's. No significance test: a range over 3 runs is all a summary has."""
+    claim = "RL only varies more from run to run; IL pre-training reduces the variance (ablation, left and centre)"
+    paper = "RL-only policies have a fairly large variance; IL reduces it"
+    caveat = "; ranges over 3 evaluation runs of one trained policy each: training seeds, which the paper's runs may be, are not varied"
+    stats = {(p, x): results.coverage(f"{p} {x}") for p in ("RL", "IL+RL") for x in INPUTS}
+    width = {k: s.hi - s.lo for k, s in stats.items() if s is not None}
+    measured = [x for x in INPUTS if ("RL", x) in width and ("IL+RL", x) in width]
+    ours = "; ".join(f"{x}: RL {width['RL', x]:.1f} vs IL+RL {width['IL+RL', x]:.1f} m²" for x in measured) or "—"
+    old = _any_old(stats.values())
+    missing = _missing(results, [(f"{p} {x}", "coverage", "0.00") for p in ("RL", "IL+RL") for x in INPUTS])
+    narrow = [x for x in measured if width["RL", x] <= width["IL+RL", x]]
+    if narrow:
+        return Claim(claim, paper, ours, _does_not_hold("RL only's range ≤ IL+RL's for " + ", ".join(narrow), missing) + caveat, old)
+    if missing:
+        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), old)
+    return Claim(claim, paper, ours, "holds (no significance test)" + caveat, old)
 
 
 SIGN_TEST_P = 0.05  # a paired gain counts only when a two-sided sign test over houses puts it below this

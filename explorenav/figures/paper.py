@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # noqa: E402
-from explorenav.figures.claims import CURVES, write_claims  # noqa: E402
+from explorenav.figures.claims import CURVES, PARADIGMS, write_claims  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND, finished_stage_logs  # noqa: E402
 from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
 from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB, topdown_rgb  # noqa: E402
@@ -103,6 +103,11 @@ def _coverage_axes(ax, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
+def _legend_below(ax) -> None:
+    """The legend under the axes, so that the curves stay visible however many there are."""
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False)
+
+
 # The curves of the paper's coverage figure (§4.2, left); every other evaluated agent is drawn beside it.
 PAPER_COVERAGE_CURVES = ("Random", "Straight", "IL+RL Curiosity", "IL+RL RGB", "IL+RL Map+RGB", "Frontier")
 # 20 distinct colours, the saturated half of tab20 first, so that up to 20 curves never share one
@@ -124,44 +129,48 @@ def coverage_vs_time(results: Path, out: Path) -> list[Path] | str:
             s = summaries[agent]
             rows += [(agent, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], _legend(agent, s), color=colour[agent])[1]]
         _coverage_axes(ax, title)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False)  # below: the curves stay visible
+        _legend_below(ax)
     fig.suptitle("Coverage on test houses (mean, min–max over runs)")
     order = {agent: i for i, agent in enumerate(summaries)}
     rows.sort(key=lambda r: order[r[0]])  # the CSV in the summaries' order, whatever the panel
     return _save(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
-# The paper's ablation figure (§4.3): one panel per question, each curve a CURVES name.
+# The paper's ablation figure (§4.3): left, the RGB input (Map+RGB against Map) and centre, the map input
+# (Map+RGB against RGB), each under the three training paradigms; right, the reward. A curve: (CURVES name,
+# colour, line style); a paradigm keeps its colour, the ablated input is dashed.
+PARADIGM_COLOURS = {"RL": "tab:green", "IL": "tab:orange", "IL+RL": "tab:blue"}
 ABLATION_PANELS = (
-    ("Training paradigm (Map+RGB)", ("IL+RL Map+RGB", "IL Map+RGB", "RL Map+RGB")),
-    ("Inputs (IL+RL)", ("IL+RL Map+RGB", "IL+RL RGB", "IL+RL Map")),
-    ("Reward (IL+RL Map+RGB)", ("IL+RL Map+RGB", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")),
-)
+    ("RGB input: Map+RGB vs Map", tuple((f"{p} {x}", PARADIGM_COLOURS[p], "-" if x == "Map+RGB" else "--") for p in PARADIGMS for x in ("Map+RGB", "Map"))),
+    ("Map input: Map+RGB vs RGB", tuple((f"{p} {x}", PARADIGM_COLOURS[p], "-" if x == "Map+RGB" else "--") for p in PARADIGMS for x in ("Map+RGB", "RGB"))),
+    ("Reward (IL+RL Map+RGB)", (("IL+RL Map+RGB", "tab:blue", "-"), ("IL+RL extrinsic 1/m²", "tab:purple", "--"), ("IL+RL extrinsic 4/m²", "tab:red", ":"))),
+)  # fmt: skip
 
 
 def ablations(results: Path, out: Path) -> list[Path] | str:
-    """The ablation figure as the paper lays it out: paradigm, inputs, reward; mean and min–max over runs.
+    """The ablation figure as the paper lays it out (ABLATION_PANELS); mean and min–max over runs.
     A curve whose agent has no coverage results is named in its panel as not measured."""
     summaries = _summaries(results, "coverage")
     found = {name: next((summaries[l] for l in labels if l in summaries), None) for name, labels in CURVES.items()}
-    wanted = sorted({c for _, curves in ABLATION_PANELS for c in curves})
+    wanted = sorted({c for _, curves in ABLATION_PANELS for c, _, _ in curves})
     if not any(found.get(c) for c in wanted):
         return f"no coverage results in {results / 'coverage'} for any ablation agent ({', '.join(wanted)})"
-    fig, axes = plt.subplots(1, len(ABLATION_PANELS), figsize=(13, 3.8), sharey=True)
+    fig, axes = plt.subplots(1, len(ABLATION_PANELS), figsize=(13, 4.4), sharey=True)
     rows = []
     for ax, (title, curves) in zip(axes, ABLATION_PANELS):
         missing = []
-        for name in curves:
+        for name, colour, style in curves:
             s = found.get(name)
             if s is None:
                 missing.append(name)
                 rows.append((title, name, "not measured", "", "", ""))
                 continue
             label = f"{name} ({_counts(s.get('episodes'), s['runs'])})"
-            rows += [(title, name, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label)[1]]
+            rows += [(title, name, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label, color=colour, linestyle=style)[1]]
         if missing:
             ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
         _coverage_axes(ax, title)
+        _legend_below(ax)
     return _save(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
