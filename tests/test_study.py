@@ -16,7 +16,7 @@ import torch
 
 from explorenav.errors import ExploreNavError
 from explorenav.study.jobs import expand
-from explorenav.study.runner import plan, plan_json, run, selected
+from explorenav.study.runner import depth_first, plan, plan_json, run, selected
 from explorenav.study.spec import load_study
 
 RECIPE = """
@@ -317,6 +317,20 @@ def test_the_shipped_paper_study_expands(monkeypatch):
     # docs/slam.md's tables: the recording, then its map study; the descriptor choice on training houses
     assert jobs["slam/frontier_tuned"].deps == ["slam/noise_first20/frontier_tuned"]
     assert jobs["localization_train/straight/resnet18-random"].deps == ["houses/train", "localization_train/straight/colour-layout"]
+
+
+def test_a_finished_trainings_evaluations_run_before_the_next_training(monkeypatch):
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(root)
+    jobs = {j.id: j for j in expand(load_study(root / "recipes/study/paper.yaml"))}
+    ready = [jobs[j] for j in ("train/il_rl_extrinsic_1/ppo", "train/rl_rgb/ppo", "coverage/random", "coverage/il_rl_curiosity-ppo-last",
+                               "affordance/il_rl_curiosity-ppo-last", "coverage/straight")]  # fmt: skip
+    order = lambda finished: [j.id for j in depth_first(ready, finished)]  # noqa: E731
+    assert order({}) == [j.id for j in ready]  # nothing finished in this run: the file's order
+    assert order({"houses/test": 0, "train/il_rl_curiosity/ppo": 1}) == [
+        "coverage/il_rl_curiosity-ppo-last", "affordance/il_rl_curiosity-ppo-last",  # unlocked last: first, in the file's order
+        "coverage/random", "coverage/straight",  # unlocked by houses/test
+        "train/il_rl_extrinsic_1/ppo", "train/rl_rgb/ppo"]  # fmt: skip
 
 
 def test_ray_missing_is_a_one_line_error_naming_the_extra(monkeypatch):

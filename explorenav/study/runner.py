@@ -264,6 +264,13 @@ def selected(job_id: str, only: tuple[str, ...]) -> bool:
     return not only or any(fnmatchcase(job_id, p) or fnmatchcase(job_id, p.rstrip("/") + "/*") for p in only)
 
 
+def depth_first(ready: list[Job], finished: dict[str, int]) -> list[Job]:
+    """`ready` with the jobs that the most recently finished job unlocked first, so that a finished
+    training's evaluations run before the next training starts; the study file's order otherwise.
+    `finished`: job id -> its place in this run's order of completion."""
+    return sorted(ready, key=lambda j: -max((finished.get(d, -1) for d in j.deps), default=-1))
+
+
 def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: tuple[str, ...] = ()) -> dict:
     """Run every job that is not done, in dependency order; returns what ran, failed and was skipped.
 
@@ -288,6 +295,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     cwd = os.getcwd()
     ran, failed = [], {}
     started: dict[str, float] = {}
+    finished: dict[str, int] = {}  # job id -> its place in this run's order of completion
     say(f"study {study.name}: {len(done)} of {len(jobs)} jobs done, {len(pending)} to run" + (f" on Ray ({ray_address})" if ray_address else f", {slots or 1} at a time"))
     try:
         while True:
@@ -296,7 +304,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                 if bad:
                     pending.remove(job)
                     skipped[job.id] = f"needs {bad[0]}, which {'failed' if bad[0] in failed else 'did not run'}"
-            ready = [j for j in pending if all(d in done for d in j.deps)]
+            ready = depth_first([j for j in pending if all(d in done for d in j.deps)], finished)
             for job in ready:
                 if not executor.free():
                     break
@@ -318,6 +326,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                 after = job.check() if result["rc"] == 0 else None
                 if after is not None and after.name == "done":
                     done.add(jid)
+                    finished[jid] = len(finished)
                     ran.append(jid)
                     append_record(study.records_path, job, started[jid], result["wall_s"], result["node"])
                     say(f"done   {jid} in {result['wall_s']:.0f} s on {result['node']}")
