@@ -224,7 +224,6 @@ def claims(results_root: Path) -> list[Claim]:
         ll = _loss(r.coverage("IL+RL Map+RGB"), r.coverage("IL+RL Map+RGB", "affordance"))
         verdict = "holds" if lf > 2 * max(ll, 0.0) and lf > ll + 0.1 else "does not hold"
         rows.append(Claim(claim, paper, f"coverage lost: frontier {100 * lf:.0f}%, learned {100 * ll:.0f}%", verdict + " (rule: frontier loses > 2× and > 10 points more)"))
-    # ablations
     # ablations: "in all settings, pre-training with imitation learning helps ..., though training with RL
     # improves coverage further"; the RGB input (left) and the map input (centre) each help; the reward (right)
     rows += [
