@@ -140,9 +140,17 @@ def coverage_vs_time(results: Path, out: Path) -> list[Path] | str:
 # (Map+RGB against RGB), each under the three training paradigms; right, the reward. A curve: (CURVES name,
 # colour, line style); a paradigm keeps its colour, the ablated input is dashed.
 PARADIGM_COLOURS = {"RL": "tab:green", "IL": "tab:orange", "IL+RL": "tab:blue"}
+
+
+def _input_panel(ablated: str) -> tuple[str, tuple]:
+    """The panel of Map+RGB (solid) against `ablated` (dashed) under each training paradigm."""
+    return f"{'RGB' if ablated == 'Map' else 'Map'} input: Map+RGB vs {ablated}", tuple(
+        (f"{p} {x}", PARADIGM_COLOURS[p], "-" if x == "Map+RGB" else "--") for p in PARADIGMS for x in ("Map+RGB", ablated))
+
+
 ABLATION_PANELS = (
-    ("RGB input: Map+RGB vs Map", tuple((f"{p} {x}", PARADIGM_COLOURS[p], "-" if x == "Map+RGB" else "--") for p in PARADIGMS for x in ("Map+RGB", "Map"))),
-    ("Map input: Map+RGB vs RGB", tuple((f"{p} {x}", PARADIGM_COLOURS[p], "-" if x == "Map+RGB" else "--") for p in PARADIGMS for x in ("Map+RGB", "RGB"))),
+    _input_panel("Map"),
+    _input_panel("RGB"),
     ("Reward (IL+RL Map+RGB)", (("IL+RL Map+RGB", "tab:blue", "-"), ("IL+RL extrinsic 1/m²", "tab:purple", "--"), ("IL+RL extrinsic 4/m²", "tab:red", ":"))),
 )  # fmt: skip
 
