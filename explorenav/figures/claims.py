@@ -18,7 +18,8 @@ import csv
 import io
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Callable
 from pathlib import Path
 
 from explorenav.io import write_text_atomic
@@ -284,9 +285,17 @@ def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
     return Claim(claim, paper, ours, _verdict([tests["Frontier"]]), old)
 
 
-def _does_not_hold(why: str, missing: list[str]) -> str:
-    """A failed claim's verdict; what is not measured yet is named too (it cannot save the claim)."""
-    return "does not hold: " + why + ("; not measured yet: " + ", ".join(missing) if missing else "")
+def _judge(row: Claim, why_not: str, missing: list[str], holds: Callable[[], str], caveat: str = "") -> Claim:
+    """`row` with its verdict: a measured failure (`why_not`, "" for none) fails the claim even while other
+    curves are not measured yet (they cannot save it; they are named too), else what is missing, else
+    `holds()`, which may run paired tests on the complete results. `caveat` follows a judged verdict."""
+    if why_not:
+        verdict = "does not hold: " + why_not + ("; not measured yet: " + ", ".join(missing) if missing else "") + caveat
+    elif missing:
+        verdict = "not measured yet: " + ", ".join(missing)
+    else:
+        verdict = holds() + caveat
+    return replace(row, verdict=verdict)
 
 
 def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]]) -> Claim:
@@ -298,11 +307,7 @@ def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str
     old = _any_old(stats.values())
     missing = _missing(results, [(c, "coverage", "0.00") for c in curves])
     worse = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in pairs if stats[a] and stats[b] and stats[a].mean <= stats[b].mean]
-    if worse:
-        return Claim(claim, paper, ours, _does_not_hold("; ".join(worse), missing), old)
-    if missing:
-        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
-    return Claim(claim, paper, ours, _verdict([paired(results, a, b) for a, b in pairs]), old)
+    return _judge(Claim(claim, paper, ours or "—", "", old), "; ".join(worse), missing, lambda: _verdict([paired(results, a, b) for a, b in pairs]))
 
 
 def _variance_claim(results: Results) -> Claim:
@@ -318,11 +323,8 @@ def _variance_claim(results: Results) -> Claim:
     old = _any_old(stats.values())
     missing = _missing(results, [(f"{p} {x}", "coverage", "0.00") for p in ("RL", "IL+RL") for x in INPUTS])
     narrow = [x for x in measured if width["RL", x] <= width["IL+RL", x]]
-    if narrow:
-        return Claim(claim, paper, ours, _does_not_hold("RL only's range ≤ IL+RL's for " + ", ".join(narrow), missing) + caveat, old)
-    if missing:
-        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), old)
-    return Claim(claim, paper, ours, "holds (no significance test)" + caveat, old)
+    why_not = "RL only's range ≤ IL+RL's for " + ", ".join(narrow) if narrow else ""
+    return _judge(Claim(claim, paper, ours, "", old), why_not, missing, lambda: "holds (no significance test)", caveat)
 
 
 SIGN_TEST_P = 0.05  # a paired gain counts only when a two-sided sign test over houses puts it below this

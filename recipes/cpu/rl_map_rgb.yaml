@@ -31,7 +31,7 @@ stages:
     value_loss: huber
     max_grad_norm: null            # no gradient clipping (exp4nav)
     normalize_advantages: true     # per chunk
-    init: previous                 # start from the bc stage's best checkpoint when there is one
+    init: previous                 # no earlier stage here, so this resolves to scratch (random initialisation)
     checkpoint_every: 5
     torch_threads: 1               # the trainer idles during the rollout: the policy acts in the env workers (acting: auto)
     update_threads: 2              # update: the workers idle then (bench train: 193 vs 144-160 steps/s with 1)
