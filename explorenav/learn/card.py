@@ -5,8 +5,9 @@ Everything on the card is read from files the run and the evaluations wrote:
   RUN/recipe.resolved.yaml, RUN/meta.json      recipe, seed, code version, stage status
   RUN/bc/metrics.csv                           per-epoch BC accuracy and time
   RUN/ppo/metrics.csv                          per-iteration PPO steps, time, training coverage
-  RESULTS/{coverage,noise}/LABEL/summary.json  `explorenav eval` of RUN/bc/best.pt and RUN/ppo/last.pt
-                                               (LABEL = explorenav.agents.agent_label of the path)
+  RESULTS/TASK/LABEL/summary.json              `explorenav eval --task TASK` of RUN/bc/best.pt and RUN/ppo/last.pt
+                                               (TASK: coverage, affordance, noise, localization, spl;
+                                               LABEL = explorenav.agents.agent_label of the path)
 
 RUN/NOTES.md, when present, is appended verbatim (the findings a person wrote).
 """
@@ -67,21 +68,48 @@ def _ppo_lines(rows: list[dict], total_steps: int | None) -> list[str]:
     ]
 
 
+def _summary(results: Path, task: str, label: str) -> dict | None:
+    path = results / task / label / "summary.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _at_line(what: str, s: dict) -> str:
+    """A coverage-style summary's noise-free coverage at each reported step, with its run spread."""
+    at = s["by_eta"]["0.00"]["at"]
+    parts = [f"{k} steps {v['mean']:.1f} ({v['min']:.1f}–{v['max']:.1f})" for k, v in sorted(at.items(), key=lambda kv: int(kv[0]))]
+    return f"- {what}, {s['episodes']} episodes × {s['runs']} runs (m², mean and min–max over runs): " + "; ".join(parts)
+
+
 def _eval_lines(results: Path, label: str) -> list[str]:
+    """One line per shipped evaluation of `label`: coverage, doors, noise sweep, localisation, SPL."""
     lines = []
-    cov = results / "coverage" / label / "summary.json"
-    if cov.is_file():
-        s = json.loads(cov.read_text())
-        at = s["by_eta"]["0.00"]["at"]
-        parts = [f"{k} steps {v['mean']:.1f} ({v['min']:.1f}–{v['max']:.1f})" for k, v in sorted(at.items(), key=lambda kv: int(kv[0]))]
-        lines.append(f"- coverage, noise-free, {s['episodes']} episodes × {s['runs']} runs (m², mean and min–max over runs): " + "; ".join(parts))
-    noise = results / "noise" / label / "summary.json"
-    if noise.is_file():
-        s = json.loads(noise.read_text())
+    if s := _summary(results, "coverage", label):
+        lines.append(_at_line("coverage, noise-free", s))
+    if s := _summary(results, "affordance", label):
+        lines.append(_at_line("coverage with doors drawn but passable", s))
+    if s := _summary(results, "noise", label):
         spread = (lambda f: f" ({f['min']:.1f}–{f['max']:.1f})") if s["runs"] > 1 else (lambda f: "")
         parts = [f"η={eta}: {v['final']['mean']:.1f}{spread(v['final'])}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
         lines.append(
             f"- coverage at the end of {s['steps']}-step episodes vs noise ({s['episodes']} episodes × {s['runs']} runs, m², mean and min–max over runs): " + ", ".join(parts)
+        )
+    if s := _summary(results, "localization", label):
+        for features, f in s["by_features"].items():
+            top1 = [h["top1_1m"] for h in f["per_house"].values()]
+            lines.append(
+                f"- localisation after its exploration ({f['houses']} test houses, {features} features, exploration coverage "
+                f"{f['explore_coverage_m2_mean']:.1f} m²): top-1 / top-5 success within 1 m {f['at']['1.0']['top1']:.3f} / "
+                f"{f['at']['1.0']['top5']:.3f}, within 2 m {f['at']['2.0']['top1']:.3f} / {f['at']['2.0']['top5']:.3f}; "
+                f"top-1 within 1 m per house {min(top1):.2f}–{max(top1):.2f}"
+            )
+    if s := _summary(results, "spl", label):
+        r = s["default_radius"]
+        none, with_ = s["no_exploration"]["by_radius"][r], s["with_exploration"]["by_radius"][r]
+        per_house = [h["with_spl"] for h in s["per_house"].values()]
+        lines.append(
+            f"- SPL with its exploration map, success within {float(r):.2f} m ({s['houses']} test houses, {s['queries']} queries): "
+            f"{with_['spl']:.3f} (per house {min(per_house):.3f}–{max(per_house):.3f}; without exploration {none['spl']:.3f}); "
+            f"success {with_['success_rate']:.3f} (without {none['success_rate']:.3f})"
         )
     return lines or ["- not evaluated yet"]
 
