@@ -19,8 +19,8 @@ import io
 import json
 import math
 from dataclasses import dataclass, replace
-from typing import Callable
 from pathlib import Path
+from typing import Callable
 
 from explorenav.io import write_text_atomic
 from explorenav.tasks.episodes import STARTS_PER_HOUSE
