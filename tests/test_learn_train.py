@@ -564,3 +564,27 @@ def test_resume_accepts_a_run_saved_before_a_key_existed(two_rooms_path, tmp_pat
     assert out["stages"]["ppo"]["status"] == "done (earlier)"
     with pytest.raises(ExploreNavError, match="differs from the one .* at stages.0.clip"):
         train(recipe, [*house, "ppo.total_steps=20", "ppo.clip=0.3"], tmp_path / "a", resume=True, progress=False)
+
+
+def test_code_version_is_dirty_only_for_code_changes(tmp_path, monkeypatch):
+    import subprocess
+
+    import explorenav
+    from explorenav.learn.checkpoint import code_version
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    (tmp_path / "explorenav").mkdir()
+    (tmp_path / "results").mkdir()
+    (tmp_path / "explorenav/__init__.py").write_text("x = 1\n")
+    (tmp_path / "results/coverage.json").write_text("{}\n")
+    git("init", "-q")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "base")
+    monkeypatch.setattr(explorenav, "__file__", str(tmp_path / "explorenav/__init__.py"))
+    assert code_version().startswith("git:") and not code_version().endswith("-dirty")
+    (tmp_path / "results/coverage.json").write_text('{"mean": 1}\n')  # a result, not code
+    assert not code_version().endswith("-dirty")
+    (tmp_path / "explorenav/__init__.py").write_text("x = 2\n")
+    assert code_version().endswith("-dirty")

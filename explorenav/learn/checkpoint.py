@@ -32,21 +32,29 @@ from explorenav.io import atomic_path
 CHECKPOINT_FORMAT = "explorenav-policy/1"
 
 
+# Paths whose edits change what a run computes; results and checkpoints under
+# version control do not, so they must not mark a run "-dirty".
+CODE_PATHS = ("explorenav", "recipes", "pyproject.toml")
+
+
 def code_version() -> str:
-    """`git describe --always --dirty` of the source tree, else the package version."""
+    """`git describe` of the source tree, "-dirty" when code or recipes differ from it; else the package version."""
     import explorenav
 
     root = Path(explorenav.__file__).resolve().parent.parent
     try:
-        out = subprocess.run(
-            ["git", "-C", str(root), "describe", "--always", "--dirty", "--tags"],
-            capture_output=True, text=True, timeout=5, check=True,
-        )  # fmt: skip
-        if out.stdout.strip():
-            return f"git:{out.stdout.strip()}"
+        described = _git(root, "describe", "--always", "--tags")
+        if described:
+            changed = _git(root, "status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS)
+            return f"git:{described}{'-dirty' if changed else ''}"
     except (OSError, subprocess.SubprocessError):
         pass
     return f"explorenav {explorenav.__version__}"
+
+
+def _git(root: Path, *args: str) -> str:
+    out = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=5, check=True)
+    return out.stdout.strip()
 
 
 def rng_state() -> dict:
