@@ -552,6 +552,24 @@ def test_ship_makes_finished_checkpoints_weights_only_and_the_same_agent(two_roo
     assert not (tmp_path / "b").exists()
 
 
+def test_ship_keeps_a_curiosity_run_reward_model_without_its_optimiser(two_rooms_path, tmp_path):
+    """A shipped curiosity agent keeps its frozen features and forward model, so its reward can still be studied."""
+    from explorenav.learn.card import ship_run
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(CONTINUE_RECIPE.replace("init: scratch}", "init: scratch, reward: {kind: curiosity, bump_penalty: false}}"))
+    train(recipe, [f"env.houses=[{two_rooms_path}]", "ppo.total_steps=20"], tmp_path / "a", progress=False)
+    last = tmp_path / "a" / "ppo" / "last.pt"
+    trained = torch.load(last, weights_only=True)["extra"]["curiosity"]
+    ship_run(tmp_path / "a")
+    shipped = torch.load(last, weights_only=True)
+    assert "optimizer" not in shipped and set(shipped["extra"]) == {"curiosity"}
+    assert set(shipped["extra"]["curiosity"]) == {"phi", "model", "ret_rms"}  # no "opt"
+    for part in ("phi", "model"):
+        assert all(torch.equal(trained[part][k], shipped["extra"]["curiosity"][part][k]) for k in trained[part])
+    assert shipped["extra"]["curiosity"]["ret_rms"] == trained["ret_rms"]
+
+
 def test_resume_accepts_a_run_saved_before_a_key_existed(two_rooms_path, tmp_path):
     """A run folder written before `ppo.init_mode` was added resumes: the key's default is what the older code did."""
     recipe = tmp_path / "r.yaml"

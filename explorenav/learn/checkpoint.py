@@ -131,9 +131,16 @@ WEIGHTS_ONLY_KEYS = ("format", "stage", "model_config", "rgb_size", "model", "co
 
 
 def write_weights_only(src: str | Path, dst: str | Path) -> None:
-    """Copy of checkpoint `src` without what only a resumed run needs (optimiser, RNG states, stage extras)."""
+    """Copy of checkpoint `src` without what only a resumed run needs (optimiser, RNG states, stage extras).
+
+    A curiosity run keeps its reward model (frozen features, forward model, return statistics; not
+    its optimiser): small, and what a study of the agent's curiosity reward needs."""
     data = load_checkpoint(src)
-    save_checkpoint(dst, {k: v for k, v in data.items() if k in WEIGHTS_ONLY_KEYS and k != "format"})
+    out = {k: v for k, v in data.items() if k in WEIGHTS_ONLY_KEYS and k != "format"}
+    curiosity = (data.get("extra") or {}).get("curiosity")
+    if curiosity:
+        out["extra"] = {"curiosity": {k: v for k, v in curiosity.items() if k != "opt"}}
+    save_checkpoint(dst, out)
 
 
 def build_policy(data: dict, path: str | Path = "checkpoint"):
