@@ -18,9 +18,10 @@ trainings:
   - {name: il_rl_curiosity, recipe: recipes/cpu/il_rl_curiosity.yaml, out: checkpoints/cpu/il_rl_curiosity}
   - {name: il_rl_extrinsic_1, recipe: recipes/cpu/il_rl_extrinsic_1.yaml, out: checkpoints/cpu/il_rl_extrinsic_1}
   - {name: il_rl_extrinsic_4, recipe: recipes/cpu/il_rl_extrinsic_4.yaml, out: checkpoints/cpu/il_rl_extrinsic_4}
-  - {name: il_rl_map_rgb_noise10, recipe: recipes/cpu/il_rl_map_rgb_noise10.yaml, out: checkpoints/cpu/il_rl_map_rgb_noise10}
+  # RL only RGB and Map before the noise-trained agent: they decide five of the claims table's rows, it one
   - {name: rl_rgb, recipe: recipes/cpu/rl_rgb.yaml, out: checkpoints/cpu/rl_rgb}
   - {name: rl_map, recipe: recipes/cpu/rl_map.yaml, out: checkpoints/cpu/rl_map}
+  - {name: il_rl_map_rgb_noise10, recipe: recipes/cpu/il_rl_map_rgb_noise10.yaml, out: checkpoints/cpu/il_rl_map_rgb_noise10}
   # the shipped run carried on to the paper's 3.2M PPO steps, in its own folder (the ablations compare
   # at 1.6M, so it trains last)
   - {name: il_rl_map_rgb_3m2, recipe: recipes/cpu/il_rl_map_rgb_3m2.yaml, out: checkpoints/cpu/il_rl_map_rgb_3m2}
