@@ -464,6 +464,23 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
         write_model_card(tmp_path / "nowhere", results)
 
 
+def test_model_card_training_curve_is_window_means_of_the_metrics():
+    """Columns every 100 iterations, each the mean of 25, plus the last 25; a metric the run does not log has no row."""
+    from explorenav.learn.card import _ppo_lines
+
+    keys = ("true_coverage_m2", "reward_mean", "collisions", "entropy", "explained_variance")
+    rows = [{"iteration": str(i), "steps": str(i * 2000), "time_s": str(i * 10.0), "steps_per_s": str(100 + i % 7),
+             **{k: str(float(i)) for k in keys}} for i in range(1, 231)]  # fmt: skip
+    text = "\n".join(_ppo_lines(rows, 460_000))
+    assert "| iterations | 1–25 | 101–125 | 201–225 | 206–230 |" in text
+    assert "| true coverage, m² | 13.0 | 113.0 | 213.0 | 218.0 |" in text
+    assert "| collisions per episode | 13.0 | 113.0 | 213.0 | 218.0 |" in text
+    assert "locations collected" not in text and "curiosity" not in text
+    assert "per iteration median 103, 100–106" in text
+    assert "| iterations | 1–25 | 101–125 | 201–225 |" in "\n".join(_ppo_lines(rows[:225], None))  # no repeated last column
+    assert "iterations |" not in "\n".join(_ppo_lines(rows[:24], None))  # too short for one window
+
+
 def _differences(a, b, where=""):
     """Paths at which two checkpoint payloads differ (tensors compared exactly)."""
     if isinstance(a, dict) and isinstance(b, dict):

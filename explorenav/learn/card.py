@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import json
+import statistics
 from pathlib import Path
 
 import yaml
@@ -24,6 +25,18 @@ from explorenav.errors import ExploreNavError
 from explorenav.io import write_text_atomic
 
 TRAIN_COVERAGE_LAST_ITERS = 10  # training coverage is averaged over the last this many iterations
+CURVE_EVERY_ITERS = 100  # the training-curve table has a column every this many iterations
+CURVE_WINDOW_ITERS = 25  # each column is the mean of this many iterations (100 episodes on the cpu recipes)
+CURVE_ROWS = (  # (ppo/metrics.csv column, row label, decimals); a column the run does not log is left out
+    ("true_coverage_m2", "true coverage, m²", 1),
+    ("reward_mean", "reward per episode", 2),
+    ("extrinsic_collected", "locations collected per episode", 1),
+    ("curiosity_reward_mean", "curiosity reward per step", 3),
+    ("forward_model_loss", "forward-model loss", 3),
+    ("collisions", "collisions per episode", 1),
+    ("entropy", "policy entropy", 2),
+    ("explained_variance", "value explained variance", 2),
+)
 
 
 def _rows(path: Path) -> list[dict]:
@@ -60,12 +73,37 @@ def _ppo_lines(rows: list[dict], total_steps: int | None) -> list[str]:
     first = rows[: len(tail)]
     cov0 = sum(float(r["true_coverage_m2"]) for r in first) / len(first)
     budget = f" of {total_steps:,}" if total_steps else ""
+    speed = sorted(float(r["steps_per_s"]) for r in rows)
     return [
         f"- ppo: {int(last['steps']):,}{budget} env steps, {last['iteration']} iterations, {_hms(float(last['time_s']))} of training "
-        f"({int(last['steps']) / max(float(last['time_s']), 1e-9):.0f} steps/s overall)",
+        f"({int(last['steps']) / max(float(last['time_s']), 1e-9):.0f} steps/s overall; per iteration median "
+        f"{statistics.median(speed):.0f}, {speed[0]:.0f}–{speed[-1]:.0f})",
         f"- training coverage (mean true coverage of the training episodes, {len(tail)} iterations): "
         f"first {cov0:.1f} m², last {cov:.1f} m² (episodes of the recipe's env.max_steps)",
+        *_curve_lines(rows),
     ]
+
+
+def _curve_lines(rows: list[dict]) -> list[str]:
+    """The training curve as a Markdown table: means over CURVE_WINDOW_ITERS iterations from every
+    CURVE_EVERY_ITERS-th iteration on, and over the last CURVE_WINDOW_ITERS."""
+    w = CURVE_WINDOW_ITERS
+    if len(rows) < w:
+        return []
+    windows = [rows[s : s + w] for s in range(0, len(rows) - w + 1, CURVE_EVERY_ITERS)]
+    if len(rows) % CURVE_EVERY_ITERS != w:  # the last window is not already a column
+        windows.append(rows[-w:])
+    mean = lambda part, key: sum(float(r[key]) for r in part) / len(part)  # noqa: E731
+    logged = [(key, label, digits) for key, label, digits in CURVE_ROWS if all(r.get(key) not in (None, "") for r in rows)]
+    out = [
+        "",
+        f"Training curve (`ppo/metrics.csv`; each column the mean of {w} iterations, named by their range):",
+        "",
+        "| iterations | " + " | ".join(f"{part[0]['iteration']}–{part[-1]['iteration']}" for part in windows) + " |",
+        "|---|" + "---|" * len(windows),
+    ]
+    out += [f"| {label} | " + " | ".join(f"{mean(part, key):.{digits}f}" for part in windows) + " |" for key, label, digits in logged]
+    return out + [""]
 
 
 def _summary(results: Path, task: str, label: str) -> dict | None:
