@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from conftest import save, two_rooms
 from typer.testing import CliRunner
 
@@ -33,6 +34,10 @@ def test_rollout_writes_outputs(two_rooms_path, tmp_path):
     assert summary["steps"] == 30 and summary["true_coverage_m2"] > 0
     lines = (out / "trajectory.csv").read_text().splitlines()
     assert len(lines) == 32 and lines[0].startswith("step,action,x_m")
+    rows = [line.split(",") for line in lines[1:]]
+    assert sum(summary["actions"].values()) == 30 and all(summary["actions"][name] == sum(r[1] == name for r in rows[1:]) for name in summary["actions"])
+    hops = [((float(b[2]) - float(a[2])) ** 2 + (float(b[3]) - float(a[3])) ** 2) ** 0.5 for a, b in zip(rows, rows[1:])]
+    assert summary["path_length_m"] == pytest.approx(sum(hops), abs=1e-3) and summary["path_length_m"] > 0
     assert (out / "map.png").stat().st_size > 100
 
 

@@ -81,12 +81,14 @@ def rollout(
         "true_coverage_m2": round(final["true_coverage_m2"], 4),
         "coverage_m2": round(final["coverage_m2"], 4),
         "collisions": sum(r[8] for r in record.rows),
+        "path_length_m": round(record.path_length_m(), 4),
+        "actions": record.action_counts(),
     }
     if recorder is not None:
         recorder.save(out)  # before summary.json, so a finished rollout always has its frames
     write_rollout(out, env, record, summary)
     env.close()
-    console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['collisions']} collisions → {out}"
+    console.print(f"{agent} on {record.house_id}: {summary['true_coverage_m2']:.1f} m² covered in {steps} steps, {summary['path_length_m']:.1f} m travelled, {summary['collisions']} collisions → {out}"
                   + (f" (video {video})" if video is not None else ""))
 
 

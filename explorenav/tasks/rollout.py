@@ -32,6 +32,16 @@ class EpisodeRecord:
     def final(self) -> dict:
         return dict(zip(TRAJECTORY_FIELDS, self.rows[-1]))
 
+    def action_counts(self) -> dict[str, int]:
+        """How often each action was taken (every action named, 0 for one never taken)."""
+        taken = [r[1] for r in self.rows[1:]]
+        return {name: taken.count(name) for name in ACTION_NAMES}
+
+    def path_length_m(self) -> float:
+        """Distance the true pose travelled, metres (a blocked move adds nothing)."""
+        xy = np.array([(r[2], r[3]) for r in self.rows], dtype=np.float64)
+        return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+
     def trajectory_csv(self) -> str:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
