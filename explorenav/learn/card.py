@@ -64,14 +64,16 @@ def _bc_lines(rows: list[dict]) -> list[str]:
     ]
 
 
+def _mean(rows: list[dict], key: str) -> float:
+    return sum(float(r[key]) for r in rows) / len(rows)
+
+
 def _ppo_lines(rows: list[dict], total_steps: int | None) -> list[str]:
     if not rows:
         return ["- ppo: no iteration finished yet"]
     last = rows[-1]
     tail = rows[-TRAIN_COVERAGE_LAST_ITERS:]
-    cov = sum(float(r["true_coverage_m2"]) for r in tail) / len(tail)
-    first = rows[: len(tail)]
-    cov0 = sum(float(r["true_coverage_m2"]) for r in first) / len(first)
+    cov, cov0 = _mean(tail, "true_coverage_m2"), _mean(rows[: len(tail)], "true_coverage_m2")
     budget = f" of {total_steps:,}" if total_steps else ""
     speed = sorted(float(r["steps_per_s"]) for r in rows)
     return [
@@ -93,7 +95,6 @@ def _curve_lines(rows: list[dict]) -> list[str]:
     windows = [rows[s : s + w] for s in range(0, len(rows) - w + 1, CURVE_EVERY_ITERS)]
     if len(rows) % CURVE_EVERY_ITERS != w:  # the last window is not already a column
         windows.append(rows[-w:])
-    mean = lambda part, key: sum(float(r[key]) for r in part) / len(part)  # noqa: E731
     logged = [(key, label, digits) for key, label, digits in CURVE_ROWS if all(r.get(key) not in (None, "") for r in rows)]
     out = [
         "",
@@ -102,7 +103,7 @@ def _curve_lines(rows: list[dict]) -> list[str]:
         "| iterations | " + " | ".join(f"{part[0]['iteration']}–{part[-1]['iteration']}" for part in windows) + " |",
         "|---|" + "---|" * len(windows),
     ]
-    out += [f"| {label} | " + " | ".join(f"{mean(part, key):.{digits}f}" for part in windows) + " |" for key, label, digits in logged]
+    out += [f"| {label} | " + " | ".join(f"{_mean(part, key):.{digits}f}" for part in windows) + " |" for key, label, digits in logged]
     return out + [""]
 
 

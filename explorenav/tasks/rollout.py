@@ -37,10 +37,13 @@ class EpisodeRecord:
         taken = [r[1] for r in self.rows[1:]]
         return {name: taken.count(name) for name in ACTION_NAMES}
 
+    def xy_m(self) -> np.ndarray:
+        """(steps + 1, 2) true positions, metres, the start first."""
+        return np.array([(r[2], r[3]) for r in self.rows], dtype=np.float64)
+
     def path_length_m(self) -> float:
         """Distance the true pose travelled, metres (a blocked move adds nothing)."""
-        xy = np.array([(r[2], r[3]) for r in self.rows], dtype=np.float64)
-        return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+        return float(np.linalg.norm(np.diff(self.xy_m(), axis=0), axis=1).sum())
 
     def trajectory_csv(self) -> str:
         buf = io.StringIO()
@@ -138,7 +141,7 @@ def map_with_path(env: ExploreNavEnv, record: EpisodeRecord) -> np.ndarray:
     """The true map, north up, with the true path in red."""
     labels, spec = env.map_view("true")
     img = np.ascontiguousarray(topdown_rgb(labels))
-    xy = np.array([(r[2], r[3]) for r in record.rows])
+    xy = record.xy_m()
     row, col = spec.world_to_cell(xy[:, 0], xy[:, 1])
     pts = np.stack([col, spec.rows - 1 - row], axis=1).astype(np.int32)
     cv2.polylines(img, [pts], False, (255, 0, 0), 1)
