@@ -299,6 +299,19 @@ def test_train_refuses_a_folder_another_live_process_trains(tmp_path, monkeypatc
     assert all(s.name != "running" for jid, s in states.items() if jid != "train/tiny/ppo")
 
 
+def test_a_continued_training_is_planned_from_its_init_checkpoint_s_steps(tmp_path, monkeypatch):
+    from explorenav.learn.checkpoint import CHECKPOINT_FORMAT
+
+    monkeypatch.chdir(tmp_path)
+    init = {"format": CHECKPOINT_FORMAT, "stage": "ppo", "model_config": {}, "model": {}, "optimizer": {}, "counters": {"steps": 30}}
+    torch.save(init, tmp_path / "done.pt")
+    (tmp_path / "cont.yaml").write_text(RECIPE.replace("init: scratch", "init: done.pt, init_mode: continue"))
+    path = _write_study(tmp_path, STUDY.replace("evaluations:", "  - {name: cont, recipe: cont.yaml, out: runs/cont}\nevaluations:"))
+    job = {j.id: j for j in expand(load_study(path))}["train/cont/ppo"]
+    assert (job.check().detail, job.check().units) == ("not started; continues from 30 steps", 10)  # 40 in all, 30 already trained
+    assert {j.id: j for j in expand(load_study(path))}["train/tiny/ppo"].check().units == 40
+
+
 def test_the_shipped_paper_study_expands(monkeypatch):
     root = Path(__file__).resolve().parent.parent
     monkeypatch.chdir(root)

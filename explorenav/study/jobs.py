@@ -167,7 +167,8 @@ def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
     out = Path(t.out)
     meta_path = out / "meta.json"
     if not meta_path.is_file():
-        return State("ready", "not started", units)
+        start = _continued_steps(recipe) if kind == "ppo" else 0
+        return State("ready", f"not started; continues from {start:,} steps" if start else "not started", units - start)
     try:
         meta = json.loads(meta_path.read_text())
         saved = yaml.safe_load((out / "recipe.resolved.yaml").read_text())
@@ -186,6 +187,20 @@ def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
         return State("ready", f"epoch {epoch} of {units}" if epoch else "not started", units - epoch)
     steps = int(info.get("steps", 0))
     return State("ready", f"{steps:,} of {units:,} steps" if steps else "not started", units - steps)
+
+
+def _continued_steps(recipe) -> int:
+    """Env steps a ppo stage with init_mode continue starts from: its init checkpoint's counter (0 otherwise,
+    or while that checkpoint is missing: the stage then waits for it)."""
+    from explorenav.learn.checkpoint import load_checkpoint
+
+    ppo = recipe.stage("ppo")
+    if ppo.init_mode != "continue" or not Path(ppo.init).is_file():
+        return 0
+    try:
+        return int(load_checkpoint(ppo.init, "ppo.init").get("counters", {}).get("steps", 0))
+    except ExploreNavError:
+        return 0  # train's own check names the problem when the stage runs
 
 
 # -- evaluations --------------------------------------------------------------------------------------
