@@ -478,7 +478,9 @@ def test_model_card_training_curve_is_window_means_of_the_metrics():
     assert "locations collected" not in text and "curiosity" not in text
     assert "per iteration median 103, 100–106" in text
     assert "| iterations | 1–25 | 101–125 | 201–225 |" in "\n".join(_ppo_lines(rows[:225], None))  # no repeated last column
-    assert "iterations |" not in "\n".join(_ppo_lines(rows[:24], None))  # too short for one window
+    short = "\n".join(_ppo_lines(rows[:24], None))  # too short for one window: first and last 10 iterations instead
+    assert "iterations |" not in short and "first 5.5 m², last 19.5 m²" in short
+    assert "first 5.5" not in text  # the table says it when there is one
 
 
 def _differences(a, b, where=""):

@@ -24,7 +24,7 @@ import yaml
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_text_atomic
 
-TRAIN_COVERAGE_LAST_ITERS = 10  # training coverage is averaged over the last this many iterations
+TRAIN_COVERAGE_LAST_ITERS = 10  # a run too short for the curve table: coverage of its first and last this many iterations
 CURVE_EVERY_ITERS = 100  # the training-curve table has a column every this many iterations
 CURVE_WINDOW_ITERS = 25  # each column is the mean of this many iterations (100 episodes on the cpu recipes)
 CURVE_ROWS = (  # (ppo/metrics.csv column, row label, decimals); a column the run does not log is left out
@@ -72,18 +72,20 @@ def _ppo_lines(rows: list[dict], total_steps: int | None) -> list[str]:
     if not rows:
         return ["- ppo: no iteration finished yet"]
     last = rows[-1]
-    tail = rows[-TRAIN_COVERAGE_LAST_ITERS:]
-    cov, cov0 = _mean(tail, "true_coverage_m2"), _mean(rows[: len(tail)], "true_coverage_m2")
     budget = f" of {total_steps:,}" if total_steps else ""
     speed = sorted(float(r["steps_per_s"]) for r in rows)
-    return [
+    out = [
         f"- ppo: {int(last['steps']):,}{budget} env steps, {last['iteration']} iterations, {_hms(float(last['time_s']))} of training "
         f"({int(last['steps']) / max(float(last['time_s']), 1e-9):.0f} steps/s overall; per iteration median "
         f"{statistics.median(speed):.0f}, {speed[0]:.0f}–{speed[-1]:.0f})",
-        f"- training coverage (mean true coverage of the training episodes, {len(tail)} iterations): "
-        f"first {cov0:.1f} m², last {cov:.1f} m² (episodes of the recipe's env.max_steps)",
-        *_curve_lines(rows),
     ]
+    curve = _curve_lines(rows)
+    if not curve:  # too short for the table: its first and last iterations instead
+        tail = rows[-TRAIN_COVERAGE_LAST_ITERS:]
+        cov, cov0 = _mean(tail, "true_coverage_m2"), _mean(rows[: len(tail)], "true_coverage_m2")
+        out.append(f"- training coverage (mean true coverage of the training episodes, {len(tail)} iterations): "
+                   f"first {cov0:.1f} m², last {cov:.1f} m² (episodes of the recipe's env.max_steps)")
+    return out + curve
 
 
 def _curve_lines(rows: list[dict]) -> list[str]:
