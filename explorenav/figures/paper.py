@@ -188,14 +188,14 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
     if not passable:
         return f"no results in {results / 'affordance'} (run `explorenav eval --task affordance --agent NAME`)"
     opened = _summaries(results, "coverage")
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
     rows = []
-    for agent, s in passable.items():
-        colour, note = None, "; open not measured"
+    for i, (agent, s) in enumerate(passable.items()):
+        colour, note = DISTINCT_COLOURS[i % len(DISTINCT_COLOURS)], "; open not measured"
         if agent in opened:
             o = opened[agent]
             label = f"{legend_name(agent)}, doors open ({_counts(o.get('episodes'), o['runs'])})"
-            colour, drawn = _plot_curve(ax, o["by_eta"]["0.00"]["curve"], label)
+            _, drawn = _plot_curve(ax, o["by_eta"]["0.00"]["curve"], label, color=colour)
             rows += [(agent, "open", *r) for r in drawn]
             note = ""
         else:
@@ -204,6 +204,7 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
         _, drawn = _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label, color=colour, linestyle="--")  # the open curve's colour
         rows += [(agent, "passable", *r) for r in drawn]
     _coverage_axes(ax, "Doors open (solid) vs drawn but passable (dashed)")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), frameon=False, ncol=2)
     return _save(fig, out, "affordance_mismatch", ("agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
