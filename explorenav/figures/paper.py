@@ -103,9 +103,9 @@ def _coverage_axes(ax, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
-def _legend_below(ax) -> None:
+def _legend_below(ax, ncol: int = 1) -> None:
     """The legend under the axes, so that the curves stay visible however many there are."""
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False, ncol=ncol)
 
 
 # The curves of the paper's coverage figure (§4.2, left); every other evaluated agent is drawn beside it.
@@ -204,7 +204,7 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
         _, drawn = _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label, color=colour, linestyle="--")  # the open curve's colour
         rows += [(agent, "passable", *r) for r in drawn]
     _coverage_axes(ax, "Doors open (solid) vs drawn but passable (dashed)")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.12), frameon=False, ncol=2)
+    _legend_below(ax, ncol=2)
     return _save(fig, out, "affordance_mismatch", ("agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
