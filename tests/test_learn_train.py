@@ -543,9 +543,27 @@ def test_ppo_continue_carries_a_finished_run_to_a_larger_budget(two_rooms_path, 
     counters = torch.load(tmp_path / "b/ppo/last.pt", weights_only=True)["counters"]
     assert counters["steps"] == 80 and counters["iteration"] == 4
     assert [json.loads(x)["iteration"] for x in (tmp_path / "b/ppo/metrics.jsonl").read_text().splitlines()] == [3, 4]
+    _card_shows_both_budgets(tmp_path / "a", tmp_path / "b", tmp_path / "results")
     with pytest.raises(ExploreNavError, match="leaves nothing to continue"):
         train(recipe, [*house, f"ppo.init={tmp_path / 'c' / 'ppo' / 'last.pt'}", "ppo.init_mode=continue", "ppo.total_steps=80"], tmp_path / "d", progress=False)
     assert not (tmp_path / "d").exists()  # refused before anything is written
+
+
+def _card_shows_both_budgets(first, continued, results):
+    """The continued run's card: the whole run's iterations, and an evaluation of each budget."""
+    from explorenav.agents import agent_label
+    from explorenav.learn.card import model_card
+
+    for run, mean in ((first, 7.0), (continued, 9.0)):
+        label = agent_label(str(run / "ppo/last.pt"))
+        summary = {"episodes": 2, "runs": 3, "by_eta": {"0.00": {"at": {"1000": {"mean": mean, "min": mean - 1, "max": mean + 1}}}}}
+        (results / "coverage" / label).mkdir(parents=True)
+        (results / "coverage" / label / "summary.json").write_text(json.dumps(summary))
+    text = model_card(continued, results)
+    assert f"continues `{first / 'ppo/last.pt'}` (ppo.init_mode continue): its 2 iterations (40 steps" in text
+    assert "ppo: 80 of 80 env steps, 4 iterations" in text
+    own, earlier = text.split("## Evaluation of the budget it continues")
+    assert "1000 steps 9.0 (8.0–10.0)" in own and "1000 steps 7.0 (6.0–8.0)" in earlier
 
 
 def test_ship_makes_finished_checkpoints_weights_only_and_the_same_agent(two_rooms_path, tmp_path):

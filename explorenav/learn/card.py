@@ -5,6 +5,8 @@ Everything on the card is read from files the run and the evaluations wrote:
   RUN/recipe.resolved.yaml, RUN/meta.json      recipe, seed, code version, stage status
   RUN/bc/metrics.csv                           per-epoch BC accuracy and time
   RUN/ppo/metrics.csv                          per-iteration PPO steps, time, training coverage
+  INIT/metrics.csv, INIT's evaluations         a ppo stage that continues checkpoint INIT (init_mode continue):
+                                               the earlier iterations, and the budget it started from
   RESULTS/TASK/LABEL/summary.json              `explorenav eval --task TASK` of RUN/bc/best.pt and RUN/ppo/last.pt
                                                (TASK: coverage, affordance, noise, localization, spl;
                                                LABEL = explorenav.agents.agent_label of the path)
@@ -155,6 +157,13 @@ def _eval_lines(results: Path, label: str) -> list[str]:
     return lines or ["- not evaluated yet"]
 
 
+def _continued_from(ppo_stage: dict | None) -> Path | None:
+    """The checkpoint a ppo stage continues (ppo.init_mode continue), else None."""
+    if ppo_stage and ppo_stage.get("init_mode") == "continue" and ppo_stage.get("init") not in (None, "scratch", "previous"):
+        return Path(ppo_stage["init"])
+    return None
+
+
 def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     """The Markdown card of a run folder (see the module docstring for what it reads)."""
     from explorenav.agents import agent_label
@@ -179,14 +188,24 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     ]
     if "bc" in stages:
         out += _bc_lines(_rows(run / "bc" / "metrics.csv"))
+    start = _continued_from(stages.get("ppo"))
     if "ppo" in stages:
-        out += _ppo_lines(_rows(run / "ppo" / "metrics.csv"), stages["ppo"].get("total_steps"))
+        rows = _rows(run / "ppo" / "metrics.csv")
+        if start is not None:  # the curve and speeds are the whole run's: the earlier folder's iterations first
+            earlier = [r for r in _rows(start.parent / "metrics.csv") if not rows or int(r["iteration"]) < int(rows[0]["iteration"])]
+            out.append(f"- continues `{start}` (ppo.init_mode continue): its {len(earlier)} iterations "
+                       f"({int(earlier[-1]['steps']) if earlier else 0:,} steps, from {start.parent / 'metrics.csv'}) are the first of the figures below")
+            rows = earlier + rows
+        out += _ppo_lines(rows, stages["ppo"].get("total_steps"))
     out += _file_lines(run)
     for sub, name in (("bc", "best.pt"), ("ppo", "last.pt")):
         ckpt = run / sub / name
         if ckpt.is_file():
             out += ["", f"## Evaluation of `{ckpt}` (`explorenav eval`, results/…/{agent_label(str(ckpt))})"]
             out += _eval_lines(Path(results), agent_label(str(ckpt)))
+    if start is not None:
+        out += ["", f"## Evaluation of the budget it continues, `{start}` (`explorenav eval`, results/…/{agent_label(str(start))})"]
+        out += _eval_lines(Path(results), agent_label(str(start)))
     notes = run / "NOTES.md"
     if notes.is_file():
         out += ["", notes.read_text().rstrip()]
