@@ -549,6 +549,26 @@ def test_ppo_continue_carries_a_finished_run_to_a_larger_budget(two_rooms_path, 
     assert not (tmp_path / "d").exists()  # refused before anything is written
 
 
+def test_a_continued_run_resumes_after_the_run_it_continued_is_shipped(two_rooms_path, tmp_path):
+    """A killed init_mode continue run resumes from its own checkpoint: its init, shipped weights only since,
+    is not read again, and the result equals one uninterrupted longer run."""
+    from explorenav.learn.card import ship_run
+
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(CONTINUE_RECIPE)
+    house = [f"env.houses=[{two_rooms_path}]"]
+    train(recipe, house, tmp_path / "a", progress=False)
+    more = [*house, "ppo.total_steps=80", f"ppo.init={tmp_path / 'a' / 'ppo' / 'last.pt'}", "ppo.init_mode=continue"]
+    with pytest.raises(Killed):  # after iteration 4 of 4: the checkpoint on disk is iteration 3's
+        train(recipe, more, tmp_path / "b", progress=False, hooks={"after_iteration": _kill_at("iteration", 4)})
+    assert len(ship_run(tmp_path / "a")) == 1  # a's last.pt is weights only now
+    train(recipe, more, tmp_path / "b", resume=True, progress=False)
+    train(recipe, [*house, "ppo.total_steps=80"], tmp_path / "c", progress=False)
+    b, c = _state(tmp_path / "b/ppo/last.pt"), _state(tmp_path / "c/ppo/last.pt")
+    assert all(torch.equal(b[k], c[k]) for k in c)
+    assert train(recipe, more, tmp_path / "b", resume=True, progress=False)["stages"]["ppo"]["status"] == "done (earlier)"
+
+
 def _card_shows_both_budgets(first, continued, results):
     """The continued run's card: the whole run's iterations, and an evaluation of each budget."""
     from explorenav.agents import agent_label

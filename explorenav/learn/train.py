@@ -66,8 +66,10 @@ def imagenet_weight_sets(recipe: Recipe, path: str | Path) -> list[str]:
     return sets
 
 
-def preflight(recipe: Recipe, need_demos: bool = True) -> None:
-    """Fail before anything is written when a file the recipe names is missing."""
+def preflight(recipe: Recipe, need_demos: bool = True, ppo_started: bool = False) -> None:
+    """Fail before anything is written when a file the recipe names is missing. ppo_started: the run's
+    ppo stage resumes from its own checkpoint, so ppo.init is no longer read (a continued run resumes after
+    the run it continued was shipped weights only)."""
     from explorenav.houses.schema import house_files
 
     cfg = recipe.env
@@ -92,9 +94,11 @@ def preflight(recipe: Recipe, need_demos: bool = True) -> None:
             f"bc.demos: demo dataset {bc.demos} not found; build it with `explorenav demos generate` (about 1.5 min on 2 cores) "
             f"then `explorenav demos replay data/demos/oracle_train.jsonl` (about 21 min, 736 MB)"
         )
-    if ppo is not None and ppo.init not in ("previous", "scratch") and not Path(ppo.init).is_file():
+    if ppo is None or ppo_started:
+        return
+    if ppo.init not in ("previous", "scratch") and not Path(ppo.init).is_file():
         raise ExploreNavError(f"ppo.init: checkpoint {ppo.init} not found (or use previous / scratch)")
-    if ppo is not None and ppo.init_mode == "continue":
+    if ppo.init_mode == "continue":
         if ppo.init in ("previous", "scratch"):
             raise ExploreNavError("ppo.init_mode continue: ppo.init must name the ppo checkpoint to continue")
         from explorenav.learn.checkpoint import load_checkpoint
@@ -254,7 +258,8 @@ def train(
         new = recipe_dict(recipe)
         changes = _resume_changes(old, new, meta.data["stages"], out)
         bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
-        preflight(recipe, need_demos=demo_dataset is None and not bc_done)  # a finished bc stage needs no demos
+        ppo_started = (out / "ppo" / "last.pt").is_file()
+        preflight(recipe, need_demos=demo_dataset is None and not bc_done, ppo_started=ppo_started)  # a finished bc stage needs no demos
         meta.data["device"] = recipe.device
         entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
         if changes:
@@ -298,7 +303,8 @@ def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_d
             else:
                 from explorenav.learn.ppo import PPOTrainer
 
-                init = _ppo_init(stage.init, previous_ckpt)
+                started = resume and (stage_dir / "last.pt").is_file()  # resumes from its own checkpoint, not from init
+                init = None if started else _ppo_init(stage.init, previous_ckpt)
                 trainer = PPOTrainer(recipe, stage_dir, recipe.device, resume, init, progress, hooks, version, on_ckpt)
                 row = trainer.run()
                 previous_ckpt = trainer.ckpt_path
