@@ -159,7 +159,7 @@ def _eval_lines(results: Path, label: str) -> list[str]:
 
 def _continued_from(ppo_stage: dict | None) -> Path | None:
     """The checkpoint a ppo stage continues (ppo.init_mode continue), else None."""
-    if ppo_stage and ppo_stage.get("init_mode") == "continue" and ppo_stage.get("init") not in (None, "scratch", "previous"):
+    if ppo_stage and ppo_stage.get("init_mode") == "continue":  # train.preflight: then init names a ppo checkpoint
         return Path(ppo_stage["init"])
     return None
 

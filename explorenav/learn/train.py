@@ -258,8 +258,7 @@ def train(
         new = recipe_dict(recipe)
         changes = _resume_changes(old, new, meta.data["stages"], out)
         bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
-        ppo_started = (out / "ppo" / "last.pt").is_file()
-        preflight(recipe, need_demos=demo_dataset is None and not bc_done, ppo_started=ppo_started)  # a finished bc stage needs no demos
+        preflight(recipe, need_demos=demo_dataset is None and not bc_done, ppo_started=_ppo_resumes(out, resume))  # a finished bc stage needs no demos
         meta.data["device"] = recipe.device
         entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
         if changes:
@@ -303,8 +302,7 @@ def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_d
             else:
                 from explorenav.learn.ppo import PPOTrainer
 
-                started = resume and (stage_dir / "last.pt").is_file()  # resumes from its own checkpoint, not from init
-                init = None if started else _ppo_init(stage.init, previous_ckpt)
+                init = None if _ppo_resumes(out, resume) else _ppo_init(stage.init, previous_ckpt)
                 trainer = PPOTrainer(recipe, stage_dir, recipe.device, resume, init, progress, hooks, version, on_ckpt)
                 row = trainer.run()
                 previous_ckpt = trainer.ckpt_path
@@ -319,6 +317,12 @@ def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_d
         if kind == until:
             break
     return summary
+
+
+def _ppo_resumes(out: Path, resume: bool) -> bool:
+    """Whether the ppo stage in run folder `out` goes on from its own checkpoint (as PPOTrainer does), so
+    that its ppo.init is not read again."""
+    return resume and (out / "ppo" / "last.pt").is_file()
 
 
 def _ppo_init(init: str, previous: Path | None) -> Path | None:
