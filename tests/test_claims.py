@@ -72,6 +72,20 @@ def test_variance_claim_compares_run_ranges_of_rl_only_and_il_rl(tmp_path):
     assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("does not hold: RL only's range ≤ IL+RL's for RGB; ranges")
 
 
+def test_noise_training_claim_is_paired_by_house(tmp_path):
+    _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {"0.00": 118.0, "0.10": 117.0})
+    row = _row(claims(tmp_path), "Training with 10% noise")
+    assert row.verdict == "not measured yet: IL+RL Map+RGB, trained with 10% noise (noise, η=0.10)"
+    assert row.ours == "test-time noise only 117.0 (115.0–119.0, 3 runs)"
+    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 99.0})
+    assert _row(claims(tmp_path), "Training with 10% noise").verdict.startswith("holds (paired by house, sign test p ≤ ")
+    # lower on the mean, yet higher in 8 of the 20 houses: not shown
+    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 99.0}, houses=[-24.0] * 12 + [27.0] * 8)
+    assert _row(claims(tmp_path), "Training with 10% noise").verdict.startswith("not shown: IL+RL Map+RGB / IL+RL Map+RGB, trained with 10% noise: higher in 12, lower in 8")
+    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 121.0})
+    assert _row(claims(tmp_path), "Training with 10% noise").verdict == "does not hold: trained with noise 121.0 ≥ test-time noise only 117.0"
+
+
 def test_noise_claim_against_frontier(tmp_path):
     etas = {"0.00": 0, "0.04": 0, "0.06": 0, "0.08": 0, "0.10": 0}
     _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {e: 120.0 for e in etas})

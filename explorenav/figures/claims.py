@@ -202,18 +202,7 @@ def claims(results_root: Path) -> list[Claim]:
     rows.append(_overtake_claim(r, "Frontier", "The learned policy overtakes Frontier once odometry noise reaches 4%"))
     rows.append(_overtake_claim(r, "Frontier (tuned)", "Beyond the paper: the same against ExploreNav's tuned frontier"))
     rows.append(_noise_cost_claim(r))
-    # noise: 117.4 (test-time noise) vs 98.9 (trained with noise)
-    test_only = r.coverage("IL+RL Map+RGB", "noise", "0.10")
-    trained = r.coverage("IL+RL Map+RGB, trained with 10% noise", "noise", "0.10")
-    claim = "Training with 10% noise in map and reward costs coverage at 10% test noise"
-    paper = "117.4 m² (noise at test only) vs 98.9 m² (trained with it)"
-    if test_only is None or trained is None:
-        need = [n for n, s in (("IL+RL Map+RGB (noise, η=0.10)", test_only), ("IL+RL Map+RGB trained with 10% noise (noise, η=0.10)", trained)) if s is None]
-        ours = f"test-time noise only {test_only}" if test_only else "—"
-        rows.append(Claim(claim, paper, ours, "not measured yet: " + ", ".join(need), bool(test_only and test_only.old)))
-    else:
-        verdict = "holds" if trained.mean < test_only.mean else "does not hold"
-        rows.append(Claim(claim, paper, f"{test_only} vs {trained}", verdict, test_only.old or trained.old))
+    rows.append(_noise_training_claim(r))
     # passable doors
     need = [(c, t, "0.00") for c in ("Frontier", "IL+RL Map+RGB") for t in ("coverage", "affordance")]
     missing = _missing(r, need)
@@ -261,6 +250,20 @@ def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
         return Claim(claim, paper, ours, "does not hold: learned ≤ frontier at η = " + ", ".join(behind), old)
     tests = [paired(results, "IL+RL Map+RGB", frontier, "noise", e) for e in NOISE_CLAIM_ETAS]
     return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]), old)
+
+
+def _noise_training_claim(results: Results, eta: str = "0.10") -> Claim:
+    """Holds when the agent trained with noise in map and reward covers less at `eta` than the one trained
+    without it, and the gap holds up house by house (the paper: 98.9 against 117.4 m² at 10%)."""
+    test_only, trained = "IL+RL Map+RGB", "IL+RL Map+RGB, trained with 10% noise"
+    claim = "Training with 10% noise in map and reward costs coverage at 10% test noise"
+    paper = "117.4 m² (noise at test only) vs 98.9 m² (trained with it)"
+    a, b = results.coverage(test_only, "noise", eta), results.coverage(trained, "noise", eta)
+    ours = "; ".join(f"{name} {s}" for name, s in (("test-time noise only", a), ("trained with noise", b)) if s is not None)
+    missing = _missing(results, [(c, "noise", eta) for c in (test_only, trained)])
+    why_not = f"trained with noise {b.mean:.1f} ≥ test-time noise only {a.mean:.1f}" if a and b and b.mean >= a.mean else ""
+    row = Claim(claim, paper, ours or "—", "", _any_old((a, b)))
+    return _judge(row, why_not, missing, lambda: _verdict([paired(results, test_only, trained, "noise", eta)]))
 
 
 def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
