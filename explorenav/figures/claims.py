@@ -252,10 +252,10 @@ def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
     return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]), old)
 
 
-def _noise_training_claim(results: Results, eta: str = "0.10") -> Claim:
-    """Holds when the agent trained with noise in map and reward covers less at `eta` than the one trained
-    without it, and the gap holds up house by house (the paper: 98.9 against 117.4 m² at 10%)."""
-    test_only, trained = "IL+RL Map+RGB", "IL+RL Map+RGB, trained with 10% noise"
+def _noise_training_claim(results: Results) -> Claim:
+    """Holds when the agent trained with 10% noise in map and reward covers less at 10% test noise than the
+    one trained without it, and the gap holds up house by house (the paper: 98.9 against 117.4 m²)."""
+    test_only, trained, eta = "IL+RL Map+RGB", "IL+RL Map+RGB, trained with 10% noise", "0.10"
     claim = "Training with 10% noise in map and reward costs coverage at 10% test noise"
     paper = "117.4 m² (noise at test only) vs 98.9 m² (trained with it)"
     a, b = results.coverage(test_only, "noise", eta), results.coverage(trained, "noise", eta)
