@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -246,7 +247,7 @@ def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):
         assert second.returncode == 0, err
         outcome = json.loads(out)
         assert not set(outcome["ran"]) & finished_before  # finished work is not redone
-        assert outcome["done"] == outcome["jobs"] == 6
+        assert outcome["done"] == outcome["jobs"] == 6, err  # the runner's lines say why not
         nodes = {json.loads(x)["node"] for x in records_file.read_text().splitlines()}
         assert nodes  # where each job ran is recorded
     finally:
@@ -259,6 +260,45 @@ def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):
     assert [k for k in ours if ours[k] != theirs[k]] == []
     a, b = (torch.load(root / "runs/tiny/ppo/last.pt", weights_only=True)["model"] for root in (here, there))
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_job_another_process_holds_is_waited_for_then_run_or_skipped(tmp_path, monkeypatch):
+    """A killed runner's job that lives on a little (a Ray task not stopped yet) is run once it lets go;
+    one that holds on past the wait is skipped, and nothing of it is written."""
+    from explorenav import locks
+    from explorenav.study import runner
+    from explorenav.study.runner import _lock_path
+
+    monkeypatch.chdir(tmp_path)
+    study = load_study(_write_study(tmp_path))
+    job = {j.id: j for j in expand(study)}["houses/train"]
+
+    def held_by(seconds: float) -> subprocess.Popen:
+        holder = subprocess.Popen(["sleep", str(seconds)])
+        _lock_path(study, job).parent.mkdir(parents=True, exist_ok=True)
+        _lock_path(study, job).write_text(json.dumps({"pid": holder.pid, "host": socket.gethostname(), "started": "now"}))
+        return holder
+
+    monkeypatch.setattr(runner, "HELD_WAIT_S", 1.0)
+    holder = held_by(30)
+    try:
+        lines = []
+        outcome = run(study, only=("houses/train",), say=lines.append)
+        assert outcome["skipped"] == {"houses/train": "another process is running it"} and outcome["ran"] == []
+        assert any(line.startswith("wait   houses/train: another process runs it (pid") for line in lines)
+        assert not (tmp_path / "data/houses/train").exists()
+    finally:
+        holder.kill()
+        holder.wait()
+
+    monkeypatch.setattr(runner, "HELD_WAIT_S", 60.0)
+    holder = held_by(1.5)
+    reaper = threading.Thread(target=holder.wait)  # reaped as it exits: a zombie's pid still answers
+    reaper.start()
+    outcome = run(study, only=("houses/train",), say=lambda _line: None)
+    reaper.join()
+    assert outcome["ran"] == ["houses/train"] and not outcome["skipped"] and (tmp_path / "data/houses/train/train_000.json").exists()
+    assert locks.holder(_lock_path(study, job)) is None
 
 
 def test_failed_job_stops_only_its_dependents(tmp_path, monkeypatch):

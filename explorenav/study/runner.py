@@ -8,7 +8,10 @@ CPUs (and GPU), and goes on until nothing more can run. A job is one
 that fails is reported with the end of its log; the jobs that need it are
 skipped, the others go on; a rerun retries only what is not done. Killing the
 runner at any moment kills its jobs with it (their parent-death signal), and
-the next run resumes each job from its own checkpoints and episode files.
+the next run resumes each job from its own checkpoints and episode files. A
+job that another process still runs (a killed runner's Ray task that its
+cluster has not stopped yet) is waited for, up to HELD_WAIT_S, then resumed or
+counted done; after that it is skipped.
 
 On Ray, every node runs the job's command in the same working directory, so
 the results root (and the data, checkpoints and recipes) must be one shared
@@ -39,6 +42,10 @@ from explorenav.study.spec import Study
 
 LOG_TAIL_LINES = 5
 POLL_S = 0.5
+# How long a job held by another process is waited for before it is skipped. A killed driver's Ray
+# tasks live on until the cluster notices the driver is gone (seconds to a minute); a job that
+# another runner is really running holds its lock far longer.
+HELD_WAIT_S = 180.0
 
 
 # -- locks ------------------------------------------------------------------------------------------
@@ -171,13 +178,17 @@ class LocalExecutor:
     def submit(self, job: Job, cwd: str, log_path: str) -> None:
         self.running[job.id] = (_start(job.argv, cwd, log_path), time.perf_counter())
 
-    def wait(self) -> list[tuple[str, dict]]:
+    def wait(self, timeout_s: float | None = None) -> list[tuple[str, dict]]:
+        """The jobs that finished, once at least one has; [] when `timeout_s` passes first."""
+        deadline = None if timeout_s is None else time.perf_counter() + timeout_s
         while True:
             finished = [(jid, p, t0) for jid, (p, t0) in self.running.items() if p.poll() is not None]
             if finished:
                 for jid, _, _ in finished:
                     del self.running[jid]
                 return [(jid, {"rc": p.returncode, "wall_s": time.perf_counter() - t0, "node": socket.gethostname()}) for jid, p, t0 in finished]
+            if deadline is not None and time.perf_counter() >= deadline:
+                return []
             time.sleep(POLL_S)
 
     def close(self) -> None:
@@ -233,8 +244,9 @@ class RayExecutor:
         ref = self.remote.options(num_cpus=cpus, num_gpus=job.gpus, max_retries=0).remote(job.argv, cwd, log_path)
         self.running[ref] = job.id
 
-    def wait(self) -> list[tuple[str, dict]]:
-        done, _ = self.ray.wait(list(self.running), num_returns=1)
+    def wait(self, timeout_s: float | None = None) -> list[tuple[str, dict]]:
+        """The jobs that finished, once at least one has; [] when `timeout_s` passes first."""
+        done, _ = self.ray.wait(list(self.running), num_returns=1, timeout=timeout_s)
         out = []
         for ref in done:
             jid = self.running.pop(ref)
@@ -289,8 +301,9 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
         raise ExploreNavError(f"--only {unmatched[0]} selects no job of study {study.name} (`explorenav study plan` lists them)")
     chosen = {j.id for j in jobs if selected(j.id, only)}
     skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items() if jid in chosen
-                               and jid not in unneeded and (p.state.name in ("running", "blocked") or not p.state.runnable)}  # fmt: skip
+                               and jid not in unneeded and p.state.name != "running" and not p.state.runnable}  # fmt: skip
     pending = [j for j in jobs if j.id in chosen and j.id not in done | unneeded and j.id not in skipped]
+    held: dict[str, float] = {}  # job id -> until when it is waited for, while another process runs it
     executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
     cwd = os.getcwd()
     ran, failed = [], {}
@@ -299,6 +312,19 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     say(f"study {study.name}: {len(done)} of {len(jobs)} jobs done, {len(pending)} to run" + (f" on Ray ({ray_address})" if ray_address else f", {slots or 1} at a time"))
     try:
         while True:
+            for jid in list(held):
+                job = next(j for j in jobs if j.id == jid)
+                if lock_holder(study, job) is None:  # its holder let go: finished, or to resume here
+                    del held[jid]
+                    if job.check().name == "done":
+                        done.add(jid)
+                        finished[jid] = len(finished)
+                        say(f"done   {jid} by another process")
+                    else:
+                        pending.append(job)
+                elif time.perf_counter() >= held[jid]:
+                    del held[jid]
+                    skipped[jid] = "another process is running it"
             for job in list(pending):
                 bad = [d for d in job.deps if d in failed or d in skipped]
                 if bad:
@@ -309,17 +335,21 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                 if not executor.free():
                     break
                 pending.remove(job)
-                if lock_holder(study, job) is not None or not locks.acquire(_lock_path(study, job)):
-                    skipped[job.id] = "another process is running it"
+                if (holder := lock_holder(study, job)) is not None or not locks.acquire(_lock_path(study, job)):
+                    held[job.id] = time.perf_counter() + HELD_WAIT_S
+                    say(f"wait   {job.id}: another process runs it ({locks.describe(holder) if holder else 'its lock was just taken'})")
                     continue
                 units = job.check().units  # the work left now that its inputs exist
                 log = study.state_path / "logs" / (job.id.replace("/", "__") + ".log")
                 started[job.id] = units
                 say(f"start  {job.id}: {job.command}  (log {log})")
                 executor.submit(job, cwd, str(log))
-            if not executor.running:
+            if not executor.running and not held:
                 break
-            for jid, result in executor.wait():
+            if not executor.running:
+                time.sleep(POLL_S)
+                continue
+            for jid, result in executor.wait(POLL_S if held else None):
                 job = next(j for j in jobs if j.id == jid)
                 locks.release(_lock_path(study, job))
                 log = study.state_path / "logs" / (jid.replace("/", "__") + ".log")
