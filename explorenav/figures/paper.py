@@ -235,7 +235,7 @@ def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
     ax.set_xlabel("noise η (%)")
     ax.set_ylabel("coverage at episode end (m²)")
     ax.set_title("Coverage under odometry noise")
-    ax.legend(fontsize=7, loc="lower left")
+    _legend_below(ax)  # inside, it hid IL+RL RGB's flat line at 70 m²
     ax.grid(alpha=0.3)
     return _save(fig, out, "coverage_vs_noise", ("agent", "curve", "eta", "steps", "episodes", "runs", "mean_m2", "min_m2", "max_m2"), rows)
 
