@@ -304,6 +304,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                                and jid not in unneeded and p.state.name != "running" and not p.state.runnable}  # fmt: skip
     pending = [j for j in jobs if j.id in chosen and j.id not in done | unneeded and j.id not in skipped]
     held: dict[str, float] = {}  # job id -> until when it is waited for, while another process runs it
+    by_id = {j.id: j for j in jobs}
     executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
     cwd = os.getcwd()
     ran, failed = [], {}
@@ -313,7 +314,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     try:
         while True:
             for jid in list(held):
-                job = next(j for j in jobs if j.id == jid)
+                job = by_id[jid]
                 if lock_holder(study, job) is None:  # its holder let go: finished, or to resume here
                     del held[jid]
                     if job.check().name == "done":
@@ -350,7 +351,7 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
                 time.sleep(POLL_S)
                 continue
             for jid, result in executor.wait(POLL_S if held else None):
-                job = next(j for j in jobs if j.id == jid)
+                job = by_id[jid]
                 locks.release(_lock_path(study, job))
                 log = study.state_path / "logs" / (jid.replace("/", "__") + ".log")
                 after = job.check() if result["rc"] == 0 else None
