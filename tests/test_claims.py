@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 from explorenav.figures.claims import claims, write_claims
-from explorenav.tasks.evaluate import RESULTS_FORMAT
 
 
 def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread: float = 2.0, houses: list[float] | None = None):
@@ -16,7 +15,7 @@ def _summary(root, task, label, by_eta: dict[str, float], runs: int = 3, spread:
     offsets = houses or [0.0] * 20
     finals = lambda m: {"index": list(range(100)), "runs": [[m + offsets[i // 5] for i in range(100)]] * runs}  # noqa: E731
     at = {e: {"at": {"1000": {"mean": m, "min": m - spread, "max": m + spread}}, "final_by_episode": finals(m)} for e, m in by_eta.items()}
-    (d / "summary.json").write_text(json.dumps({"agent": label, "runs": runs, "by_eta": at, "format": RESULTS_FORMAT}))
+    (d / "summary.json").write_text(json.dumps({"agent": label, "runs": runs, "by_eta": at}))
 
 
 def _row(rows, start):
@@ -33,57 +32,102 @@ def test_order_claim_holds_fails_and_names_what_is_missing(tmp_path):
     for label, value in (("frontier", 190.0), ("il_rl_rgb-ppo-last", 130.0), ("il_rl_curiosity-ppo-last", 40.0)):
         _summary(tmp_path, "coverage", label, {"0.00": value})
     order = _row(claims(tmp_path), "Noise-free coverage order")
-    assert order.verdict == "does not hold: IL+RL Map+RGB 120.0 ≤ IL+RL RGB 130.0"
+    assert order.verdict == "does not hold: IL+RL Map+RGB / IL+RL RGB: higher in 0, lower in 20 houses (sign test p = 1.9e-06)"
     assert "Frontier 190.0 (188.0–192.0, 3 runs)" in order.ours
+    assert order.rule.startswith("per house, final coverage: Frontier > IL+RL Map+RGB, IL+RL Map+RGB > IL+RL RGB")
 
 
-def test_a_lead_in_the_means_must_hold_up_house_by_house(tmp_path):
+def test_a_lead_in_the_means_that_is_not_significant_is_not_shown(tmp_path):
     _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 120.0})
     _summary(tmp_path, "coverage", "il_rl_map-bc-best", {"0.00": 70.0})
-    # RL only: 4 m² lower on the mean, yet higher in 8 of the 20 houses (a 40 m² lead in 12 of them)
+    # RL only 4 m² lower on the mean, yet higher in 8 of the 20 houses: the lead is not shown
     _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 116.0}, houses=[-40.0 / 3] * 12 + [10.0] * 8)
     row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;")
     assert row.verdict == "not shown: IL+RL Map / RL Map: higher in 12, lower in 8 houses (sign test p = 0.5)"
     _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 116.0}, houses=[5.0] * 2 + [-0.5] * 18)
     assert _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;").verdict == "holds (paired by house, sign test p ≤ 0.0004)"
-    # an older summary without per-episode finals cannot be paired: its lead is not shown
+    # a summary without per-episode finals cannot be paired: its lead is not shown
     (tmp_path / "coverage/il_rl_map-bc-best/summary.json").write_text(json.dumps(
         {"agent": "il_rl_map-bc-best", "runs": 3, "by_eta": {"0.00": {"at": {"1000": {"mean": 70.0, "min": 68.0, "max": 72.0}}}}}))  # fmt: skip
     assert _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;").verdict == "not shown: IL+RL Map / IL Map: no per-episode results to pair"
 
 
-def test_a_pair_out_of_order_fails_a_claim_before_the_rest_is_measured(tmp_path):
+def test_a_mean_behind_that_is_not_significant_is_not_shown_either(tmp_path):
+    """The same standard in both directions: a lower mean fails a claim only when the reverse is shown."""
+    _summary(tmp_path, "coverage", "il_rl_map-ppo-last", {"0.00": 100.0})
+    _summary(tmp_path, "coverage", "il_rl_map-bc-best", {"0.00": 70.0})
+    # RL only 2 m² higher on the mean (106.5 in 8 houses), yet lower than IL+RL (99) in the other 12
+    _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 102.0}, houses=[-3.0] * 12 + [4.5] * 8)
+    row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;")
+    assert row.verdict == "not shown: IL+RL Map / RL Map: higher in 12, lower in 8 houses (sign test p = 0.5)"
+    _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 102.0}, houses=[1.0] * 17 + [-5.0] * 3)
+    assert _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map;").verdict == (
+        "does not hold: IL+RL Map / RL Map: higher in 3, lower in 17 houses (sign test p = 0.0026)")
+
+
+def test_a_pair_shown_reversed_fails_a_claim_before_the_rest_is_measured(tmp_path):
     _summary(tmp_path, "coverage", "il_rl_map_rgb-bc-best", {"0.00": 80.0})
     assert _row(claims(tmp_path), "The RGB input helps").verdict.startswith("not measured yet: RL Map+RGB (coverage), RL Map (coverage), IL Map (coverage)")
     _summary(tmp_path, "coverage", "il_rl_map-bc-best", {"0.00": 90.0})
     assert _row(claims(tmp_path), "The RGB input helps").verdict == (
-        "does not hold: IL Map+RGB 80.0 ≤ IL Map 90.0; not measured yet: RL Map+RGB (coverage), RL Map (coverage), "
-        "IL+RL Map+RGB (coverage), IL+RL Map (coverage)")
+        "does not hold: IL Map+RGB / IL Map: higher in 0, lower in 20 houses (sign test p = 1.9e-06); not measured yet: "
+        "RL Map+RGB (coverage), RL Map (coverage), IL+RL Map+RGB (coverage), IL+RL Map (coverage)")
 
 
-def test_variance_claim_compares_run_ranges_of_rl_only_and_il_rl(tmp_path):
-    for x, label in (("map_rgb", "Map+RGB"), ("rgb", "RGB"), ("map", "Map")):
+def _seeds(root, run: str, stage: str, means: list[float], houses: list[float] | None = None):
+    for k, m in enumerate(means):
+        _summary(root, "coverage", f"{run}_s{k}-{stage}", {"0.00": m}, houses=houses)
+
+
+def test_seeded_curves_are_judged_on_the_mean_over_seeds_and_say_so(tmp_path):
+    _summary(tmp_path, "coverage", "il_rl_map_rgb-ppo-last", {"0.00": 100.0})
+    _summary(tmp_path, "coverage", "il_rl_map_rgb-bc-best", {"0.00": 90.0})
+    _summary(tmp_path, "coverage", "rl_map_rgb-ppo-last", {"0.00": 60.0})
+    row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;")
+    assert "compares" not in row.verdict and "IL+RL Map+RGB 100.0 (98.0–102.0, 3 runs)" in row.ours
+    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [110.0, 120.0])  # two of three seeds: the single run still stands
+    assert "IL+RL Map+RGB 100.0" in _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;").ours
+    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [110.0, 120.0, 130.0])
+    row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;")
+    assert "IL+RL Map+RGB 120.0 (3 seeds: 110.0, 120.0, 130.0; 3 runs each)" in row.ours
+    assert row.verdict.startswith("holds") and row.verdict.endswith(
+        "; compares IL+RL Map+RGB (revision 2, 3 seeds), IL Map+RGB (revision 1, 1 seed), RL Map+RGB (revision 1, 1 seed)")
+    # per house, the mean over seeds: one seed far ahead in a house does not decide it alone
+    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [80.0, 80.0, 80.0], houses=[40.0] * 4 + [-10.0] * 16)
+    assert _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;").verdict.startswith(
+        "does not hold: IL+RL Map+RGB / IL Map+RGB: higher in 4, lower in 16 houses")
+
+
+def test_variance_claim_needs_training_seeds_then_compares_their_spread(tmp_path):
+    for x in ("map_rgb", "rgb", "map"):
         _summary(tmp_path, "coverage", f"il_rl_{x}-ppo-last", {"0.00": 100.0}, spread=2.0)
-        _summary(tmp_path, "coverage", f"rl_{x}-ppo-last", {"0.00": 50.0}, spread=5.0)
+        _summary(tmp_path, "coverage", f"rl_{x}-ppo-last", {"0.00": 50.0}, spread=9.0)
     row = _row(claims(tmp_path), "RL only varies more")
-    assert row.ours == "Map+RGB: RL 10.0 vs IL+RL 4.0 m²; RGB: RL 10.0 vs IL+RL 4.0 m²; Map: RL 10.0 vs IL+RL 4.0 m²"
-    assert row.verdict.startswith("holds (no significance test); ranges over 3 evaluation runs")
-    _summary(tmp_path, "coverage", "rl_rgb-ppo-last", {"0.00": 50.0}, spread=1.0)
-    assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("does not hold: RL only's range ≤ IL+RL's for RGB; ranges")
+    assert row.verdict.startswith("not tested: needs 3 training seeds of RL only and IL+RL (seeds: RL Map+RGB 1,")
+    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [100.0, 101.0, 102.0])
+    _seeds(tmp_path, "rl_map_rgb_r2", "ppo-last", [40.0, 60.0, 80.0])
+    row = _row(claims(tmp_path), "RL only varies more")
+    assert row.ours == "Map+RGB: per-seed range RL 40.0 vs IL+RL 2.0 m²"
+    assert row.verdict == "holds: Map+RGB: RL only's variance larger (F test p = 0.005); not tested for RGB, Map (one seed)"
+    _seeds(tmp_path, "rl_map_rgb_r2", "ppo-last", [57.0, 60.0, 63.0])  # wider, but not beyond chance with 3 seeds
+    assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("not shown: Map+RGB: RL only's variance larger (F test p = 0.")
+    _seeds(tmp_path, "rl_map_rgb_r2", "ppo-last", [60.0, 60.05, 60.1])
+    assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("does not hold: Map+RGB: RL only's variance smaller (F test p = 0.005")
 
 
-def test_noise_training_claim_is_paired_by_house(tmp_path):
+def test_noise_training_claim_judges_the_share_kept_paired_by_house(tmp_path):
     _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {"0.00": 118.0, "0.10": 117.0})
     row = _row(claims(tmp_path), "Training with 10% noise")
     assert row.verdict == "not measured yet: IL+RL Map+RGB, trained with 10% noise (noise, η=0.10)"
-    assert row.ours == "test-time noise only 117.0 (115.0–119.0, 3 runs)"
-    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 99.0})
-    assert _row(claims(tmp_path), "Training with 10% noise").verdict.startswith("holds (paired by house, sign test p ≤ ")
-    # lower on the mean, yet higher in 8 of the 20 houses: not shown
-    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 99.0}, houses=[-24.0] * 12 + [27.0] * 8)
-    assert _row(claims(tmp_path), "Training with 10% noise").verdict.startswith("not shown: IL+RL Map+RGB / IL+RL Map+RGB, trained with 10% noise: higher in 12, lower in 8")
-    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 121.0})
-    assert _row(claims(tmp_path), "Training with 10% noise").verdict == "does not hold: trained with noise 121.0 ≥ test-time noise only 117.0"
+    assert row.ours == "trained without noise 117.0 (115.0–119.0, 3 runs)" and "0.84 × trained without" in row.rule
+    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 105.0})  # 90% kept, in every house
+    row = _row(claims(tmp_path), "Training with 10% noise")
+    assert row.verdict.startswith("holds (paired by house, sign test p ≤ ") and row.ours.endswith("; 90% kept")
+    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 80.0})  # 68% kept
+    assert _row(claims(tmp_path), "Training with 10% noise").verdict.startswith("does not hold: trained with noise / 0.84 × without: higher in 0, lower in 20")
+    # 84% kept on the mean, above in 8 houses, below in 12: not shown
+    _summary(tmp_path, "noise", "il_rl_map_rgb_noise10-ppo-last", {"0.10": 98.3}, houses=[3.0] * 8 + [-2.0] * 12)
+    assert _row(claims(tmp_path), "Training with 10% noise").verdict.startswith("not shown: trained with noise / 0.84 × without: higher in 8, lower in 12")
 
 
 def test_noise_claim_against_frontier(tmp_path):
@@ -91,27 +135,33 @@ def test_noise_claim_against_frontier(tmp_path):
     _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {e: 120.0 for e in etas})
     _summary(tmp_path, "noise", "frontier", {"0.00": 190.0, "0.04": 115.0, "0.06": 110.0, "0.08": 125.0, "0.10": 100.0})
     row = _row(claims(tmp_path), "The learned policy overtakes Frontier")
-    assert row.verdict == "does not hold: learned ≤ frontier at η = 0.08"
+    assert row.verdict == "does not hold: η=0.08: learned / Frontier: higher in 0, lower in 20 houses (sign test p = 1.9e-06)"
     tuned = _row(claims(tmp_path), "Beyond the paper: the same against ExploreNav's tuned frontier")
     assert tuned.verdict.startswith("not measured yet: Frontier (tuned) (noise, η=0.04)")
     _summary(tmp_path, "noise", "frontier_tuned", {"0.00": 190.0, "0.04": 119.0, "0.06": 110.0, "0.08": 100.0, "0.10": 90.0})
     assert _row(claims(tmp_path), "Beyond the paper").verdict == "holds (paired by house, sign test p ≤ 1.9e-06)"
 
 
-def test_noise_cost_claim_compares_each_agents_own_loss(tmp_path):
+def test_noise_cost_claim_pairs_each_agents_loss_by_house(tmp_path):
     _summary(tmp_path, "noise", "il_rl_map_rgb-ppo-last", {"0.00": 120.0, "0.10": 118.8})
     assert _row(claims(tmp_path), "Noise hurts Frontier").verdict.startswith("not measured yet: Frontier (noise")
     _summary(tmp_path, "noise", "frontier", {"0.00": 200.0, "0.10": 180.0})
     row = _row(claims(tmp_path), "Noise hurts Frontier")
-    assert row.ours == "Frontier 200.0 → 180.0 (-10.0%; lower in 20 of 20 houses); IL+RL Map+RGB 120.0 → 118.8 (-1.0%; lower in 20 of 20 houses)"
+    assert row.ours == "Frontier 200.0 → 180.0 m² (-10%); IL+RL Map+RGB 120.0 → 118.8 m² (-1%)"
     assert row.verdict == "holds (paired by house, sign test p ≤ 1.9e-06)"
-    old = tmp_path / "noise/frontier/summary.json"
-    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "format"}))  # made before fingerprints
-    marked = _row(claims(tmp_path), "Noise hurts Frontier")
-    assert marked.ours.endswith("[old format]") and marked.old
-    assert not _row(claims(tmp_path), "The learned policy beats Straight").old  # rows that quote only current results
     _summary(tmp_path, "noise", "frontier", {"0.00": 200.0, "0.10": 199.0})  # loses 0.5%: less than the learned policy
-    assert _row(claims(tmp_path), "Noise hurts Frontier").verdict == "does not hold: Frontier loses 0.5%, the learned policy 1.0%"
+    assert _row(claims(tmp_path), "Noise hurts Frontier").verdict.startswith("does not hold: Frontier's loss / IL+RL Map+RGB's: higher in 0, lower in 20")
+
+
+def test_doors_claim_pairs_the_coverage_lost_and_keeps_the_agent_that_never_saw_doors(tmp_path):
+    for task, values in (("coverage", (200.0, 120.0, 110.0)), ("affordance", (30.0, 100.0, 30.0))):
+        for label, v in zip(("frontier", "il_rl_map_rgb_doors_r2-ppo-last", "il_rl_map_rgb-ppo-last"), values):
+            _summary(tmp_path, task, label, {"0.00": v})
+    trained = _row(claims(tmp_path), "Doors drawn but passable")
+    assert trained.verdict.startswith("holds (paired by house") and "revision 2" in trained.verdict  # 85% lost against 17%
+    never = _row(claims(tmp_path), "The same, with the learned policy that never saw")
+    assert never.verdict.startswith("does not hold: Frontier's loss / 2 × IL+RL Map+RGB's")  # 85% against 73%
+    assert "2 × IL+RL Map+RGB's" in never.rule
 
 
 def _spl_summary(root, per_house: list[tuple[float, float]]):
@@ -130,17 +180,18 @@ def test_spl_claim_needs_a_gain_in_most_houses(tmp_path):
     assert sign_test_p([1.0] * 16 + [-1.0] * 4) == 2 * sum(__import__("math").comb(20, i) for i in range(5)) / 2**20
     assert sign_test_p([0.0, 0.0]) == 1.0 and sign_test_p([1.0, -1.0]) == 1.0
     # a large mean gain from two houses of twenty, the rest a little lower: not shown
-    _spl_summary(tmp_path, [(0.5, 0.99)] * 2 + [(0.8, 0.79)] * 18)
+    _spl_summary(tmp_path, [(0.5, 0.99)] * 2 + [(0.8, 0.79)] * 18)  # a mean gain from two houses, lower in 18: reversed
     row = _row(claims(tmp_path), "A map from exploration raises SPL")
-    assert row.verdict.startswith("not shown: higher in 2, lower in 18 houses") and "higher in 2 of 20 houses" in row.ours
+    assert row.verdict.startswith("does not hold: with exploration / without: higher in 2, lower in 18 houses") and "higher in 2 of 20 houses" in row.ours
     _spl_summary(tmp_path, [(0.70, 0.75)] * 12 + [(0.70, 0.69)] * 8)  # more up than down, but not beyond chance
-    assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == "not shown: higher in 12, lower in 8 houses (sign test p = 0.5)"
+    assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == (
+        "not shown: with exploration / without: higher in 12, lower in 8 houses (sign test p = 0.5)")
     # a small gain in 16 of 20 houses: holds, and the verdict says how small it is beside the paper's
     _spl_summary(tmp_path, [(0.70, 0.73)] * 16 + [(0.70, 0.69)] * 4)
     row = _row(claims(tmp_path), "A map from exploration raises SPL")
-    assert row.verdict.startswith("holds (sign test over houses p = 0.012)") and "gain 0.02 against the paper's 0.18" in row.verdict
+    assert row.verdict.startswith("holds (paired by house, sign test p ≤ 0.012)") and "gain 0.02 against the paper's 0.18" in row.verdict
     _spl_summary(tmp_path, [(0.70, 0.60)] * 20)
-    assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == "does not hold"
+    assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict.startswith("does not hold: with exploration / without: higher in 0")
 
 
 def _localization_summary(root, label, per_house: list[float]):
@@ -165,22 +216,18 @@ def test_localization_claim_reports_what_is_measured_and_pairs_by_house(tmp_path
     _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.06] * 20)
     assert _row(claims(tmp_path), "Localisation is better").verdict.startswith("holds (paired by house")
     _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.2] * 20)
-    assert _row(claims(tmp_path), "Localisation is better").verdict == "does not hold: learned ≤ curiosity"
+    assert _row(claims(tmp_path), "Localisation is better").verdict == (
+        "does not hold: learned / curiosity: higher in 0, lower in 20 houses (sign test p = 1.9e-06)")
 
 
 def test_write_claims_writes_markdown_and_csv(tmp_path):
     paths = write_claims(tmp_path / "results", tmp_path / "out")
     assert [p.name for p in paths] == ["claims.md", "claims.csv"]
     csv_rows = (tmp_path / "out/claims.csv").read_text().splitlines()
-    assert csv_rows[0] == "claim,paper,ours,verdict" and len(csv_rows) == 1 + len(claims(tmp_path / "results"))
-    assert all("not measured yet" in r for r in csv_rows[1:])
-    assert "[old format]" not in (tmp_path / "out/claims.md").read_text()  # its legend only where a row is marked
-    _summary(tmp_path / "results", "noise", "frontier", {"0.00": 200.0, "0.10": 180.0})
-    _summary(tmp_path / "results", "noise", "il_rl_map_rgb-ppo-last", {"0.00": 120.0, "0.10": 118.8})
-    old = tmp_path / "results/noise/frontier/summary.json"
-    old.write_text(json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "format"}))
-    write_claims(tmp_path / "results", tmp_path / "out")
-    assert "[old format]: from results made before" in (tmp_path / "out/claims.md").read_text()
+    assert csv_rows[0] == "claim,paper,ours,verdict,rule" and len(csv_rows) == 1 + len(claims(tmp_path / "results"))
+    assert all("not measured yet" in r or "not tested" in r for r in csv_rows[1:])
+    md = (tmp_path / "out/claims.md").read_text()
+    assert "| claim | paper | ExploreNav | verdict | rule |" in md and "docs/claims.md" in md
 
 
 def test_legends_use_the_papers_names():

@@ -1,15 +1,19 @@
 """The paper's claims, one row each, with ours and a verdict computed from the shipped results.
 
 `explorenav figures` writes the table as paper_figures/claims.md and claims.csv.
-Every number comes from a results summary (`explorenav eval`); a claim whose
-results are missing says "not measured yet" and names what is missing. Means
-are over the runs of an evaluation (3 for the benchmark's 100 episodes),
-coverage in m² at the end of 1000-step episodes; "(a–b)" is the min–max over
-runs. A comparison of two agents holds when the means are in the paper's order
-and the lead holds up paired by house: per benchmark house, the mean over its
-starts and runs, higher in more houses than lower, with a two-sided sign test
-over the houses below SIGN_TEST_P. Means in order that fail the test read
-"not shown", with the split of houses.
+Every number comes from a results summary (`explorenav eval`). The standard of
+evidence is one for both directions (docs/claims.md):
+
+- a claim compares pairs of per-house values (the mean over a benchmark house's
+  starts, runs and training seeds), with a two-sided exact sign test over the
+  houses;
+- **holds**: every pair's stated lead is shown (higher in more houses, p < SIGN_TEST_P);
+- **does not hold**: some pair's reverse is shown by the same test;
+- **not shown**: neither; the row names each such pair's split of houses and p;
+- **not measured yet**: results are missing (named), and no measured pair is shown reversed.
+
+Each claim's own rule (what is paired) is the `rule` of its row, written into
+claims.md beside the verdict.
 """
 
 from __future__ import annotations
@@ -18,13 +22,13 @@ import csv
 import io
 import json
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from explorenav.io import write_text_atomic
 from explorenav.tasks.episodes import STARTS_PER_HOUSE
-from explorenav.tasks.evaluate import RESULTS_FORMAT
+
+SIGN_TEST_P = 0.05  # a paired lead counts as shown when a two-sided sign test over houses puts it below this
 
 # Results label (explorenav.agents.agent_label) of each curve of the paper's figures, first found wins.
 CURVES: dict[str, tuple[str, ...]] = {
@@ -35,7 +39,7 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL+RL Map+RGB": ("il_rl_map_rgb-ppo-last",),
     "IL+RL RGB": ("il_rl_rgb-ppo-last",),
     "IL+RL Map": ("il_rl_map-ppo-last",),
-    "IL+RL Curiosity": ("il_rl_curiosity-ppo-last",),
+    "IL+RL Curiosity": ("il_rl_curiosity_r2-ppo-last", "il_rl_curiosity-ppo-last"),
     "IL Map+RGB": ("il_map_rgb-bc-best", "il_rl_map_rgb-bc-best"),
     "IL RGB": ("il_rgb-bc-best", "il_rl_rgb-bc-best"),
     "IL Map": ("il_map-bc-best", "il_rl_map-bc-best"),
@@ -46,25 +50,62 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL+RL extrinsic 4/m²": ("il_rl_extrinsic_4-ppo-last",),
     "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
     "IL+RL Map+RGB, 3.2M PPO steps": ("il_rl_map_rgb_3m2-ppo-last",),
+    "IL+RL Map+RGB, trained with doors": ("il_rl_map_rgb_doors_r2-ppo-last",),
 }
 # The ablation grid (paper §4.3): each training paradigm with each input; "PARADIGM INPUT" names a curve.
 PARADIGMS = ("RL", "IL", "IL+RL")
 INPUTS = ("Map+RGB", "RGB", "Map")
 
+TRAINING_SEEDS = (0, 1, 2)
+
+
+def seed_labels(run: str, stage: str) -> tuple[str, ...]:
+    """The results labels of a training's seeds: run `RUN_sK` for K in TRAINING_SEEDS, `stage` e.g. 'ppo-last'."""
+    return tuple(f"{run}_s{k}-{stage}" for k in TRAINING_SEEDS)
+
+
+# Curves trained with several seeds (recipe revision 2): judged on every seed once all have results,
+# else on the single run of CURVES.
+SEEDED: dict[str, tuple[tuple[str, ...], int]] = {
+    "IL+RL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "ppo-last"), 2),
+    "IL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "bc-best"), 2),
+    "RL Map+RGB": (seed_labels("rl_map_rgb_r2", "ppo-last"), 2),
+}
+# The recipe revision of the single-run labels that are not revision 1.
+REVISIONS: dict[str, int] = {"il_rl_curiosity_r2-ppo-last": 2, "il_rl_map_rgb_doors_r2-ppo-last": 2}
+
+
+@dataclass(frozen=True)
+class Members:
+    """What stands for a curve in one task: one results label per training seed, and their recipe revision."""
+
+    curve: str
+    labels: tuple[str, ...]
+    revision: int
+
+    @property
+    def seeds(self) -> int:
+        return len(self.labels)
+
+    def describe(self) -> str:
+        return f"{self.curve} (revision {self.revision}, {self.seeds} seed{'s' if self.seeds > 1 else ''})"
+
 
 @dataclass(frozen=True)
 class Stat:
-    """A mean with its min–max over `runs` runs; `old` when its summary predates fingerprinted results."""
+    """A curve's mean coverage (m²). One seed: min–max over its `runs` runs; seeds: the per-seed means."""
 
     mean: float
     lo: float
     hi: float
     runs: int
-    old: bool = False
+    seed_means: tuple[float, ...] = ()
 
     def __str__(self) -> str:
-        text = f"{self.mean:.1f} ({self.lo:.1f}–{self.hi:.1f}, {self.runs} runs)" if self.runs > 1 else f"{self.mean:.1f} (1 run)"
-        return text + (" [old format]" if self.old else "")
+        if len(self.seed_means) > 1:
+            seeds = ", ".join(f"{m:.1f}" for m in self.seed_means)
+            return f"{self.mean:.1f} ({len(self.seed_means)} seeds: {seeds}; {self.runs} runs each)"
+        return f"{self.mean:.1f} ({self.lo:.1f}–{self.hi:.1f}, {self.runs} runs)" if self.runs > 1 else f"{self.mean:.1f} (1 run)"
 
 
 @dataclass(frozen=True)
@@ -73,7 +114,7 @@ class Claim:
     paper: str
     ours: str
     verdict: str
-    old: bool = False  # `ours` quotes a summary that predates fingerprinted results (marked "[old format]")
+    rule: str = ""
 
 
 class Results:
@@ -86,54 +127,87 @@ class Results:
         path = self.root / task / label / "summary.json"
         return json.loads(path.read_text()) if path.is_file() else None
 
-    def _curve_summary(self, curve: str, task: str, eta: str, step: str = "1000") -> dict | None:
-        """The summary of the first label of `curve` evaluated in `task` at `eta` up to `step`."""
+    def _has(self, task: str, label: str, eta: str, step: str) -> bool:
+        s = self.summary(task, label)
+        return s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]
+
+    def members(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Members | None:
+        """The labels that stand for `curve` in `task` at `eta` up to `step`: its seeds when every one has
+        results, else the first label of CURVES that has; None when none has."""
+        if curve in SEEDED:
+            labels, revision = SEEDED[curve]
+            if all(self._has(task, label, eta, step) for label in labels):
+                return Members(curve, labels, revision)
         for label in CURVES.get(curve, (curve,)):
-            s = self.summary(task, label)
-            if s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]:
-                return s
+            if self._has(task, label, eta, step):
+                return Members(curve, (label,), REVISIONS.get(label, 1))
         return None
 
     def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Stat | None:
         """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated."""
-        s = self._curve_summary(curve, task, eta, step)
-        if s is None:
+        m = self.members(curve, task, eta, step)
+        if m is None:
             return None
-        v = s["by_eta"][eta]["at"][step]
-        return Stat(v["mean"], v["min"], v["max"], s["runs"], old=s.get("format", 1) < RESULTS_FORMAT)
+        stats = [(s["by_eta"][eta]["at"][step], s["runs"]) for s in (self.summary(task, label) for label in m.labels)]
+        if len(stats) == 1:
+            (v, runs), = stats
+            return Stat(v["mean"], v["min"], v["max"], runs)
+        means = tuple(v["mean"] for v, _ in stats)
+        return Stat(sum(means) / len(means), min(means), max(means), stats[0][1], means)
 
     def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00") -> dict[int, float] | None:
         """A curve's final coverage (m²) per benchmark house (episode index // STARTS_PER_HOUSE, as the
-        episode set is laid out), the mean over the house's starts and runs; None when not evaluated or
-        when the summary has no per-episode finals (older results)."""
-        s = self._curve_summary(curve, task, eta)
-        per = s["by_eta"][eta].get("final_by_episode") if s else None
-        if per is None:
+        episode set is laid out): the mean over the house's starts and runs, then over seeds; None when
+        not evaluated or when a summary has no per-episode finals."""
+        m = self.members(curve, task, eta)
+        if m is None:
             return None
-        values: dict[int, list[float]] = {}
-        for k, index in enumerate(per["index"]):
-            values.setdefault(index // STARTS_PER_HOUSE, []).extend(run[k] for run in per["runs"])
-        return {house: sum(v) / len(v) for house, v in values.items()}
+        per_seed = [_house_means(self.summary(task, label), eta) for label in m.labels]
+        if any(h is None for h in per_seed) or any(set(h) != set(per_seed[0]) for h in per_seed):
+            return None
+        return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
 
 
-def _missing(results: Results, needs: list[tuple[str, str, str]]) -> list[str]:
-    """needs: (curve, task, eta) triples; those with no results, as 'curve (task, η)' strings."""
-    return [f"{c} ({t}{', η=' + e if e != '0.00' else ''})" for c, t, e in needs if results.coverage(c, t, e) is None]
+def _house_means(summary: dict, eta: str) -> dict[int, float] | None:
+    per = summary["by_eta"][eta].get("final_by_episode")
+    if per is None:
+        return None
+    values: dict[int, list[float]] = {}
+    for k, index in enumerate(per["index"]):
+        values.setdefault(index // STARTS_PER_HOUSE, []).extend(run[k] for run in per["runs"])
+    return {house: sum(v) / len(v) for house, v in values.items()}
+
+
+# -- the paired test ---------------------------------------------------------------------------------
+def sign_test_p(gains: list[float]) -> float:
+    """Two-sided exact sign test: how likely a split of gains at least this lopsided is when up and down are
+    equally likely (ties dropped)."""
+    up, down = sum(g > 0 for g in gains), sum(g < 0 for g in gains)
+    n, k = up + down, min(up, down)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
 
 
 @dataclass(frozen=True)
 class Paired:
-    """`a` against `b`, paired by house: in how many houses a's mean is higher and lower, and the sign test."""
+    """`a` against `b`, paired by house: in how many houses a's value is higher and lower, and the sign test."""
 
     a: str
     b: str
     up: int
     down: int
-    p: float | None  # None: nothing to pair (older results without per-episode finals)
+    p: float | None  # None: nothing to pair (a summary without per-episode finals, or other houses)
 
     @property
     def shown(self) -> bool:
+        """a's lead over b is shown."""
         return self.p is not None and self.up > self.down and self.p < SIGN_TEST_P
+
+    @property
+    def reversed(self) -> bool:
+        """b's lead over a is shown, by the same test."""
+        return self.p is not None and self.down > self.up and self.p < SIGN_TEST_P
 
     def __str__(self) -> str:
         if self.p is None:
@@ -141,48 +215,63 @@ class Paired:
         return f"{self.a} / {self.b}: higher in {self.up}, lower in {self.down} houses (sign test p = {self.p:.2g})"
 
 
-def paired(results: Results, a: str, b: str, task: str = "coverage", eta: str = "0.00") -> Paired:
-    """`a`'s lead over `b` in final coverage, house by house (both must cover the same houses)."""
-    return paired_houses(a, results.house_means(a, task, eta), b, results.house_means(b, task, eta))
-
-
 def paired_houses(a: str, ha: dict | None, b: str, hb: dict | None) -> Paired:
-    """`a`'s lead over `b` from their per-house values ({house: value}, as Results.house_means gives)."""
+    """`a`'s lead over `b` from their per-house values ({house: value}); both must cover the same houses."""
     if ha is None or hb is None or set(ha) != set(hb):
         return Paired(a, b, 0, 0, None)
     gains = [ha[h] - hb[h] for h in sorted(ha)]
     return Paired(a, b, sum(g > 0 for g in gains), sum(g < 0 for g in gains), sign_test_p(gains))
 
 
-def _verdict(tests: list[Paired]) -> str:
-    """'holds' when every lead is shown paired by house, else 'not shown' naming those that are not."""
+def paired(results: Results, a: str, b: str, task: str = "coverage", eta: str = "0.00") -> Paired:
+    """`a`'s lead over `b` in final coverage, house by house."""
+    return paired_houses(a, results.house_means(a, task, eta), b, results.house_means(b, task, eta))
+
+
+def judge(tests: list[Paired], missing: list[str] = ()) -> str:
+    """The verdict on a claim whose every pair in `tests` states a lead (docs/claims.md): does not hold when
+    any pair is shown reversed (even while `missing` results are not in: they cannot save it), else not
+    measured yet when results are missing, holds when every lead is shown, not shown otherwise."""
+    wrong = [t for t in tests if t.reversed]
+    if wrong:
+        return "does not hold: " + "; ".join(map(str, wrong)) + ("; not measured yet: " + ", ".join(missing) if missing else "")
+    if missing:
+        return "not measured yet: " + ", ".join(missing)
     weak = [t for t in tests if not t.shown]
     if weak:
-        return "not shown: " + "; ".join(str(t) for t in weak)
+        return "not shown: " + "; ".join(map(str, weak))
     return f"holds (paired by house, sign test p ≤ {max(t.p for t in tests):.2g})"
 
 
-def _any_old(stats) -> bool:
-    """Whether any of the measured statistics (None: not measured) comes from an old-format summary."""
-    return any(s.old for s in stats if s is not None)
+# -- claims -------------------------------------------------------------------------------------------
+def _missing(results: Results, needs: list[tuple[str, str, str]]) -> list[str]:
+    """needs: (curve, task, eta) triples; those with no results, as 'curve (task, η)' strings."""
+    return [f"{c} ({t}{', η=' + e if e != '0.00' else ''})" for c, t, e in needs if results.coverage(c, t, e) is None]
+
+
+def _provenance(results: Results, needs: list[tuple[str, str, str]]) -> str:
+    """A note when the measured curves of a row differ in recipe revision or number of training seeds."""
+    found = {m.curve: m for m in (results.members(c, t, e) for c, t, e in needs) if m is not None}
+    if len({(m.revision, m.seeds) for m in found.values()}) <= 1:
+        return ""
+    return "; compares " + ", ".join(m.describe() for m in found.values())
+
+
+def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]], task: str = "coverage", eta: str = "0.00") -> Claim:
+    """Every (a, b) of `pairs`: a covers more than b."""
+    curves = list(dict.fromkeys(c for pair in pairs for c in pair))
+    needs = [(c, task, eta) for c in curves]
+    stats = {c: results.coverage(c, task, eta) for c in curves}
+    ours = "; ".join(f"{c} {s}" for c, s in stats.items() if s is not None) or "—"
+    missing = _missing(results, needs)
+    tests = [paired(results, a, b, task, eta) for a, b in pairs if stats[a] and stats[b]]
+    rule = "per house, final coverage: " + ", ".join(f"{a} > {b}" for a, b in pairs)
+    return Claim(claim, paper, ours, judge(tests, missing) + _provenance(results, needs), rule)
 
 
 def _order_claim(results: Results, claim: str, paper: str, order: list[str], task: str = "coverage", eta: str = "0.00") -> Claim:
-    """Holds when the curves' means fall in `order` (first highest)."""
-    missing = _missing(results, [(c, task, eta) for c in order])
-    stats = {c: results.coverage(c, task, eta) for c in order}
-    ours = "; ".join(f"{c} {stats[c]}" for c in order if stats[c] is not None)
-    old = _any_old(stats.values())
-    if missing:
-        return Claim(claim, paper, ours or "—", "not measured yet: " + ", ".join(missing), old)
-    wrong = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in zip(order, order[1:]) if stats[a].mean <= stats[b].mean]
-    if wrong:
-        return Claim(claim, paper, ours, "does not hold: " + "; ".join(wrong), old)
-    return Claim(claim, paper, ours, _verdict([paired(results, a, b, task, eta) for a, b in zip(order, order[1:])]), old)
-
-
-def _loss(clean: Stat, hurt: Stat) -> float:
-    return 1.0 - hurt.mean / clean.mean
+    """The curves fall in `order` (first highest): each covers more than the next."""
+    return _pairs_claim(results, claim, paper, list(zip(order, order[1:])), task, eta)
 
 
 def claims(results_root: Path) -> list[Claim]:
@@ -197,23 +286,13 @@ def claims(results_root: Path) -> list[Claim]:
         ),
         _order_claim(r, "The learned policy beats Straight and Random without noise", "IL+RL Map+RGB > Straight > Random",
                      ["IL+RL Map+RGB", "Straight", "Random"]),  # fmt: skip
+        _overtake_claim(r, "Frontier", "The learned policy overtakes Frontier once odometry noise reaches 4%"),
+        _overtake_claim(r, "Frontier (tuned)", "Beyond the paper: the same against ExploreNav's tuned frontier"),
+        _noise_cost_claim(r),
+        _noise_training_claim(r),
+        _doors_claim(r, "IL+RL Map+RGB, trained with doors", "Doors drawn but passable hurt Frontier much more than the learned policy"),
+        _doors_claim(r, "IL+RL Map+RGB", "The same, with the learned policy that never saw a drawn door"),
     ]
-    # noise: overtaking frontier by 4%; beyond the paper, the same against the tuned frontier
-    rows.append(_overtake_claim(r, "Frontier", "The learned policy overtakes Frontier once odometry noise reaches 4%"))
-    rows.append(_overtake_claim(r, "Frontier (tuned)", "Beyond the paper: the same against ExploreNav's tuned frontier"))
-    rows.append(_noise_cost_claim(r))
-    rows.append(_noise_training_claim(r))
-    # passable doors
-    need = [(c, t, "0.00") for c in ("Frontier", "IL+RL Map+RGB") for t in ("coverage", "affordance")]
-    missing = _missing(r, need)
-    claim, paper = "Doors drawn but passable hurt Frontier much more than the learned policy", "frontier collapses, learned barely changes"
-    if missing:
-        rows.append(Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing)))
-    else:
-        lf = _loss(r.coverage("Frontier"), r.coverage("Frontier", "affordance"))
-        ll = _loss(r.coverage("IL+RL Map+RGB"), r.coverage("IL+RL Map+RGB", "affordance"))
-        verdict = "holds" if lf > 2 * max(ll, 0.0) and lf > ll + 0.1 else "does not hold"
-        rows.append(Claim(claim, paper, f"coverage lost: frontier {100 * lf:.0f}%, learned {100 * ll:.0f}%", verdict + " (rule: frontier loses > 2× and > 10 points more)"))
     # ablations: "in all settings, pre-training with imitation learning helps ..., though training with RL
     # improves coverage further"; the RGB input (left) and the map input (centre) each help; the reward (right)
     rows += [
@@ -237,150 +316,168 @@ NOISE_CLAIM_ETAS = ("0.04", "0.06", "0.08", "0.10")  # "once odometry noise reac
 
 
 def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
-    """Holds when IL+RL Map+RGB's mean exceeds `frontier`'s at every eta of NOISE_CLAIM_ETAS."""
-    paper = "learned > frontier from η = 4%"
-    missing = _missing(results, [(c, "noise", e) for c in ("IL+RL Map+RGB", frontier) for e in NOISE_CLAIM_ETAS])
-    if missing:
-        return Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing))
-    pairs = {e: (results.coverage("IL+RL Map+RGB", "noise", e), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
-    old = _any_old(s for pair in pairs.values() for s in pair)
-    ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in pairs.items()) + (" [old format]" if old else "")
-    behind = [e for e, (a, b) in pairs.items() if a.mean <= b.mean]
-    if behind:
-        return Claim(claim, paper, ours, "does not hold: learned ≤ frontier at η = " + ", ".join(behind), old)
-    tests = [paired(results, "IL+RL Map+RGB", frontier, "noise", e) for e in NOISE_CLAIM_ETAS]
-    return Claim(claim, paper, ours, _verdict([Paired(f"η={e}: {t.a}", t.b, t.up, t.down, t.p) for e, t in zip(NOISE_CLAIM_ETAS, tests)]), old)
+    """At every eta of NOISE_CLAIM_ETAS, IL+RL Map+RGB covers more than `frontier`."""
+    paper, learned = "learned > frontier from η = 4%", "IL+RL Map+RGB"
+    needs = [(c, "noise", e) for c in (learned, frontier) for e in NOISE_CLAIM_ETAS]
+    stats = {e: (results.coverage(learned, "noise", e), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
+    ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in stats.items() if a and b) or "—"
+    tests = []
+    for e, (a, b) in stats.items():
+        if a and b:
+            t = paired(results, learned, frontier, "noise", e)
+            tests.append(Paired(f"η={e}: learned", t.b, t.up, t.down, t.p))
+    rule = f"per house, final coverage at each η of {', '.join(NOISE_CLAIM_ETAS)}: learned > {frontier}"
+    return Claim(claim, paper, ours, judge(tests, _missing(results, needs)) + _provenance(results, needs), rule)
 
 
-def _noise_training_claim(results: Results) -> Claim:
-    """Holds when the agent trained with 10% noise in map and reward covers less at 10% test noise than the
-    one trained without it, and the gap holds up house by house (the paper: 98.9 against 117.4 m²)."""
-    test_only, trained, eta = "IL+RL Map+RGB", "IL+RL Map+RGB, trained with 10% noise", "0.10"
-    claim = "Training with 10% noise in map and reward costs coverage at 10% test noise"
-    paper = "117.4 m² (noise at test only) vs 98.9 m² (trained with it)"
-    a, b = results.coverage(test_only, "noise", eta), results.coverage(trained, "noise", eta)
-    ours = "; ".join(f"{name} {s}" for name, s in (("test-time noise only", a), ("trained with noise", b)) if s is not None)
-    missing = _missing(results, [(c, "noise", eta) for c in (test_only, trained)])
-    why_not = f"trained with noise {b.mean:.1f} ≥ test-time noise only {a.mean:.1f}" if a and b and b.mean >= a.mean else ""
-    row = Claim(claim, paper, ours or "—", "", _any_old((a, b)))
-    return _judge(row, why_not, missing, lambda: _verdict([paired(results, test_only, trained, "noise", eta)]))
+def _loss_by_house(results: Results, curve: str, clean: tuple[str, str], hurt: tuple[str, str]) -> dict[int, float] | None:
+    """Per house, the share of `curve`'s coverage lost from (task, eta) `clean` to `hurt`: 1 - hurt / clean."""
+    a, b = results.house_means(curve, *clean), results.house_means(curve, *hurt)
+    if a is None or b is None or set(a) != set(b):
+        return None
+    return {h: 1.0 - b[h] / a[h] for h in a if a[h] > 0}
+
+
+def _loss_claim(results: Results, claim: str, paper: str, learned: str, clean: tuple[str, str], hurt: tuple[str, str], what: str,
+                factor: float = 1.0) -> Claim:
+    """Frontier loses a share of its coverage from `clean` to `hurt` more than `factor` times `learned`'s, paired by house."""
+    agents = ("Frontier", learned)
+    needs = [(c, t, e) for c in agents for t, e in (clean, hurt)]
+    missing = _missing(results, needs)
+    times = f"{factor:g} × " if factor != 1 else ""
+    rule = f"per house, the share of coverage lost {what} (1 − after / before): Frontier's > {times}{learned}'s"
+    if missing and not all(results.coverage(c, *s) for c in agents for s in (clean, hurt)):
+        measured = [c for c in agents if results.coverage(c, *clean) and results.coverage(c, *hurt)]
+        ours = "; ".join(f"{c} {results.coverage(c, *clean).mean:.1f} → {results.coverage(c, *hurt).mean:.1f}" for c in measured) or "—"
+        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
+    parts = []
+    for c in agents:
+        before, after = results.coverage(c, *clean), results.coverage(c, *hurt)
+        parts.append(f"{c} {before.mean:.1f} → {after.mean:.1f} m² ({-100 * (1 - after.mean / before.mean):+.0f}%)")
+    learned_loss = _loss_by_house(results, learned, clean, hurt)
+    scaled = {h: factor * v for h, v in learned_loss.items()} if learned_loss else None
+    test = paired_houses("Frontier's loss", _loss_by_house(results, "Frontier", clean, hurt), f"{times}{learned}'s", scaled)
+    return Claim(claim, paper, "; ".join(parts), judge([test]) + _provenance(results, needs), rule)
 
 
 def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
-    """Holds when Frontier loses a larger share of its coverage from η = 0 to `eta` than IL+RL Map+RGB,
-    and its loss holds up house by house (lower at `eta` in more houses than not, sign test)."""
     claim = f"Noise hurts Frontier more than the learned policy (η = 0 → {float(eta):.0%})"
     paper = "frontier falls steeply with noise; the learned policy stays flat (117.4 m² at 10%)"
-    agents = ("Frontier", "IL+RL Map+RGB")
-    missing = _missing(results, [(c, "noise", e) for c in agents for e in ("0.00", eta)])
+    return _loss_claim(results, claim, paper, "IL+RL Map+RGB", ("noise", "0.00"), ("noise", eta), f"from η = 0 to η = {eta}")
+
+
+def _doors_claim(results: Results, learned: str, claim: str) -> Claim:
+    paper = "frontier collapses, learned barely changes"
+    # "much more": more than twice the learned policy's share, per house
+    return _loss_claim(results, claim, paper, learned, ("coverage", "0.00"), ("affordance", "0.00"), "when open doorways get passable door panels", 2.0)
+
+
+NOISE_TRAINING_SHARE = 98.9 / 117.4  # the paper: trained with 10% noise 98.9 m², "only a minor degradation from 117.4"
+
+
+def _noise_training_claim(results: Results) -> Claim:
+    """At 10% test noise, the agent trained with 10% noise in map and reward keeps at least the paper's share
+    (98.9 / 117.4 = 0.84) of the coverage of the agent trained without noise, paired by house."""
+    test_only, trained, eta = "IL+RL Map+RGB", "IL+RL Map+RGB, trained with 10% noise", "0.10"
+    claim = "Training with 10% noise in map and reward costs only a little coverage at 10% test noise"
+    paper = "98.9 m² (trained with noise) against 117.4 m²: 84% kept"
+    share = NOISE_TRAINING_SHARE
+    rule = f"per house at η = 10%: trained with noise > {share:.2f} × trained without (the paper's share kept)"
+    needs = [(c, "noise", eta) for c in (test_only, trained)]
+    a, b = results.coverage(test_only, "noise", eta), results.coverage(trained, "noise", eta)
+    ours = "; ".join(f"{name} {s}" for name, s in (("trained without noise", a), ("trained with noise", b)) if s is not None) or "—"
+    missing = _missing(results, needs)
     if missing:
-        return Claim(claim, paper, "—", "not measured yet: " + ", ".join(missing))
-    parts, loss, tests = [], {}, {}
-    for c in agents:
-        clean, noisy = results.coverage(c, "noise", "0.00"), results.coverage(c, "noise", eta)
-        loss[c] = _loss(clean, noisy)
-        tests[c] = paired_houses(f"{c} at η=0", results.house_means(c, "noise", "0.00"), f"η={eta}", results.house_means(c, "noise", eta))
-        parts.append(f"{c} {clean.mean:.1f} → {noisy.mean:.1f} ({-100 * loss[c]:+.1f}%; lower in {tests[c].up} of {tests[c].up + tests[c].down} houses)")
-    old = any(results.coverage(c, "noise", e).old for c in agents for e in ("0.00", eta))
-    ours = "; ".join(parts) + (" [old format]" if old else "")
-    if loss["Frontier"] <= loss["IL+RL Map+RGB"]:
-        return Claim(claim, paper, ours, f"does not hold: Frontier loses {100 * loss['Frontier']:.1f}%, the learned policy {100 * loss['IL+RL Map+RGB']:.1f}%", old)
-    return Claim(claim, paper, ours, _verdict([tests["Frontier"]]), old)
+        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
+    ours += f"; {100 * b.mean / a.mean:.0f}% kept"
+    ref = results.house_means(test_only, "noise", eta)
+    scaled = {h: share * v for h, v in ref.items()} if ref else None
+    test = paired_houses("trained with noise", results.house_means(trained, "noise", eta), f"{share:.2f} × without", scaled)
+    return Claim(claim, paper, ours, judge([test]) + _provenance(results, needs), rule)
 
 
-def _judge(row: Claim, why_not: str, missing: list[str], holds: Callable[[], str], caveat: str = "") -> Claim:
-    """`row` with its verdict: a measured failure (`why_not`, "" for none) fails the claim even while other
-    curves are not measured yet (they cannot save it; they are named too), else what is missing, else
-    `holds()`, which may run paired tests on the complete results. `caveat` follows a judged verdict."""
-    if why_not:
-        verdict = "does not hold: " + why_not + ("; not measured yet: " + ", ".join(missing) if missing else "") + caveat
-    elif missing:
-        verdict = "not measured yet: " + ", ".join(missing)
-    else:
-        verdict = holds() + caveat
-    return replace(row, verdict=verdict)
+VARIANCE_MIN_SEEDS = 3
 
 
-def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]]) -> Claim:
-    """Holds when, in every (a, b) of `pairs`, a's mean coverage exceeds b's and the lead holds up paired by
-    house. A measured pair out of order fails the claim even while other curves are not measured yet."""
-    curves = list(dict.fromkeys(c for pair in pairs for c in pair))
-    stats = {c: results.coverage(c) for c in curves}
-    ours = "; ".join(f"{c} {s}" for c, s in stats.items() if s is not None)
-    old = _any_old(stats.values())
-    missing = _missing(results, [(c, "coverage", "0.00") for c in curves])
-    worse = [f"{a} {stats[a].mean:.1f} ≤ {b} {stats[b].mean:.1f}" for a, b in pairs if stats[a] and stats[b] and stats[a].mean <= stats[b].mean]
-    return _judge(Claim(claim, paper, ours or "—", "", old), "; ".join(worse), missing, lambda: _verdict([paired(results, a, b) for a, b in pairs]))
+def variance_ratio_p(a: list[float], b: list[float]) -> float:
+    """Two-sided F test that two samples' variances are equal (p-value); 1.0 when either has no spread."""
+    from scipy.stats import f
+
+    va, vb = _variance(a), _variance(b)
+    if va == 0 or vb == 0:
+        return 1.0
+    one_sided = f.sf(va / vb, len(a) - 1, len(b) - 1)
+    return float(min(1.0, 2 * min(one_sided, 1 - one_sided)))
 
 
 def _variance_claim(results: Results) -> Claim:
-    """Holds when, for every input, RL only's range of mean coverage over runs (max − min, m²) is wider than
-    IL+RL's. No significance test: a range over 3 runs is all a summary has."""
+    """With at least VARIANCE_MIN_SEEDS training seeds of RL only and of IL+RL for an input: RL only's per-seed
+    mean coverage spreads wider (max − min shown), by a two-sided F test on the per-seed means' variances."""
     claim = "RL only varies more from run to run; IL pre-training reduces the variance (ablation, left and centre)"
     paper = "RL-only policies have a fairly large variance; IL reduces it"
-    caveat = "; ranges over 3 evaluation runs of one trained policy each: training seeds, which the paper's runs may be, are not varied"
+    rule = f"per input with ≥ {VARIANCE_MIN_SEEDS} training seeds of both: RL only's variance of per-seed means > IL+RL's (F test)"
     stats = {(p, x): results.coverage(f"{p} {x}") for p in ("RL", "IL+RL") for x in INPUTS}
-    width = {k: s.hi - s.lo for k, s in stats.items() if s is not None}
-    measured = [x for x in INPUTS if ("RL", x) in width and ("IL+RL", x) in width]
-    ours = "; ".join(f"{x}: RL {width['RL', x]:.1f} vs IL+RL {width['IL+RL', x]:.1f} m²" for x in measured) or "—"
-    old = _any_old(stats.values())
-    missing = _missing(results, [(f"{p} {x}", "coverage", "0.00") for p in ("RL", "IL+RL") for x in INPUTS])
-    narrow = [x for x in measured if width["RL", x] <= width["IL+RL", x]]
-    why_not = "RL only's range ≤ IL+RL's for " + ", ".join(narrow) if narrow else ""
-    return _judge(Claim(claim, paper, ours, "", old), why_not, missing, lambda: "holds (no significance test)", caveat)
+    seeded = [x for x in INPUTS if all(stats[p, x] and len(stats[p, x].seed_means) >= VARIANCE_MIN_SEEDS for p in ("RL", "IL+RL"))]
+    if not seeded:
+        have = ", ".join(f"{p} {x} {len(s.seed_means) or 1}" for (p, x), s in stats.items() if s is not None) or "none"
+        return Claim(claim, paper, "—", f"not tested: needs {VARIANCE_MIN_SEEDS} training seeds of RL only and IL+RL (seeds: {have})", rule)
+    shown, reversed_, weak, parts = [], [], [], []
+    for x in seeded:
+        rl, il = stats["RL", x].seed_means, stats["IL+RL", x].seed_means
+        parts.append(f"{x}: per-seed range RL {max(rl) - min(rl):.1f} vs IL+RL {max(il) - min(il):.1f} m²")
+        p = variance_ratio_p(list(rl), list(il))
+        wider = _variance(rl) > _variance(il)
+        text = f"{x}: RL only's variance {'larger' if wider else 'smaller'} (F test p = {p:.2g})"
+        (shown if wider and p < SIGN_TEST_P else reversed_ if not wider and p < SIGN_TEST_P else weak).append(text)
+    if reversed_:
+        verdict = "does not hold: " + "; ".join(reversed_)
+    elif weak:
+        verdict = "not shown: " + "; ".join(weak)
+    else:
+        verdict = "holds: " + "; ".join(shown)
+    untested = [x for x in INPUTS if x not in seeded]
+    return Claim(claim, paper, "; ".join(parts), verdict + (f"; not tested for {', '.join(untested)} (one seed)" if untested else ""), rule)
 
 
-SIGN_TEST_P = 0.05  # a paired gain counts only when a two-sided sign test over houses puts it below this
-
-
-def sign_test_p(gains: list[float]) -> float:
-    """Two-sided exact sign test: how likely a split of gains at least this lopsided is when up and down are
-    equally likely (ties dropped)."""
-    up, down = sum(g > 0 for g in gains), sum(g < 0 for g in gains)
-    n, k = up + down, min(up, down)
-    if n == 0:
-        return 1.0
-    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
+def _variance(values) -> float:
+    """The sample variance (n - 1)."""
+    mean = sum(values) / len(values)
+    return sum((v - mean) ** 2 for v in values) / (len(values) - 1)
 
 
 def _spl_claim(results: Results) -> Claim:
-    """Holds when SPL with the exploration map is higher on the mean and in more houses than not, with a
-    sign test over the houses below SIGN_TEST_P; the size of the gain is reported beside the paper's."""
+    """SPL with the exploration map is higher than without it, paired by house; the gain's size is reported
+    beside the paper's."""
     claim, paper = "A map from exploration raises SPL (learned policy's exploration)", "SPL 0.69 without, 0.87 with exploration (+0.18)"
+    rule = "per house, SPL with the exploration map > without it"
     s = results.summary("spl", "il_rl_map_rgb-ppo-last")
     if s is None:
-        return Claim(claim, paper, "—", "not measured yet: spl with il_rl_map_rgb-ppo-last")
+        return Claim(claim, paper, "—", "not measured yet: spl with il_rl_map_rgb-ppo-last", rule)
     radius = s["default_radius"]  # the headline: Habitat's 0.2 m from the agent's centre; per_house is at it
     none, with_ = s["no_exploration"]["by_radius"][radius]["spl"], s["with_exploration"]["by_radius"][radius]["spl"]
-    gains = [h["with_spl"] - h["none_spl"] for h in s["per_house"].values()]  # at the default (first) radius
-    up, down, p = sum(g > 0 for g in gains), sum(g < 0 for g in gains), sign_test_p(gains)
-    ours = f"SPL {none:.2f} without, {with_:.2f} with ({with_ - none:+.2f}; success within {radius} m); higher in {up} of {len(gains)} houses"
-    if with_ <= none:
-        verdict = "does not hold"
-    elif up <= down or p >= SIGN_TEST_P:
-        verdict = f"not shown: higher in {up}, lower in {down} houses (sign test p = {p:.2g})"
-    else:
-        verdict = f"holds (sign test over houses p = {p:.2g}), with a gain {with_ - none:.2f} against the paper's 0.18"
-    return Claim(claim, paper, ours, verdict)
+    houses = s["per_house"]
+    test = paired_houses("with exploration", {h: v["with_spl"] for h, v in houses.items()}, "without", {h: v["none_spl"] for h, v in houses.items()})
+    ours = f"SPL {none:.2f} without, {with_:.2f} with ({with_ - none:+.2f}; success within {radius} m); higher in {test.up} of {len(houses)} houses"
+    verdict = judge([test])
+    if test.shown:
+        verdict += f", with a gain {with_ - none:.2f} against the paper's 0.18"
+    return Claim(claim, paper, ours, verdict, rule)
 
 
 def _localization_claim(results: Results) -> Claim:
-    """Holds when the learned policy's top-1 success within 1 m is higher than curiosity's and random's on
-    the mean and, paired by house, in more houses than not with a sign test below SIGN_TEST_P."""
+    """The learned policy's top-1 success within 1 m is higher than curiosity's and random's, paired by house."""
     claim, paper = "Localisation is better after the learned policy's exploration than after curiosity or random", "learned > curiosity, random (top-1)"
+    rule = "per house, top-1 success within 1 m: learned > curiosity, learned > random"
     labels = {"learned": "il_rl_map_rgb-ppo-last", "curiosity": "il_rl_curiosity-ppo-last", "random": "random"}
     found = {k: results.summary("localization", v) for k, v in labels.items()}
     feats = next(iter(found["learned"]["by_features"])) if found["learned"] else None
     top1 = {k: s["by_features"][feats]["at"]["1.0"]["top1"] for k, s in found.items() if s is not None and feats in s["by_features"]}
     ours = (", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})") if top1 else "—"
     missing = [f"{k} ({labels[k]})" for k in labels if k not in top1]
-    if missing:
-        return Claim(claim, paper, ours, "not measured yet: localization with " + ", ".join(missing))
-    behind = [k for k in ("curiosity", "random") if top1["learned"] <= top1[k]]
-    if behind:
-        return Claim(claim, paper, ours, "does not hold: learned ≤ " + ", ".join(behind))
-    per = {k: {h: v["top1_1m"] for h, v in found[k]["by_features"][feats]["per_house"].items()} for k in labels}
-    return Claim(claim, paper, ours, _verdict([paired_houses("learned", per["learned"], other, per[other]) for other in ("curiosity", "random")]))
+    per = {k: {h: v["top1_1m"] for h, v in found[k]["by_features"][feats]["per_house"].items()} for k in top1}
+    tests = [paired_houses("learned", per["learned"], k, per[k]) for k in ("curiosity", "random") if "learned" in per and k in per]
+    verdict = judge(tests, ["localization with " + ", ".join(missing)] if missing else [])
+    return Claim(claim, paper, ours, verdict, rule)
 
 
 def write_claims(results_root: Path, out: Path) -> list[Path]:
@@ -389,23 +486,22 @@ def write_claims(results_root: Path, out: Path) -> list[Path]:
     md = [
         "# The paper's claims, measured again",
         "",
-        "Written by `explorenav figures` from the summaries under `results/` (see explorenav/figures/claims.py for each rule).",
-        "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs).",
-        *(["[old format]: from results made before episode fingerprints and independent random streams; to be regenerated."]
-          if any(c.old for c in rows) else []),
-        f"A lead in the means holds only if it holds up house by house (the mean over a house's starts and runs higher in more of the 20 "
-        f"houses than lower, two-sided sign test p < {SIGN_TEST_P}); otherwise it reads \"not shown\", with the split of houses.",
+        "Written by `explorenav figures` from the summaries under `results/`; the standard of evidence is in "
+        "[docs/claims.md](../docs/claims.md), and each row's rule beside its verdict.",
+        "Coverage in m² at the end of 1000-step episodes, 100 benchmark episodes; mean (min–max over runs, or the per-seed means).",
+        f"Every verdict pairs values by house (a mean over the house's starts, runs and training seeds) with a two-sided sign test, "
+        f"p < {SIGN_TEST_P}: **holds** when each stated lead is shown, **does not hold** when a reverse is shown, **not shown** otherwise "
+        "(with each pair's split of houses and p).",
         "",
-        "| claim | paper | ExploreNav | verdict |",
-        "|---|---|---|---|",
+        "| claim | paper | ExploreNav | verdict | rule |",
+        "|---|---|---|---|---|",
     ]
-    md += [f"| {c.claim} | {c.paper} | {c.ours} | {c.verdict} |" for c in rows]
-    md += ["", "What lies behind each verdict, and what it does not test (for example, whether an agent met drawn doors in training): "
-           "[docs/findings.md](../docs/findings.md)."]  # fmt: skip
+    md += [f"| {c.claim} | {c.paper} | {c.ours} | {c.verdict} | {c.rule} |" for c in rows]
+    md += ["", "What lies behind each verdict: [docs/findings.md](../docs/findings.md)."]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("claim", "paper", "ours", "verdict"))
-    w.writerows((c.claim, c.paper, c.ours, c.verdict) for c in rows)
+    w.writerow(("claim", "paper", "ours", "verdict", "rule"))
+    w.writerows((c.claim, c.paper, c.ours, c.verdict, c.rule) for c in rows)
     write_text_atomic(out / "claims.md", "\n".join(md) + "\n")
     write_text_atomic(out / "claims.csv", buf.getvalue())
     return [out / "claims.md", out / "claims.csv"]

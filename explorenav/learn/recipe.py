@@ -1,7 +1,8 @@
 """Training recipes: YAML files validated into typed settings.
 
-A recipe has five top-level sections::
+A recipe has these top-level sections::
 
+    revision: 2             # settings revision (default 1: the first shipped runs); a changed setting is a new one
     seed: 0                 # every random stream of the run derives from it
     device: cpu             # cpu or cuda (the CLI's --device overrides it)
     env: {...}              # explorenav.config.EnvConfig (houses, episode length, reward alpha/beta, noise)
@@ -173,6 +174,9 @@ Stage = Annotated[Union[BCStage, PPOStage], Field(discriminator="kind")]
 
 
 class Recipe(_Strict):
+    revision: int = Field(
+        1, ge=1, description="the recipe's settings revision: 1 = the first shipped runs; a changed setting is a new revision (model cards name it)"
+    )
     seed: int = Field(0, ge=0, description="master seed of the run")
     device: Literal["cpu", "cuda"] = Field("cpu", description="torch device of the learner")
     env: EnvConfig = EnvConfig()

@@ -149,6 +149,8 @@ def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict
     for path in _leaf_differences(old, new):
         parts = path.split(".")
         allowed = path == "device"
+        if path == "revision" and "revision" not in old and new["revision"] == 1:
+            continue  # runs started before recipes had revisions are revision 1
         if len(parts) == 3 and parts[0] == "stages" and parts[1].isdigit() and int(parts[1]) < len(new.get("stages", [])):
             kind, key = new["stages"][int(parts[1])].get("kind"), parts[2]
             saved_stage = old["stages"][int(parts[1])] if int(parts[1]) < len(old.get("stages", [])) else {}

@@ -1,0 +1,37 @@
+# Revision 2's learner settings, chosen on the TRAINING houses only (docs/learning.md,
+# "Revision 2: the learner settings"). Short PPO runs of 0.4M env steps on the paper's batch
+# (16 episodes per iteration), one learning rate each, for IL+RL (from the shipped BC stage)
+# and for RL only (from scratch); each is then scored on the training houses' episode set
+# (eval --split train: 20 houses x 5 starts, 1000 steps, 1 run). Revision 1's runs (batch 4,
+# lr 1e-5) are the baseline: their first 0.4M steps are in their shipped metrics.
+#   explorenav study plan recipes/study/decisions.yaml
+#   explorenav study run recipes/study/decisions.yaml
+name: decisions
+setup:
+  houses: {seed: 0, train: 20, test: 20}
+  demos: null
+trainings:
+  - {name: il_rl_map_rgb_b16_lr1e-4, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr1e-4, set: [ppo.lr=1e-4]}
+  - {name: rl_map_rgb_b16_lr3e-4, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr3e-4, set: [ppo.lr=3e-4]}
+  - {name: il_rl_map_rgb_b16_lr3e-5, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr3e-5, set: [ppo.lr=3e-5]}
+  - {name: rl_map_rgb_b16_lr1e-4, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-4, set: [ppo.lr=1e-4]}
+  - {name: il_rl_map_rgb_b16_lr1e-5, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr1e-5, set: [ppo.lr=1e-5]}
+  - {name: il_rl_map_rgb_b16_lr3e-4, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr3e-4, set: [ppo.lr=3e-4]}
+  - {name: rl_map_rgb_b16_lr1e-3, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-3, set: [ppo.lr=1e-3]}
+evaluations:
+  - task: coverage
+    split: train
+    agents: [il_rl_map_rgb_b16_lr1e-4/ppo, rl_map_rgb_b16_lr3e-4/ppo, il_rl_map_rgb_b16_lr3e-5/ppo,
+             rl_map_rgb_b16_lr1e-4/ppo, il_rl_map_rgb_b16_lr1e-5/ppo, il_rl_map_rgb_b16_lr3e-4/ppo,
+             rl_map_rgb_b16_lr1e-3/ppo]
+    steps: 1000
+    runs: 1
+    results: decisions
+figures: null
