@@ -277,3 +277,24 @@ def test_stats_and_drawing(world, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and info["house_id"] == "two_rooms"
     with pytest.raises(ExploreNavError, match="no demo with index 9"):
         draw_demo(world["all_file"], 9, world["houses"], png)
+
+
+def test_replay_with_passable_doors_draws_panels_along_the_same_poses(world, tmp_path):
+    """The door-trained agent's demos: the same walks, door panels in view, nothing blocks them."""
+    out = tmp_path / "passable"
+    report = replay_demos(world["all_file"], world["houses"], out, workers=1, val_fraction=0.0, door_mode="passable")
+    assert report["kept"] == world["replay"]["kept"]
+    index = json.loads((out / "index.json").read_text())
+    open_index = json.loads((world["dataset"] / "index.json").read_text())
+    assert index["door_mode"] == "passable" and open_index["door_mode"] is None
+    changed = 0
+    for a, b in zip(open_index["demos"], index["demos"]):
+        assert a["chunks"] == b["chunks"]
+        for chunk in a["chunks"]:
+            x, y = np.load(world["dataset"] / chunk), np.load(out / chunk)
+            np.testing.assert_array_equal(x["pose"], y["pose"])  # passable: no move is blocked by a panel
+            changed += int((x["rgb"] != y["rgb"]).any(axis=(1, 2, 3)).sum())
+    assert changed > 0  # the panels are drawn in some frames
+    with pytest.raises(ExploreNavError, match="door_mode must be open, passable or closed, got 'ajar'"):
+        replay_demos(world["all_file"], world["houses"], tmp_path / "ajar", workers=1, door_mode="ajar")
+    assert not (tmp_path / "ajar").exists()

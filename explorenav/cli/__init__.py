@@ -7,6 +7,7 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from explorenav.cli.bench import bench_app
 from explorenav.cli.demos import demos_app
@@ -14,6 +15,7 @@ from explorenav.cli.episodes import evaluate, rollout
 from explorenav.cli.figures import figures
 from explorenav.cli.houses import houses_app
 from explorenav.cli.learn import card_cmd, train_cmd
+from explorenav.cli.probe import probe_app
 from explorenav.cli.slam import map_app
 from explorenav.cli.study import study_app
 from explorenav.errors import ExploreNavError
@@ -38,11 +40,13 @@ app.command("card")(card_cmd)
 app.command("figures")(figures)
 app.add_typer(study_app, name="study")
 app.add_typer(bench_app, name="bench")
+app.add_typer(probe_app, name="probe")
 
 
 def main() -> None:
     try:
         app()
     except ExploreNavError as err:
-        Console(stderr=True).print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+        # escaped and without emoji codes: a message may name `explorenav[sb3]` or `module:X:`
+        Console(stderr=True, emoji=False).print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         sys.exit(2)

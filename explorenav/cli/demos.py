@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Optional
 
 import typer
 
@@ -96,6 +97,7 @@ def demos_replay(
     houses: Path = typer.Option(TRAIN_HOUSES, help="house folder the demos refer to"),
     workers: int = typer.Option(2, help="worker processes"),
     overwrite: bool = typer.Option(False, help="replace an existing dataset"),
+    door_mode: Optional[str] = typer.Option(None, help="replay every demo with this door mode (passable: door panels drawn, not solid) [default: each demo's own]"),
     as_json: bool = typer.Option(False, "--json", help="print the report as JSON"),
 ) -> None:
     """Re-simulate demos into a compressed, streamable dataset; demos whose poses diverge are dropped."""
@@ -103,7 +105,8 @@ def demos_replay(
 
     check_out(out, "folder")
     with _progress() as progress:
-        report = replay_demos(demo_file, houses, out, workers=workers, overwrite=overwrite, progress=_progress_callback(progress, "replaying demos"))
+        report = replay_demos(demo_file, houses, out, workers=workers, overwrite=overwrite, progress=_progress_callback(progress, "replaying demos"),
+                              door_mode=door_mode)
     if as_json:
         print(json.dumps(report, indent=1))
         return

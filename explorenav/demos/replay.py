@@ -74,11 +74,13 @@ def _write_chunk(path: Path, buf: dict[str, list]) -> None:
     )
 
 
-def replay_one(demo: dict, house_file: str, root: Path, demo_id: str, tolerance_m: float, tolerance_rad: float, chunk_steps: int = CHUNK_STEPS) -> dict:
-    """Replay one demo (a JSON dict in our schema) into root/chunks/demo_id/; returns its index entry or {"dropped": reason}."""
+def replay_one(demo: dict, house_file: str, root: Path, demo_id: str, tolerance_m: float, tolerance_rad: float, chunk_steps: int = CHUNK_STEPS,
+               door_mode: str | None = None) -> dict:
+    """Replay one demo (a JSON dict in our schema) into root/chunks/demo_id/; returns its index entry or {"dropped": reason}.
+    `door_mode` replaces the demo's own (its meta's, else open): passable draws door panels the demo walked through."""
     actions = [int(action_from_name(a)) for a in demo["actions"]]
     poses = demo["poses"]
-    door_mode = str(demo.get("meta", {}).get("door_mode", "open"))
+    door_mode = door_mode or str(demo.get("meta", {}).get("door_mode", "open"))
     try:
         env = _env(house_file, door_mode, len(actions))
     except ExploreNavError as err:
@@ -130,8 +132,9 @@ def replay_one(demo: dict, house_file: str, root: Path, demo_id: str, tolerance_
     }
 
 
-def _job(items: list[tuple[str, dict]], house_file: str, root: str, tolerance_m: float, tolerance_rad: float, chunk_steps: int) -> list[tuple[str, dict]]:
-    return [(demo_id, replay_one(d, house_file, Path(root), demo_id, tolerance_m, tolerance_rad, chunk_steps)) for demo_id, d in items]
+def _job(items: list[tuple[str, dict]], house_file: str, root: str, tolerance_m: float, tolerance_rad: float, chunk_steps: int,
+         door_mode: str | None) -> list[tuple[str, dict]]:
+    return [(demo_id, replay_one(d, house_file, Path(root), demo_id, tolerance_m, tolerance_rad, chunk_steps, door_mode)) for demo_id, d in items]
 
 
 def _image_size(chunk: Path) -> int:
@@ -156,12 +159,14 @@ def replay_demos(
     limit: int | None = None,
     overwrite: bool = False,
     chunk_steps: int = CHUNK_STEPS,
+    door_mode: str | None = None,
 ) -> dict:
     """Replay every demo of `demo_file` (the first `limit` only, if given) into the dataset folder `out_dir`.
 
     Returns the report: {"demo_file", "out", "demos", "kept", "dropped": [{"index",
     "line", "house_id", "reason"}], "splits", "steps", "size_bytes",
-    "bytes_per_step", "seconds", "workers", "max_divergence_m"}.
+    "bytes_per_step", "seconds", "workers", "max_divergence_m"}. `door_mode` (open, passable, closed)
+    replays every demo with it instead of its own; the index records it.
     """
     from explorenav.io import file_sha256
 
@@ -173,6 +178,8 @@ def replay_demos(
         raise ExploreNavError(f"val_fraction must be in [0, 1), got {val_fraction}")
     if chunk_steps < 1:
         raise ExploreNavError(f"chunk_steps must be at least 1, got {chunk_steps}")
+    if door_mode not in (None, "open", "passable", "closed"):
+        raise ExploreNavError(f"door_mode must be open, passable or closed, got {door_mode!r}")
     if out_dir.exists() and not overwrite:
         raise ExploreNavError(f"{out_dir}: already exists; delete it or choose another output folder")
     if out_dir.exists() and not (out_dir / INDEX_FILE).is_file() and any(out_dir.iterdir()):
@@ -205,7 +212,7 @@ def replay_demos(
         done, total = len(dropped), len(lines)
         if progress:
             progress(done, total)
-        args = (str(tmp), tolerance_m, tolerance_rad, chunk_steps)
+        args = (str(tmp), tolerance_m, tolerance_rad, chunk_steps, door_mode)
         if workers <= 1 or len(jobs) <= 1:
             for items, house in jobs:
                 results.update(_job(items, house, *args))
@@ -254,6 +261,7 @@ def replay_demos(
             "split_seed": split_seed,
             "tolerance_m": tolerance_m,
             "tolerance_rad": tolerance_rad,
+            "door_mode": door_mode,
             "demos": entries,
             "dropped": dropped,
             "stats": stats,

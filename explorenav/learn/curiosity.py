@@ -4,9 +4,9 @@ Pathak et al. (2017) with the changes of Burda et al. (2018) that the paper
 uses: forward model only (no inverse model), learnt in the feature space of a
 frozen encoder of the RGB image, so the features cannot collapse:
 
-  phi    frozen: ImageNet ResNet-18 pooled features (512) when `weights` names a torchvision
-         resnet18 state dict (the paper); else a randomly initialised, frozen small CNN
-         (Burda et al. showed fixed random features work).
+  phi    frozen: ResNet-18 pooled features (512), ImageNet when `weights` names a torchvision
+         resnet18 state dict (the paper), randomly initialised with `features: resnet18` (Burda et
+         al. showed fixed random features work); `features: small`: a random frozen small CNN.
   f      MLP [phi(s_t), onehot(a_t)] -> hidden -> hidden -> phi(s_{t+1}) estimate, trained online
          with Adam on each rollout batch AFTER its rewards are computed.
   r_t    scale * 0.5 * mean_d (f(phi(s_t), a_t) - phi(s_{t+1}))_d^2, divided (when `normalize`)
@@ -55,7 +55,7 @@ class FrozenFeatures(nn.Module):
 
     def __init__(self, cfg: CuriosityConfig, rgb_size: int):
         super().__init__()
-        if cfg.weights:
+        if cfg.weights or cfg.features == "resnet18":
             self.encoder = ImageEncoder("resnet18", 1, rgb_size, cfg.weights)  # fc unused: pooled 512 features
             self.dim = 512
             self._pooled = True

@@ -91,8 +91,11 @@ class CuriosityConfig(_Strict):
     """Forward-model curiosity (Pathak et al. 2017 with Burda et al. 2018's changes): forward model only,
     in a FIXED feature space of the RGB image; reward = scale * 0.5 * mean squared prediction error."""
 
+    features: Literal["small", "resnet18"] = Field(
+        "small", description="frozen feature encoder: small = random small CNN (revision 1); resnet18 = ResNet-18, random unless `weights`"
+    )
     weights: str | None = Field(
-        None, description="torchvision resnet18 ImageNet state dict -> ImageNet features (paper); null = frozen random small CNN"
+        None, description="torchvision resnet18 ImageNet state dict -> ImageNet features (paper; implies features resnet18)"
     )
     feature_size: int = Field(512, gt=0, description="width of the random features (ImageNet ResNet-18 gives 512)")
     scale: float = Field(1.0, gt=0, description="multiplier of the (normalised) prediction error")

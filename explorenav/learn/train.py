@@ -132,15 +132,25 @@ def _leaf_differences(a: Any, b: Any, where: str = "") -> list[str]:
     return [where or "<top level>"] if a != b else []
 
 
-def _stage_default(kind: str, key: str) -> Any:
-    """The recipe schema's default of a stage key, as it appears in a resolved recipe (JSON types)."""
+def _stage_default(kind: str, keys: list[str]) -> Any:
+    """The recipe schema's default of a (nested) stage key, as it appears in a resolved recipe (JSON types)."""
     from explorenav.learn.recipe import BCStage, PPOStage
 
-    field = (BCStage if kind == "bc" else PPOStage).model_fields.get(key)
-    if field is None or field.is_required():
-        return object()  # equal to nothing
-    default = field.get_default(call_default_factory=True)
-    return default.model_dump(mode="json") if hasattr(default, "model_dump") else default
+    value: Any = (BCStage if kind == "bc" else PPOStage).model_construct(kind=kind).model_dump(mode="json")
+    for key in keys:
+        if not isinstance(value, dict) or key not in value:
+            return object()  # equal to nothing
+        value = value[key]
+    return value
+
+
+def _lookup(d: Any, keys: list[str]) -> tuple[bool, Any]:
+    """(found, value) of the nested key path `keys` in `d`."""
+    for key in keys:
+        if not isinstance(d, dict) or key not in d:
+            return False, None
+        d = d[key]
+    return True, d
 
 
 def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict[str, list]:
@@ -151,10 +161,10 @@ def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict
         allowed = path == "device"
         if path == "revision" and "revision" not in old and new["revision"] == 1:
             continue  # runs started before recipes had revisions are revision 1
-        if len(parts) == 3 and parts[0] == "stages" and parts[1].isdigit() and int(parts[1]) < len(new.get("stages", [])):
+        if len(parts) >= 3 and parts[0] == "stages" and parts[1].isdigit() and int(parts[1]) < len(new.get("stages", [])):
             kind, key = new["stages"][int(parts[1])].get("kind"), parts[2]
             saved_stage = old["stages"][int(parts[1])] if int(parts[1]) < len(old.get("stages", [])) else {}
-            if key not in saved_stage and new["stages"][int(parts[1])][key] == _stage_default(kind, key):
+            if not _lookup(saved_stage, parts[2:])[0] and _lookup(new["stages"][int(parts[1])], parts[2:])[1] == _stage_default(kind, parts[2:]):
                 continue  # a key added to the recipes later, at the default that does what the older code did
             if key in RESUME_EXECUTION_KEYS:
                 allowed = True

@@ -109,16 +109,20 @@ def _demo_jobs(study: Study) -> list[Job]:
     def check_file() -> State:
         return State("done") if Path(demos.file).is_file() else State("ready", f"{demos.count} demos to generate", demos.count)
 
-    def check_dataset() -> State:
-        index = Path(demos.dataset) / INDEX_FILE
-        return State("done") if index.is_file() else State("ready", f"{demos.count} demos to replay", demos.count)
+    def check_dataset(folder: str) -> Callable[[], State]:
+        return lambda: State("done") if (Path(folder) / INDEX_FILE).is_file() else State("ready", f"{demos.count} demos to replay", demos.count)
 
     generate = ("demos", "generate", "--count", str(demos.count), "--seed", str(demos.seed), "--out", demos.file, "--workers", "2")
     replay = ("demos", "replay", demos.file, "--out", demos.dataset, "--workers", "2")
-    return [
+    jobs = [
         Job("demos", "demos", generate, (train_houses,), (_norm(demos.file),), 2, "demos", "demos", check_file),
-        Job("dataset", "dataset", replay, (train_houses, _norm(demos.file)), (_norm(demos.dataset),), 2, "demos", "dataset", check_dataset),
+        Job("dataset", "dataset", replay, (train_houses, _norm(demos.file)), (_norm(demos.dataset),), 2, "demos", "dataset", check_dataset(demos.dataset)),
     ]
+    if demos.passable_dataset:
+        passable = ("demos", "replay", demos.file, "--out", demos.passable_dataset, "--door-mode", "passable", "--workers", "2")
+        reads = (train_houses, _norm(demos.file))
+        jobs.append(Job("dataset/passable", "dataset", passable, reads, (_norm(demos.passable_dataset),), 2, "demos", "dataset", check_dataset(demos.passable_dataset)))
+    return jobs
 
 
 # -- training ---------------------------------------------------------------------------------------

@@ -47,6 +47,9 @@ class DemosSetup(_Strict):
     seed: int = Field(0, ge=0, description="demo seed")
     file: str = Field("data/demos/oracle_train.jsonl", description="demo file")
     dataset: str = Field("data/demos/dataset", description="replayed dataset folder (the bc stages' `demos`)")
+    passable_dataset: str | None = Field(
+        None, description="also replay the demos with door panels drawn but passable into this folder (for agents that meet doors)"
+    )
 
 
 class Setup(_Strict):

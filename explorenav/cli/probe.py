@@ -1,0 +1,61 @@
+"""`explorenav probe`: measurements that explain a training outcome before a run is spent on it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from explorenav.cli.common import console, fail
+
+probe_app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None, help="Diagnostic measurements.")
+
+
+@probe_app.command("curiosity")
+def curiosity_cmd(
+    agent: Path = typer.Option(..., help="policy checkpoint whose rollouts are probed (e.g. the BC stage curiosity starts from)"),
+    house_dir: Path = typer.Option(Path("data/houses"), help="houses root"),
+    split: str = typer.Option("train", help="house split (train: settings are chosen on the training houses)"),
+    episodes: int = typer.Option(16, min=1, help="episodes played, one training house after another"),
+    steps: int = typer.Option(500, min=1, help="steps per episode"),
+    features: list[str] = typer.Option(["small"], metavar="NAME", help="frozen features: small (random small CNN) or resnet18 (random ResNet-18); repeatable"),
+    epochs: list[int] = typer.Option([1], metavar="N", help="forward-model passes over each batch; repeatable (every features x epochs pair is probed on the same rollouts)"),
+    batch_size: int = typer.Option(1024, min=1, help="forward-model minibatch, transitions"),
+    batch_episodes: int = typer.Option(4, min=1, help="episodes per batch (a PPO iteration's episodes)"),
+    warmup: int = typer.Option(1, min=0, help="batches trained on before errors are counted"),
+    seed: int = typer.Option(0, min=0, help="seed of the episodes and the forward model"),
+    out: Optional[Path] = typer.Option(None, help="also write the report to this JSON file"),
+    json_: bool = typer.Option(False, "--json", help="print only the JSON report on stdout"),
+) -> None:
+    """Forward-model error (the curiosity reward) by action and by bump on a policy's rollouts."""
+    from explorenav.config import validated
+    from explorenav.io import write_text_atomic
+    from explorenav.learn.curiosity_probe import play, probe
+    from explorenav.learn.recipe import CuriosityConfig
+
+    for name in features:
+        if name not in ("small", "resnet18"):
+            fail(f"--features must be small or resnet18, got {name!r}")
+    if any(e < 1 for e in epochs):
+        fail("--epochs must be at least 1")
+    if warmup * batch_episodes >= episodes:
+        fail(f"--warmup {warmup} x --batch-episodes {batch_episodes} leaves no batch of the {episodes} episodes to measure")
+    cfgs = [validated(CuriosityConfig, {"features": f, "epochs": e, "batch_size": batch_size}, "probe curiosity") for f in features for e in epochs]
+    data = play(str(agent), str(house_dir), split, episodes, steps, seed)
+    report = {"agent": str(agent), "split": split, "episodes": episodes, "steps": steps, "batch_size": batch_size,
+              "batch_episodes": batch_episodes, "warmup": warmup,
+              "probes": [{"epochs": c.epochs, **probe(data, c, batch_episodes, warmup, seed)} for c in cfgs]}  # fmt: skip
+    text = json.dumps(report, indent=2)
+    if out is not None:
+        write_text_atomic(out, text + "\n")
+    if json_:
+        print(text)
+        return
+    for p in report["probes"]:
+        console.print(f"{p['features']} features, {p['epochs']} epochs: mean forward-model error {p['mean_error']:.4g} over {p['transitions']} transitions")
+        for group in ("by_action", "by_bump"):
+            for name, g in p[group].items():
+                err = "—" if g["mean_error"] is None else f"{g['mean_error']:.4g}"
+                console.print(f"  {name:>12}: error {err:>9}  n {g['count']:>6}  share of reward {100 * g['share_of_reward']:5.1f}%", highlight=False)
