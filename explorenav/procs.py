@@ -9,8 +9,11 @@ about a second of its parent's death.
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
+from contextlib import contextmanager
+from typing import Iterator
 
 POLL_S = 0.5
 
@@ -31,3 +34,43 @@ def pool_options() -> dict:
     from multiprocessing import get_context
 
     return {"mp_context": get_context("spawn"), "initializer": watch_parent, "initargs": (os.getpid(),)}
+
+
+@contextmanager
+def worker_pool(workers: int) -> Iterator:
+    """A ProcessPoolExecutor of `workers` (pool_options) for the block. When the block ends in an error or
+    an interrupt, the queued calls are dropped and the workers ended at once: the executor's own exit would
+    wait for every queued call (minutes of episodes after a Ctrl-C), and its workers' calls in hand are lost
+    anyway (they write nothing until they finish)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=workers, **pool_options())
+    try:
+        yield pool
+    except BaseException:
+        workers_now = list((pool._processes or {}).values())  # no public way to end them before Python 3.14
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in workers_now:
+            p.terminate()
+        for p in workers_now:
+            p.join(timeout=5)
+        raise
+    pool.shutdown()
+
+
+@contextmanager
+def sigterm_interrupts() -> Iterator[None]:
+    """For the block, SIGTERM raises KeyboardInterrupt in the main thread, as Ctrl-C does, so a run stopped
+    either way ends its workers and says what it kept (elsewhere SIGTERM ends the process where it stands)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame) -> None:
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

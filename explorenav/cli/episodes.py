@@ -164,8 +164,8 @@ def evaluate(
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
     from explorenav.tasks.agents import check_agent_spec
-    from explorenav.tasks.evaluate import (TASK_DOORS, TIMING_FILE, jobs_to_run, plan_evaluation, run_jobs, shared_rows, summarise,
-                                           summary_is_current, task_etas)  # fmt: skip
+    from explorenav.tasks.evaluate import (TASK_DOORS, TIMING_FILE, jobs_to_run, plan_evaluation, repair_episodes, results_folder_lock, run_jobs,
+                                           shared_rows, summarise, summary_is_current, task_etas)  # fmt: skip
 
     check_out(out, "folder")
     if posegraph:
@@ -221,16 +221,18 @@ def evaluate(
     etas = task_etas(task, None if noise is None else _parse_noise(noise))
     out, jobs = plan_evaluation(task, agent, steps, runs, etas, episodes, out, episodes_file, house_dir, rotate_deg, save_frames)
     check_out(out, "folder")
-    if not save_frames and summary_is_current(out, jobs):  # made from these very jobs (a fresh clone ships no episode files)
-        ran, summary = 0, json.loads((out / "summary.json").read_text())
-        progress_console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); nothing to run", highlight=False)
-    else:
-        shared = {} if save_frames else shared_rows(task, agent, out, jobs)
-        for eta, row in shared.items():
-            progress_console.print(f"η = {eta}: the coverage task's episodes, taken from {row['source']}", highlight=False)
-        todo = jobs_to_run(jobs, shared)
-        ran = sum(run_jobs(todo, workers, f"{task}: {agent}", progress_console, timing=out / TIMING_FILE).values()) if todo else 0
-        summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]}, shared)
+    with results_folder_lock(out):  # the whole run: a second evaluation into `out` is refused
+        if not save_frames and summary_is_current(out, jobs):  # made from these very jobs (a fresh clone ships no episode files)
+            ran, summary = repair_episodes(jobs, workers, f"{task}: {agent}", progress_console), json.loads((out / "summary.json").read_text())
+            done = f"{ran} damaged episode file(s) rerun" if ran else "nothing to run"
+            progress_console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); {done}", highlight=False)
+        else:
+            shared = {} if save_frames else shared_rows(task, agent, out, jobs)
+            for eta, row in shared.items():
+                progress_console.print(f"η = {eta}: the coverage task's episodes, taken from {row['source']}", highlight=False)
+            todo = jobs_to_run(jobs, shared)
+            ran = sum(run_jobs(todo, workers, f"{task}: {agent}", progress_console, timing=out / TIMING_FILE).values()) if todo else 0
+            summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]}, shared)
     if as_json:
         slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
         print(json.dumps(slim, indent=1))

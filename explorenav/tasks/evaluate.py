@@ -30,8 +30,12 @@ all its jobs' fingerprints (`jobs_digest`): it is the shipped result, and a
 run whose summary is current runs nothing, episode files or not. A re-run reuses a file only when its fingerprint matches,
 so a killed evaluation resumes where it stopped; a missing, unreadable or
 stale file (other steps, another format...) is run again, and `run_jobs` says
-how many and why. A folder whose episodes another agent or checkpoint made is
-refused (`check_results_owner`): results of two agents never mix. A learned
+how many and why; so is one under a current summary (`repair_episodes`). A
+folder with any episode that another agent or checkpoint made is refused
+(`check_results_owner`), and every episode read into a summary must carry its
+job's fingerprint: results of two agents never mix. An evaluation holds
+OUT/.eval.lock for its whole run (`results_folder_lock`): a second one into the
+same folder is refused, naming the first. A learned
 agent plays a house's starts side by side (`job_groups`, POLICY_BATCH), one
 forward pass a step for all of them. A noise
 sweep's eta = 0 row is the coverage task's (the same episodes and seeds): it is
@@ -49,15 +53,17 @@ import io
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
 from explorenav.constants import NOISE_SWEEP_ETAS
 from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
-from explorenav.procs import pool_options
+from explorenav.procs import sigterm_interrupts, worker_pool
 from explorenav.progress import LiveProgress
 
 CHECKPOINT_STEPS = (500, 1000)
@@ -144,13 +150,48 @@ def check_results_owner(out: Path, identity: dict) -> None:
     """A one-line error when `out` holds episodes that another agent or checkpoint made."""
     from explorenav.errors import ExploreNavError
 
-    for path in sorted(Path(out).glob("eta_*/run*/ep*.json"))[:1]:
-        try:
-            found = (json.loads(path.read_text()).get("fingerprint") or {}).get("agent")
-        except (OSError, ValueError, AttributeError):
-            continue  # unreadable: it will be rerun
+    for path in sorted(Path(out).glob("eta_*/run*/ep*.json")):  # every file: two runs into one folder mixed them
+        found = (recorded_fingerprint(path) or {}).get("agent")  # None when unreadable: it will be rerun
         if found is not None and found != identity:
-            raise ExploreNavError(f"{out} holds episodes of another agent ({found}, not {identity}); choose another --out")
+            raise ExploreNavError(f"{out} holds episodes of another agent ({path.relative_to(out)}: {found}, not {identity}); choose another --out")
+
+
+def recorded_fingerprint(path: Path) -> dict | None:
+    """The fingerprint an episode file records, or None (unreadable, or none recorded). Only that object is
+    parsed, not the per-step arrays before it (canonical JSON sorts the keys): the owner check reads every
+    file of a folder, thousands for a noise sweep."""
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+    key = '\n "fingerprint": '
+    at = text.find(key)
+    try:
+        found = json.JSONDecoder().raw_decode(text, at + len(key))[0] if at >= 0 else None
+    except ValueError:
+        return None
+    return found if isinstance(found, dict) else None
+
+
+EVAL_LOCK = ".eval.lock"  # OUT/.eval.lock: held while an evaluation runs in OUT (explorenav.locks)
+
+
+@contextmanager
+def results_folder_lock(out: Path) -> Iterator[None]:
+    """Hold OUT/.eval.lock for the block: a second evaluation into OUT is a one-line error naming this one
+    (two at once mixed their episodes, and one's summary reported the other's). A folder made only for the
+    lock is removed again when nothing was written in it."""
+    from explorenav import locks
+
+    out = Path(out)
+    made = not out.exists()
+    try:
+        with locks.held(out / EVAL_LOCK, f"results folder {out}"):
+            yield
+    finally:
+        if made:
+            with suppress(OSError):
+                out.rmdir()
 
 
 def episode_seed(run: int, index: int) -> int:
@@ -288,7 +329,7 @@ def part_from_episodes(jobs: list[EvalJob]) -> dict:
     """One pass's aggregate, from its episode files: all `summarise` needs of them. A part is small and
     not ignored by git, so a sweep's finished passes carry over to a fresh checkout; `summarise` removes
     the parts once summary.json holds them."""
-    episodes = [json.loads(Path(j.path).read_text()) for j in jobs]
+    episodes = [read_episode(j) for j in jobs]
     return {
         "format": RESULTS_FORMAT,
         "jobs_digest": jobs_digest(jobs),
@@ -300,6 +341,21 @@ def part_from_episodes(jobs: list[EvalJob]) -> dict:
         "collisions_mean": float(np.mean([e["collisions"][-1] for e in episodes])),
         "posegraph_costs": [e["posegraph_cost"] for e in episodes if "posegraph_cost" in e],
     }
+
+
+def read_episode(job: EvalJob) -> dict:
+    """The episode file of `job`, checked to be that job's (its fingerprint): a one-line error otherwise, as
+    a summary must never count an episode that another agent, run or step count made."""
+    from explorenav.errors import ExploreNavError
+
+    try:
+        ep = json.loads(Path(job.path).read_text())
+        found = ep.get("fingerprint")
+    except (OSError, ValueError, AttributeError) as err:
+        raise ExploreNavError(f"{job.path}: unreadable episode file ({type(err).__name__}); run the evaluation again to rerun it") from None
+    if found != json.loads(job.fingerprint):
+        raise ExploreNavError(f"{job.path} was made by another job (its fingerprint differs); run the evaluation again to rerun it")
+    return ep
 
 
 def current_part(jobs: list[EvalJob]) -> dict | None:
@@ -409,13 +465,20 @@ def run_group(jobs: tuple[EvalJob, ...]) -> list[str]:
 TIMING_FILE = "timing.jsonl"  # OUT/timing.jsonl: one line per run that ran episodes (not a result: estimates only)
 
 
-def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, timing: Path | None = None) -> dict[str, int]:
+def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, timing: Path | None = None,
+             write_parts: bool = True) -> dict[str, int]:  # fmt: skip
     """Run the jobs whose episode files are not theirs (EvalJob.status) in `workers` processes.
 
     Returns how many ran, by reason: {"missing": n, "stale": n, ...}; it says so on `console`
     when some reran over files that were there (unreadable, stale, no frames). `timing`: a file
     to append {episodes, steps, workers, wall_s} to when episodes ran (explorenav.study.estimate).
+    `write_parts`: False when summary.json already holds every pass (`repair_episodes`).
+    First a one-line error when the folder holds another agent's episodes (`check_results_owner`).
+    Ctrl-C or SIGTERM ends the run within seconds, its finished episodes kept, and says how many.
     """
+    if not jobs:
+        return {}
+    check_results_owner(Path(jobs[0].path).parents[2], json.loads(jobs[0].fingerprint)["agent"])
     reasons: dict[str, int] = {}
     todo = []
     by_pass = passes(jobs)
@@ -428,7 +491,7 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
     pending: dict[tuple[float, int], int] = {}
     for j in todo:
         pending[(j.noise_eta, j.run)] = pending.get((j.noise_eta, j.run), 0) + 1
-    for key in {(j.noise_eta, j.run) for j in candidates} - set(pending):  # finished before, no part yet
+    for key in {(j.noise_eta, j.run) for j in candidates} - set(pending) if write_parts else ():  # finished before, no part yet
         write_json_atomic(part_path(by_pass[key][0]), part_from_episodes(by_pass[key]))
 
     def finished_group(group: tuple[EvalJob, ...]) -> None:
@@ -436,7 +499,7 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
         for j in group:
             key = (j.noise_eta, j.run)
             pending[key] -= 1
-            if pending[key] == 0:
+            if pending[key] == 0 and write_parts:
                 write_json_atomic(part_path(j), part_from_episodes(by_pass[key]))
 
     if not todo:
@@ -449,24 +512,40 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
     progress = LiveProgress(progress_label, len(jobs), len(jobs) - len(todo), unit="episodes", console=console)
     finished = len(jobs) - len(todo)
     try:
-        if workers <= 1:
-            for group in job_groups(todo):
-                finished += len(run_group(group))
-                finished_group(group)
-                progress.update(finished)
-        else:
-            # Jobs of one house run back to back so each worker reuses its scene.
-            with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
-                futures = {pool.submit(run_group, g): g for g in job_groups(todo)}
-                for f in as_completed(futures):
-                    finished += len(f.result())
-                    finished_group(futures[f])
+        with sigterm_interrupts():
+            if workers <= 1:
+                for group in job_groups(todo):
+                    finished += len(run_group(group))
+                    finished_group(group)
                     progress.update(finished)
+            else:
+                # Jobs of one house run back to back so each worker reuses its scene.
+                with worker_pool(workers) as pool:
+                    futures = {pool.submit(run_group, g): g for g in job_groups(todo)}
+                    for f in as_completed(futures):
+                        finished += len(f.result())
+                        finished_group(futures[f])
+                        progress.update(finished)
+    except KeyboardInterrupt:
+        # Workers write an episode file when it is finished, before the parent hears of it: count the files.
+        kept = len(jobs) - sum(j.status() != "done" for j in todo)
+        progress.update(kept)
+        progress.close()
+        console.print(f"interrupted: {kept}/{len(jobs)} episodes finished and kept; the same command resumes from them", highlight=False)
+        raise
     finally:
         progress.close()
     if timing is not None:
         append_jsonl(timing, {"episodes": len(todo), "steps": todo[0].steps, "workers": workers, "wall_s": round(time.perf_counter() - t0, 2)})
     return reasons
+
+
+def repair_episodes(jobs: list[EvalJob], workers: int, progress_label: str, console) -> int:
+    """Under a current summary.json: rerun the episode files that are there but not their job's (truncated,
+    overwritten), so none is left damaged; a missing one stays missing (the summary holds it, and a fresh
+    clone has none). The reruns give the same bytes, so the summary stays current. Returns how many reran."""
+    present = [j for j in jobs if os.path.exists(j.path)]
+    return sum(run_jobs(present, workers, progress_label, console, write_parts=False).values())
 
 
 def posegraph_cost(costs: list[dict]) -> dict:

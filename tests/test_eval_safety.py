@@ -1,0 +1,104 @@
+"""Evaluation results that stay true: one evaluation per results folder at a time, every episode read into a
+summary checked to be its job's, another agent's file anywhere in a folder refused, damaged files rerun."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+
+import pytest
+from rich.console import Console
+from typer.testing import CliRunner
+
+import explorenav.tasks.evaluate as evaluate
+from explorenav.cli import app
+from explorenav.errors import ExploreNavError
+from explorenav.tasks.evaluate import agent_identity, check_results_owner, plan_jobs, run_jobs, summarise
+
+runner = CliRunner()
+quiet = Console(quiet=True)
+
+
+def _eval_args(root, out, *more: str) -> list[str]:
+    return ["eval", "--task", "coverage", "--episodes-file", str(root / "episodes.json"), "--steps", "8", "--runs", "1", "--episodes", "2",
+            "--workers", "1", "--out", str(out), *more]  # fmt: skip
+
+
+def test_a_second_evaluation_into_a_running_ones_folder_is_refused(bench_set, monkeypatch):
+    """The race of two evaluations into one folder: the second starts before the first has written an episode."""
+    root, _ = bench_set
+    out = root / "busy"
+    real, second = evaluate.run_group, []
+
+    def with_a_second_evaluation(group):
+        if not second:
+            second.append(None)  # once: the second's own episodes run unhindered
+            second[0] = runner.invoke(app, _eval_args(root, out, "--agent", "straight", "--json"))
+        return real(group)
+
+    monkeypatch.setattr(evaluate, "run_group", with_a_second_evaluation)
+    first = runner.invoke(app, _eval_args(root, out, "--agent", "random", "--json"))
+    assert first.exit_code == 0, first.output
+    err = second[0].exception
+    assert isinstance(err, ExploreNavError) and f"results folder {out} is in use by pid {os.getpid()}" in str(err)
+    assert json.loads(first.output[first.output.index("{") :])["agent"] == "random"
+    assert [json.loads(p.read_text())["agent"] for p in sorted(out.glob("eta_*/run*/ep*.json"))] == ["random", "random"]
+    assert not (out / evaluate.EVAL_LOCK).exists()  # released when the run ends
+    monkeypatch.setattr(evaluate, "run_group", real)
+    assert runner.invoke(app, _eval_args(root, out, "--agent", "random")).exit_code == 0  # free again
+
+
+def test_the_owner_check_reads_every_episode_file(bench_set):
+    root, episodes = bench_set
+    mine = plan_jobs("random", episodes[:2], root / "a", runs=1, steps=6, etas=(0.0,), door_mode="open")
+    theirs = plan_jobs("straight", episodes[:2], root / "b", runs=1, steps=6, etas=(0.0,), door_mode="open")
+    run_jobs(mine, 1, "x", quiet)
+    run_jobs(theirs, 1, "x", quiet)
+    shutil.copy(theirs[1].path, mine[1].path)  # the folder's second file is another agent's, its first is ours
+    with pytest.raises(ExploreNavError, match="holds episodes of another agent") as err:
+        check_results_owner(root / "a", agent_identity("random"))
+    assert "ep001.json" in str(err.value) and "\n" not in str(err.value)
+    before = os.stat(mine[1].path).st_mtime_ns
+    with pytest.raises(ExploreNavError, match="holds episodes of another agent"):
+        run_jobs(mine, 1, "x", quiet)  # not rerun over it either
+    assert os.stat(mine[1].path).st_mtime_ns == before
+
+
+def test_every_episode_read_into_a_summary_has_its_fingerprint_checked(bench_set):
+    root, episodes = bench_set
+    out = root / "fp"
+    jobs = plan_jobs("random", episodes[:2], out, runs=2, steps=6, etas=(0.0,), door_mode="open")
+    other_steps = plan_jobs("random", episodes[:2], root / "long", runs=1, steps=9, etas=(0.0,), door_mode="open")
+    run_jobs(jobs, 1, "x", quiet)
+    run_jobs(other_steps, 1, "x", quiet)
+    shutil.rmtree(out / "parts")  # so that summarise reads the episode files
+    cases = [(jobs[3].path, "was made by another job"),  # run 1's episode in run 0's place: same agent and steps
+             (other_steps[1].path, "was made by another job"),  # 9 steps among 6 (was a traceback: inhomogeneous shape)
+             (None, "unreadable episode file")]  # fmt: skip
+    good = open(jobs[1].path, "rb").read()
+    for source, message in cases:
+        if source is None:
+            open(jobs[1].path, "wb").write(good[:200])
+        else:
+            shutil.copy(source, jobs[1].path)
+        with pytest.raises(ExploreNavError, match=message) as err:
+            summarise(out, jobs, {})
+        assert jobs[1].path in str(err.value) and "\n" not in str(err.value)
+        assert not (out / "summary.json").exists()
+
+
+def test_a_damaged_episode_file_under_a_current_summary_is_rerun(bench_set):
+    root, _ = bench_set
+    out = root / "cur"
+    assert runner.invoke(app, _eval_args(root, out, "--agent", "random")).exit_code == 0
+    ep = out / "eta_0.00" / "run0" / "ep001.json"
+    good, summary = ep.read_bytes(), (out / "summary.json").read_bytes()
+    ep.write_bytes(good[:300])  # truncated
+    r = runner.invoke(app, _eval_args(root, out, "--agent", "random"))
+    assert r.exit_code == 0, r.output
+    assert "up to date" in r.output and "1 damaged episode file(s) rerun" in r.output
+    assert ep.read_bytes() == good and (out / "summary.json").read_bytes() == summary
+    (out / "eta_0.00" / "run0" / "ep000.json").unlink()  # a missing one stays missing: the summary holds it
+    r = runner.invoke(app, _eval_args(root, out, "--agent", "random"))
+    assert "nothing to run" in r.output and not (out / "eta_0.00" / "run0" / "ep000.json").exists()
