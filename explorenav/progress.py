@@ -2,8 +2,8 @@
 
 Training, evaluations and the downstream tasks run for minutes to hours, often
 under nohup or the study runner, where a live bar prints nothing: off a
-terminal, a plain line (done/total, rate, elapsed, ETA) goes to stderr every
-minute and at the end, never wrapped.
+terminal, a plain line (done/total, rate, elapsed, ETA) goes to stderr at the
+start, every minute and at the end, never wrapped.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ class LiveProgress:
     """Progress of a long stage: steps done / total, rate, ETA and a line of the latest metrics.
 
     On a terminal, a rich progress bar; otherwise (nohup, a pipe, a log file) a plain line on
-    stderr every LINE_EVERY_S seconds and at the end, never wrapped.
+    stderr at the start, every LINE_EVERY_S seconds and at the end, never wrapped.
     """
 
     LINE_EVERY_S = 60.0
@@ -47,6 +47,8 @@ class LiveProgress:
             )  # fmt: skip
             self.progress.start()
             self.task = self.progress.add_task(title, total=total, completed=done, rate="", info="")
+        if self.plain:
+            self._line()  # a first line at once: a short run would otherwise say nothing until it ends
 
     def _rate(self) -> float:
         dt = time.perf_counter() - self.t0

@@ -508,10 +508,14 @@ def test_two_fresh_runs_write_the_same_checkpoint_but_for_wall_time(two_rooms_pa
 
 
 def test_progress_off_a_terminal_is_plain_lines_on_stderr(capsys, monkeypatch):
+    """A line at the start, one a minute, one at the end: a run shorter than a minute is not silent until it ends."""
     from explorenav.progress import LiveProgress
 
-    monkeypatch.setattr(LiveProgress, "LINE_EVERY_S", 0.0)
     p = LiveProgress("ppo", 4000, 0, enabled=True)  # pytest's stdout is not a terminal
+    assert capsys.readouterr().err.startswith("ppo: 0/4,000 steps (0.0%)")
+    p.update(1000)
+    assert capsys.readouterr().err == ""  # within the minute
+    monkeypatch.setattr(LiveProgress, "LINE_EVERY_S", 0.0)
     p.update(2000, "cov 12.0 m²")
     p.close()
     out = capsys.readouterr()

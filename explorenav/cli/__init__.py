@@ -4,6 +4,8 @@ arguments and calling one function of the package."""
 from __future__ import annotations
 
 import sys
+import typing
+from pathlib import PurePath
 
 import typer
 from rich.console import Console
@@ -28,6 +30,20 @@ def _usage_name(arg) -> str:
 
 
 typer.core.TyperArgument._usage_display_name = _usage_name
+_typer_display_type = typer.core._TyperParameter.display_type
+
+
+def _display_type(param, ctx) -> str:
+    """A repeatable option or a list argument shows its element's type, <str> or <path> (typer 0.29 writes <list[str]>):
+    each value is given on its own."""
+    desc = param.type_descriptor
+    if desc.is_list and not desc.is_choice:
+        (element,) = typing.get_args(desc.annotation)
+        return f"<{desc.path_type}>" if isinstance(element, type) and issubclass(element, PurePath) else f"<{param._bare_type(element)}>"
+    return _typer_display_type(param, ctx)
+
+
+typer.core._TyperParameter.display_type = _display_type
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None, help="ExploreNav: learned exploration for indoor navigation.")
 app.add_typer(houses_app, name="houses")

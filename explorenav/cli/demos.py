@@ -40,7 +40,7 @@ def demos_generate(
     out: Path = typer.Option(Path("data/demos/oracle_train.jsonl"), help="JSON Lines file to write"),
     workers: int = typer.Option(2, help="worker processes"),
 ) -> None:
-    """Human-like oracle exploration tours of the true layouts (see README)."""
+    """Human-like oracle exploration tours of the true layouts (docs/learning.md, Demonstrations)."""
     from explorenav.demos.generate import generate_demos
     from explorenav.demos.schema import write_demos
 

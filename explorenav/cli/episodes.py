@@ -13,8 +13,9 @@ from rich.table import Table
 from explorenav.agents import agent_label
 from explorenav.cli.common import check_out, console, fail, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
-from explorenav.constants import NOISE_SWEEP_ETAS
+from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS, NOISE_SWEEP_ETAS
 from explorenav.tasks import task_folder
+from explorenav.tasks.agents import baseline_names
 from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
 
 
@@ -96,6 +97,7 @@ def rollout(
 COVERAGE_TASKS = ("coverage", "noise", "affordance")
 DOWNSTREAM_TASKS = ("localization", "spl")
 DEFAULT_NOISE = ",".join(f"{eta:g}" for eta in NOISE_SWEEP_ETAS)
+DEFAULT_STEPS, DEFAULT_RUNS = 1000, 3  # the coverage tasks' episode length and passes (the benchmark's)
 
 
 def _parse_noise(text: str) -> tuple[float, ...]:
@@ -134,9 +136,9 @@ def _downstream_table(task: str, agent: str, summary: dict) -> Table:
 
 def evaluate(
     task: str = typer.Option(..., help="coverage, noise, affordance, localization or spl"),
-    agent: Optional[str] = typer.Option(None, help="baseline name (random, straight, frontier, frontier_pg, oracle) or a checkpoint PATH.pt[#argmax] (sampled actions by default, as the paper)"),
-    steps: int = typer.Option(1000, help="steps per episode"),
-    runs: int = typer.Option(3, help="passes over the episode set, each with its own seed"),
+    agent: Optional[str] = typer.Option(None, help=f"baseline name ({', '.join(baseline_names())}) or a checkpoint PATH.pt[#argmax] (sampled actions by default, as the paper)"),
+    steps: Optional[int] = typer.Option(None, help=f"coverage tasks: steps per episode [default: {DEFAULT_STEPS}]"),
+    runs: Optional[int] = typer.Option(None, help=f"coverage tasks: passes over the episode set, each with its own seed [default: {DEFAULT_RUNS}]"),
     noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),
     episodes: Optional[int] = typer.Option(None, help="use only the first N episodes of the set"),
     workers: int = typer.Option(2, help="worker processes"),
@@ -155,7 +157,7 @@ def evaluate(
         False,
         "--posegraph",
         help="noise task: evaluate frontier_pg, frontier exploration whose map is rebuilt from gtsam pose-graph-optimised poses "
-        "(a closure round every every_k = 50 steps; ~0.1-0.2 s per round plus ~0.3 s per map rebuild, see README)",
+        "(a loop-closure round every 50 steps, ~0.2-0.3 s each, and a ~0.3 s map rebuild after an accepted closure; docs/slam.md)",
     ),
     rotate_deg: Optional[float] = typer.Option(
         None, help="coverage task: the benchmark houses and starts turned on the floor by this many degrees (data/houses/test_rotated_DEG/)"
@@ -181,9 +183,11 @@ def evaluate(
     if task in DOWNSTREAM_TASKS:
         from explorenav.tasks.downstream import DownstreamSetup, run_localization, run_spl
 
-        ignored = [name for name, value in (("--episodes", episodes), ("--noise", noise), ("--rotate-deg", rotate_deg)) if value is not None]
+        ignored = [name for name, value in (("--steps", steps), ("--runs", runs), ("--episodes", episodes), ("--noise", noise), ("--rotate-deg", rotate_deg))
+                   if value is not None]  # fmt: skip
         if ignored:
-            fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task} (use --houses and --queries)")
+            fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task}: it explores each house once for {DOWNSTREAM_EXPLORE_STEPS} steps "
+                 "(use --houses and --queries)")
         check_agent_spec(agent)
         setup = DownstreamSetup.on_split(split, task, agent, out=out, workers=workers, houses=houses, queries=queries)
         if task == "localization":
@@ -197,6 +201,7 @@ def evaluate(
         else:
             console.print(_downstream_table(task, agent, summary))
         return
+    steps, runs = DEFAULT_STEPS if steps is None else steps, DEFAULT_RUNS if runs is None else runs
     if split not in ("test", "train"):
         fail(f"--split must be test or train, got {split!r}")
     if split == "train":

@@ -67,7 +67,7 @@ def _house_stats(directory: Path) -> dict:
 
 @houses_app.command("stats")
 def houses_stats(directory: Path = typer.Argument(..., metavar="DIRECTORY", help="folder of house files"), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
-    """Count, traversable area and rooms per house of a folder."""
+    """A folder of houses: how many, and their traversable area and room count (mean, min, max); --json also gives each house's."""
     stats = _house_stats(directory)
     if as_json:
         print(json.dumps(stats, indent=1))

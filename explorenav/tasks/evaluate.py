@@ -566,6 +566,12 @@ def posegraph_cost(costs: list[dict]) -> dict:
     }
 
 
+def checkpoint_steps(steps: int) -> list[int]:
+    """The steps a summary reports coverage at ("at"): the paper's checkpoints that episodes of `steps` steps reach,
+    and their last step, so that a short evaluation names the one it has."""
+    return sorted({s for s in CHECKPOINT_STEPS if s <= steps} | {steps})
+
+
 def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict] | None = None) -> dict:
     """Aggregate episode files into summary.json and curve.csv; the rows in `shared` (`shared_rows`) are
     taken as they are instead of from episode files."""
@@ -593,7 +599,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
 
         by_eta[f"{eta:.2f}"] = {
             "final": at(steps),
-            "at": {str(s): at(s) for s in CHECKPOINT_STEPS if s <= steps},
+            "at": {str(s): at(s) for s in checkpoint_steps(steps)},
             "collisions_mean": round(float(np.mean(collisions)), 2),
             "final_by_episode": {"index": [j.index for j in jobs if j.noise_eta == eta and j.run == runs[0]], "runs": finals},
             "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},

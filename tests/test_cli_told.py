@@ -1,0 +1,74 @@
+"""Commands do what they are told: options that do not apply are refused, help says what the command does."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from explorenav.cli import app
+from explorenav.errors import ExploreNavError
+
+runner = CliRunner()
+
+
+def _error(args: list) -> str:
+    r = runner.invoke(app, [str(a) for a in args])
+    assert isinstance(r.exception, ExploreNavError), r.output
+    assert "\n" not in str(r.exception)
+    return str(r.exception)
+
+
+def _helps(group, path: tuple[str, ...] = ()):
+    """(command path, its --help text) for every command of the CLI."""
+    for name, cmd in group.commands.items():
+        if hasattr(cmd, "commands"):  # a group (typer 0.29: not a click.Group)
+            yield from _helps(cmd, (*path, name))
+        else:
+            yield (*path, name), runner.invoke(app, [*path, name, "--help"], terminal_width=100).output
+
+
+@pytest.mark.parametrize("task", ["spl", "localization"])
+@pytest.mark.parametrize("option", [["--steps", "200"], ["--runs", "1"]])
+def test_downstream_tasks_refuse_steps_and_runs_before_any_work(task, option, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    msg = _error(["eval", "--task", task, "--agent", "random", *option])
+    assert msg.startswith(f"{option[0]} apply to the coverage tasks, not --task {task}") and "1500 steps" in msg
+    assert not any(tmp_path.iterdir())  # no query set, no results
+
+
+def test_help_texts_name_every_baseline_and_no_missing_section():
+    from explorenav.tasks.agents import baseline_names
+
+    helps = dict(_helps(typer.main.get_command(app)))
+    agent_help = " ".join(helps[("eval",)].split())
+    assert all(name in agent_help for name in baseline_names()) and "frontier_tuned" in agent_help
+    for path, text in helps.items():
+        assert "<list[" not in text, path  # a repeatable option shows its element's type
+        assert "see README" not in text and "every every_k" not in text, path
+    assert "docs/slam.md" in agent_help
+    stats = " ".join(helps[("houses", "stats")].split())
+    assert "(mean, min, max)" in stats and "--json also gives each house's" in stats
+
+
+def test_houses_stats_table_is_totals_and_json_has_each_house(tmp_path):
+    from conftest import box_room, save, two_rooms
+
+    save(box_room(), tmp_path)
+    save(two_rooms(), tmp_path)
+    table = runner.invoke(app, ["houses", "stats", str(tmp_path)], terminal_width=200).output
+    assert "box" not in table and "two_rooms" not in table  # one row for the folder
+    stats = json.loads(runner.invoke(app, ["houses", "stats", str(tmp_path), "--json"]).output)
+    assert stats["count"] == 2 and set(stats["houses"]) == {"box", "two_rooms"}
+
+
+def test_a_short_evaluation_names_the_checkpoint_it_has(bench_set):
+    root, _ = bench_set
+    args = ["eval", "--task", "coverage", "--agent", "straight", "--steps", "6", "--runs", "1", "--episodes", "1", "--workers", "1",
+            "--episodes-file", root / "episodes.json", "--house-dir", root / "houses" / "test", "--out", root / "out", "--json"]  # fmt: skip
+    r = runner.invoke(app, [str(a) for a in args])
+    assert r.exit_code == 0, r.output
+    at = json.loads(r.stdout)["by_eta"]["0.00"]["at"]
+    assert list(at) == ["6"] and at["6"] == json.loads(r.stdout)["by_eta"]["0.00"]["final"]
