@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 
 import pytest
 from rich.console import Console
@@ -102,3 +103,40 @@ def test_a_damaged_episode_file_under_a_current_summary_is_rerun(bench_set):
     (out / "eta_0.00" / "run0" / "ep000.json").unlink()  # a missing one stays missing: the summary holds it
     r = runner.invoke(app, _eval_args(root, out, "--agent", "random"))
     assert "nothing to run" in r.output and not (out / "eta_0.00" / "run0" / "ep000.json").exists()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_evaluation_ends_at_once_and_keeps_its_finished_episodes(bench_set, signum):
+    """SIGINT or SIGTERM to the parent alone: its workers end within seconds (the queued episodes are not run),
+    the finished episode files stay for the resume, and the last line counts them."""
+    import io
+    import multiprocessing
+    import threading
+    import time
+
+    root, episodes = bench_set
+    jobs = plan_jobs("random", episodes, root / "int", runs=1, steps=150, etas=(0.0,), door_mode="open")
+    sent = []
+
+    def interrupt_after_the_first_episode() -> None:
+        while not any(os.path.exists(j.path) for j in jobs):
+            time.sleep(0.02)
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signum)
+
+    def unhandled(*_) -> None:
+        raise RuntimeError("the signal reached the test: run_jobs did not handle it")  # not the whole test session killed
+
+    threading.Thread(target=interrupt_after_the_first_episode, daemon=True).start()
+    text, before = io.StringIO(), signal.signal(signal.SIGTERM, unhandled)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_jobs(jobs, 2, "x", Console(file=text, width=200))
+    finally:
+        signal.signal(signal.SIGTERM, before)
+    assert time.perf_counter() - sent[0] < 5
+    assert not multiprocessing.active_children()  # the workers are gone
+    kept = sum(os.path.exists(j.path) for j in jobs)
+    assert 1 <= kept < len(jobs)  # the queued episodes did not run
+    assert text.getvalue().splitlines()[-1].startswith(f"interrupted: {kept}/{len(jobs)} episodes finished and kept")
+    assert sorted(j.status() for j in jobs) == ["done"] * kept + ["missing"] * (len(jobs) - kept)  # what a resume runs
