@@ -72,3 +72,43 @@ def test_a_short_evaluation_names_the_checkpoint_it_has(bench_set):
     assert r.exit_code == 0, r.output
     at = json.loads(r.stdout)["by_eta"]["0.00"]["at"]
     assert list(at) == ["6"] and at["6"] == json.loads(r.stdout)["by_eta"]["0.00"]["final"]
+
+
+def test_study_plan_fits_80_columns_without_splitting_a_job_id():
+    from explorenav.cli.study import plan_lines
+
+    long_id = "localization_train/frontier_tuned/resnet18-random"
+    detail = "needs " + ", ".join(f"localization_train/frontier_tuned/colour-layout-{k}" for k in range(4)) + " and 13 more"
+    jobs = [{"id": long_id, "state": "waiting", "cpus": 12, "cpu_hours": None, "detail": detail},
+            {"id": "figures", "state": "ready", "cpus": 1, "cpu_hours": 12.5, "detail": ""}]  # fmt: skip
+    from rich.console import Console
+
+    console = Console(width=80, color_system=None)
+    with console.capture() as cap:
+        for line in plan_lines(jobs, 80):
+            console.print(line, highlight=False, soft_wrap=True)
+    lines = cap.get().splitlines()
+    assert max(map(len, lines)) <= 80 and len(lines) > 3  # the detail wraps onto lines of its own
+    assert lines[1].startswith(long_id) and "unmeasured" in lines[1] and lines[-1].split()[:2] == ["figures", "ready"]
+    text = " ".join(lines)
+    assert all(f"colour-layout-{k}" in text for k in range(4))  # names wrap whole, between words
+
+
+def test_study_plan_left_lists_only_what_is_not_done(tmp_path, monkeypatch):
+    from rich.console import Console
+    from test_study import _write_study
+
+    import explorenav.cli.study as study_cli
+
+    monkeypatch.chdir(tmp_path)
+    _write_study(tmp_path)
+    assert runner.invoke(app, ["houses", "generate", "--split", "test", "--count", "1"]).exit_code == 0
+    monkeypatch.setattr(study_cli, "console", Console(width=80))
+    full = runner.invoke(app, ["study", "plan", "study.yaml"]).output
+    left = runner.invoke(app, ["study", "plan", "study.yaml", "--left"]).output
+    assert "houses/test" in full and "houses/test" not in left and "houses/train" in left and "coverage/random" in left
+    assert max(map(len, full.splitlines())) <= 80
+    jobs = json.loads(runner.invoke(app, ["study", "plan", "study.yaml", "--left", "--json"]).output)["jobs"]
+    assert jobs and all(j["state"] not in ("done", "not needed") for j in jobs) and "houses/test" not in {j["id"] for j in jobs}
+    assert "command" in jobs[0]  # only --json has the command; the table's help does not promise it
+    assert "its command" not in runner.invoke(app, ["study", "plan", "--help"]).output.split("Options:")[0]  # the docstring

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-from rich.table import Table
 
 from explorenav.cli.common import console, progress_console
 
@@ -17,25 +16,50 @@ study_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The w
 STUDY_HELP = "study file (YAML; the paper's: recipes/study/paper.yaml)"
 
 
+STATE_COLOUR = {"done": "green", "running": "cyan", "ready": "yellow", "waiting": "white", "stale": "magenta", "blocked": "red", "not needed": "dim"}
+FINISHED = ("done", "not needed")  # what `study plan --left` leaves out
+
+
+def plan_lines(jobs: list[dict], width: int) -> list[str]:
+    """`study plan`'s table as rich markup lines no wider than `width` (where the job ids fit): job, state, CPUs,
+    CPU hours left, and each job's detail on the line below, wrapped between words so no job id is split."""
+    import textwrap
+
+    from rich.markup import escape
+
+    def hours(j: dict) -> str:
+        return "–" if j["state"] in FINISHED else ("unmeasured" if j["cpu_hours"] is None else f"{j['cpu_hours']:.2f}")
+
+    rows = [("job", "state", "CPUs", "CPU h left"), *((j["id"], j["state"], str(j["cpus"]), hours(j)) for j in jobs)]
+    w = [max(len(r[k]) for r in rows) for k in range(4)]
+    lines = ["[bold]" + escape(f"{'job':<{w[0]}}  {'state':<{w[1]}}  {'CPUs':>{w[2]}}  {'CPU h left':>{w[3]}}") + "[/]"]
+    for j, (jid, state, cpus, left) in zip(jobs, rows[1:]):
+        lines.append(f"{escape(jid):<{w[0]}}  [{STATE_COLOUR[state]}]{state:<{w[1]}}[/]  {cpus:>{w[2]}}  {left:>{w[3]}}")
+        wrapped = textwrap.wrap(j["detail"], max(20, width - 4), break_long_words=False, break_on_hyphens=False)
+        lines += [f"    [dim]{escape(part)}[/]" for part in wrapped]
+    return lines
+
+
 @study_app.command("plan")
-def study_plan(study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HELP), as_json: bool = typer.Option(False, "--json", help="print JSON")) -> None:
-    """Every job with its state (done, running, ready, waiting, stale, blocked), its command and what the rest costs."""
+def study_plan(
+    study: Path = typer.Argument(..., metavar="STUDY", help=STUDY_HELP),
+    left: bool = typer.Option(False, "--left", help="list only the jobs not finished (neither done nor not needed)"),
+    as_json: bool = typer.Option(False, "--json", help="print JSON (each job also with its command, dependencies and hours)"),
+) -> None:
+    """Every job with its state (done, running, ready, waiting, stale, blocked, not needed), what is left of it, and what the rest costs."""
     from explorenav.study.runner import plan, plan_json
     from explorenav.study.spec import load_study
 
     spec = load_study(study)
     report = plan_json(plan(spec))
+    if left:
+        report["jobs"] = [j for j in report["jobs"] if j["state"] not in FINISHED]
     if as_json:
         print(json.dumps(report, indent=1))
         return
-    colour = {"done": "green", "running": "cyan", "ready": "yellow", "waiting": "white", "stale": "magenta", "blocked": "red", "not needed": "dim"}
-    t = Table(title=f"study {spec.name} ({study})")
-    for col in ("job", "state", "detail", "CPUs", "CPU h left"):
-        t.add_column(col, overflow="fold")
-    for j in report["jobs"]:
-        hours = "–" if j["state"] in ("done", "not needed") else ("unmeasured" if j["cpu_hours"] is None else f"{j['cpu_hours']:.2f}")
-        t.add_row(j["id"], f"[{colour[j['state']]}]{j['state']}[/]", j["detail"], str(j["cpus"]), hours)
-    console.print(t)
+    console.print(f"study {spec.name} ({study})" + (": the jobs not finished" if left else ""), highlight=False, markup=False)
+    for line in plan_lines(report["jobs"], console.width):
+        console.print(line, highlight=False, soft_wrap=True)  # already fitted to the width: rich must not fold a job id
     r = report["remaining"]
     counts = ", ".join(f"{n} {k}" for k, n in report["counts"].items())
     console.print(f"{counts}. Left: {r['jobs']} jobs, {r['cpu_hours']:.1f} CPU hours measured ({r['wall_hours_one_at_a_time']:.1f} h one job at a time)"
