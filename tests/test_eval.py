@@ -121,7 +121,8 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
     paths = training_curves([tmp_path / "runs", tmp_path / "checkpoints"], tmp_path / "figs")  # several roots, as `figures --runs`
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()
-    assert rows[1:] == ["rl_map,2000,10.0,10.0", "cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0"]
+    # panel by panel: IL+RL, then RL only
+    assert rows[1:] == ["cpu/il_rl_map_rgb,2000,20.0,20.0", "cpu/il_rl_map_rgb,4000,24.0,22.0", "cpu/il_rl_map_rgb,6000,28.0,26.0", "rl_map,2000,10.0,10.0"]
     assert "no finished PPO stage" in training_curves(tmp_path / "nothing", tmp_path / "figs")
     from explorenav.figures.inputs import figure_inputs
 

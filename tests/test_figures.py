@@ -6,10 +6,12 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import box_room, two_rooms
 
 import explorenav.figures.paper as paper
+from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import PAPER_ROW, draw_downstream_figures
 from explorenav.io import canonical_json, write_text_atomic
 
@@ -124,13 +126,116 @@ def test_ablations_lay_out_the_papers_panels_and_name_what_is_missing(fixture_re
     assert "no coverage results" in paper.ablations(fixture_results / "nothing", fixture_results / "figs2")
 
 
-def test_affordance_pairs_open_and_passable(fixture_results):
-    paper.affordance(fixture_results / "results", fixture_results / "figs")
+def test_affordance_draws_the_papers_pair_and_every_agents_loss(fixture_results):
+    results = fixture_results / "results"
+    _write(results, "affordance", "frontier", _coverage(20.0, agent="frontier"))
+    _write(results, "coverage", "frontier", _coverage(100.0, agent="frontier"))
+    paper.affordance(results, fixture_results / "figs")
     rows = _rows(fixture_results / "figs" / "affordance_mismatch.csv")
-    doors = {(r["agent"], r["doors"]) for r in rows}
-    assert doors == {("frontier_tuned", "open"), ("frontier_tuned", "passable"), ("straight", "open"), ("straight", "passable")}
+    curves = {(r["agent"], r["doors"]) for r in rows if r["panel"] == "curves"}
+    assert curves == {("frontier", "open"), ("frontier", "passable"), ("il_rl_map_rgb-ppo-last", "open")}  # the paper's agents where measured
+    lost = {(r["agent"], r["doors"]): r["mean_m2"] for r in rows if r["panel"] == "coverage lost"}
+    assert lost == {("frontier", "open"): "100.0", ("frontier", "passable"): "20.0", ("frontier_tuned", "open"): "90.0",
+                    ("frontier_tuned", "passable"): "60.0", ("straight", "passable"): "60.0", ("straight", "open"): ""}  # fmt: skip
     assert [r["step"] for r in rows if r["agent"] == "straight" and r["doors"] == "open"] == ["not measured"]
-    assert sum(r["agent"] == "frontier_tuned" and r["doors"] == "open" for r in rows) == STEPS + 1
+
+
+def _drawn_styles(monkeypatch) -> dict[str, dict[str, tuple]]:
+    """Patch the figures' writer: {figure file name: {line gid (the agent): (colour, line style)}} of what gets drawn."""
+    import matplotlib.colors
+
+    drawn: dict[str, dict[str, tuple]] = {}
+
+    def record(fig, path):
+        lines = [line for ax in fig.axes for line in ax.get_lines() if line.get_gid()]
+        drawn[Path(path).stem] = {line.get_gid(): (matplotlib.colors.to_hex(line.get_color()), line.get_linestyle()) for line in lines}
+
+    monkeypatch.setattr(paper, "save_figure", record)
+    return drawn
+
+
+def test_each_agent_keeps_one_colour_in_every_figure(fixture_results, monkeypatch):
+    from explorenav.figures.style import curve_of
+
+    results = fixture_results / "results"
+    _write(results, "coverage", "bump_turn", _coverage(40.0, agent="my_agent.py:BumpTurn"))  # an outside agent
+    _write(results, "noise", "bump_turn", _coverage(40.0, ("0.00", "0.10"), "my_agent.py:BumpTurn"))
+    _write(results, "noise", "il_rl_map_rgb-ppo-last", _coverage(60.0, ("0.00", "0.10"), "il_rl_map_rgb-ppo-last"))
+    _write(results, "affordance", "il_rl_map_rgb-ppo-last", _coverage(50.0, agent="il_rl_map_rgb-ppo-last"))
+    _write(results, "localization", "il_rl_map_rgb-ppo-last", _localization())
+    drawn = _drawn_styles(monkeypatch)
+    out = fixture_results / "figs"
+    paper.coverage_vs_time(results, out)
+    paper.coverage_vs_noise(results, out)
+    paper.affordance(results, out)
+    paper.ablations(results, out)
+    paper.training_curves([fixture_results / "runs"], out, results)
+    draw_downstream_figures(results, out)
+    colours: dict[str, set] = {}
+    for figure, styles in drawn.items():
+        agents = {curve_of(gid) or gid: style for gid, style in styles.items()}
+        assert len(set(agents.values())) == len(agents), f"{figure}: two agents share a style {agents}"
+        for agent, (colour, _) in agents.items():
+            colours.setdefault(agent, set()).add((figure, colour))
+    assert {"IL+RL Map+RGB", "bump_turn", "Frontier (tuned)"} <= set(colours)
+    for agent, seen in colours.items():
+        assert len({c for _, c in seen}) == 1, f"{agent} changes colour: {sorted(seen)}"
+    figures_of = {agent: {f for f, _ in seen} for agent, seen in colours.items()}
+    assert figures_of["IL+RL Map+RGB"] == {"coverage_vs_time", "coverage_vs_noise", "affordance_mismatch", "ablations", "training_curve", "localization_success"}
+
+
+def test_figures_draw_an_outside_agent_with_its_label(fixture_results, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    results = fixture_results / "results"
+    _write(results, "coverage", "bump_turn", _coverage(40.0, agent="my_agent.py:BumpTurn"))
+    _write(results, "noise", "bump_turn", _coverage(40.0, ("0.00", "0.10"), "my_agent.py:BumpTurn"))
+    panels = {}
+
+    def record(fig, path):  # each panel's legend texts
+        panels[Path(path).stem] = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]
+
+    monkeypatch.setattr(paper, "save_figure", record)
+    for with_agents in ((), ("bump_turn",)):
+        paper.coverage_vs_time(results, fixture_results / "figs", with_agents)
+        paper.coverage_vs_noise(results, fixture_results / "figs", with_agents)
+        for figure in ("coverage_vs_time", "coverage_vs_noise"):
+            holding = [i for i, texts in enumerate(panels[figure]) if any(t.startswith("bump_turn (") for t in texts)]
+            assert holding == ([0] if with_agents else [len(panels[figure]) - 1]), (figure, with_agents, panels[figure])  # beside the paper's, or among the others
+    assert {r["agent"] for r in _rows(fixture_results / "figs" / "coverage_vs_time.csv")} >= {"bump_turn", "random"}
+    plt.close("all")
+    with pytest.raises(ExploreNavError, match="--with nobody: no results"):
+        paper.make_all(results, fixture_results / "houses", [fixture_results / "runs"], fixture_results / "figs2", ("nobody",))
+    assert not (fixture_results / "figs2").exists()  # refused before anything is drawn
+
+
+def test_a_curve_with_seeds_is_their_mean_with_the_per_seed_range(fixture_results):
+    from explorenav.figures.claims import SEEDED
+
+    results = fixture_results / "results"
+    seeds, _ = SEEDED["IL+RL Map+RGB"]
+    for label, final in zip(seeds, (50.0, 60.0, 70.0)):
+        _write(results, "coverage", label, _coverage(final, agent=label))
+    paper.coverage_vs_time(results, fixture_results / "figs")
+    rows = _rows(fixture_results / "figs" / "coverage_vs_time.csv")
+    end = {r["agent"]: (float(r["mean_m2"]), float(r["min_m2"]), float(r["max_m2"])) for r in rows if r["step"] == str(STEPS)}
+    assert end["+".join(seeds)] == pytest.approx((60.0, 50.0, 70.0))  # the band: per-seed means, not one seed's runs (49-71)
+    assert end["il_rl_map_rgb-ppo-last"] == pytest.approx((60.0, 59.0, 61.0))  # the single revision-1 run, drawn on its own
+
+
+def test_training_curve_is_a_running_mean_over_the_last_episodes(tmp_path):
+    values, counts = np.array([10.0, 20.0, 30.0, 40.0, 50.0]), np.array([4, 4, 4, 4, 4])
+    assert paper.running_mean(values, counts, 8).tolist() == [10.0, 15.0, 25.0, 35.0, 45.0]  # the last 2 iterations' 8 episodes
+    assert paper.running_mean(values, np.array([2, 2, 8, 2, 2]), 4).tolist() == pytest.approx([10.0, 15.0, 30.0, 32.0, 45.0])  # whole iterations, weighted by episodes
+    # a run continuing another (the 3.2M run) logs from iteration 801 with 3200 episodes before it: still smoothed
+    run = tmp_path / "runs" / "long" / "ppo"
+    run.mkdir(parents=True)
+    rows = [f"{801 + i},{1602000 + 2000 * i},{3204 + 4 * i},{v}" for i, v in enumerate((10.0, 30.0, 20.0, 40.0))]
+    (run / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + "\n".join(rows) + "\n")
+    (run.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+    paper.training_curves([tmp_path / "runs"], tmp_path / "figs")
+    smoothed = [float(r["smoothed_m2"]) for r in _rows(tmp_path / "figs" / "training_curve.csv")]
+    assert smoothed == pytest.approx([10.0, 20.0, 20.0, 25.0])  # fewer than 100 episodes yet: the mean of all so far
 
 
 def test_spl_table_has_the_papers_row(fixture_results):
@@ -146,3 +251,13 @@ def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):
     paths = paper.map_snapshots(fixture_results / "houses", fixture_results / "figs", steps=10)
     assert len(paths) == 6
     assert {r["agent"] for r in _rows(fixture_results / "figs" / "map_snapshots.csv")} == {"il_rl_map_rgb-ppo-last"}
+
+
+def test_figures_command_refuses_an_unknown_with_label(fixture_results):
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
+                                 "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs"), "--with", "nobody"])  # fmt: skip
+    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith("--with nobody: no results")

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from explorenav.figures.paper import _save, _summaries, legend_name  # noqa: E402
+from explorenav.figures.style import palette  # noqa: E402
 from explorenav.tasks.downstream import NO_EXPLORATION  # noqa: E402
 from explorenav.tasks.localization import DEFAULT_FEATURES  # noqa: E402
 
@@ -48,7 +49,7 @@ def localization_figure(results: Path, out: Path) -> list[Path] | str:
     summaries = _agent_summaries(results, "localization")
     if not summaries:
         return f"no results in {Path(results) / 'localization'} (run `explorenav eval --task localization --agent NAME`)"
-    features = _pick_features(summaries)
+    features, pal = _pick_features(summaries), palette(results)
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.3), sharey=True)
     rows = []
     for agent, s in summaries.items():
@@ -57,7 +58,7 @@ def localization_figure(results: Path, out: Path) -> list[Path] | str:
             continue
         c = e["curve"]
         for ax, key in zip(axes, ("top1", "top5")):
-            ax.plot(c["thresholds_m"], c[key], label=f"{legend_name(agent)} ({_per_house(e['houses'], e['queries'])})")
+            ax.plot(c["thresholds_m"], c[key], label=f"{legend_name(agent)} ({_per_house(e['houses'], e['queries'])})", gid=agent, **pal.style(agent).kw())
         rows += [(agent, features, e["houses"], e["queries"], t, a, b) for t, a, b in zip(c["thresholds_m"], c["top1"], c["top5"])]
     for ax, title in zip(axes, ("Top-1", "Top-5")):
         ax.set_title(f"{title} localisation ({features})", fontsize=9)

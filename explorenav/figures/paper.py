@@ -2,7 +2,9 @@
 
 Each figure is written as PNG and PDF with a CSV of exactly the numbers
 plotted beside it. A figure whose inputs are missing is skipped and named,
-never drawn from placeholders.
+never drawn from placeholders. Every agent has one style in every figure
+(explorenav.figures.style); a curve with training seeds is their mean, with
+the min–max of the per-seed means as its band.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -22,10 +25,14 @@ import numpy as np  # noqa: E402
 
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # noqa: E402
+from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.figures.claims import CURVES, PARADIGMS, write_claims  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND, finished_stage_logs  # noqa: E402
-from explorenav.io import atomic_path, write_text_atomic  # noqa: E402
-from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB, topdown_rgb  # noqa: E402
+from explorenav.figures.maps import (LAYOUT_COLOURS, MAP_COLOURS, colour_handles, draw_house, draw_path, layout_rgb, map_image,  # noqa: E402
+                                     path_handles, save_figure, scale_bar)  # fmt: skip
+from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, curve_of, palette, revision_of, seed_of  # noqa: E402
+from explorenav.io import write_text_atomic  # noqa: E402
+from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB  # noqa: E402
 from explorenav.seeding import agent_seed  # noqa: E402
 
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
@@ -44,9 +51,13 @@ BASELINE_NAMES = {
 
 
 def legend_name(label: str) -> str:
-    """The paper's name of a results label (IL+RL Map+RGB, Frontier (paper), ...), else the label itself."""
+    """The paper's name of a results label (IL+RL Map+RGB, Frontier (paper), ...; a training seed's, its
+    curve's), else the label itself."""
     if label in BASELINE_NAMES:
         return BASELINE_NAMES[label]
+    seeded = seed_of(label)
+    if seeded is not None:
+        return seeded[0]
     return next((name for name, labels in CURVES.items() if label in labels), label)
 
 
@@ -58,13 +69,9 @@ def _counts(episodes: int | None, runs: int) -> str:
 
 def _save(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for ext in ("png", "pdf"):
-        with atomic_path(out / f"{name}.{ext}") as tmp:
-            # no timestamps: the same results give the same bytes
-            meta = {"CreationDate": None} if ext == "pdf" else {"Software": None}
-            fig.savefig(tmp, format=ext, dpi=150, bbox_inches="tight", metadata=meta)
-        paths.append(out / f"{name}.{ext}")
+    paths = [out / f"{name}.{ext}" for ext in ("png", "pdf")]
+    for path in paths:
+        save_figure(fig, path)
     plt.close(fig)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -81,215 +88,335 @@ def _summaries(results: Path, task: str) -> dict[str, dict]:
     return dict(sorted(found.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
 
 
-def _legend(agent: str, s: dict) -> str:
-    """'IL+RL Map+RGB (100 ep. × 3 runs)'."""
-    return f"{legend_name(agent)} ({_counts(s.get('episodes'), s['runs'])})"
+# -- what a figure draws as one line ------------------------------------------------------------------
+@dataclass(frozen=True)
+class Series:
+    """One line: what stands for a curve (one results label, or its training seeds, drawn as their mean),
+    or a results label drawn on its own (an outside agent, an older revision)."""
+
+    labels: tuple[str, ...]
+    agent: str  # the agent label of labels[0] (a results folder may hold a subset run of an agent)
+    name: str
+    style: Style
+
+    @property
+    def key(self) -> str:
+        """The CSV's agent column: the label, or the seed labels joined by '+'."""
+        return "+".join(self.labels)
+
+    @property
+    def seeds(self) -> int:
+        return len(self.labels)
 
 
-def _plot_curve(ax, curve: dict, label: str, **style) -> tuple[str, list[tuple]]:
-    """A mean line over its min–max band; its colour and the (step, mean, min, max) rows drawn."""
-    t = np.arange(len(curve["mean"]))
-    line = ax.plot(t, curve["mean"], label=label, **style)[0]
-    ax.fill_between(t, curve["min"], curve["max"], alpha=0.2, color=line.get_color())
-    return line.get_color(), [(int(k), curve["mean"][k], curve["min"][k], curve["max"][k]) for k in t]
+def _series(results: DrawnResults, pal: Palette, key: str, task: str, eta: str = "0.00") -> Series | None:
+    """The series of `key` (a curve name of CURVES, or a results label) in `task` at `eta`; None without results."""
+    m = results.members(key, task, eta)
+    if m is None:
+        return None
+    first = m.labels[0]
+    agent = agent_of(first, results.root / task / first / "summary.json")
+    name = legend_name(agent)
+    alone = key not in CURVES and curve_of(agent) in CURVES  # drawn beside what stands for its curve
+    if first != agent:
+        name += f" ({first})"
+    elif alone:
+        seed = seed_of(agent)
+        name += f" (revision {revision_of(agent)}" + (f", seed {seed[1]})" if seed else ")")
+    return Series(m.labels, agent, name, pal.style(agent, stands_in=not alone))
+
+
+def _labels(results: DrawnResults, task: str) -> list[str]:
+    return sorted(p.parent.name for p in (results.root / task).glob("*/summary.json"))
+
+
+def _agents(results: DrawnResults, levels: list[tuple[str, str]], first: tuple[str, ...] = ()) -> tuple[list[str], list[str]]:
+    """Keys (curve names or results labels) with results at some (task, eta) of `levels`: those of `first`,
+    in its order, and every other: the baselines, the other curves, then each label that no key's members
+    hold (outside agents, older revisions, a seed before all seeds have results), sorted."""
+    held = lambda key: [m for task, eta in levels if (m := results.members(key, task, eta)) is not None]  # noqa: E731
+    known = [*(c for c in CURVES if CURVES[c][0] in AGENT_ORDER), *(label for ls in EXTRA_CURVES.values() for label in ls), *CURVES]
+    found = {key: ms for key in dict.fromkeys([*first, *known]) if (ms := held(key))}
+    used = {label for ms in found.values() for m in ms for label in m.labels}
+    rest = [label for label in sorted({label for task, _ in levels for label in _labels(results, task)} - used) if held(label)]
+    return [k for k in first if k in found], [k for k in found if k not in first] + rest
+
+
+def _summary_counts(results: DrawnResults, task: str, s: Series) -> str:
+    """'100 ep. × 3 runs', '3 seeds × 100 ep. × 3 runs'."""
+    summary = results.summary(task, s.labels[0])
+    counts = _counts(summary.get("episodes"), summary["runs"])
+    return f"{s.seeds} seeds × {counts}" if s.seeds > 1 else counts
+
+
+def _time_curve(results: DrawnResults, task: str, s: Series, eta: str = "0.00") -> dict:
+    """Mean coverage against time with its band: one label's mean and min–max over runs; seeds', the mean of
+    their means and the min–max of the per-seed means."""
+    curves = [results.summary(task, label)["by_eta"][eta]["curve"] for label in s.labels]
+    if len(curves) == 1:
+        return curves[0]
+    n = min(len(c["mean"]) for c in curves)
+    means = np.array([c["mean"][:n] for c in curves])
+    return {"mean": means.mean(axis=0).tolist(), "min": means.min(axis=0).tolist(), "max": means.max(axis=0).tolist()}
+
+
+def _final(results: DrawnResults, task: str, s: Series, eta: str) -> tuple[float, float, float] | None:
+    """(mean, min, max) coverage at episode end, as _time_curve's band; None where a label lacks `eta`."""
+    finals = [(results.summary(task, label) or {}).get("by_eta", {}).get(eta, {}).get("final") for label in s.labels]
+    if any(f is None for f in finals):
+        return None
+    if len(finals) == 1:
+        return finals[0]["mean"], finals[0]["min"], finals[0]["max"]
+    means = [f["mean"] for f in finals]
+    return float(np.mean(means)), min(means), max(means)
+
+
+def _plot_curve(ax, curve: dict, label: str, s: Series) -> list[tuple]:
+    """A mean line over its band, in the series' style (its gid: the agent, for tests and SVG); the (step, mean, min, max) rows drawn."""
+    t, style = np.arange(len(curve["mean"])), s.style
+    ax.plot(t, curve["mean"], label=label, gid=s.agent, **style.kw())
+    ax.fill_between(t, curve["min"], curve["max"], alpha=0.18, color=style.colour, linewidth=0)
+    return [(int(k), curve["mean"][k], curve["min"][k], curve["max"][k]) for k in t]
 
 
 def _coverage_axes(ax, title: str) -> None:
     ax.set_xlabel("time step")
     ax.set_ylabel("coverage (m²)")
     ax.set_ylim(bottom=0)
-    ax.set_title(title)
-    ax.legend(fontsize=7)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
 
 
 def _legend_below(ax, ncol: int = 1) -> None:
     """The legend under the axes, so that the curves stay visible however many there are."""
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False, ncol=ncol)
+    if not ax.get_legend_handles_labels()[0]:
+        return
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False, ncol=ncol, handlelength=3)
 
 
+def check_with(results: Path, labels: list[str] | tuple[str, ...]) -> None:
+    """`figures --with LABEL`: each label must have results for the coverage or noise figure."""
+    for label in labels:
+        if not any((Path(results) / task / label / "summary.json").is_file() for task in ("coverage", "noise", NOISE_BEYOND)):
+            raise ExploreNavError(f"--with {label}: no results/coverage/{label} or results/noise/{label} under {results} "
+                                  f"(run `explorenav eval --task coverage --agent ... --label {label}`)")  # fmt: skip
+
+
+BANDS = "band: min–max over runs; with training seeds, mean over seeds and min–max of the per-seed means"
 # The curves of the paper's coverage figure (§4.2, left); every other evaluated agent is drawn beside it.
 PAPER_COVERAGE_CURVES = ("Random", "Straight", "IL+RL Curiosity", "IL+RL RGB", "IL+RL Map+RGB", "Frontier")
-# 20 distinct colours, the saturated half of tab20 first, so that up to 20 curves never share one
-DISTINCT_COLOURS = plt.get_cmap("tab20").colors[0::2] + plt.get_cmap("tab20").colors[1::2]
 
 
-def coverage_vs_time(results: Path, out: Path) -> list[Path] | str:
-    summaries = _summaries(results, "coverage")
-    if not summaries:
-        return f"no results in {results / 'coverage'} (run `explorenav eval --task coverage --agent NAME`)"
-    paper = {label for name in PAPER_COVERAGE_CURVES for label in CURVES[name]}
-    panels = [("The paper's curves", [a for a in summaries if a in paper]), ("Other agents", [a for a in summaries if a not in paper])]
-    panels = [(title, agents) for title, agents in panels if agents]
-    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.4), sharey=True, squeeze=False)
-    colour = {agent: DISTINCT_COLOURS[i % len(DISTINCT_COLOURS)] for i, agent in enumerate(summaries)}
+def coverage_vs_time(results: Path, out: Path, with_agents: tuple[str, ...] = ()) -> list[Path] | str:
+    """Left, the paper's curves and the agents of `with_agents` (results labels); right, every other agent."""
+    r, pal = DrawnResults(results), palette(results)
+    first, others = _agents(r, [("coverage", "0.00")], (*PAPER_COVERAGE_CURVES, *with_agents))
+    if not first and not others:
+        return f"no results in {Path(results) / 'coverage'} (run `explorenav eval --task coverage --agent NAME`)"
+    panels = [(p, keys) for p, keys in (("The paper's curves" + (" and yours" if with_agents else ""), first), ("Other agents", others)) if keys]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.4), sharey=True, squeeze=False)
     rows = []
-    for ax, (title, agents) in zip(axes[0], panels):
-        for agent in agents:
-            s = summaries[agent]
-            rows += [(agent, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], _legend(agent, s), color=colour[agent])[1]]
+    for ax, (title, keys) in zip(axes[0], panels):
+        for key in keys:
+            s = _series(r, pal, key, "coverage")
+            drawn = _plot_curve(ax, _time_curve(r, "coverage", s), f"{s.name} ({_summary_counts(r, 'coverage', s)})", s)
+            rows += [(s.key, *row) for row in drawn]
         _coverage_axes(ax, title)
         _legend_below(ax)
-    fig.suptitle("Coverage on test houses (mean, min–max over runs)")
-    order = {agent: i for i, agent in enumerate(summaries)}
-    rows.sort(key=lambda r: order[r[0]])  # the CSV in the summaries' order, whatever the panel
+    fig.suptitle(f"Coverage on test houses (mean; {BANDS})", fontsize=10)
     return _save(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 # The paper's ablation figure (§4.3): left, the RGB input (Map+RGB against Map) and centre, the map input
-# (Map+RGB against RGB), each under the three training paradigms; right, the reward. A curve: (CURVES name,
-# colour, line style); a paradigm keeps its colour, the ablated input is dashed.
-PARADIGM_COLOURS = {"RL": "tab:green", "IL": "tab:orange", "IL+RL": "tab:blue"}
+# (Map+RGB against RGB), each under the three training paradigms; right, the reward. Each agent in its own
+# style (explorenav.figures.style: a paradigm's hue, an input's line style).
+def _input_panel(ablated: str) -> tuple[str, tuple[str, ...]]:
+    """The panel of Map+RGB against `ablated` under each training paradigm."""
+    return f"{'RGB' if ablated == 'Map' else 'Map'} input: Map+RGB vs {ablated}", tuple(f"{p} {x}" for p in PARADIGMS for x in ("Map+RGB", ablated))
 
 
-def _input_panel(ablated: str) -> tuple[str, tuple]:
-    """The panel of Map+RGB (solid) against `ablated` (dashed) under each training paradigm."""
-    return f"{'RGB' if ablated == 'Map' else 'Map'} input: Map+RGB vs {ablated}", tuple(
-        (f"{p} {x}", PARADIGM_COLOURS[p], "-" if x == "Map+RGB" else "--") for p in PARADIGMS for x in ("Map+RGB", ablated))
-
-
-ABLATION_PANELS = (
-    _input_panel("Map"),
-    _input_panel("RGB"),
-    ("Reward (IL+RL Map+RGB)", (("IL+RL Map+RGB", "tab:blue", "-"), ("IL+RL extrinsic 1/m²", "tab:purple", "--"), ("IL+RL extrinsic 4/m²", "tab:red", ":"))),
-)  # fmt: skip
+ABLATION_PANELS = (_input_panel("Map"), _input_panel("RGB"), ("Reward (IL+RL Map+RGB)", ("IL+RL Map+RGB", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")))
 
 
 def ablations(results: Path, out: Path) -> list[Path] | str:
-    """The ablation figure as the paper lays it out (ABLATION_PANELS); mean and min–max over runs.
-    A curve whose agent has no coverage results is named in its panel as not measured."""
-    summaries = _summaries(results, "coverage")
-    found = {name: next((summaries[l] for l in labels if l in summaries), None) for name, labels in CURVES.items()}
-    wanted = sorted({c for _, curves in ABLATION_PANELS for c, _, _ in curves})
-    if not any(found.get(c) for c in wanted):
-        return f"no coverage results in {results / 'coverage'} for any ablation agent ({', '.join(wanted)})"
+    """The ablation figure as the paper lays it out (ABLATION_PANELS). A curve whose agent has no coverage
+    results is named in its panel as not measured."""
+    r, pal = DrawnResults(results), palette(results)
+    wanted = sorted({c for _, curves in ABLATION_PANELS for c in curves})
+    if not any(r.members(c, "coverage") for c in wanted):
+        return f"no coverage results in {Path(results) / 'coverage'} for any ablation agent ({', '.join(wanted)})"
     fig, axes = plt.subplots(1, len(ABLATION_PANELS), figsize=(13, 4.4), sharey=True)
     rows = []
     for ax, (title, curves) in zip(axes, ABLATION_PANELS):
         missing = []
-        for name, colour, style in curves:
-            s = found.get(name)
+        for name in curves:
+            s = _series(r, pal, name, "coverage")
             if s is None:
                 missing.append(name)
                 rows.append((title, name, "not measured", "", "", ""))
                 continue
-            label = f"{name} ({_counts(s.get('episodes'), s['runs'])})"
-            rows += [(title, name, *r) for r in _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label, color=colour, linestyle=style)[1]]
+            drawn = _plot_curve(ax, _time_curve(r, "coverage", s), f"{name} ({_summary_counts(r, 'coverage', s)})", s)
+            rows += [(title, name, *row) for row in drawn]
         if missing:
             ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
         _coverage_axes(ax, title)
         _legend_below(ax)
+    fig.suptitle(f"Ablations: coverage on test houses (mean; {BANDS})", fontsize=10)
     return _save(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
+# The paper's doors figure: Frontier and the learned agent with doors open and drawn but passable.
+AFFORDANCE_CURVES = ("Frontier", "IL+RL Map+RGB", "IL+RL Map+RGB, trained with doors")
+DOOR_TASKS = {"open": "coverage", "passable": "affordance"}
+
+
 def affordance(results: Path, out: Path) -> list[Path] | str:
-    """Each agent's coverage with doors open (solid, the coverage task) and drawn but passable (dashed)."""
-    passable = _summaries(results, "affordance")
-    if not passable:
-        return f"no results in {results / 'affordance'} (run `explorenav eval --task affordance --agent NAME`)"
-    opened = _summaries(results, "coverage")
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    """Left and centre: AFFORDANCE_CURVES against time, doors open and passable; right: every agent with
+    passable-door results, its coverage at episode end with doors open and passable, and the share lost."""
+    r, pal = DrawnResults(results), palette(results)
+    first, others = _agents(r, [("affordance", "0.00")], AFFORDANCE_CURVES)
+    if not first and not others:
+        return f"no results in {Path(results) / 'affordance'} (run `explorenav eval --task affordance --agent NAME`)"
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.2), gridspec_kw={"width_ratios": (1, 1, 1.2)}, layout="constrained")
     rows = []
-    for i, (agent, s) in enumerate(passable.items()):
-        colour, note = DISTINCT_COLOURS[i % len(DISTINCT_COLOURS)], "; open not measured"
-        if agent in opened:
-            o = opened[agent]
-            label = f"{legend_name(agent)}, doors open ({_counts(o.get('episodes'), o['runs'])})"
-            _, drawn = _plot_curve(ax, o["by_eta"]["0.00"]["curve"], label, color=colour)
-            rows += [(agent, "open", *r) for r in drawn]
-            note = ""
+    for ax, (doors, task) in zip(axes, DOOR_TASKS.items()):
+        missing = []
+        for key in AFFORDANCE_CURVES:
+            s = _series(r, pal, key, task)
+            if s is None:
+                missing.append(key)
+                continue
+            drawn = _plot_curve(ax, _time_curve(r, task, s), f"{s.name} ({_summary_counts(r, task, s)})", s)
+            rows += [("curves", s.key, doors, *row) for row in drawn]
+        if missing:
+            ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
+        _coverage_axes(ax, "Doors open" if doors == "open" else "Doors drawn but passable")
+        _legend_below(ax)
+    axes[1].sharey(axes[0])
+    axes[1].set_ylim(bottom=0)
+    rows += _coverage_lost(axes[2], r, pal, first + others)
+    fig.suptitle(f"Doors: open against drawn but passable (mean; {BANDS})", fontsize=10)
+    return _save(fig, out, "affordance_mismatch", ("panel", "agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
+
+
+def _coverage_lost(ax, r: DrawnResults, pal: Palette, keys: list[str]) -> list[tuple]:
+    """Each agent a row: coverage at episode end with doors open (filled) and passable (hollow), and the share lost."""
+    rows, ticks = [], []
+    for y, key in enumerate(keys):
+        found = {doors: s for doors, task in DOOR_TASKS.items() if (s := _series(r, pal, key, task))}
+        ends = {doors: _final(r, DOOR_TASKS[doors], s, "0.00") for doors, s in found.items()}
+        s = found["passable"]
+        ticks.append(s.name)
+        for doors, (mean, lo, hi) in ends.items():
+            steps = r.summary(DOOR_TASKS[doors], found[doors].labels[0])["steps"]
+            rows.append(("coverage lost", found[doors].key, doors, steps, mean, lo, hi))
+            bar = ax.errorbar(mean, y, xerr=[[mean - lo], [hi - mean]], fmt="o", color=s.style.colour, markersize=6, capsize=2,
+                              markerfacecolor=s.style.colour if doors == "open" else "white")  # fmt: skip
+            bar.lines[0].set_gid(s.agent)
+        if "open" in ends:
+            (o, *_), (p, *_) = ends["open"], ends["passable"]
+            ax.plot([o, p], [y, y], color=s.style.colour, linewidth=1, alpha=0.6)
+            right = max(e[2] for e in ends.values())
+            ax.annotate(f"{-100 * (1 - p / o):+.0f}%", (right, y), xytext=(6, 0), textcoords="offset points", va="center", fontsize=7)
         else:
-            rows.append((agent, "open", "not measured", "", "", ""))
-        label = f"{legend_name(agent)}, doors passable ({_counts(s.get('episodes'), s['runs'])}{note})"
-        _, drawn = _plot_curve(ax, s["by_eta"]["0.00"]["curve"], label, color=colour, linestyle="--")  # the open curve's colour
-        rows += [(agent, "passable", *r) for r in drawn]
-    _coverage_axes(ax, "Doors open (solid) vs drawn but passable (dashed)")
-    _legend_below(ax, ncol=2)
-    return _save(fig, out, "affordance_mismatch", ("agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
+            rows.append(("coverage lost", s.key, "open", "not measured", "", "", ""))
+            ax.annotate("open: not measured", (ends["passable"][0], y), xytext=(6, 0), textcoords="offset points", va="center", fontsize=7, color="0.35")
+    ax.set_yticks(range(len(keys)), ticks, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1.18 * max(float(row[6]) for row in rows if row[4] != ""))  # room for the share lost
+    ax.set_xlabel("coverage at episode end (m²)")
+    ax.set_title("Every agent at episode end: doors open (●), passable (○), change", fontsize=10)
+    ax.grid(alpha=0.3, axis="x")
+    return rows
 
 
-def coverage_vs_noise(results: Path, out: Path) -> list[Path] | str:
-    summaries, beyond = _summaries(results, "noise"), _summaries(results, NOISE_BEYOND)
-    if not summaries and not beyond:
-        return f"no results in {results / 'noise'} (run `explorenav eval --task noise --agent NAME`)"
-    # each agent's levels: (eta, the summary it comes from); the paper's range first, then beyond it
-    levels_of = {agent: {e: s for s in (beyond.get(agent), summaries.get(agent)) if s for e in s["by_eta"]} for agent in {**summaries, **beyond}}
-    levels = sorted({e for lv in levels_of.values() for e in lv}, key=float)
-    x_pct = np.array([100 * float(e) for e in levels])
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+# The paper's noise figure (§4.2, centre): Frontier against the learned agent, and the learned agent trained with noise.
+PAPER_NOISE_CURVES = ("Frontier", "IL+RL Map+RGB", "IL+RL Map+RGB, trained with 10% noise")
+
+
+def coverage_vs_noise(results: Path, out: Path, with_agents: tuple[str, ...] = ()) -> list[Path] | str:
+    """Coverage at episode end against η, from the paper's sweep (results/noise) and beyond it (NOISE_BEYOND);
+    left, the paper's agents and `with_agents`, right, every other agent."""
+    r, pal = DrawnResults(results), palette(results)
+    tasks = (NOISE_BEYOND, "noise")  # at a level both have, the paper's sweep wins
+    etas = {task: sorted({e for label in _labels(r, task) for e in r.summary(task, label)["by_eta"]}, key=float) for task in tasks}
+    levels = [(task, e) for task in tasks for e in etas[task]]
+    first, others = _agents(r, levels, (*PAPER_NOISE_CURVES, *with_agents))
+    if not first and not others:
+        return f"no results in {Path(results) / 'noise'} (run `explorenav eval --task noise --agent NAME`)"
+    x_levels = sorted({e for _, e in levels}, key=float)
+    x_pct = np.array([100 * float(e) for e in x_levels])
+    panels = [(p, keys) for p, keys in (("Frontier and the learned agent" + (", and yours" if with_agents else ""), first), ("Other agents", others)) if keys]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 3.8), sharey=True, squeeze=False)
     rows = []
-    for agent, lv in levels_of.items():
-        # NaN at a level this agent lacks: no marker there, and the line breaks instead of bridging it
-        mean = np.array([lv[e]["by_eta"][e]["final"]["mean"] if e in lv else np.nan for e in levels])
-        main = summaries.get(agent) or beyond[agent]
-        base = agent_label(main.get("agent", agent))  # the agent's own name, whatever folder holds the run
-        runs = sorted({s["runs"] for s in lv.values()}, reverse=True)
-        label = _legend(base, main) if len(runs) == 1 else f"{legend_name(base)} ({_counts(main.get('episodes'), runs[0])}; η > 10%: {_counts(None, runs[1])})"
-        line = ax.plot(x_pct, mean, marker="o", label=label)[0]
-        measured = [e for e in levels if e in lv]
-        m, lo, hi = (np.array([lv[e]["by_eta"][e]["final"][k] for e in measured]) for k in ("mean", "min", "max"))
-        ax.errorbar([100 * float(e) for e in measured], m, yerr=[m - lo, hi - m], fmt="none", capsize=3, color=line.get_color())
-        rows += [(agent, CURVE_NAMES.get(base, base), e, lv[e]["steps"], lv[e]["episodes"], lv[e]["runs"], *v) for e, *v in zip(measured, m, lo, hi)]
-    ax.set_xticks(x_pct)
-    ax.set_ylim(0, 1.08 * max(r[-1] for r in rows))  # from 0: the drop with η at its true size
-    ax.set_xlabel("noise η (%)")
-    ax.set_ylabel("coverage at episode end (m²)")
-    ax.set_title("Coverage under odometry noise")
-    _legend_below(ax)  # inside, it hid IL+RL RGB's flat line at 70 m²
-    ax.grid(alpha=0.3)
+    for ax, (title, keys) in zip(axes[0], panels):
+        for key in keys:
+            at = {e: (task, s) for task, e in levels if (s := _series(r, pal, key, task, e)) is not None}  # eta -> where it is measured
+            main_task, main = next(((t, s) for t, s in at.values() if t == "noise"), next(iter(at.values())))
+            ends = {e: _final(r, task, s, e) for e, (task, s) in at.items()}
+            mean = np.array([ends[e][0] if e in ends else np.nan for e in x_levels])  # NaN: the line breaks instead of bridging a gap
+            main_counts = _summary_counts(r, main_task, main)
+            beyond = sorted({_summary_counts(r, t, s) for t, s in at.values()} - {main_counts})
+            label = f"{main.name} ({main_counts}" + (f"; η > 10%: {', '.join(beyond)}" if beyond else "") + ")"
+            ax.plot(x_pct, mean, marker="o", markersize=4, label=label, gid=main.agent, **main.style.kw())
+            measured = [e for e in x_levels if e in ends]
+            m, lo, hi = (np.array([ends[e][k] for e in measured]) for k in range(3))
+            ax.errorbar([100 * float(e) for e in measured], m, yerr=[m - lo, hi - m], fmt="none", capsize=3, color=main.style.colour)
+            for e in measured:
+                task, s = at[e]
+                summary = r.summary(task, s.labels[0])
+                rows.append((s.key, CURVE_NAMES.get(s.agent, s.agent) if s.seeds == 1 else key, e, summary["steps"], summary.get("episodes"), summary["runs"], *ends[e]))
+        ax.set_xticks(x_pct)
+        ax.set_xlabel("noise η (%)")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3)
+        _legend_below(ax)
+    axes[0][0].set_ylabel("coverage at episode end (m²)")
+    axes[0][0].set_ylim(0, 1.08 * max(row[-1] for row in rows))  # from 0: the drop with η at its true size
+    fig.suptitle("Coverage under odometry noise (mean; bars: min–max over runs, or of the per-seed means)", fontsize=10)
     return _save(fig, out, "coverage_vs_noise", ("agent", "curve", "eta", "steps", "episodes", "runs", "mean_m2", "min_m2", "max_m2"), rows)
 
 
-SCALE_BARS_M = (1.0, 2.0, 5.0, 10.0, 20.0)
 HOUSE_ROW_MAX_HEIGHT_IN = 2.4  # the tallest house's height, less where the row would pass the width below
 HOUSE_ROW_MAX_WIDTH_IN = 13.0
-HOUSE_GAP_IN, HOUSE_TITLE_IN, HOUSE_BAR_IN = 0.3, 0.5, 0.4
+HOUSE_GAP_IN, HOUSE_TITLE_IN, HOUSE_BAR_IN = 0.3, 0.5, 0.55
 
 
-def _scale_bar(ax, width_m: float) -> None:
-    """A bar under an axes whose data units are metres: the longest of SCALE_BARS_M within a third of `width_m`."""
-    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
-
-    length_m = max([b for b in SCALE_BARS_M if b <= width_m / 3], default=SCALE_BARS_M[0])
-    bar = AnchoredSizeBar(ax.transData, length_m, f"{length_m:g} m", loc="upper left", bbox_to_anchor=(0, 0), bbox_transform=ax.transAxes,
-                          frameon=False, size_vertical=0, pad=0.1, borderpad=0.1, fontproperties={"size": 7})  # fmt: skip
-    ax.add_artist(bar)
-
-
-def _layout_row(images: list[np.ndarray], res_m: float) -> tuple:
-    """A figure with one axes per image, all at the same metres per inch: (fig, axes, m_per_inch)."""
-    sizes_m = [(img.shape[1] * res_m, img.shape[0] * res_m) for img in images]
+def _layout_row(images: list[np.ndarray], specs: list) -> tuple:
+    """A figure with one axes per house image, all at the same metres per inch: (fig, axes)."""
+    sizes_m = [(img.shape[1] * spec.res_m, img.shape[0] * spec.res_m) for img, spec in zip(images, specs)]
     m_per_in = max(sum(w for w, _ in sizes_m) / HOUSE_ROW_MAX_WIDTH_IN, max(h for _, h in sizes_m) / HOUSE_ROW_MAX_HEIGHT_IN)
     fig_w_in = sum(w for w, _ in sizes_m) / m_per_in + HOUSE_GAP_IN * (len(images) + 1)
     fig_h_in = max(h for _, h in sizes_m) / m_per_in + HOUSE_TITLE_IN + HOUSE_BAR_IN
     fig = plt.figure(figsize=(fig_w_in, fig_h_in))
     axes, x_in = [], HOUSE_GAP_IN
-    for img, (w_m, h_m) in zip(images, sizes_m):
-        ax = fig.add_axes((x_in / fig_w_in, HOUSE_BAR_IN / fig_h_in, w_m / m_per_in / fig_w_in, h_m / m_per_in / fig_h_in))
-        ax.imshow(img, cmap="gray", vmin=0, vmax=255, extent=(0, w_m, 0, h_m))
-        ax.set_xticks([])
-        ax.set_yticks([])
-        axes.append(ax)
+    for w_m, h_m in sizes_m:
+        axes.append(fig.add_axes((x_in / fig_w_in, HOUSE_BAR_IN / fig_h_in, w_m / m_per_in / fig_w_in, h_m / m_per_in / fig_h_in)))
         x_in += w_m / m_per_in + HOUSE_GAP_IN
-    return fig, axes, m_per_in
+    return fig, axes
 
 
 def house_layouts(houses: Path, out: Path) -> list[Path] | str:
-    from explorenav.houses.draw import layout_image
+    from explorenav.houses.raster import house_raster
     from explorenav.houses.schema import load_house
 
     train, test = sorted((houses / "train").glob("*.json")), sorted((houses / "test").glob("*.json"))
     if len(train) < 3 or len(test) < 3:
         return f"need at least 3 train and 3 test houses in {houses} (run `explorenav houses generate`)"
     picks = [(load_house(p), "train") for p in train[:3]] + [(load_house(p), "test") for p in test[:3]]
-    images = [layout_image(house) for house, _ in picks]
-    fig, axes, m_per_in = _layout_row(images, MAP_RES_M)
+    specs = [house_raster(house).spec for house, _ in picks]
+    images = [layout_rgb(house, spec) for (house, _), spec in zip(picks, specs)]
+    fig, axes = _layout_row(images, specs)
     rows = []
-    for ax, img, (house, split) in zip(axes, images, picks):
+    for ax, img, spec, (house, split) in zip(axes, images, specs, picks):
+        ax.imshow(img, extent=(0, img.shape[1] * spec.res_m, 0, img.shape[0] * spec.res_m), interpolation="nearest")
+        ax.set_xticks([])
+        ax.set_yticks([])
         ax.set_title(f"{house.id}\n{house.meta.traversable_area_m2:.0f} m²", fontsize=8)
-        rows.append((house.id, split, house.meta.traversable_area_m2, img.shape[1] * MAP_RES_M, img.shape[0] * MAP_RES_M))
-    _scale_bar(axes[0], images[0].shape[1] * MAP_RES_M)
-    fig.suptitle(f"Training and test houses, all at {m_per_in:.1f} m per inch", fontsize=9, y=1.0)
+        rows.append((house.id, split, house.meta.traversable_area_m2, img.shape[1] * spec.res_m, img.shape[0] * spec.res_m))
+    scale_bar(axes[0], images[0].shape[1] * specs[0].res_m)
+    fig.suptitle("Training and test houses, all drawn to the same scale", fontsize=9, y=1.0)
+    fig.legend(handles=colour_handles(LAYOUT_COLOURS), loc="lower right", ncol=3, fontsize=7, frameon=False, bbox_to_anchor=(1.0, 0.0))
     paths = _save(fig, out, "house_layouts", ("house_id", "split", "traversable_area_m2", "width_m", "height_m"), rows)
 
     areas = {split: [load_house(p).meta.traversable_area_m2 for p in files] for split, files in (("train", train), ("test", test))}
@@ -312,9 +439,7 @@ SNAPSHOT_FALLBACK = "frontier"
 SNAPSHOT_STEPS = 1000
 SNAPSHOT_HOUSE = Path("test/test_000.json")  # under the house root
 POLICY_INPUTS = {"rgb": "RGB view", "coarse_map": f"coarse map ({COARSE_EXTENT_M:g} m)", "fine_map": f"fine map ({FINE_EXTENT_M:g} m)"}
-PATH_COLOUR, AGENT_COLOUR = "red", "black"
 HEADING_ARROW_FRACTION = 0.08  # arrow length, of the house's width
-HOUSE_MARGIN_M = 0.3  # around the house bounds in the snapshots
 
 
 class _Snapshots:
@@ -333,48 +458,30 @@ class _Snapshots:
             self.inputs[t] = {k: obs[k].copy() for k in POLICY_INPUTS}
 
 
-def _map_legend(agent_marker: str, agent_text: str, path: bool) -> list:
-    """Legend handles: the map colours (docs/world.md), the agent marker and, if drawn, the path."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
-    colours = {"unknown": UNKNOWN_RGB, "free": FREE_RGB, "occupied": OCCUPIED_RGB}
-    handles = [Patch(facecolor=np.array(rgb) / 255, edgecolor="0.5", label=name) for name, rgb in colours.items()]
-    if path:
-        handles.append(Line2D([], [], color=PATH_COLOUR, label="path"))
-    return handles + [Line2D([], [], linestyle="none", marker=agent_marker, color=AGENT_COLOUR, label=agent_text)]
-
-
 def _draw_snapshots(house, grid, poses: list[dict], maps: dict[int, np.ndarray], title: str) -> tuple:
     """The true map at each snapshot step, cropped to the house, with the path so far and the agent's pose.
 
     `poses`: the episode's trajectory rows (explorenav.tasks.rollout.TRAJECTORY_FIELDS), step 0 first.
     """
-    extent = (grid.origin_x_m, grid.origin_x_m + grid.cols * grid.res_m, grid.origin_y_m, grid.origin_y_m + grid.rows * grid.res_m)
-    xmin, ymin, xmax, ymax = house.meta.bounds
+    xmin, _, xmax, _ = house.meta.bounds
     arrow_m = HEADING_ARROW_FRACTION * (xmax - xmin)
-    fig, axes = plt.subplots(1, len(maps), figsize=(3 * len(maps), 3.6), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(1, len(maps), figsize=(3 * len(maps), 3.8), squeeze=False, layout="constrained")
     for ax, t in zip(axes[0], sorted(maps)):
-        ax.imshow(topdown_rgb(maps[t]), extent=extent, interpolation="nearest")
-        ax.plot([p["x_m"] for p in poses[: t + 1]], [p["y_m"] for p in poses[: t + 1]], color=PATH_COLOUR, linewidth=0.8)
-        x, y, yaw = poses[t]["x_m"], poses[t]["y_m"], poses[t]["yaw_rad"]
-        ax.plot(x, y, "o", color=AGENT_COLOUR, markersize=3)
-        head = (x + arrow_m * np.cos(yaw), y + arrow_m * np.sin(yaw))
-        ax.annotate("", xy=head, xytext=(x, y), arrowprops={"arrowstyle": "-|>", "color": AGENT_COLOUR, "lw": 1.5, "mutation_scale": 14})
-        ax.set_xlim(xmin - HOUSE_MARGIN_M, xmax + HOUSE_MARGIN_M)
-        ax.set_ylim(ymin - HOUSE_MARGIN_M, ymax + HOUSE_MARGIN_M)
+        draw_house(ax, house, map_image(house, maps[t], grid), grid)
+        xy = np.array([(p["x_m"], p["y_m"]) for p in poses[: t + 1]])
+        draw_path(ax, xy, arrow_m, end_yaw=poses[t]["yaw_rad"])
         ax.set_title(f"t = {t}: {poses[t]['true_coverage_m2']:.0f} m²", fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    _scale_bar(axes[0][0], xmax - xmin)
+    scale_bar(axes[0][0], xmax - xmin)
     fig.suptitle(title, fontsize=10)
-    fig.legend(handles=_map_legend("o", "agent (arrow: heading)", path=True), loc="outside lower center", ncol=5, fontsize=8, frameon=False)
+    fig.legend(handles=colour_handles(MAP_COLOURS) + path_handles(), loc="outside lower center", ncol=7, fontsize=7, frameon=False)
     rows = [(p["step"], p["x_m"], p["y_m"], p["yaw_rad"], p["true_coverage_m2"], int(p["step"] in maps)) for p in poses]
     return fig, rows
 
 
 def _draw_policy_inputs(inputs: dict[int, dict[str, np.ndarray]], agent_name: str) -> tuple:
     """RGB and both map crops at each input step, the agent at the crops' centre, facing up."""
+    from matplotlib.lines import Line2D
+
     fig, axes = plt.subplots(len(inputs), len(POLICY_INPUTS), figsize=(7, 0.6 + 2.4 * len(inputs)), squeeze=False, layout="constrained")
     for r, t in enumerate(sorted(inputs)):
         for ax, (key, name) in zip(axes[r], POLICY_INPUTS.items()):
@@ -382,12 +489,15 @@ def _draw_policy_inputs(inputs: dict[int, dict[str, np.ndarray]], agent_name: st
             ax.imshow(img, interpolation="nearest")
             if key != "rgb":
                 centre_px = (img.shape[1] - 1) / 2
-                ax.plot(centre_px, centre_px, "^", color=AGENT_COLOUR, markersize=5)
+                ax.plot(centre_px, centre_px, "^", color="black", markersize=5)
             ax.set_title(f"{name}, t = {t}", fontsize=8)
             ax.set_xticks([])
             ax.set_yticks([])
     fig.suptitle(f"Policy inputs of {agent_name}", fontsize=10)
-    fig.legend(handles=_map_legend("^", "agent (facing up)", path=False), loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+    # the crops keep the policy's own colours: unknown white wherever it lies
+    handles = colour_handles({"unknown": UNKNOWN_RGB, "free": FREE_RGB, "occupied": OCCUPIED_RGB})
+    handles.append(Line2D([], [], linestyle="none", marker="^", color="black", label="agent (facing up)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
     rows = [(t, key, int((inputs[t][key] != 255).any(axis=2).sum())) for t in sorted(inputs) for key in POLICY_INPUTS if key != "rgb"]
     return fig, rows
 
@@ -427,64 +537,127 @@ def map_snapshots(houses: Path, out: Path, agent: str | None = None, steps: int 
 
 
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
+# The panels of the training curve, by paradigm as the ablation figure splits them.
+OTHER_REWARDS = ("IL+RL Curiosity", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")
+TRAINING_PANELS = ("IL+RL (coverage reward)", "RL only (coverage reward)", "IL+RL, other rewards", "other runs")
 
 
-def training_curves(runs: Path | list[Path], out: Path) -> list[Path] | str:
+def running_mean(values: np.ndarray, counts: np.ndarray, window: int) -> np.ndarray:
+    """At each iteration, the mean over its last `window` episodes (whole iterations, reaching back until
+    they hold at least `window` episodes, or to the start); `values[i]` is iteration i's mean over `counts[i]` episodes."""
+    n = np.concatenate([[0], np.cumsum(counts)])
+    total = np.concatenate([[0.0], np.cumsum(np.asarray(values, float) * counts)])
+    end = np.arange(1, len(n))
+    start = np.maximum(np.searchsorted(n, n[end] - window, side="right") - 1, 0)  # the latest start with >= window episodes
+    return (total[end] - total[start]) / (n[end] - n[start])
+
+
+def _episodes_per_iteration(iterations: np.ndarray, episodes: np.ndarray) -> np.ndarray:
+    """Episodes in each logged iteration from the cumulative count; a run that continues another (its log
+    starts after iteration 1) counts its first row as the mean iteration so far, not every episode before it."""
+    first = episodes[0] / max(int(iterations[0]), 1)
+    return np.diff(episodes, prepend=episodes[0] - first)
+
+
+def _training_panel(run_dir: Path, curve: str | None) -> str:
+    """The TRAINING_PANELS entry of a run: by its curve, else by its recipe (reward kind, a BC start)."""
+    if curve is not None:
+        if curve in OTHER_REWARDS:
+            return TRAINING_PANELS[2]
+        return TRAINING_PANELS[1] if curve.startswith("RL ") else TRAINING_PANELS[0]
+    try:
+        import yaml
+
+        stages = yaml.safe_load((run_dir / "recipe.resolved.yaml").read_text())["stages"]
+        ppo = next(s for s in stages if s["kind"] == "ppo")
+    except (OSError, ValueError, KeyError, TypeError, StopIteration, AttributeError):
+        return TRAINING_PANELS[3]
+    if (ppo.get("reward") or {}).get("kind", "coverage") != "coverage":
+        return TRAINING_PANELS[2]
+    imitated = any(s["kind"] == "bc" for s in stages) or ppo.get("init") not in (None, "previous")
+    return TRAINING_PANELS[0] if imitated else TRAINING_PANELS[1]
+
+
+def training_curves(runs: Path | list[Path], out: Path, results: Path | None = None) -> list[Path] | str:
     """Mean episode true coverage against env steps, one line per finished PPO stage under `runs` (one root
-    or several; a run still training is left out until its stage is done).
+    or several; a run still training is left out until its stage is done), in panels by paradigm.
 
-    Each PPO iteration logs the mean of its few episodes (4 in the cpu recipes), so the
-    solid line is a trailing mean over the last TRAINING_CURVE_WINDOW_EPISODES episodes;
-    the per-iteration means are drawn faint behind it.
+    Each PPO iteration logs the mean of its few episodes (4 in the cpu recipes), so each line is the
+    running mean over the last TRAINING_CURVE_WINDOW_EPISODES episodes (running_mean), over the faint
+    per-iteration means; a curve's training seeds are drawn as the mean of their lines, the band their min–max.
+    Colours are the agents' (explorenav.figures.style), from the palette of `results` when given.
     """
     roots = [Path(runs)] if isinstance(runs, (str, Path)) else [Path(r) for r in runs]
-    files = sorted({(f, f.parent.parent.relative_to(root)) for root in roots for f in finished_stage_logs(root, "ppo")})
+    files = sorted({(f, f.parent.parent.relative_to(root), f.parent.parent) for root in roots for f in finished_stage_logs(root, "ppo")})
     if not files:
         return f"no finished PPO stage under {', '.join(map(str, roots))} (run `explorenav train --recipe ...`)"
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    rows = []
-    for f, run in files:
+    lines: dict[str, list] = {}  # a curve's seeds, or one run: [(run, label, steps, raw, smooth)]
+    for f, run, run_dir in files:
         with open(f) as fh:
-            data = [(int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
+            data = [(int(r["iteration"]), int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
         if not data:
             continue
-        steps = np.array([d[0] for d in data])
-        per_iter = np.diff([0] + [d[1] for d in data])  # episodes in each iteration
-        cov = np.array([d[2] for d in data])
-        k = max(1, round(TRAINING_CURVE_WINDOW_EPISODES / max(1, int(per_iter.max()))))
-        c = np.cumsum(np.insert(cov * per_iter, 0, 0.0))
-        n = np.cumsum(np.insert(per_iter, 0, 0))
-        lo = np.maximum(np.arange(1, len(cov) + 1) - k, 0)
-        smooth = (c[1:] - c[lo]) / (n[1:] - n[lo])
-        label = legend_name(f"{run.name}-ppo-last")
-        faint = f"per-iteration mean of {int(per_iter.max())} episodes (faint)" if not rows else None
-        line = ax.plot(steps, cov, alpha=0.2, linewidth=0.7, label=faint)[0]
-        ax.plot(steps, smooth, color=line.get_color(), label=f"{label}: mean of the last {k * int(per_iter.max())} episodes")
-        rows += [(str(run), int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(steps, cov, smooth)]
-    if not rows:
-        plt.close(fig)
+        iterations, steps, episodes, cov = (np.array(col) for col in zip(*data))
+        smooth = running_mean(cov, _episodes_per_iteration(iterations, episodes), TRAINING_CURVE_WINDOW_EPISODES)
+        label = f"{run.name}-ppo-last"
+        seeded = seed_of(label)
+        lines.setdefault(f"{seeded[0]} seeds" if seeded else str(run), []).append((run, run_dir, label, steps, cov, smooth))
+    if not lines:
         return f"PPO metrics under {', '.join(map(str, roots))} are empty"
-    ax.set_xlabel("env steps (millions)")
-    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
-    ax.set_ylabel("mean episode coverage (m², 500 steps)")
-    ax.set_title("Training curve (train houses)")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    labels = {line[2] for group in lines.values() for line in group}
+    known = list(palette(results).outside) if results is not None else []
+    pal = Palette([*known, *sorted(labels - set(known))])  # the results' agents first: their colours stay theirs
+    panels: dict[str, list] = {}
+    for group in lines.values():
+        panels.setdefault(_training_panel(group[0][1], curve_of(group[0][2])), []).append(group)
+    panels = {p: panels[p] for p in TRAINING_PANELS if p in panels}
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.2), sharey=True, squeeze=False)
+    rows = []
+    for ax, (title, groups) in zip(axes[0], panels.items()):
+        for group in groups:
+            run, _, label, steps, cov, smooth = group[0]
+            style, name = pal.style(label), legend_name(label)
+            same_steps = all(np.array_equal(g[3], steps) for g in group)
+            if len(group) > 1 and same_steps:
+                seeds = np.array([g[5] for g in group])
+                ax.fill_between(steps, seeds.min(axis=0), seeds.max(axis=0), color=style.colour, alpha=0.18, linewidth=0)
+                ax.plot(steps, seeds.mean(axis=0), label=f"{name} ({len(group)} seeds)", gid=label, **style.kw())
+            for g_run, _, g_label, g_steps, g_cov, g_smooth in group:
+                if len(group) == 1 or not same_steps:
+                    ax.plot(g_steps, g_cov, color=style.colour, alpha=0.1, linewidth=0.5)
+                    seed = seed_of(g_label)
+                    ax.plot(g_steps, g_smooth, label=name + (f" (seed {seed[1]})" if seed and len(group) > 1 else ""), gid=g_label, **style.kw())
+                rows += [(str(g_run), int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(g_steps, g_cov, g_smooth)]
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("env steps (millions)")
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        _legend_below(ax)
+    axes[0][0].set_ylabel("mean episode coverage (m², 500 steps)")
+    fig.suptitle(f"Training curves on the training houses: running mean of the last {TRAINING_CURVE_WINDOW_EPISODES} episodes "
+                 "(faint: each iteration's mean; seeds: their mean and min–max)", fontsize=10)  # fmt: skip
     return _save(fig, out, "training_curve", ("run", "steps", "true_coverage_m2", "smoothed_m2"), rows)
 
 
-FIGURES: dict[str, Callable] = {
-    "coverage_vs_time": lambda r, h, ru, o: coverage_vs_time(r, o),
-    "coverage_vs_noise": lambda r, h, ru, o: coverage_vs_noise(r, o),
-    "affordance_mismatch": lambda r, h, ru, o: affordance(r, o),
-    "ablations": lambda r, h, ru, o: ablations(r, o),
-    "house_layouts": lambda r, h, ru, o: house_layouts(h, o),
-    "map_snapshots": lambda r, h, ru, o: map_snapshots(h, o),
-    "training_curve": lambda r, h, ru, o: training_curves(ru, o),
-    "claims": lambda r, h, ru, o: write_claims(r, o),
-}
+def _figures(with_agents: tuple[str, ...]) -> dict[str, Callable]:
+    return {
+        "coverage_vs_time": lambda r, h, ru, o: coverage_vs_time(r, o, with_agents),
+        "coverage_vs_noise": lambda r, h, ru, o: coverage_vs_noise(r, o, with_agents),
+        "affordance_mismatch": lambda r, h, ru, o: affordance(r, o),
+        "ablations": lambda r, h, ru, o: ablations(r, o),
+        "house_layouts": lambda r, h, ru, o: house_layouts(h, o),
+        "map_snapshots": lambda r, h, ru, o: map_snapshots(h, o),
+        "training_curve": lambda r, h, ru, o: training_curves(ru, o, r),
+        "claims": lambda r, h, ru, o: write_claims(r, o),
+    }
 
 
-def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path) -> dict[str, list[Path] | str]:
-    """Draw every figure it can; a string value names what is missing."""
-    return {name: fn(results, houses, runs, out) for name, fn in FIGURES.items()}
+FIGURES: dict[str, Callable] = _figures(())
+
+
+def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = ()) -> dict[str, list[Path] | str]:
+    """Draw every figure it can; a string value names what is missing. `with_agents`: results labels drawn
+    beside the paper's agents in the coverage and noise figures (check_with first)."""
+    check_with(results, with_agents)
+    return {name: fn(results, houses, runs, out) for name, fn in _figures(tuple(with_agents)).items()}
