@@ -47,19 +47,19 @@ def bench_env(house: Path, steps: int = 2000, image_size: int = 80, seed: int = 
 
 
 def bench_eval(agent: str, episodes: list[dict], steps: int) -> dict:
-    """A learned agent's evaluation episodes of one house, played side by side (one forward pass a step,
-    as `eval` runs them: explorenav.tasks.evaluate.run_group) and one at a time, in this process on one
-    core; episodes/s of both, and whether every episode file came out the same."""
+    """An agent's evaluation episodes of one house, played as `eval` groups them (explorenav.tasks.evaluate.job_groups:
+    a learned agent's side by side, one forward pass a step; any other agent one at a time) and one at a time, in this
+    process on one core; episodes/s of both, and whether every episode file came out the same."""
     import tempfile
 
-    from explorenav.tasks.evaluate import plan_jobs, run_group
+    from explorenav.tasks.evaluate import job_groups, plan_jobs, run_group
 
     timed = {}
     with tempfile.TemporaryDirectory(prefix="explorenav-bench-eval-") as tmp:
         for mode in ("side_by_side", "one_at_a_time"):
             jobs = plan_jobs(agent, episodes, Path(tmp) / mode, 1, steps, (0.0,), "open")
             t0 = time.perf_counter()
-            for group in [tuple(jobs)] if mode == "side_by_side" else [(j,) for j in jobs]:
+            for group in job_groups(jobs) if mode == "side_by_side" else [(j,) for j in jobs]:
                 run_group(group)
             timed[mode] = (time.perf_counter() - t0, [Path(j.path).read_bytes() for j in jobs])
     (batch_s, batch_files), (single_s, single_files) = timed["side_by_side"], timed["one_at_a_time"]

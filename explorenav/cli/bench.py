@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from explorenav.cli.common import console, fail
+from explorenav.cli.common import AGENT_ARG_HELP, LABEL_HELP, agent_spec, console, fail
 from explorenav.config import DEFAULT_HOUSE_ROOT
 
 bench_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Measure throughput (benchmarks, not tests).")
@@ -82,11 +82,13 @@ def bench_bc_cmd(
 
 @bench_app.command("eval")
 def bench_eval_cmd(
-    agent: Path = typer.Option(..., help="policy checkpoint (.pt)"),
+    agent: str = typer.Option(..., help="policy checkpoint (.pt), or any agent spec `eval` takes (an outside agent plays one episode at a time either way)"),
+    agent_arg: list[str] = typer.Option([], "--agent-arg", help=AGENT_ARG_HELP),
+    label: Optional[str] = typer.Option(None, help=LABEL_HELP),
     steps: int = typer.Option(300, help="steps an episode"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
-    """A learned agent's evaluation: the first benchmark house's episodes side by side (as `eval` plays them) against one at a time."""
+    """An agent's evaluation: the first benchmark house's episodes as `eval` plays them (a learned agent's side by side) against one at a time."""
     from explorenav.bench import bench_eval
     from explorenav.tasks.agents import check_agent_spec
     from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, load_episode_set
@@ -94,10 +96,9 @@ def bench_eval_cmd(
 
     if steps < 1:
         fail(f"--steps must be at least 1, got {steps}")
-    if agent.suffix != ".pt":
-        fail(f"--agent must be a policy checkpoint (.pt), got {agent}")
-    check_agent_spec(str(agent))
+    agent = agent_spec(agent, agent_arg, label)
+    check_agent_spec(agent)
     episodes = load_episode_set(DEFAULT_EPISODES_FILE)[:POLICY_BATCH]
-    result = bench_eval(str(agent), episodes, steps)
+    result = bench_eval(agent, episodes, steps)
     _report(result, as_json)
 

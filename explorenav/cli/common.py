@@ -39,3 +39,14 @@ def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
             if not parent.is_dir():
                 fail(f"{option} {out}: {parent} is a file, not a folder")
             break
+
+
+AGENT_ARG_HELP = "a keyword argument to an outside agent's factory, KEY=VALUE with VALUE parsed as YAML (repeatable)"
+LABEL_HELP = "an outside agent's results label [default: the factory's name; sb3: sb3-STEM]"
+
+
+def agent_spec(agent: str, agent_args: list[str], label: str | None) -> str:
+    """--agent with its --agent-arg and --label folded in: the one string every task and worker takes."""
+    from explorenav.agents.spec import outside_spec_with, parse_agent_args
+
+    return outside_spec_with(agent, parse_agent_args(agent_args), label)

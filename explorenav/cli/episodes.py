@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from explorenav.agents import agent_label
-from explorenav.cli.common import check_out, console, fail, progress_console
+from explorenav.cli.common import AGENT_ARG_HELP, LABEL_HELP, agent_spec, check_out, console, fail, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS, NOISE_SWEEP_ETAS
 from explorenav.tasks import task_folder
@@ -22,7 +22,9 @@ from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
 # -- rollout ---------------------------------------------------------------------------------------
 def rollout(
     house: Path = typer.Option(..., help="house file"),
-    agent: str = typer.Option("random", help="baseline name or a checkpoint PATH.pt[#argmax]"),
+    agent: str = typer.Option("random", help="baseline name, a checkpoint PATH.pt[#argmax], or an outside agent (package.module:factory, path/file.py:factory, sb3:PATH.zip[#argmax])"),
+    agent_arg: list[str] = typer.Option([], "--agent-arg", help=AGENT_ARG_HELP),
+    label: Optional[str] = typer.Option(None, help=LABEL_HELP),
     steps: int = typer.Option(500, help="episode length"),
     seed: int = typer.Option(0, help="seed of the start pose, the agent and the noise"),
     noise: float = typer.Option(0.0, help="odometry noise eta (0.1 = 10%)"),
@@ -39,6 +41,7 @@ def rollout(
     from explorenav.seeding import agent_seed
     from explorenav.tasks.rollout import RecorderGroup, run_episode, write_rollout
 
+    agent = agent_spec(agent, agent_arg, label)
     if steps < 1:
         fail(f"--steps must be at least 1, got {steps}")
     if seed < 0:
@@ -136,7 +139,10 @@ def _downstream_table(task: str, agent: str, summary: dict) -> Table:
 
 def evaluate(
     task: str = typer.Option(..., help="coverage, noise, affordance, localization or spl"),
-    agent: Optional[str] = typer.Option(None, help=f"baseline name ({', '.join(baseline_names())}) or a checkpoint PATH.pt[#argmax] (sampled actions by default, as the paper)"),
+    agent: Optional[str] = typer.Option(None, help=f"baseline name ({', '.join(baseline_names())}), a checkpoint PATH.pt[#argmax] (sampled actions by default, as the paper), "
+                                        "or an outside agent: package.module:factory, path/file.py:factory, sb3:PATH.zip[#argmax] (docs/python.md)"),
+    agent_arg: list[str] = typer.Option([], "--agent-arg", help=AGENT_ARG_HELP),
+    label: Optional[str] = typer.Option(None, help=LABEL_HELP),
     steps: Optional[int] = typer.Option(None, help=f"coverage tasks: steps per episode [default: {DEFAULT_STEPS}]"),
     runs: Optional[int] = typer.Option(None, help=f"coverage tasks: passes over the episode set, each with its own seed [default: {DEFAULT_RUNS}]"),
     noise: Optional[str] = typer.Option(None, help=f"noise task: comma-separated eta values [default: {DEFAULT_NOISE}]"),
@@ -165,6 +171,29 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="print the summary as JSON"),
 ) -> None:
     """Coverage of an agent on the benchmark episodes, or the downstream localization/SPL task; resumes a killed run."""
+    if agent is not None:
+        agent = agent_spec(agent, agent_arg, label)
+    elif agent_arg or label is not None:
+        fail("--agent-arg and --label need an --agent")
+    summary, ran, out = run_evaluation(task, agent, steps, runs, noise, episodes, workers, out, episodes_file, house_dir, houses, queries, split,
+                                       features, weights, save_frames, posegraph, rotate_deg)  # fmt: skip
+    if as_json:
+        print(json.dumps(summary, indent=1))
+        return
+    if task in DOWNSTREAM_TASKS:
+        console.print(_downstream_table(task, summary["agent"], summary))
+        return
+    _coverage_table(task, summary, summary["runs"], summary["steps"], ran, out)
+
+
+def run_evaluation(
+    task: str, agent: str | None, steps: int | None = None, runs: int | None = None, noise: str | None = None, episodes: int | None = None, workers: int = 2,
+    out: Path | None = None, episodes_file: Path = DEFAULT_EPISODES_FILE, house_dir: Path = Path(DEFAULT_HOUSE_ROOT) / "test",
+    houses: int | None = None, queries: int | None = None, split: str = "test", features: str | None = None, weights: Path | None = None,
+    save_frames: bool = False, posegraph: bool = False, rotate_deg: float | None = None,
+) -> tuple[dict, int, Path | None]:  # fmt: skip
+    """What `explorenav eval` computes, its arguments as the command's options (explorenav.evaluate calls it too):
+    (the summary `eval --json` prints, how many episodes ran now, the results folder; None for localization/spl)."""
     from explorenav.tasks.agents import check_agent_spec
     from explorenav.tasks.evaluate import (TASK_DOORS, TIMING_FILE, jobs_to_run, plan_evaluation, repair_episodes, results_folder_lock, run_jobs,
                                            shared_rows, summarise, summary_is_current, task_etas)  # fmt: skip
@@ -196,11 +225,7 @@ def evaluate(
             if features or weights:
                 fail("--features and --weights apply to --task localization only")
             summary = run_spl(agent, setup, console=progress_console)
-        if as_json:
-            print(json.dumps(summary, indent=1))
-        else:
-            console.print(_downstream_table(task, agent, summary))
-        return
+        return summary, summary["houses_run_now"], None
     steps, runs = DEFAULT_STEPS if steps is None else steps, DEFAULT_RUNS if runs is None else runs
     if split not in ("test", "train"):
         fail(f"--split must be test or train, got {split!r}")
@@ -238,11 +263,13 @@ def evaluate(
             todo = jobs_to_run(jobs, shared)
             ran = sum(run_jobs(todo, workers, f"{task}: {agent}", progress_console, timing=out / TIMING_FILE).values()) if todo else 0
             summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]}, shared)
-    if as_json:
-        slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
-        print(json.dumps(slim, indent=1))
-        return
-    t = Table(title=f"{task} — {agent}: {summary['episodes']} episodes × {runs} runs × {steps} steps ({ran} run now) → {out}")
+    slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
+    return slim, ran, out
+
+
+def _coverage_table(task: str, summary: dict, runs: int, steps: int, ran: int, out: Path) -> None:
+    """`eval`'s table of a coverage, noise or affordance summary, with the pose-graph costs of frontier_pg below it."""
+    t = Table(title=f"{task} — {summary['agent']}: {summary['episodes']} episodes × {runs} runs × {steps} steps ({ran} run now) → {out}")
     t.add_column("η")
     checkpoints = [s for s in ("500", "1000") if s in next(iter(summary["by_eta"].values()))["at"]]
     for s in checkpoints:

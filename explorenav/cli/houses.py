@@ -94,3 +94,11 @@ def houses_show(house: Path = typer.Argument(..., metavar="HOUSE", help="house f
     check_out(out, "file")
     write_png(out, layout_image(load_house(house)))
     console.print(f"wrote {out}")
+
+
+@houses_app.command("schema")
+def houses_schema() -> None:
+    """Print the JSON Schema of house files (what a hand-written house must follow; docs/python.md)."""
+    from explorenav.houses.json_schema import house_json_schema
+
+    print(json.dumps(house_json_schema(), indent=1))

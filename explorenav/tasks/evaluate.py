@@ -108,9 +108,15 @@ class EvalJob:
 
 def agent_identity(spec: str) -> dict:
     """What an agent spec stands for: a baseline by name; a checkpoint by its policy (SHA-256 of its model
-    config and weights, learn.checkpoint.policy_digest) and action mode."""
+    config and weights, learn.checkpoint.policy_digest) and action mode; an outside agent by its factory,
+    arguments and source file's SHA-256 (explorenav.agents.outside.outside_identity)."""
     from explorenav.agents import checkpoint_spec, is_checkpoint_spec
+    from explorenav.agents.spec import outside_spec
 
+    if outside_spec(spec) is not None:
+        from explorenav.agents.outside import outside_identity
+
+        return outside_identity(spec)
     if not is_checkpoint_spec(spec):
         return {"baseline": spec}
     path, mode = checkpoint_spec(spec)
@@ -147,13 +153,16 @@ def job_fingerprint(task: str, identity: dict, steps: int, eta: float, door_mode
 
 
 def check_results_owner(out: Path, identity: dict) -> None:
-    """A one-line error when `out` holds episodes that another agent or checkpoint made."""
+    """A one-line error when `out` holds episodes that another agent or checkpoint made (an outside agent's
+    edited source is the same agent: its episodes rerun, `owner_key`)."""
+    from explorenav.agents.outside import owner_key
     from explorenav.errors import ExploreNavError
 
     for path in sorted(Path(out).glob("eta_*/run*/ep*.json")):  # every file: two runs into one folder mixed them
         found = (recorded_fingerprint(path) or {}).get("agent")  # None when unreadable: it will be rerun
-        if found is not None and found != identity:
-            raise ExploreNavError(f"{out} holds episodes of another agent ({path.relative_to(out)}: {found}, not {identity}); choose another --out")
+        if found is not None and owner_key(found) != owner_key(identity):
+            hint = " or --label" if "factory" in identity else ""  # outside agents named alike share a default label
+            raise ExploreNavError(f"{out} holds episodes of another agent ({path.relative_to(out)}: {found}, not {identity}); choose another --out{hint}")
 
 
 def recorded_fingerprint(path: Path) -> dict | None:
