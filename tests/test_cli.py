@@ -51,10 +51,25 @@ def test_rollout_video_shows_every_step(two_rooms_path, tmp_path):
     assert int(clip.get(cv2.CAP_PROP_FRAME_COUNT)) == 9  # the start and every step
     ok, frame = clip.read()
     assert ok and frame.shape[0] == 360 and frame.shape[1] > 360  # the view beside the map
+    import imageio_ffmpeg
+
+    meta = next(imageio_ffmpeg.read_frames(str(video)))
+    assert meta["codec"] == "h264" and meta["pix_fmt"].startswith("yuv420p")  # what browsers play
     assert [p.name for p in video.parent.iterdir()] == ["ep.mp4"]  # no temporary file left
     r = runner.invoke(app, ["rollout", "--house", str(two_rooms_path), "--out", str(tmp_path / "r2"), "--video", str(tmp_path / "ep.avi")])
     assert isinstance(r.exception, ExploreNavError) and "write an .mp4 file" in str(r.exception)
     assert not (tmp_path / "r2").exists()
+
+
+def test_video_caption_stays_inside_its_panel():
+    import numpy as np
+
+    from explorenav.tasks.video import CAPTION_MARGIN_PX, _caption
+
+    panel = np.zeros((360, 200, 3), np.uint8)
+    _caption(panel, "a_very_long_outside_agent_label_that_would_run_into_the_map_panel " * 3)
+    drawn = np.flatnonzero(panel.any(axis=(0, 2)))
+    assert drawn.size and drawn.max() < 200 - CAPTION_MARGIN_PX + 4  # cut short within the panel, its box included
 
 
 def test_rollout_runs_house_aware_oracle(two_rooms_path, tmp_path):
@@ -97,8 +112,11 @@ def test_houses_show_and_stats(tmp_path):
     assert r.exit_code == 0
     import cv2
 
-    img = cv2.imread(str(tmp_path / "layout.png"), cv2.IMREAD_GRAYSCALE)
-    assert set(img.ravel().tolist()) == {0, 255}
+    from explorenav.houses.topdown import LAYOUT_COLOURS
+
+    img = cv2.imread(str(tmp_path / "layout.png"))[..., ::-1]
+    colours = {tuple(c) for c in img.reshape(-1, 3).tolist()}
+    assert set(LAYOUT_COLOURS.values()) <= colours  # traversable, occupied and the outside, each its own colour
     r = run("houses", "stats", tmp_path, "--json")
     stats = json.loads(r.output)
     assert stats["count"] == 1 and stats["rooms_mean"] == 2

@@ -261,3 +261,22 @@ def test_figures_command_refuses_an_unknown_with_label(fixture_results):
     r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
                                  "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs"), "--with", "nobody"])  # fmt: skip
     assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith("--with nobody: no results")
+
+
+def test_maps_tell_unexplored_inside_from_outside_and_name_the_rooms():
+    from explorenav.houses.raster import house_raster, room_mask
+    from explorenav.houses.topdown import MAP_COLOURS, OUTSIDE_RGB, UNSEEN_INSIDE_RGB, house_figure, map_image, rollout_figure
+    from explorenav.mapping.occupancy import UNKNOWN
+
+    house = two_rooms()
+    spec = house_raster(house).spec
+    labels = np.full(spec.shape, UNKNOWN, np.uint8)  # nothing seen yet
+    img, inside = map_image(house, labels, spec), np.flipud(room_mask(spec, house))
+    assert (img[inside] == UNSEEN_INSIDE_RGB).all() and (img[~inside] == OUTSIDE_RGB).all() and inside.any() and (~inside).any()
+    poses = np.array([[1.0, 1.0, 0.0], [2.0, 1.5, 1.0]])
+    fig = rollout_figure(house, labels, spec, poses, "two_rooms: frontier, 1 steps, 0.0 m² covered")
+    legend = {t.get_text() for t in fig.legends[0].get_texts()}
+    assert set(MAP_COLOURS) | {"path", "start", "end (arrow: heading)"} <= legend
+    assert fig.axes[0].get_title().startswith("two_rooms: frontier")
+    fig = house_figure(house)
+    assert {room.type.replace("_", " ") for room in house.rooms} <= {t.get_text() for t in fig.axes[0].texts}

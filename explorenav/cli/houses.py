@@ -87,12 +87,12 @@ def houses_stats(directory: Path = typer.Argument(..., metavar="DIRECTORY", help
 
 @houses_app.command("show")
 def houses_show(house: Path = typer.Argument(..., metavar="HOUSE", help="house file"), out: Path = typer.Option(..., help="PNG to write")) -> None:
-    """Draw the top-down layout: white traversable, black occupied."""
-    from explorenav.houses.draw import layout_image, write_png
+    """Draw the top-down layout to scale: white traversable, black occupied, grey outside the house, each room's type."""
     from explorenav.houses.schema import load_house
+    from explorenav.houses.topdown import write_house_figure
 
     check_out(out, "file")
-    write_png(out, layout_image(load_house(house)))
+    write_house_figure(load_house(house), out)
     console.print(f"wrote {out}")
 
 

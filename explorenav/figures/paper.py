@@ -28,7 +28,7 @@ from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # no
 from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.figures.claims import CURVES, PARADIGMS, write_claims  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND, finished_stage_logs  # noqa: E402
-from explorenav.figures.maps import (LAYOUT_COLOURS, MAP_COLOURS, colour_handles, draw_house, draw_path, layout_rgb, map_image,  # noqa: E402
+from explorenav.houses.topdown import (LAYOUT_COLOURS, MAP_COLOURS, colour_handles, draw_house, draw_path, layout_rgb, map_image,  # noqa: E402
                                      path_handles, save_figure, scale_bar)  # fmt: skip
 from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, curve_of, palette, revision_of, seed_of  # noqa: E402
 from explorenav.io import write_text_atomic  # noqa: E402

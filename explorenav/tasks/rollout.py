@@ -8,14 +8,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-import cv2
 import numpy as np
 
 from explorenav.agents.base import Agent
 from explorenav.env.explore_env import ExploreNavEnv
-from explorenav.houses.draw import write_png
 from explorenav.io import write_json_atomic, write_text_atomic
-from explorenav.mapping.egocentric import topdown_rgb
 from explorenav.sim.actions import ACTION_NAMES
 
 TRAJECTORY_FIELDS = ("step", "action", "x_m", "y_m", "yaw_rad", "est_x_m", "est_y_m", "est_yaw_rad", "bump", "coverage_m2", "true_coverage_m2")
@@ -137,19 +134,27 @@ def run_episodes(
     return records
 
 
-def map_with_path(env: ExploreNavEnv, record: EpisodeRecord) -> np.ndarray:
-    """The true map, north up, with the true path in red."""
+def rollout_map(env: ExploreNavEnv, record: EpisodeRecord, title: str):
+    """A matplotlib figure of the episode: the true map, north up, to scale, with the true path from its start
+    to its end pose (explorenav.houses.topdown.rollout_figure)."""
+    from explorenav.houses.topdown import rollout_figure
+
     labels, spec = env.map_view("true")
-    img = np.ascontiguousarray(topdown_rgb(labels))
-    xy = record.xy_m()
-    row, col = spec.world_to_cell(xy[:, 0], xy[:, 1])
-    pts = np.stack([col, spec.rows - 1 - row], axis=1).astype(np.int32)
-    cv2.polylines(img, [pts], False, (255, 0, 0), 1)
-    return img
+    poses = np.array([(r[2], r[3], r[4]) for r in record.rows], dtype=np.float64)
+    return rollout_figure(env.house_layout(env.house_path), labels, spec, poses, title)
 
 
 def write_rollout(out_dir: Path, env: ExploreNavEnv, record: EpisodeRecord, summary: dict) -> None:
+    """trajectory.csv, map.png (titled with the house, the agent's label, the steps and the coverage) and summary.json."""
+    import matplotlib.pyplot as plt
+
+    from explorenav.agents import agent_label
+    from explorenav.houses.topdown import save_figure
+
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "trajectory.csv", record.trajectory_csv())
-    write_png(out_dir / "map.png", map_with_path(env, record))
+    title = f"{record.house_id}: {agent_label(summary['agent'])}, {len(record.rows) - 1} steps, {record.final['true_coverage_m2']:.1f} m² covered"
+    fig = rollout_map(env, record, title)
+    save_figure(fig, out_dir / "map.png")
+    plt.close(fig)
     write_json_atomic(out_dir / "summary.json", summary)

@@ -1,9 +1,10 @@
 """An episode as a video: the agent's RGB view beside its own map, its path and the coverage so far.
 
 `VideoRecorder` is a StepRecorder (explorenav.tasks.rollout.run_episode): it
-gets every observation and writes one frame each, with opencv (offline, the
-mp4v codec of opencv-python-headless). The file appears only when the episode
-is done (written beside it under a temporary name, then renamed).
+gets every observation and writes one frame each as H.264 (yuv420p, which
+browsers play), through the ffmpeg that the imageio-ffmpeg wheel carries; opencv
+draws the frames. The file appears only when the episode is done (written beside
+it under a temporary name, then renamed).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ FPS = 10
 PATH_BGR = (40, 40, 220)
 AGENT_BGR = (0, 140, 255)
 TEXT_BGR = (30, 30, 30)
+CAPTION_SCALES = (0.5, 0.45, 0.4, 0.35)  # font scales tried, largest first, for a caption to fit its panel
+CAPTION_MARGIN_PX = 6
 
 
 class VideoRecorder:
@@ -32,22 +35,22 @@ class VideoRecorder:
     def __init__(self, env: ExploreNavEnv, path: str | Path, label: str, fps: int = FPS):
         self.env, self.path, self.label, self.fps = env, Path(path), label, fps
         self.tmp = self.path.with_name(f".{self.path.stem}.partial-{os.getpid()}.mp4")
-        self.writer: cv2.VideoWriter | None = None
+        self.ffmpeg = _imageio_ffmpeg()  # before the episode: a missing package is a one-line error, not a lost run
+        self.writer = None  # imageio_ffmpeg's frame generator, from the first frame on
         self.path_xy: list[tuple[float, float]] = []
         self.step = 0
 
     def add(self, obs: dict, info: dict) -> None:
         x, y, yaw = (float(v) for v in obs["pose_estimate"])
         self.path_xy.append((x, y))
-        frame = np.concatenate([self._view(obs["rgb"]), self._map(x, y, yaw)], axis=1)
-        text = f"{self.label}  step {self.step}  coverage {info['true_coverage_m2']:.1f} m2"
-        cv2.putText(frame, text, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, TEXT_BGR, 1, cv2.LINE_AA)
+        view, map_ = self._view(obs["rgb"]), self._map(x, y, yaw)
+        _caption(view, self.label)
+        _caption(map_, f"step {self.step}  coverage {info['true_coverage_m2']:.1f} m2")
+        frame = np.concatenate([view, map_], axis=1)
         if self.writer is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (frame.shape[1], frame.shape[0]))
-            if not self.writer.isOpened():
-                raise ExploreNavError(f"--video {self.path}: opencv cannot write mp4 here (no mp4v encoder)")
-        self.writer.write(frame)
+            self.writer = _h264_writer(self.ffmpeg, self.tmp, frame.shape[1], frame.shape[0], self.fps)
+        self.writer.send(np.ascontiguousarray(frame[..., ::-1]))  # BGR (opencv) to RGB
         self.step += 1
 
     def _view(self, rgb: np.ndarray) -> np.ndarray:
@@ -58,7 +61,8 @@ class VideoRecorder:
         labels, spec = self.env.map_view("agent")
         img = cv2.cvtColor(np.ascontiguousarray(topdown_rgb(labels)), cv2.COLOR_RGB2BGR)
         scale = PANEL_PX / img.shape[0]
-        img = cv2.resize(img, (max(1, round(img.shape[1] * scale)), PANEL_PX), interpolation=cv2.INTER_AREA)
+        width = 2 * max(1, round(img.shape[1] * scale / 2))  # even: H.264 in yuv420p needs even sizes
+        img = cv2.resize(img, (width, PANEL_PX), interpolation=cv2.INTER_AREA)
 
         def px(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
             col = (xs - spec.origin_x_m) / spec.res_m * scale
@@ -76,10 +80,44 @@ class VideoRecorder:
     def close(self) -> None:
         """Finish the file and put it in place."""
         if self.writer is not None:
-            self.writer.release()
+            self.writer.close()
             os.replace(self.tmp, self.path)
 
     def discard(self) -> None:
         if self.writer is not None:
-            self.writer.release()
+            try:
+                self.writer.close()
+            except Exception:  # noqa: BLE001 - the episode failed already; its partial file goes either way
+                pass
         self.tmp.unlink(missing_ok=True)
+
+
+def _imageio_ffmpeg():
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise ExploreNavError("--video needs the imageio-ffmpeg package (pip install imageio-ffmpeg)") from None
+    return imageio_ffmpeg
+
+
+def _h264_writer(imageio_ffmpeg, path: Path, width: int, height: int, fps: int):
+    """A started imageio_ffmpeg generator writing H.264 frames (RGB uint8) to `path`."""
+    writer = imageio_ffmpeg.write_frames(str(path), (width, height), fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+                                         quality=None, macro_block_size=2, ffmpeg_log_level="error",
+                                         output_params=["-crf", "23", "-movflags", "+faststart"])  # fmt: skip
+    writer.send(None)  # start ffmpeg
+    return writer
+
+
+def _caption(panel: np.ndarray, text: str) -> None:
+    """Write `text` in the top left of `panel` on a light box, in the largest of CAPTION_SCALES that fits the
+    panel's width; cut short with '..' where even the smallest does not."""
+    room = panel.shape[1] - 2 * CAPTION_MARGIN_PX
+    fits = lambda t, k: cv2.getTextSize(t, cv2.FONT_HERSHEY_SIMPLEX, k, 1)[0][0] <= room  # noqa: E731
+    scale = next((k for k in CAPTION_SCALES if fits(text, k)), CAPTION_SCALES[-1])
+    while not fits(text, scale) and len(text) > 3:
+        text = text[:-3] + ".."
+    (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    x, y = CAPTION_MARGIN_PX, CAPTION_MARGIN_PX + h
+    cv2.rectangle(panel, (x - 3, y - h - 3), (x + w + 3, y + base + 2), (245, 245, 245), -1)
+    cv2.putText(panel, text, (x, y), cv2.FONT_HERSHEY_SIMPLEX, scale, TEXT_BGR, 1, cv2.LINE_AA)

@@ -24,7 +24,8 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from explorenav.houses.geometry import collision_boxes  # noqa: E402
 from explorenav.houses.model import House  # noqa: E402
-from explorenav.houses.raster import rasterize_boxes, room_mask  # noqa: E402
+from explorenav.errors import ExploreNavError  # noqa: E402
+from explorenav.houses.raster import house_raster, rasterize_boxes, room_mask  # noqa: E402
 from explorenav.io import atomic_path  # noqa: E402
 from explorenav.mapping.egocentric import FREE_RGB, LABEL_RGB, OCCUPIED_RGB  # noqa: E402
 from explorenav.mapping.grid import GridSpec  # noqa: E402
@@ -86,7 +87,7 @@ def draw_room_types(ax, house: House) -> None:
     for room in house.rooms:
         x, y = np.mean(np.asarray(room.polygon), axis=0)
         ax.text(x, y, room.type.replace("_", " "), ha="center", va="center", fontsize=6, color="0.15",
-                bbox={"facecolor": "white", "alpha": 0.75, "edgecolor": "none", "pad": 0.8})  # fmt: skip
+                bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "none", "pad": 0.8})  # fmt: skip
 
 
 def draw_path(ax, xy: np.ndarray, arrow_m: float, start_yaw: float | None = None, end_yaw: float | None = None) -> None:
@@ -148,8 +149,9 @@ def rollout_figure(house: House, labels: np.ndarray, spec: GridSpec, poses: np.n
     return fig
 
 
-def house_figure(house: House, spec: GridSpec):
-    """`houses show`: the layout, each room's type, the outline, a scale bar and a legend."""
+def house_figure(house: House, spec: GridSpec | None = None):
+    """`houses show`: the layout, each room's type, a scale bar and a legend; `spec`: the grid (default: house_raster's)."""
+    spec = spec or house_raster(house).spec
     fig, ax = plt.subplots(figsize=house_size_in(house), layout="constrained")
     draw_house(ax, house, layout_rgb(house, spec), spec, outline=False)  # the outer walls are drawn black
     draw_room_types(ax, house)
@@ -158,6 +160,15 @@ def house_figure(house: House, spec: GridSpec):
     ax.set_title(f"{house.id} ({house.meta.split}): {house.meta.traversable_area_m2:.0f} m² traversable, {len(house.rooms)} rooms", fontsize=9)
     fig.legend(handles=colour_handles(LAYOUT_COLOURS), loc="outside lower center", ncol=3, fontsize=7, frameon=False)
     return fig
+
+
+def write_house_figure(house: House, path: str | Path) -> None:
+    """house_figure as a PNG (or PDF, by the suffix); a one-line error for another suffix."""
+    if Path(path).suffix.lower() not in (".png", ".pdf"):
+        raise ExploreNavError(f"{path}: output must be a .png or .pdf file")
+    fig = house_figure(house)
+    save_figure(fig, path)
+    plt.close(fig)
 
 
 def save_figure(fig, path: str | Path, dpi: int = 150) -> None:
