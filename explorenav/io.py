@@ -6,6 +6,7 @@ import contextlib
 import hashlib
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
@@ -101,6 +102,37 @@ def write_json_atomic(path: str | os.PathLike, obj: Any) -> None:
 def file_sha256(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's bytes: pins the exact house a demo or benchmark refers to."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # a file or folder name as it is: no separator, no leading dot
+
+
+def safe_name(name: str, what: str) -> str:
+    """`name` when it can become a file or folder name as it is (SAFE_NAME, no '..'), else ValueError naming
+    `what`: a house id or a study name is joined to an output folder, and '../x' would write outside it."""
+    if not SAFE_NAME.fullmatch(name) or ".." in name:
+        raise ValueError(f"{what} {name!r} cannot name a file: use letters, digits, '_', '.' and '-', starting with a letter or digit, no '..'")
+    return name
+
+
+def safe_relative_path(path: str, what: str) -> str:
+    """`path` when it is relative and has no '..' part, so that it stays inside the folder it is relative to;
+    else ValueError naming `what`."""
+    parts = Path(path).parts
+    if not parts or Path(path).is_absolute() or ".." in parts:
+        raise ValueError(f"{what} {path!r} must be a relative path that stays inside its folder (no leading '/', no '..')")
+    return path
+
+
+def check_inside(path: str | os.PathLike, folder: str | os.PathLike) -> Path:
+    """`path` when it lies inside `folder` (both resolved, links followed); else a one-line ExploreNavError.
+    Every output path built from a name read in a file is checked so before anything is written."""
+    from explorenav.errors import ExploreNavError
+
+    path = Path(path)
+    if not path.resolve().is_relative_to(Path(folder).resolve()):
+        raise ExploreNavError(f"{path}: outside its output folder {folder}; refusing to write there")
+    return path
 
 
 def append_jsonl(path: str | os.PathLike, obj: Any) -> None:

@@ -266,3 +266,19 @@ def test_localization_on_the_training_split_keeps_its_own_queries_and_results(tm
     assert (tmp_path / "data/episodes/train_downstream.json").is_file() and not (tmp_path / "data/episodes/test_downstream.json").exists()
     summary = json.loads((tmp_path / "results/localization_train/straight/summary.json").read_text())
     assert summary["by_features"]["colour-layout"]["queries"] == 2
+
+
+def test_a_house_id_that_would_write_outside_the_results_folder_is_refused(one_house, tmp_path):
+    """A query set edited by hand (its house ids are not pinned by the house hashes): no task writes outside its folders."""
+    from explorenav.io import write_json_atomic
+    from explorenav.tasks.downstream import plan_localization, plan_spl
+
+    qset = make_query_set(one_house, queries_per_house=2)
+    qset["houses"][0]["house_id"] = "../../../../../../../tmp/x"
+    write_json_atomic(tmp_path / "q.json", qset)
+    setup = DownstreamSetup(results=tmp_path / "results", workers=1, queries_file=tmp_path / "q.json", house_dir=one_house)
+    for plan in (plan_localization, plan_spl):
+        with pytest.raises(ExploreNavError, match=r"x\.(json|npz): outside its output folder") as err:
+            plan("straight", setup)
+        assert "\n" not in str(err.value)
+    assert not (tmp_path / "results").exists()

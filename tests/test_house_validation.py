@@ -6,14 +6,14 @@ import json
 import math
 
 import pytest
-from conftest import box_room, save
+from conftest import box_room, save, two_rooms
 
 from explorenav.errors import ExploreNavError
 from explorenav.houses.schema import load_house
 
 
-def _broken(tmp_path, edit) -> str:
-    path = save(box_room(), tmp_path)
+def _broken(tmp_path, edit, house=box_room) -> str:
+    path = save(house(), tmp_path)
     data = json.loads(path.read_text())
     edit(data)
     path.write_text(json.dumps(data))
@@ -59,3 +59,21 @@ def test_env_construction_fails_for_a_missing_house(tmp_path):
 
     with pytest.raises(ExploreNavError, match="house file not found"):
         gymnasium.make("ExploreNav-v0", houses=[str(tmp_path / "missing.json")])
+
+
+@pytest.mark.parametrize(
+    "edit,names",
+    [
+        (lambda d: d["walls"][0].update(start=["0", "0"]), "walls.0.start.0: Input should be a valid number"),
+        (lambda d: d["rooms"][1].update(id=True), "rooms.1.id: Input should be a valid integer"),
+        (lambda d: d["doors"][0].update(center=[999, 999]), "door 0: its centre [999.0, 999.0] is"),
+        (lambda d: d["walls"][2].update(end=[1e12, 0.0]), "wall 2: point [1000000000000.0, 0.0] lies outside the house's bounds"),
+        (lambda d: d["meta"].update(bounds=[0, 0, 1e12, 1e12]), "meta: Value error, bounds [0.0, 0.0, 1000000000000.0, 1000000000000.0] span more than"),
+        (lambda d: d.update(id="../../../../../../../tmp/x"), "house id '../../../../../../../tmp/x' cannot name a file"),
+        (lambda d: d.update(id=".."), "house id '..' cannot name a file"),
+    ],
+    ids=["string-coordinates", "boolean-room-id", "door-far-from-its-wall", "wall-end-at-1e12", "huge-bounds", "id-with-path", "id-dotdot"],
+)
+def test_values_a_lax_reader_would_accept_are_one_line_errors(tmp_path, edit, names):
+    """Each names the file and the element; none is read as something else (true as room 1, "0" as 0.0)."""
+    assert names in _broken(tmp_path, edit, two_rooms)

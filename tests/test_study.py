@@ -74,6 +74,25 @@ def test_study_file_errors_are_one_line(tmp_path, monkeypatch):
         load_study(tmp_path / "missing.yaml")
 
 
+@pytest.mark.parametrize(
+    "old,new,message",
+    [
+        ("name: tiny\n", "name: ..\n", "name: Value error, name '..' cannot name a file"),
+        ("name: tiny\n", "name: a/b\n", "name: Value error, name 'a/b' cannot name a file"),
+        ("{name: tiny,", "{name: ../up,", "trainings.0.name: Value error, name '../up' cannot name a file"),
+        ("out: runs/tiny", "out: ../../runs/tiny", "trainings.0.out: Value error, output path '../../runs/tiny' must be a relative path"),
+        ("workers: 1}", "workers: 1, results: ../../../../../tmp/x}", "evaluations.0.results: Value error, output path '../../../../../tmp/x'"),
+        ("name: tiny\n", "name: tiny\nresults: /tmp/elsewhere\n", "results: Value error, output path '/tmp/elsewhere' must be a relative path"),
+        ("figures: null", "figures: {out: figs/../../x}", "figures.out: Value error, output path 'figs/../../x'"),
+    ],
+    ids=["name-dotdot", "name-slash", "training-name", "training-out", "evaluation-results", "absolute-results", "figures-out"],
+)
+def test_study_names_and_output_paths_stay_inside_the_working_directory(tmp_path, old, new, message):
+    with pytest.raises(ExploreNavError, match="^study ") as err:
+        load_study(_write_study(tmp_path, STUDY.replace(old, new, 1)))
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
 def test_plan_links_jobs_by_paths_and_reports_states(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     study = load_study(_write_study(tmp_path))

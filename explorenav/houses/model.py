@@ -31,16 +31,24 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, model_validator
+
+from explorenav.io import safe_name
 
 SCHEMA_NAME = "explorenav.house"
 SCHEMA_VERSION = 1
+MAX_SIDE_M = 500.0  # the bounds of a house may span at most this (the generator's are about 25 m): its raster stays small
 
 RoomType = Literal["living_room", "kitchen", "bedroom", "bathroom", "hallway", "dining_room", "office"]
 Split = Literal["train", "test", "custom"]
-Vec2 = tuple[float, float]
-Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+# Strict: a number written as a string ("0") or a boolean is an error, not read as 0.0, or true as id 1
+Num = Annotated[float, Strict()]
+Id = Annotated[int, Strict()]
+Vec2 = tuple[Num, Num]
+Unit = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
+PositiveNum = Annotated[float, Strict(), Field(gt=0)]
 RGB = tuple[Unit, Unit, Unit]
+HouseId = Annotated[str, AfterValidator(lambda v: safe_name(v, "house id"))]  # results files are named after it
 
 
 class _Strict(BaseModel):
@@ -48,7 +56,7 @@ class _Strict(BaseModel):
 
 
 class Room(_Strict):
-    id: int
+    id: Id
     type: RoomType
     polygon: list[Vec2] = Field(min_length=3)
     floor_rgb: RGB
@@ -69,9 +77,9 @@ class Room(_Strict):
 
 
 class Opening(_Strict):
-    door: int
-    from_m: float = Field(ge=0)
-    to_m: float
+    door: Id
+    from_m: Num = Field(ge=0)
+    to_m: Num
 
     @model_validator(mode="after")
     def _ordered(self) -> "Opening":
@@ -81,48 +89,57 @@ class Opening(_Strict):
 
 
 class Wall(_Strict):
-    id: int
+    id: Id
     start: Vec2
     end: Vec2
-    rooms: tuple[int, int]
+    rooms: tuple[Id, Id]
     openings: list[Opening] = []
 
 
 class Door(_Strict):
-    id: int
-    wall: int
-    rooms: tuple[int, int]
+    id: Id
+    wall: Id
+    rooms: tuple[Id, Id]
     center: Vec2
-    width_m: float = Field(gt=0)
-    yaw_rad: float
+    width_m: PositiveNum
+    yaw_rad: Num
     rgb: RGB
 
 
 class Furniture(_Strict):
-    id: int
-    room: int
+    id: Id
+    room: Id
     category: str
     center: Vec2
-    size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
-    yaw_rad: float
+    size_m: tuple[PositiveNum, PositiveNum, PositiveNum]
+    yaw_rad: Num
     rgb: RGB
 
 
 class Meta(_Strict):
-    seed: int
+    seed: Id
     split: Split
     generator: str
-    traversable_area_m2: float
-    bounds: tuple[float, float, float, float]
+    traversable_area_m2: Num
+    bounds: tuple[Num, Num, Num, Num]
+
+    @model_validator(mode="after")
+    def _bounds_ordered_and_bounded(self) -> "Meta":
+        x0, y0, x1, y1 = self.bounds
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError(f"bounds {list(self.bounds)} are not [xmin, ymin, xmax, ymax] with min < max")
+        if max(x1 - x0, y1 - y0) > MAX_SIDE_M:
+            raise ValueError(f"bounds {list(self.bounds)} span more than {MAX_SIDE_M:g} m")
+        return self
 
 
 class House(_Strict):
     schema_: Literal["explorenav.house"] = Field(alias="schema")
-    version: int
-    id: str
+    version: Id
+    id: HouseId
     meta: Meta
-    wall_height_m: float = Field(gt=0)
-    wall_thickness_m: float = Field(gt=0)
+    wall_height_m: PositiveNum
+    wall_thickness_m: PositiveNum
     rooms: list[Room] = Field(min_length=1)
     walls: list[Wall]
     doors: list[Door]
@@ -151,13 +168,38 @@ class House(_Strict):
             for (_, end), (start, _) in zip(spans, spans[1:]):
                 if start < end - 1e-6:
                     raise ValueError(f"wall {w.id} has overlapping openings (at {start} m)")
+        walls = {w.id: w for w in self.walls}
         for d in self.doors:
             if d.wall not in wall_ids:
                 raise ValueError(f"door {d.id} names unknown wall {d.wall}")
+            off = _distance_to_segment(d.center, walls[d.wall].start, walls[d.wall].end)
+            if off > self.wall_thickness_m:
+                raise ValueError(f"door {d.id}: its centre {list(d.center)} is {off:.2f} m from its wall {d.wall}, not on it")
         for f in self.furniture:
             if f.room not in room_ids:
                 raise ValueError(f"furniture {f.id} names unknown room {f.room}")
+        self._inside_bounds()
         return self
+
+    def _inside_bounds(self) -> None:
+        """Every point of the house lies within meta.bounds (with a wall's thickness to spare): a wall end at
+        1e12 m would otherwise be rastered, or a door drawn far from every room."""
+        x0, y0, x1, y1 = self.meta.bounds
+        slack = self.wall_thickness_m
+        points = [(f"room {r.id}", p) for r in self.rooms for p in r.polygon]
+        points += [(f"wall {w.id}", p) for w in self.walls for p in (w.start, w.end)]
+        points += [(f"door {d.id}", d.center) for d in self.doors] + [(f"furniture {f.id}", f.center) for f in self.furniture]
+        for name, (x, y) in points:
+            if not (x0 - slack <= x <= x1 + slack and y0 - slack <= y <= y1 + slack):
+                raise ValueError(f"{name}: point {[x, y]} lies outside the house's bounds {list(self.meta.bounds)}")
 
     def to_json_dict(self) -> dict:
         return self.model_dump(mode="json", by_alias=True)
+
+
+def _distance_to_segment(p: Vec2, a: Vec2, b: Vec2) -> float:
+    """Metres from point p to the segment a-b."""
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    t = min(1.0, max(0.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / (dx * dx + dy * dy)))
+    return math.dist(p, (ax + t * dx, ay + t * dy))

@@ -25,11 +25,17 @@ an optional #argmax. Unknown keys are one-line errors, as in the recipes.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from explorenav.config import read_yaml_mapping, validated
+from explorenav.io import safe_name, safe_relative_path
+
+# Names become file and folder names (runs/study/NAME, job logs and locks), and paths are written under the
+# working directory: neither may lead outside it ('..', '/').
+Name = Annotated[str, AfterValidator(lambda v: safe_name(v, "name"))]
+OutPath = Annotated[str, AfterValidator(lambda v: safe_relative_path(v, "output path"))]
 
 
 class _Strict(BaseModel):
@@ -58,9 +64,9 @@ class Setup(_Strict):
 
 
 class Training(_Strict):
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="how evaluations refer to it (NAME/bc, NAME/ppo)")
+    name: Name = Field(..., description="how evaluations refer to it (NAME/bc, NAME/ppo)")
     recipe: str = Field(..., description="recipe file")
-    out: str = Field(..., description="run folder (explorenav train --out)")
+    out: OutPath = Field(..., description="run folder (explorenav train --out)")
     set: tuple[str, ...] = Field((), description="recipe overrides, as train --set")
 
 
@@ -76,10 +82,10 @@ class Evaluation(_Strict):
     split: Literal["test", "train"] = Field("test", description="the test houses, or the training houses with their own episode or "
                                             "query set (eval --split train; results/TASK_train/LABEL)")  # fmt: skip
     features: str | None = Field(None, description="localization: the image descriptor (eval --features; null: the default)")
-    results: str | None = Field(None, description="results subfolder instead of the task's name (results/RESULTS/LABEL)")
+    results: OutPath | None = Field(None, description="results subfolder instead of the task's name (results/RESULTS/LABEL)")
     workers: int = Field(2, ge=1, description="worker processes of the job (its CPU requirement)")
     save_frames: bool = Field(False, description="coverage tasks: record every episode's frames (eval --save-frames)")
-    map_study: str | None = Field(None, description="noise task with save_frames: then `explorenav map study` on each agent's noisy "
+    map_study: OutPath | None = Field(None, description="noise task with save_frames: then `explorenav map study` on each agent's noisy "
                                   "episodes, into results/MAP_STUDY/LABEL (pose graph and reconstruction, docs/slam.md)")  # fmt: skip
 
     @model_validator(mode="after")
@@ -103,14 +109,14 @@ class Evaluation(_Strict):
 
 
 class Figures(_Strict):
-    out: str = Field("paper_figures", description="`explorenav figures --out`")
+    out: OutPath = Field("paper_figures", description="`explorenav figures --out`")
 
 
 class Study(_Strict):
-    name: str = Field(..., pattern=r"^[A-Za-z0-9_.-]+$", description="names the state folder and the records file")
-    results: str = Field("results", description="results root of the evaluations")
-    state_dir: str | None = Field(None, description="job logs and locks [default: runs/study/NAME]")
-    records: str | None = Field(None, description="measured job times, for estimates [default: RESULTS/study/NAME/records.jsonl]")
+    name: Name = Field(..., description="names the state folder and the records file")
+    results: OutPath = Field("results", description="results root of the evaluations")
+    state_dir: OutPath | None = Field(None, description="job logs and locks [default: runs/study/NAME]")
+    records: OutPath | None = Field(None, description="measured job times, for estimates [default: RESULTS/study/NAME/records.jsonl]")
     setup: Setup = Setup()
     trainings: tuple[Training, ...] = ()
     evaluations: tuple[Evaluation, ...] = ()

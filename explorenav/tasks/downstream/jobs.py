@@ -5,14 +5,15 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
-from explorenav.procs import pool_options
+from explorenav.io import check_inside
+from explorenav.procs import sigterm_interrupts, worker_pool
 from explorenav.tasks import task_folder
 from explorenav.progress import LiveProgress
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
@@ -83,23 +84,34 @@ def job_done(job: HouseJob) -> bool:
     return result_matches(job.path, job.digest, made_by=job.made_by, **nav) and result_matches(job.none_path, job.digest, **nav)
 
 
+def check_job_paths(jobs: list[HouseJob], out: Path, explore_dir: Path, none_dir: Path | None = None) -> None:
+    """A one-line error when a job would write outside its folders: its file names come from house ids."""
+    for j in jobs:
+        check_inside(j.path, out)
+        check_inside(j.explore_path, explore_dir)
+        if j.none_path is not None:
+            check_inside(j.none_path, none_dir)
+
+
 def run_house_jobs(jobs: list[HouseJob], work: Callable[[HouseJob], None], workers: int, label: str, console=None) -> int:
     """Run `work` on the jobs not yet done, in `workers` spawned processes; returns how many ran.
-    `work`: a module-level function (the pool pickles it by name) that writes one house's results."""
+    `work`: a module-level function (the pool pickles it by name) that writes one house's results.
+    Ctrl-C or SIGTERM ends the workers at once (worker_pool); the finished houses' files stay."""
     todo = [j for j in jobs if not job_done(j)]
     if not todo:
         return 0
     progress = LiveProgress(label, len(jobs), len(jobs) - len(todo), unit="houses", console=console, enabled=console is not None)
     try:
-        if workers <= 1 or len(todo) == 1:
-            for k, job in enumerate(todo, 1):
-                work(job)
-                progress.update(len(jobs) - len(todo) + k)
-        else:
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), **pool_options()) as pool:
-                for k, f in enumerate(as_completed([pool.submit(work, j) for j in todo]), 1):
-                    f.result()
+        with sigterm_interrupts():
+            if workers <= 1 or len(todo) == 1:
+                for k, job in enumerate(todo, 1):
+                    work(job)
                     progress.update(len(jobs) - len(todo) + k)
+            else:
+                with worker_pool(min(workers, len(todo))) as pool:
+                    for k, f in enumerate(as_completed([pool.submit(work, j) for j in todo]), 1):
+                        f.result()
+                        progress.update(len(jobs) - len(todo) + k)
     finally:
         progress.close()
     return len(todo)
@@ -118,16 +130,19 @@ def run_and_summarise(
     """Run the jobs not yet done (`run_house_jobs`), then return `summarise(out, jobs, meta)`, where meta holds
     the agent, its label, and how many houses the last run that ran any ran, in how many wall seconds (a
     re-run that runs nothing keeps the summary's, so it rewrites the same file and the study keeps its rate)."""
-    t0 = time.perf_counter()
-    ran = run_house_jobs(jobs, work, workers, title, console)
-    meta = {"agent": agent, "label": agent_label(agent), "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)}
-    if ran == 0:
-        try:
-            previous = json.loads((Path(out) / "summary.json").read_text())
-            meta.update({k: previous[k] for k in ("houses_run_now", "wall_seconds")})
-        except (OSError, ValueError, KeyError):
-            pass
-    return summarise(out, jobs, meta)
+    from explorenav.tasks.evaluate import results_folder_lock
+
+    with results_folder_lock(out):  # as the coverage tasks: one run at a time writes `out`
+        t0 = time.perf_counter()
+        ran = run_house_jobs(jobs, work, workers, title, console)
+        meta = {"agent": agent, "label": agent_label(agent), "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)}
+        if ran == 0:
+            try:
+                previous = json.loads((Path(out) / "summary.json").read_text())
+                meta.update({k: previous[k] for k in ("houses_run_now", "wall_seconds")})
+            except (OSError, ValueError, KeyError):
+                pass
+        return summarise(out, jobs, meta)
 
 
 @dataclass(frozen=True)

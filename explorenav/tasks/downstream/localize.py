@@ -13,7 +13,7 @@ import numpy as np
 from explorenav.agents import agent_label
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import explore
-from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, result_folder, run_and_summarise, threads_per_worker
+from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, check_job_paths, result_folder, run_and_summarise, threads_per_worker
 
 
 LOC_REPORT_M = ("0.5", "1.0", "2.0", "3.0", "5.0")
@@ -99,6 +99,7 @@ def plan_localization(
         )
         for e in entries
     ]
+    check_job_paths(jobs, result_folder(out, "localization", features), explore_dir)
     return out, jobs
 
 

@@ -14,7 +14,7 @@ from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import Exploration, explore
-from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, no_exploration_folder, result_matches, run_and_summarise
+from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, check_job_paths, no_exploration_folder, result_matches, run_and_summarise
 
 
 def nav_episodes(entry: dict, house, door_mode: str, prior: Exploration | None, max_steps: int, radii_m) -> list[dict]:
@@ -122,6 +122,7 @@ def plan_spl(
         )
         for e in entries
     ]
+    check_job_paths(jobs, out, explore_dir, none_dir)
     return out, jobs
 
 
