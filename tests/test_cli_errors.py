@@ -64,7 +64,10 @@ def test_impossible_numbers_are_one_line_errors(tmp_path):
     assert "--seed must be non-negative" in _error(["houses", "generate", "--split", "test", "--count", "1", "--seed", "-1", "--out", tmp_path / "h"])
     assert "--seed must be non-negative" in _error(["rollout", "--agent", "random", "--house", house, "--seed", "-3", "--out", tmp_path / "r"])
     assert "--steps must be at least 1" in _error(["bench", "env", "--house", house, "--steps", "0"])
-    assert not (tmp_path / "h").exists() and not (tmp_path / "r").exists()
+    assert "--seed must be non-negative, got -5" in _error(["demos", "generate", "--count", "1", "--seed", "-5", "--workers", "1", "--houses", tmp_path,
+                                                            "--out", tmp_path / "d.jsonl"])  # fmt: skip
+    assert "--seed must be non-negative, got -5" in _error(["demos", "record", "--house", house, "--seed", "-5", "--out", tmp_path / "rec.jsonl"])
+    assert not any((tmp_path / p).exists() for p in ("h", "r", "d.jsonl", "rec.jsonl"))
 
 
 def test_eval_refuses_silent_clamps(tmp_path):

@@ -46,6 +46,8 @@ def demos_generate(
 
     if count < 1 or workers < 1:
         fail("--count and --workers must be at least 1")
+    if seed < 0:
+        fail(f"--seed must be non-negative, got {seed}")
     check_out(out, "file")
     with _progress() as progress:
         demos = generate_demos(houses, count, seed, progress=_progress_callback(progress, "generating demos"), workers=workers)
@@ -63,6 +65,8 @@ def demos_record(
     """Drive the agent from the keyboard: w/s/a/d move, q/e turn, u undo, x save and quit, Esc quit."""
     from explorenav.demos.record import record_demo
 
+    if seed < 0:
+        fail(f"--seed must be non-negative, got {seed}")
     check_out(out, "file")
     result = record_demo(house, out, seed, console)
     console.print(result["message"])
