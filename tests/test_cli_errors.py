@@ -117,6 +117,29 @@ def test_non_finite_checkpoint_weights_are_refused_on_load(tmp_path):
     assert torch.isnan(state["fuse.0.weight"][0, 0])
 
 
+def test_train_resume_refuses_a_checkpoint_whose_weights_are_not_finite(two_rooms_path, tmp_path):
+    """At load, as eval does: not after an iteration on them, calling the NaN file "the last good checkpoint"."""
+    from explorenav.learn.checkpoint import save_checkpoint
+
+    sets = tiny_sets(two_rooms_path, steps=10, rollouts=1, bc=False) + ["ppo.total_steps=30", "ppo.checkpoint_every=1"]
+    run = tmp_path / "run"
+
+    def killed_after_the_first_iteration(trainer):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets, run, progress=False, hooks={"after_iteration": killed_after_the_first_iteration})
+    last = run / "ppo" / "last.pt"
+    data = torch.load(last, weights_only=True)
+    name = next(k for k, v in data["model"].items() if v.is_floating_point())
+    data["model"][name].view(-1)[0] = float("inf")
+    save_checkpoint(last, {k: v for k, v in data.items() if k != "format"})
+    before, metrics = last.read_bytes(), (run / "ppo" / "metrics.csv").read_text()
+    with pytest.raises(ExploreNavError, match=rf"ppo checkpoint {last}: weights are not finite \({name} holds NaN or Inf\)"):
+        train(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets, run, resume=True, progress=False)
+    assert last.read_bytes() == before and (run / "ppo" / "metrics.csv").read_text() == metrics  # no iteration ran
+
+
 def test_demos_import_that_keeps_nothing_fails(tmp_path):
     bad = tmp_path / "in.jsonl"
     bad.write_text('{"not": "a demo"}\n')

@@ -107,6 +107,12 @@ def load_checkpoint(path: str | Path, what: str = "checkpoint") -> dict:
     for key in ("model_config", "model"):
         if key not in data:
             raise ExploreNavError(f"{what} {path}: checkpoint lacks {key!r}")
+    if not isinstance(data["model"], dict):
+        raise ExploreNavError(f"{what} {path}: its 'model' is not a state dict")
+    # Every reader refuses NaN or Inf weights here: a resumed training would run on them and keep them as its "last good" checkpoint.
+    bad = next((k for k, v in data["model"].items() if torch.is_tensor(v) and v.is_floating_point() and not bool(v.isfinite().all())), None)
+    if bad is not None:
+        raise ExploreNavError(f"{what} {path}: weights are not finite ({bad} holds NaN or Inf)")
     return data
 
 
@@ -154,9 +160,6 @@ def build_policy(data: dict, path: str | Path = "checkpoint"):
         cfg = ModelConfig.model_validate(data["model_config"])
     except ValidationError as err:
         raise ExploreNavError(f"checkpoint {path}: bad model_config ({err.errors()[0]['msg']})") from None
-    bad = next((k for k, v in data["model"].items() if v.is_floating_point() and not bool(v.isfinite().all())), None)
-    if bad is not None:
-        raise ExploreNavError(f"checkpoint {path}: weights are not finite ({bad} holds NaN or Inf)")
     net = PolicyNet(cfg, rgb_size=int(data.get("rgb_size", 80)), load_pretrained=False)
     try:
         net.load_state_dict(data["model"])
