@@ -51,3 +51,24 @@ def card_cmd(
         for line in ship_run(run) or [f"{run}: nothing to change (finished stages already weights only)"]:
             console.print(line, highlight=False)
     console.print(f"wrote {write_model_card(run, results)}")
+
+
+def compare_cmd(
+    runs: list[Path] = typer.Argument(..., metavar="RUN...", help="training run folders (explorenav train --out)"),
+    steps: str = typer.Option("300000:400000", help="env-step window LO:HI of the training statistics, the same for every run"),
+    results: Path = typer.Option(Path("results/decisions"), help="evaluation results root whose LABEL folders (RUN-ppo-last) are shown"),
+    json_: bool = typer.Option(False, "--json", help="print only JSON on stdout"),
+) -> None:
+    """Training runs side by side: the settings that differ, training statistics over one window, evaluations."""
+    import json
+
+    from explorenav.learn.compare import compare_runs, markdown
+
+    lo, sep, hi = steps.partition(":")
+    if not sep or not lo.isdigit() or not hi.isdigit() or int(lo) >= int(hi):
+        fail(f"--steps must be LO:HI env steps with LO < HI, got {steps!r}")
+    report = compare_runs(runs, int(lo), int(hi), results)
+    if json_:
+        print(json.dumps(report, indent=1))
+    else:
+        print(markdown(report), end="")

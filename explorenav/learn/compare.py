@@ -1,0 +1,82 @@
+"""Training runs side by side: what settings were chosen on (docs/learning.md, revision 2).
+
+For each run folder, from its own files only:
+  - the recipe settings that differ between the runs compared (recipe.resolved.yaml);
+  - PPO training statistics over a window of env steps (ppo/metrics.csv): the mean over the
+    iterations whose step counter falls in (lo, hi] of true coverage (m², the training episodes'
+    end-of-episode coverage), collisions per episode, approx KL, clip fraction and explained variance;
+  - its evaluation summary, when one exists under RESULTS/LABEL (e.g. `eval --split train` into
+    results/decisions/): mean coverage at 500 and 1000 steps.
+The window is the same for every run, so runs with other batch sizes compare at equal env steps.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import yaml
+
+from explorenav.config import validated
+from explorenav.errors import ExploreNavError
+from explorenav.learn.recipe import Recipe, recipe_dict
+
+METRIC_COLUMNS = ("true_coverage_m2", "collisions", "approx_kl", "clip_frac", "explained_variance")
+
+
+def _flat(d, prefix: str = "") -> dict[str, object]:
+    if isinstance(d, dict):
+        return {k: v for key, value in d.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
+    if isinstance(d, list):
+        return {k: v for i, value in enumerate(d) for k, v in _flat(value, f"{prefix}{i}.").items()}
+    return {prefix[:-1]: d}
+
+
+def window_means(metrics_csv: Path, lo: int, hi: int) -> dict[str, float]:
+    """Mean of METRIC_COLUMNS over the rows with lo < steps <= hi; a one-line error when none."""
+    with metrics_csv.open() as f:
+        rows = [r for r in csv.DictReader(f) if lo < int(r["steps"]) <= hi]
+    if not rows:
+        raise ExploreNavError(f"{metrics_csv}: no iteration between {lo:,} and {hi:,} env steps")
+    return {c: sum(float(r[c]) for r in rows) / len(rows) for c in METRIC_COLUMNS} | {"iterations": len(rows)}
+
+
+def compare_runs(runs: list[Path], lo: int, hi: int, results: Path) -> dict:
+    """{"window": [lo, hi], "settings": keys that differ, "runs": [{run, settings, train, eval}]}."""
+    recipes = {}
+    for run in runs:
+        path = run / "recipe.resolved.yaml"
+        if not path.is_file() or not (run / "ppo" / "metrics.csv").is_file():
+            raise ExploreNavError(f"{run}: not a PPO run folder (needs recipe.resolved.yaml and ppo/metrics.csv)")
+        recipe = recipe_dict(validated(Recipe, yaml.safe_load(path.read_text()), str(path)))  # keys added since: their defaults
+        ppo = next(st for st in recipe["stages"] if st["kind"] == "ppo")
+        recipes[run] = _flat({k: v for k, v in recipe.items() if k not in ("stages", "device")} | {"ppo": ppo})
+    keys = sorted({k for r in recipes.values() for k in r} - {"device"})
+    differ = [k for k in keys if len({json.dumps(r.get(k)) for r in recipes.values()}) > 1 and k not in ("ppo.init", "ppo.total_steps")]
+    rows = []
+    for run in runs:
+        label = f"{run.name}-ppo-last"
+        summary = results / label / "summary.json"
+        evaluation = None
+        if summary.is_file():
+            at = json.loads(summary.read_text())["by_eta"]["0.00"]["at"]
+            evaluation = {step: at[step]["mean"] for step in ("500", "1000") if step in at}
+        rows.append({"run": str(run), "settings": {k: recipes[run].get(k) for k in differ},
+                     "train": window_means(run / "ppo" / "metrics.csv", lo, hi), "eval": evaluation})  # fmt: skip
+    return {"window": [lo, hi], "settings": differ, "runs": rows}
+
+
+def markdown(report: dict) -> str:
+    """The comparison as a Markdown table."""
+    lo, hi = report["window"]
+    head = ["run", *report["settings"], f"train coverage m² ({lo / 1e6:g}–{hi / 1e6:g}M)", "collisions", "approx KL", "clip frac",
+            "expl. var.", "eval 500 / 1000 steps m²"]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in report["runs"]:
+        t, e = r["train"], r["eval"]
+        ev = f"{e.get('500', float('nan')):.1f} / {e.get('1000', float('nan')):.1f}" if e else "—"
+        cells = [Path(r["run"]).name, *(str(r["settings"][k]) for k in report["settings"]), f"{t['true_coverage_m2']:.1f}",
+                 f"{t['collisions']:.1f}", f"{t['approx_kl']:.2g}", f"{t['clip_frac']:.3f}", f"{t['explained_variance']:.2f}", ev]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

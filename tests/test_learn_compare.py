@@ -1,0 +1,44 @@
+"""`explorenav compare`: training runs side by side over one env-step window."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from explorenav.errors import ExploreNavError
+from explorenav.learn.compare import compare_runs, markdown
+from explorenav.learn.recipe import load_recipe, recipe_dict
+
+COLUMNS = "iteration,steps,true_coverage_m2,collisions,approx_kl,clip_frac,explained_variance"
+
+
+def _run(root, name, lr, batch_steps, coverages):
+    run = root / name
+    (run / "ppo").mkdir(parents=True)
+    recipe = recipe_dict(load_recipe("recipes/cpu/decisions/il_rl_map_rgb.yaml", [f"ppo.lr={lr}"]))
+    (run / "recipe.resolved.yaml").write_text(yaml.safe_dump(recipe))
+    rows = [f"{i + 1},{(i + 1) * batch_steps},{c},{i},0.01,0.1,0.5" for i, c in enumerate(coverages)]
+    (run / "ppo" / "metrics.csv").write_text("\n".join([COLUMNS, *rows]) + "\n")
+    return run
+
+
+def test_runs_compare_at_equal_env_steps_whatever_their_batch(tmp_path):
+    a = _run(tmp_path, "a", 1e-4, 8000, [10.0, 20.0, 30.0])  # steps 8k, 16k, 24k
+    b = _run(tmp_path, "b", 1e-5, 4000, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])  # steps 4k ... 24k
+    results = tmp_path / "results"
+    (results / "a-ppo-last").mkdir(parents=True)
+    (results / "a-ppo-last" / "summary.json").write_text(json.dumps({"by_eta": {"0.00": {"at": {"500": {"mean": 50.0}, "1000": {"mean": 70.0}}}}}))
+    report = compare_runs([a, b], 8000, 24000, results)
+    assert report["settings"] == ["ppo.lr"]  # the only setting that differs
+    ta, tb = (r["train"] for r in report["runs"])
+    assert ta["true_coverage_m2"] == 25.0 and ta["iterations"] == 2  # iterations at 16k and 24k
+    assert tb["true_coverage_m2"] == 4.5 and tb["iterations"] == 4  # 12k, 16k, 20k, 24k
+    assert report["runs"][0]["eval"] == {"500": 50.0, "1000": 70.0} and report["runs"][1]["eval"] is None
+    table = markdown(report)
+    assert "| a | 0.0001 | 25.0 |" in table and "| 50.0 / 70.0 |" in table and table.rstrip().endswith("| — |")
+    with pytest.raises(ExploreNavError, match="no iteration between 100,000 and 200,000 env steps"):
+        compare_runs([a], 100_000, 200_000, results)
+    with pytest.raises(ExploreNavError, match="not a PPO run folder"):
+        compare_runs([tmp_path / "nothing"], 0, 1, results)
