@@ -422,8 +422,8 @@ def house_layouts(houses: Path, out: Path) -> list[Path] | str:
     areas = {split: [load_house(p).meta.traversable_area_m2 for p in files] for split, files in (("train", train), ("test", test))}
     fig, ax = plt.subplots(figsize=(5, 3.4))
     bins = np.arange(0, 700, 50)
-    for split, a in areas.items():
-        ax.hist(a, bins=bins, alpha=0.6, label=f"{split} (mean {np.mean(a):.1f} m²)")
+    # side by side: overlapping translucent bars mix into a third colour no legend names
+    ax.hist(list(areas.values()), bins=bins, label=[f"{split} (mean {np.mean(a):.1f} m²)" for split, a in areas.items()])
     ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))  # counts of houses
     ax.set_xlabel("traversable area (m²)")
     ax.set_ylabel("houses")
@@ -617,6 +617,8 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
         for group in groups:
             run, _, label, steps, cov, smooth = group[0]
             style, name = pal.style(label), legend_name(label)
+            if len(steps) > 1 and steps[0] > steps[1] - steps[0]:  # the log starts mid-training: a run continuing another
+                name += f" (continued from {(steps[0] - (steps[1] - steps[0])) / 1e6:g}M steps)"
             same_steps = all(np.array_equal(g[3], steps) for g in group)
             if len(group) > 1 and same_steps:
                 seeds = np.array([g[5] for g in group])
