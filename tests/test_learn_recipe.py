@@ -32,7 +32,7 @@ def test_recipe_validates_and_matches_its_name(path):
     # a cpu Map+RGB IL+RL variant reuses the shipped IL+RL Map+RGB run's BC stage instead of its own
     shares_bc = ppo is not None and ppo.init == "checkpoints/cpu/il_rl_map_rgb/bc/best.pt"
     if shares_bc:
-        assert path.parent.name == "cpu" and name.startswith("il_rl") and (ROOT / ppo.init).is_file()
+        assert "cpu" in path.parts and name.startswith("il_rl") and (ROOT / ppo.init).is_file()
     # a continuation carries the shipped run's finished PPO stage to a larger budget
     continues = ppo is not None and ppo.init_mode == "continue"
     if continues:
@@ -42,13 +42,15 @@ def test_recipe_validates_and_matches_its_name(path):
     assert r.model.variant == variant
     assert r.env.noise_eta == (0.10 if name.endswith("_noise10") else 0.0)
     if ppo is not None:
-        assert (ppo.lr, ppo.entropy_coef, ppo.clip, ppo.gamma, ppo.gae_lambda, ppo.epochs, ppo.seq_len) == (1e-5, 0.01, 0.2, 0.999, 0.95, 5, 20)
-        assert ppo.value_loss == "huber" and ppo.value_coef == 1.0 and ppo.max_grad_norm is None and ppo.rollouts_per_env == 2
+        assert (ppo.entropy_coef, ppo.clip, ppo.gamma, ppo.gae_lambda, ppo.epochs, ppo.seq_len) == (0.01, 0.2, 0.999, 0.95, 5, 20)
+        assert ppo.value_loss == "huber" and ppo.value_coef == 1.0 and ppo.max_grad_norm is None
+        # revision 1: the paper's lr, 4 episodes an iteration on the cpu; revision 2: the paper's 16 (docs/learning.md)
+        assert (ppo.lr, ppo.rollouts_per_env) == (1e-5, 2) if r.revision == 1 else ppo.n_envs * ppo.rollouts_per_env == 16
         kind = "curiosity" if "curiosity" in name else "extrinsic" if "extrinsic" in name else "coverage"
         assert ppo.reward.kind == kind
         if kind == "extrinsic":
             assert ppo.reward.extrinsic.density_per_m2 == float(name[-1])
-    if path.parent.name == "paper":
+    if "paper" in path.parts:
         assert r.device == "cuda" and r.model.encoder == "resnet18"
         assert ppo is None or (ppo.n_envs == 8 and ppo.total_steps == 3_200_000)
     else:
