@@ -140,3 +140,22 @@ def test_an_interrupted_evaluation_ends_at_once_and_keeps_its_finished_episodes(
     assert 1 <= kept < len(jobs)  # the queued episodes did not run
     assert text.getvalue().splitlines()[-1].startswith(f"interrupted: {kept}/{len(jobs)} episodes finished and kept")
     assert sorted(j.status() for j in jobs) == ["done"] * kept + ["missing"] * (len(jobs) - kept)  # what a resume runs
+
+
+@pytest.mark.parametrize("broken", ["weights of another model", "bad model_config"])
+def test_a_checkpoint_that_cannot_build_its_policy_is_refused_before_any_episode(bench_set, broken):
+    """Checked in the process that plans the jobs: no progress line, no results folder, one line naming the file."""
+    from explorenav.learn.checkpoint import save_checkpoint
+    from explorenav.learn.policy import PolicyNet
+    from explorenav.learn.recipe import ModelConfig
+
+    root, _ = bench_set
+    cfg = ModelConfig(variant="map", encoder="small")
+    config = ModelConfig(variant="map_rgb", encoder="small").model_dump(mode="json") if broken.startswith("weights") else {"variant": "bogus"}
+    path = root / "bad.pt"
+    save_checkpoint(path, {"stage": "ppo", "model_config": config, "rgb_size": 80, "model": PolicyNet(cfg, load_pretrained=False).state_dict()})
+    out = root / "bad"
+    r = runner.invoke(app, _eval_args(root, out, "--agent", str(path)))
+    message = "weights do not fit its model_config" if broken.startswith("weights") else "bad model_config"
+    assert isinstance(r.exception, ExploreNavError) and message in str(r.exception) and str(path) in str(r.exception)
+    assert "episodes" not in r.output and not out.exists()

@@ -125,8 +125,12 @@ def agent_identity(spec: str) -> dict:
 
 @functools.lru_cache(maxsize=64)
 def _policy_digest(path: str, mtime_ns: int, size: int) -> str:
-    from explorenav.learn.checkpoint import policy_digest
+    """The policy's digest, after building the policy once: weights that do not fit the model_config, or a
+    bad model_config, are a one-line error here, in the process that plans the jobs, not in a worker after
+    the progress line."""
+    from explorenav.learn.checkpoint import build_policy, load_checkpoint, policy_digest
 
+    build_policy(load_checkpoint(path, "policy checkpoint"), path)
     return policy_digest(path)
 
 
