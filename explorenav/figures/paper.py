@@ -24,7 +24,7 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from explorenav.agents import agent_label  # noqa: E402
-from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M, MAP_RES_M  # noqa: E402
+from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M  # noqa: E402
 from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.figures.claims import CURVES, PARADIGMS, write_claims  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND, finished_stage_logs  # noqa: E402
@@ -654,8 +654,6 @@ def _figures(with_agents: tuple[str, ...]) -> dict[str, Callable]:
         "claims": lambda r, h, ru, o: write_claims(r, o),
     }
 
-
-FIGURES: dict[str, Callable] = _figures(())
 
 
 def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = ()) -> dict[str, list[Path] | str]:
