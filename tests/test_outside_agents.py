@@ -221,7 +221,7 @@ def test_houses_schema_accepts_the_example_house_and_names_bad_fields(tmp_path):
 
 
 def _train_sb3(path: Path, recurrent: bool) -> None:
-    """A few hundred PPO steps on ExploreNav-v0, small networks (as docs/python.md, only smaller)."""
+    """A few hundred (Recurrent)PPO steps on ExploreNav-v0, small networks (as docs/python.md, only smaller)."""
     import gymnasium as gym
     import torch
 
@@ -244,20 +244,19 @@ def _train_sb3(path: Path, recurrent: bool) -> None:
         torch.set_num_threads(threads)
 
 
-@pytest.mark.parametrize("recurrent", [False, True], ids=["ppo", "recurrent-ppo"])
-def test_an_sb3_policy_trained_on_explorenav_is_evaluated(bench_set, tmp_path, recurrent):
+def test_an_sb3_recurrent_policy_is_evaluated_the_same_with_workers_or_not(bench_set, tmp_path):
+    """A RecurrentPPO policy (docs/python.md's test trains and evaluates a plain PPO one)."""
     root, _ = bench_set
     zip_path = tmp_path / "policy.zip"
-    _train_sb3(zip_path, recurrent)
-    results = tmp_path / "results"
-    sampled = _eval_json(["--agent", f"sb3:{zip_path}", "--out", results / "sb3-policy", *_bench(root, episodes=2, steps=10, workers=2)])
-    assert sampled["episodes"] == 2
-    if recurrent:
-        return  # the rest is the same for both kinds
-    again = _eval_json(["--agent", f"sb3:{zip_path}", "--out", tmp_path / "again", *_bench(root, episodes=2, steps=10)])
-    assert sampled["by_eta"]["0.00"]["final_by_episode"] == again["by_eta"]["0.00"]["final_by_episode"]  # seeded, workers or not
-    argmax = _eval_json(["--agent", f"sb3:{zip_path}#argmax", "--out", results / "sb3-policy-argmax", *_bench(root, episodes=2, steps=10)])
+    _train_sb3(zip_path, recurrent=True)
+    sampled = _eval_json(["--agent", f"sb3:{zip_path}", "--out", tmp_path / "two", *_bench(root, episodes=2, steps=10, workers=2)])
+    again = _eval_json(["--agent", f"sb3:{zip_path}", "--out", tmp_path / "one", *_bench(root, episodes=2, steps=10)])
+    assert sampled["by_eta"]["0.00"]["final_by_episode"] == again["by_eta"]["0.00"]["final_by_episode"]  # seeded per episode
+    argmax = _eval_json(["--agent", f"sb3:{zip_path}#argmax", "--out", tmp_path / "argmax", *_bench(root, episodes=2, steps=10)])
     assert argmax["episodes"] == 2 and argmax["agent"].endswith("#argmax")
+    from explorenav.agents import agent_label
+
+    assert agent_label(argmax["agent"]) == "sb3-policy-argmax"  # its default results label
 
 
 def test_a_missing_sb3_extra_is_named(monkeypatch, tmp_path):
