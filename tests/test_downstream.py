@@ -282,3 +282,55 @@ def test_a_house_id_that_would_write_outside_the_results_folder_is_refused(one_h
             plan("straight", setup)
         assert "\n" not in str(err.value)
     assert not (tmp_path / "results").exists()
+
+
+def test_the_query_set_is_built_for_the_houses_asked_and_grows_unchanged(tmp_path):
+    """eval --task spl --houses 1 builds one house's queries, and says so; asking for more adds the rest."""
+    import io
+
+    from rich.console import Console
+
+    from explorenav.tasks.downstream import ensure_query_set
+
+    houses = tmp_path / "houses"
+    save(box_room(), houses)
+    save(two_rooms(), houses)
+    path, said = tmp_path / "q.json", io.StringIO()
+    one = ensure_query_set(path, houses, Console(file=said, width=200), houses=1)
+    assert [h["house_id"] for h in one["houses"]] == ["box"] and "for houses 1-1 of" in said.getvalue()
+    both = ensure_query_set(path, houses, Console(file=said, width=200), houses=2)
+    assert both["houses"][0] == one["houses"][0] and "for houses 2-2 of" in said.getvalue()
+    assert both == make_query_set(houses)  # the same set as built at once
+    with pytest.raises(ExploreNavError, match="--houses must be between 1 and 2"):
+        ensure_query_set(path, houses, houses=3)
+
+
+def test_a_fresh_clone_s_plan_counts_shipped_results_without_the_query_set(tmp_path, monkeypatch):
+    """The query set is not shipped: the plan checks each house file by where its queries come from, builds nothing,
+    and `study run` runs nothing; a changed house makes the job not done."""
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+    from explorenav.study.runner import plan, run
+    from explorenav.study.spec import load_study
+
+    monkeypatch.chdir(tmp_path)
+    assert CliRunner().invoke(app, ["houses", "generate", "--split", "test", "--count", "1"]).exit_code == 0
+    setup = DownstreamSetup(workers=1, houses=1, queries=2, explore_steps=40)  # short: the plan reads the results, it does not explore
+    run_localization("straight", setup)
+    run_spl("straight", setup)
+    (tmp_path / "study.yaml").write_text(
+        "name: fresh\nsetup: {houses: {seed: 0, train: 1, test: 1}, demos: null}\ntrainings: []\nfigures: null\nevaluations:\n"
+        "  - {task: localization, agents: [straight], houses: 1, queries: 2, workers: 1}\n  - {task: spl, agents: [straight], houses: 1, queries: 2, workers: 1}\n"
+    )
+    study = load_study(tmp_path / "study.yaml")
+    states = lambda: {p.job.id: p.state for p in plan(study) if p.job.kind in ("spl", "localization")}  # noqa: E731
+    assert {s.name for s in states().values()} == {"done"}  # with the query set
+    queries = tmp_path / "data/episodes/test_downstream.json"
+    queries.unlink()  # a fresh clone: no query set
+    assert {s.name for s in states().values()} == {"done"} and not queries.exists()
+    outcome = run(study, say=lambda _line: None, only=("localization/", "spl/"))
+    assert outcome["ran"] == [] and not queries.exists()
+    assert CliRunner().invoke(app, ["houses", "generate", "--split", "test", "--count", "1", "--seed", "7"]).exit_code == 0  # the house changed
+    changed = states()
+    assert changed["localization/straight"].name == "ready" and changed["localization/straight"].detail == "query set to build; 1 of 1 houses to run"

@@ -167,22 +167,20 @@ def test_evaluations_on_training_houses_are_their_own_jobs(tmp_path, monkeypatch
     assert first.reads == ("data/houses/train",) and first.deps == ["houses/train"] and first.size == 1
     assert first.writes == ("results/localization_train/straight", "results/localization_train/straight/explore")
     assert second.deps == ["houses/train", first.id]  # same folder: one after the other
-    assert (first.check().detail, first.check().units) == ("query set to build; 1 of 1 houses without a result file", 1)
+    assert (first.check().detail, first.check().units) == ("1 houses to run (their houses are not generated yet)", 1)
+    from conftest import box_room
+
+    from explorenav.io import canonical_json
+
     (tmp_path / "data/houses/train").mkdir(parents=True)
-    (tmp_path / "data/houses/train/train_000.json").write_text("{}")
+    (tmp_path / "data/houses/train/train_000.json").write_text(canonical_json(box_room().to_json_dict()))
     (tmp_path / "results/localization_train/straight/colour-layout").mkdir(parents=True)
-    (tmp_path / "results/localization_train/straight/colour-layout/train_000.json").write_text("{}")
-    # a fresh clone with shipped per-house results: still to run (it builds the set and checks them), but counted as no work
-    assert (first.check().name, first.check().units) == ("ready", 0) and second.check().units == 1
-    # SPL: a house is work until both its result and its shared no-exploration result are there
+    (tmp_path / "results/localization_train/straight/colour-layout/box.json").write_text("{}")
+    # a fresh clone: a house file is checked by where its queries come from, without building the set; this one is not the job's
+    assert (first.check().detail, first.check().units) == ("query set to build; 1 of 1 houses to run", 1) and second.check().units == 1
     extra = "  - {task: spl, split: train, houses: 1, agents: [straight]}\n"
     spl = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}["spl_train/straight"]
-    (tmp_path / "results/spl_train/straight").mkdir(parents=True)
-    (tmp_path / "results/spl_train/straight/train_000.json").write_text("{}")
-    assert spl.check().units == 1
-    (tmp_path / "results/spl_train/no-exploration").mkdir(parents=True)
-    (tmp_path / "results/spl_train/no-exploration/train_000.json").write_text("{}")
-    assert (spl.check().detail, spl.check().units) == ("query set to build; 0 of 1 houses without a result file", 0)
+    assert spl.check().units == 1 and not (tmp_path / "data/episodes/train_downstream.json").exists()
     # the coverage tasks too: the training houses' episode set, in COVERAGE_train
     extra = "  - {task: coverage, split: train, agents: [straight], steps: 25, runs: 1, episodes: 2, workers: 1}\n"
     jobs = {j.id: j for j in expand(load_study(_write_study(tmp_path, STUDY.replace("figures: null", extra + "figures: null"))))}

@@ -319,20 +319,28 @@ def _downstream_setup(study: Study, ev: Evaluation, agent: str, out: Path, defau
 
 
 def _downstream_state(ev: Evaluation, agent: str, out: Path, setup, houses: int) -> State:
+    """Every house file is this agent's, on these queries, and the summary holds them. Nothing is built: without the
+    query set (a fresh clone) a house file is checked by where its queries come from (queries.queries_source)."""
+    from dataclasses import replace
+
+    from explorenav.houses.schema import house_files
     from explorenav.tasks.downstream import job_done, plan_localization, plan_spl
 
-    if not Path(setup.queries_file).is_file():
-        return _state_without_queries(ev, out, setup, houses)
+    try:
+        house_files(setup.house_dir)
+    except ExploreNavError:  # the houses are not generated yet: every house is work
+        return State("ready", f"{houses} houses to run (their houses are not generated yet)", houses)
     try:
         if ev.task == "spl":
-            out, jobs = plan_spl(agent, setup)
+            out, jobs = plan_spl(agent, replace(setup, build_queries=False))
         else:
-            out, jobs = plan_localization(agent, setup, features=ev.features)
+            out, jobs = plan_localization(agent, replace(setup, build_queries=False), features=ev.features)
     except ExploreNavError as err:
         return State("stale", str(err), houses, runnable=False)
     todo = sum(not job_done(j) for j in jobs)
     if todo:
-        return State("ready", f"{todo} of {len(jobs)} houses to run", todo)
+        unbuilt = "" if "queries" in jobs[0].entry else "query set to build; "
+        return State("ready", f"{unbuilt}{todo} of {len(jobs)} houses to run", todo)
     try:
         summary = json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):
@@ -340,25 +348,6 @@ def _downstream_state(ev: Evaluation, agent: str, out: Path, setup, houses: int)
     if ev.task == "localization" and jobs[0].features not in summary.get("by_features", {}):
         return State("ready", "summary to write", 0)
     return State("done")
-
-
-def _state_without_queries(ev: Evaluation, out: Path, setup, houses: int) -> State:
-    """Before the query set is built (a fresh clone) the per-house results can't be checked yet; count as work only
-    the houses that lack a result file (for SPL also the shared no-exploration one), since the run builds the set
-    and then reuses every current file."""
-    from explorenav.houses.schema import house_files
-    from explorenav.tasks.downstream import no_exploration_folder, result_folder
-    from explorenav.tasks.localization import DEFAULT_FEATURES
-
-    folders = [result_folder(out, ev.task, ev.features or DEFAULT_FEATURES)]
-    if ev.task == "spl":
-        folders.append(no_exploration_folder(out))
-    try:
-        house_ids = [p.stem for p in house_files(setup.house_dir)][:houses]
-    except ExploreNavError:  # the houses are not generated yet: every house is work
-        house_ids = []
-    missing = houses - len(house_ids) + sum(any(not (f / f"{h}.json").is_file() for f in folders) for h in house_ids)
-    return State("ready", f"query set to build; {missing} of {houses} houses without a result file", missing)
 
 
 # -- map study -----------------------------------------------------------------------------------------

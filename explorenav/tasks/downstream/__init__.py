@@ -12,8 +12,10 @@ Protocol:
 - Queries: per house, 50 seeded goal poses (position uniform over the
   reachable region, yaw uniform) and, for navigation, a start pose drawn the
   same way with a true geodesic distance of at least MIN_GEODESIC_M. The set
-  is written once to a JSON file (like the coverage episode set, every house
-  pinned by its SHA-256) and is the same for every agent.
+  is written to a JSON file for the houses asked (like the coverage episode set,
+  every house pinned by its SHA-256), grows when more are asked, and is the same
+  for every agent. Each house result records its queries' digest and where they
+  come from (queries_source), which a study checks without building the set.
 - Localisation: explorenav.tasks.localization. Navigation/SPL:
   explorenav.tasks.spl (with the exploration map, and with no prior map).
 

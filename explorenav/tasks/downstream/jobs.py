@@ -59,6 +59,12 @@ class HouseJob:
         return queries_digest(self.entry)
 
     @property
+    def queries_match(self) -> dict:
+        """What a house result must record to be on this job's queries: their digest, or, for an entry planned without
+        the query set (a study's plan on a fresh clone), where they come from (queries.queries_source)."""
+        return {"queries_digest": self.digest} if "queries" in self.entry else {"queries_source": self.entry["source"]}
+
+    @property
     def made_by(self) -> dict:
         """What a house result of this job records: the results format and the agent's identity."""
         from explorenav.tasks.evaluate import RESULTS_FORMAT
@@ -66,22 +72,23 @@ class HouseJob:
         return {"format": RESULTS_FORMAT, "agent": self.identity}
 
 
-def result_matches(path: str | None, digest: str, **expect) -> bool:
+def result_matches(path: str | None, **expect) -> bool:
+    """Whether the JSON file at `path` exists and records each of `expect`'s values under its key."""
     if path is None or not os.path.exists(path):
         return False
     try:
         data = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError):
         return False
-    return data.get("queries_digest") == digest and all(data.get(k) == v for k, v in expect.items())
+    return all(data.get(k) == v for k, v in expect.items())
 
 
 def job_done(job: HouseJob) -> bool:
     """Whether the house's result files are this job's (queries, settings, agent identity, format)."""
     if job.task == "localization":
-        return result_matches(job.path, job.digest, features=job.features, made_by=job.made_by)
-    nav = {"max_steps": job.max_steps, "radii_m": list(job.radii_m)}
-    return result_matches(job.path, job.digest, made_by=job.made_by, **nav) and result_matches(job.none_path, job.digest, **nav)
+        return result_matches(job.path, **job.queries_match, features=job.features, made_by=job.made_by)
+    nav = {**job.queries_match, "max_steps": job.max_steps, "radii_m": list(job.radii_m)}
+    return result_matches(job.path, made_by=job.made_by, **nav) and result_matches(job.none_path, **nav)
 
 
 def check_job_paths(jobs: list[HouseJob], out: Path, explore_dir: Path, none_dir: Path | None = None) -> None:
@@ -159,6 +166,7 @@ class DownstreamSetup:
     house_dir: Path = DEFAULT_TEST_HOUSES
     explore_steps: int = DOWNSTREAM_EXPLORE_STEPS
     door_mode: str = DOOR_MODE
+    build_queries: bool = True  # False (a study's plan): houses the query set lacks are planned from their files (queries.house_entries)
 
     @classmethod
     def on_split(cls, split: str, task: str, agent: str, **settings) -> "DownstreamSetup":
@@ -190,8 +198,8 @@ class DownstreamSetup:
         return label
 
     def entries(self, console=None) -> list[dict]:
-        """The selected houses of the query set (built first if missing), each with its selected queries."""
-        return house_entries(self.queries_file, self.house_dir, self.houses, self.queries, self.door_mode, console)
+        """The selected houses of the query set (what it lacks of them built first), each with its selected queries."""
+        return house_entries(self.queries_file, self.house_dir, self.houses, self.queries, self.door_mode, console, build=self.build_queries)
 
     def out_dir(self, task: str, label: str) -> Path:
         return Path(self.out) if self.out is not None else Path(self.results) / task / label

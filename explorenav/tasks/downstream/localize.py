@@ -57,6 +57,7 @@ def localize_house(job: HouseJob) -> None:
             "image_size": extractor.image_size,
             "top_k": TOP_K,
             "queries_digest": job.digest,
+            "queries_source": job.entry["source"],
             "experience_frames": int(len(exp.poses)),
             "explore": {k: exp.meta[k] for k in ("true_coverage_m2", "collisions")},
             "queries": queries,

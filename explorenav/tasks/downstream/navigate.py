@@ -47,12 +47,13 @@ def navigate_house(job: HouseJob) -> None:
         "task": "spl",
         "house_id": job.entry["house_id"],
         "queries_digest": job.digest,
+        "queries_source": job.entry["source"],
         "max_steps": job.max_steps,
         "radii_m": list(job.radii_m),
         "stop_radius_m": min(job.radii_m),
     }
-    nav = {"max_steps": job.max_steps, "radii_m": list(job.radii_m)}
-    if not result_matches(job.path, job.digest, made_by=job.made_by, **nav):
+    nav = {"queries_digest": job.digest, "max_steps": job.max_steps, "radii_m": list(job.radii_m)}
+    if not result_matches(job.path, made_by=job.made_by, **nav):
         t0 = time.perf_counter()
         exp = explore(job.agent, job.entry, job.explore_steps, Path(job.explore_path), job.door_mode)
         t1 = time.perf_counter()
@@ -69,7 +70,7 @@ def navigate_house(job: HouseJob) -> None:
                 "seconds": {"explore": round(t1 - t0, 2), "navigate": round(time.perf_counter() - t1, 2)},
             },
         )
-    if not result_matches(job.none_path, job.digest, **nav):
+    if not result_matches(job.none_path, **nav):
         t1 = time.perf_counter()
         eps = nav_episodes(job.entry, house, job.door_mode, None, job.max_steps, job.radii_m)
         write_json_atomic(

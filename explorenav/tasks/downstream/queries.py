@@ -11,6 +11,7 @@ import numpy as np
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
+from explorenav.houses.schema import house_files
 from explorenav.io import canonical_json, file_sha256, write_json_atomic
 from explorenav.sim.collision import sample_free_pose
 
@@ -74,29 +75,27 @@ def make_house_queries(house_file: Path, house_index: int, queries: int = QUERIE
     }
 
 
+def set_header(house_dir: Path, queries_per_house: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE) -> dict:
+    """A query set's settings: with a house's file and its place in the folder, all its queries depend on."""
+    return {"schema": QUERIES_SCHEMA, "version": QUERIES_VERSION, "seed": seed, "house_dir": str(house_dir), "door_mode": door_mode,
+            "queries_per_house": queries_per_house, "min_geodesic_m": MIN_GEODESIC_M, "agent_radius_m": AGENT_RADIUS_M}  # fmt: skip
+
+
+def _build_houses(header: dict, files: list[Path], first: int, console=None) -> list[dict]:
+    """The entries of houses files[first:], each at its place in the folder (its seed stream); progress on `console`."""
+    from rich.progress import track
+
+    todo = list(enumerate(files))[first:]
+    if console is not None:
+        todo = track(todo, description="building the query set", console=console, transient=True)
+    return [make_house_queries(p, h, header["queries_per_house"], header["seed"], header["door_mode"]) for h, p in todo]
+
+
 def make_query_set(house_dir: Path, queries_per_house: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE, console=None) -> dict:
     """The query set of every house file in `house_dir`; the same arguments always give the same set.
     `console`: a rich console to show progress on (a house takes a few seconds)."""
-    from rich.progress import track
-
-    from explorenav.houses.schema import house_files
-
-    files = house_files(Path(house_dir))
-    if console is not None:
-        files = list(track(files, description="building the query set (once)", console=console, transient=True))
-    if not files:
-        raise ExploreNavError(f"{house_dir}: no house files (run `explorenav houses generate --split test`)")
-    return {
-        "schema": QUERIES_SCHEMA,
-        "version": QUERIES_VERSION,
-        "seed": seed,
-        "house_dir": str(house_dir),
-        "door_mode": door_mode,
-        "queries_per_house": queries_per_house,
-        "min_geodesic_m": MIN_GEODESIC_M,
-        "agent_radius_m": AGENT_RADIUS_M,
-        "houses": [make_house_queries(p, h, queries_per_house, seed, door_mode) for h, p in enumerate(files)],
-    }
+    header = set_header(house_dir, queries_per_house, seed, door_mode)
+    return {**header, "houses": _build_houses(header, house_files(Path(house_dir)), 0, console)}
 
 
 def load_query_set(path: Path) -> dict:
@@ -106,28 +105,88 @@ def load_query_set(path: Path) -> dict:
     return read_pinned_set(path, QUERIES_SCHEMA, QUERIES_VERSION, "downstream query set", "houses")
 
 
-def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAULT_TEST_HOUSES, console=None) -> dict:
-    """Load the set at `path`, creating it from `house_dir` the first time (with progress on `console`)."""
-    if not Path(path).exists():
-        write_json_atomic(path, make_query_set(Path(house_dir), console=console))
-    return load_query_set(Path(path))
+def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAULT_TEST_HOUSES, console=None, houses: int | None = None) -> dict:
+    """Load the set at `path`, first building what it lacks of the first `houses` houses of `house_dir` (None: all),
+    saying so on `console`. A house's queries depend only on the house and its place in the folder, so a set built
+    for a few houses grows to more without changing the ones it has."""
+    files = house_files(Path(house_dir))
+    if houses is not None and not 1 <= houses <= len(files):
+        raise ExploreNavError(f"--houses must be between 1 and {len(files)} (the houses in {house_dir}), got {houses}")
+    want = len(files) if houses is None else houses
+    qset = load_query_set(Path(path)) if Path(path).exists() else {**set_header(house_dir), "houses": []}
+    have = len(qset["houses"])
+    if [e["house_file"] for e in qset["houses"]] != [str(f) for f in files[:have]]:
+        raise ExploreNavError(f"{path}: its houses are not the first {have} of {house_dir}; delete the set to rebuild it")
+    if have < want:
+        if console is not None:
+            console.print(f"building the query set {path} for houses {have + 1}-{want} of {house_dir} (once, a few seconds a house)", highlight=False)
+        write_json_atomic(path, {**qset, "houses": qset["houses"] + _build_houses(qset, files[:want], have, console)})
+        qset = load_query_set(Path(path))
+    return qset
+
+
+def _check_queries(queries: int | None, per_house: int) -> int:
+    """How many queries per house a selection takes; a one-line error if out of range."""
+    if queries is not None and not 1 <= queries <= per_house:
+        raise ExploreNavError(f"--queries must be between 1 and {per_house} (queries per house in the set), got {queries}")
+    return per_house if queries is None else queries
 
 
 def select_queries(qset: dict, houses: int | None, queries: int | None) -> list[dict]:
-    """The first `houses` houses with their first `queries` queries (None: all); one-line errors if out of range."""
-    n_h, n_q = len(qset["houses"]), qset["queries_per_house"]
+    """The first `houses` houses with their first `queries` queries (None: all), each with its `source`
+    (queries_source); one-line errors if out of range."""
+    n_h, n_q = len(qset["houses"]), _check_queries(queries, qset["queries_per_house"])
     if houses is not None and not 1 <= houses <= n_h:
         raise ExploreNavError(f"--houses must be between 1 and {n_h} (houses in the query set), got {houses}")
-    if queries is not None and not 1 <= queries <= n_q:
-        raise ExploreNavError(f"--queries must be between 1 and {n_q} (queries per house in the set), got {queries}")
-    return [{**h, "queries": h["queries"][:queries]} for h in qset["houses"][:houses]]
+    return [{**h, "queries": h["queries"][:n_q], "source": queries_source(qset, i, h["house_sha256"], n_q)} for i, h in enumerate(qset["houses"][:houses])]
 
 
-def house_entries(queries_file: Path, house_dir: Path, houses: int | None, queries: int | None, door_mode: str, console=None) -> list[dict]:
-    qset = ensure_query_set(Path(queries_file), Path(house_dir), console)
+def house_entries(queries_file: Path, house_dir: Path, houses: int | None, queries: int | None, door_mode: str, console=None, build: bool = True) -> list[dict]:
+    """The selected houses of the query set, built first where it lacks them. build=False (a study's plan) builds
+    nothing: where the set lacks a house, every entry comes without queries, with its house and `source` only."""
+    if not build and not _holds(queries_file, house_dir, houses):
+        return planned_entries(house_dir, houses, queries, door_mode)
+    qset = ensure_query_set(Path(queries_file), Path(house_dir), console, houses)
     if qset["door_mode"] != door_mode:
         raise ExploreNavError(f"{queries_file}: the query set was made with door mode {qset['door_mode']!r}, not {door_mode!r}")
     return select_queries(qset, houses, queries)
+
+
+def _holds(queries_file: Path, house_dir: Path, houses: int | None) -> bool:
+    """Whether the set at `queries_file` exists and holds the first `houses` houses of `house_dir` (None: all)."""
+    if not Path(queries_file).is_file():
+        return False
+    held = len(load_query_set(Path(queries_file))["houses"])
+    return held >= (len(house_files(Path(house_dir))) if houses is None else houses)
+
+
+def planned_entries(house_dir: Path, houses: int | None, queries: int | None, door_mode: str) -> list[dict]:
+    """The first `houses` houses of `house_dir` as the default query set would hold them, without building it: house
+    id, file, hash and `source`, but no queries (they take seconds a house to draw)."""
+    from explorenav.houses.schema import load_house
+    from explorenav.io import file_sha256
+
+    files = house_files(Path(house_dir))
+    if houses is not None and not 1 <= houses <= len(files):
+        raise ExploreNavError(f"--houses must be between 1 and {len(files)} (the houses in {house_dir}), got {houses}")
+    header = set_header(house_dir, door_mode=door_mode)
+    n_q = _check_queries(queries, header["queries_per_house"])
+    entries = []
+    for i, f in enumerate(files[:houses]):
+        sha = file_sha256(f)
+        entries.append({"house_id": load_house(f).id, "house_file": str(f), "house_sha256": sha, "source": queries_source(header, i, sha, n_q)})
+    return entries
+
+
+SOURCE_KEYS = ("schema", "version", "seed", "door_mode", "queries_per_house", "min_geodesic_m", "agent_radius_m")
+
+
+def queries_source(header: dict, index: int, house_sha256: str, queries: int) -> str:
+    """Where a house's selected queries come from: the set's settings, the house file's hash, its place in the folder
+    and how many are taken. make_house_queries draws the same queries from the same source, so a result recording
+    its source can be checked without the set (a fresh clone has none: it takes seconds a house to build)."""
+    keep = {"set": {k: header[k] for k in SOURCE_KEYS}, "index": index, "house_sha256": house_sha256, "queries": queries}
+    return hashlib.sha256(canonical_json(keep).encode()).hexdigest()[:16]
 
 
 def queries_digest(entry: dict) -> str:
