@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from explorenav.cli import app
 from explorenav.errors import ExploreNavError
+from test_figures import fixture_results  # noqa: F401  (a fixture: results of every figure)
 
 runner = CliRunner()
 
@@ -112,3 +113,28 @@ def test_study_plan_left_lists_only_what_is_not_done(tmp_path, monkeypatch):
     assert jobs and all(j["state"] not in ("done", "not needed") for j in jobs) and "houses/test" not in {j["id"] for j in jobs}
     assert "command" in jobs[0]  # only --json has the command; the table's help does not promise it
     assert "its command" not in runner.invoke(app, ["study", "plan", "--help"]).output.split("Options:")[0]  # the docstring
+
+
+def test_figures_list_what_they_wrote_and_take_several_results_roots(fixture_results, monkeypatch):
+    import csv
+
+    import explorenav.figures.paper as paper
+    from test_figures import STEPS, _coverage, _write
+
+    root = fixture_results
+    monkeypatch.setattr(paper, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier snapshots: no torch, fast
+    monkeypatch.setattr(paper, "SNAPSHOT_STEPS", STEPS)
+    mine = root / "mine"
+    _write(mine, "coverage", "random", _coverage(45.0, agent="random"))  # replaces the first root's random
+    _write(mine, "coverage", "straight", _coverage(35.0, agent="straight"))  # one the first root lacks
+    args = ["figures", "--results", root / "results", "--results", mine, "--houses", root / "houses", "--runs", root / "runs", "--out", root / "figs"]
+    r = runner.invoke(app, [str(a) for a in args])
+    assert r.exit_code == 0, r.output
+    assert "coverage_vs_time.png, coverage_vs_time.pdf, coverage_vs_time.csv" in r.stdout and "inputs.json" in r.stdout
+    assert f"coverage/random: drawn from {mine / 'coverage/random/summary.json'}, not {root / 'results/coverage/random/summary.json'}" in r.stderr
+    with open(root / "figs" / "coverage_vs_time.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert {"straight", "random", "frontier_tuned"} <= {row["agent"] for row in rows}
+    inputs = json.loads((root / "figs" / "inputs.json").read_text())
+    assert str(mine / "coverage/random/summary.json") in inputs and str(root / "results/coverage/frontier_tuned/summary.json") in inputs
+    assert str(root / "results/coverage/random/summary.json") not in inputs and not any("explorenav-results-" in k for k in inputs)

@@ -2,17 +2,41 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from explorenav.cli.common import check_out, console, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
 
 
+def merged_results(roots: list[Path], into: Path) -> dict[str, str]:
+    """One results tree for the figures from several roots: INTO/TASK/LABEL/summary.json links to the last root's
+    summary of that TASK/LABEL, and stderr says where a later root's replaces an earlier's. Returns {link: summary}."""
+    from explorenav.figures.inputs import DRAWN_TASKS
+
+    chosen: dict[tuple[str, str], Path] = {}
+    for root in roots:
+        for summary in sorted(p for task in DRAWN_TASKS for p in (root / task).glob("*/summary.json")):
+            key = (summary.parent.parent.name, summary.parent.name)
+            if key in chosen:
+                progress_console.print(f"{key[0]}/{key[1]}: drawn from {summary}, not {chosen[key]}", highlight=False, markup=False)
+            chosen[key] = summary
+    links = {}
+    for (task, label), summary in chosen.items():
+        link = into / task / label / "summary.json"
+        link.parent.mkdir(parents=True, exist_ok=True)
+        link.symlink_to(summary.resolve())
+        links[str(link)] = str(summary)
+    return links
+
+
 def figures(
-    results: Path = typer.Option(Path("results"), help="results root (results/TASK/AGENT)"),
+    results: list[Path] = typer.Option([Path("results")], help="results root (ROOT/TASK/AGENT/summary.json); repeatable, a later root's "
+                                       "TASK/AGENT drawn instead of an earlier one's (said on stderr): --results results --results runs/quick_eval"),
     houses: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT), help="house root with train/ and test/"),
     runs: list[Path] = typer.Option([Path("checkpoints"), Path("runs")], help="training run roots, searched for RUN/ppo/metrics.csv of finished PPO stages (the training curve); repeatable"),
     out: Path = typer.Option(Path("paper_figures"), help="output folder"),
@@ -25,13 +49,20 @@ def figures(
     from explorenav.io import write_json_atomic
 
     check_out(out, "folder")
-    if not results.is_dir():
-        progress_console.print(f"no results folder at {results.resolve()}: only the figures that need none are drawn (give --results)", highlight=False)
-    drawn = {**make_all(results, houses, runs, out, tuple(with_agents)), **draw_downstream_figures(results, out)}
-    write_json_atomic(out / INPUTS_FILE, figure_inputs(results, houses, runs))  # last: what these figures were drawn from
-    t = Table(title=f"figures → {out} (results from {results.resolve()}, training runs from {', '.join(str(r) for r in runs)})")
+    for root in results:
+        if not root.is_dir():
+            progress_console.print(f"no results folder at {root.resolve()}: only the figures that need none are drawn (give --results)", highlight=False)
+    with tempfile.TemporaryDirectory(prefix="explorenav-results-") as tmp:
+        # several roots: the figures read one tree of links, and inputs.json names the files linked to
+        root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
+        drawn = {**make_all(root, houses, runs, out, tuple(with_agents)), **draw_downstream_figures(root, out)}
+        inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
+    write_json_atomic(out / INPUTS_FILE, inputs)  # last: what these figures were drawn from
+    t = Table(title=f"figures → {out} (results from {', '.join(str(r) for r in results)}, training runs from {', '.join(str(r) for r in runs)})")
     t.add_column("figure")
     t.add_column("status")
     for name, result in drawn.items():
-        t.add_row(name, f"[yellow]skipped:[/] {result}" if isinstance(result, str) else f"[green]written[/] ({len(result)} files)")
+        wrote = ", ".join(escape(str(p.relative_to(out) if p.is_relative_to(out) else p)) for p in result) if not isinstance(result, str) else ""
+        t.add_row(name, f"[yellow]skipped:[/] {escape(result)}" if isinstance(result, str) else f"[green]wrote[/] {wrote}")
     console.print(t)
+    console.print(f"and {out / INPUTS_FILE}: the digest of every file they were drawn from", highlight=False, markup=False)
