@@ -350,3 +350,23 @@ def test_free_space_violation_flags_points_a_frame_saw_through():
     assert free_space_violation(on_wall, kf) == 0.0
     assert free_space_violation(in_front, kf) == 1.0
     assert free_space_violation(on_wall + np.array([1.0, 0.0, 0.0]), kf) == 0.0  # behind the wall: unseen, no conflict
+
+
+def test_the_pose_graph_of_an_episode_with_loop_closures_is_the_same_bytes_every_run(tmp_path):
+    """open3d summed ICP's normal equations over its threads in a varying order: a closure's registration changed
+    in its last bits from run to run, and over the rounds and gates the files did (issue: four hashes in four runs)."""
+    from explorenav.slam.closures import PoseGraphParams
+    from explorenav.slam.posegraph import episode_keyframe, optimize_to_files
+
+    path = save(box_room(furniture=[OFFICE_CHAIR]), tmp_path)
+    record_turning(path, (1.5, 2.2, 0.3), turns=80, eta=0.1).save(tmp_path / "ep001.frames.npz")
+    frames, params = load_frames(tmp_path / "ep001.frames.npz"), PoseGraphParams()
+    earlier, later = episode_keyframe(frames, 19, params), episode_keyframe(frames, 59, params)  # one revolution apart
+    init = between(frames.est_poses[19], frames.est_poses[59])
+    assert len({icp_pose2(later.cloud, earlier.cloud, init).rel.tobytes() for _ in range(8)}) == 1
+    runs = []
+    for k in range(3):
+        report, paths = optimize_to_files(tmp_path / "ep001.json", tmp_path / f"run{k}", min_gap=30)
+        assert report["closures"]["accepted"] >= 1 and report["seconds"]["total"] > 0
+        runs.append([p.read_bytes() for p in paths])
+    assert runs[0] == runs[1] == runs[2]

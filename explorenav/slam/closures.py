@@ -146,9 +146,17 @@ def icp_pose2(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, 
     estimation = o3d.pipelines.registration.TransformationEstimationPointToPlane()
     criteria = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=30)
     t = planar_matrix(init)
-    for dist in ICP_SCALES_M:
-        result = o3d.pipelines.registration.registration_icp(source, target, dist, t, estimation, criteria)
-        t = result.transformation
+    # open3d sums each ICP step's normal equations over its threads in whatever order they finish, so with
+    # more than one the result changed in its last bits from run to run, and over 30 steps and a gate, closures
+    # flipped. One thread (open3d's own pool: OMP_NUM_THREADS does not reach it) gives the same bits every run.
+    threads = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(1)
+    try:
+        for dist in ICP_SCALES_M:
+            result = o3d.pipelines.registration.registration_icp(source, target, dist, t, estimation, criteria)
+            t = result.transformation
+    finally:
+        o3d.utility.set_max_threads(threads)
     # Walls leave the height shift free (no horizontal surface pins it), so only the tilt is checked.
     tilt_deg = math.degrees(math.acos(min(1.0, abs(float(t[2, 2])))))
     planar = tilt_deg <= MAX_TILT_DEG

@@ -344,6 +344,12 @@ def outputs_prefix(frames_file: Path) -> str:
     return name[: -len("frames.npz")] if name.endswith(".frames.npz") else ""
 
 
+def write_posegraph_json(path: str | Path, report: dict) -> None:
+    """A posegraph.json: the report without its wall times ("seconds"), so that the same episode gives the
+    same bytes (the returned report keeps them)."""
+    write_json_atomic(path, {k: v for k, v in report.items() if k != "seconds"})
+
+
 def optimize_to_files(frames_path: str | Path, out_dir: str | Path | None = None, **params) -> tuple[dict, list[Path]]:
     """`explorenav map optimize`: optimise and write PREFIXposegraph.json and PREFIXposes_optimized.csv.
 
@@ -357,6 +363,6 @@ def optimize_to_files(frames_path: str | Path, out_dir: str | Path | None = None
     out = Path(out_dir) if out_dir is not None else frames_file.parent
     prefix = outputs_prefix(frames_file)
     paths = [out / f"{prefix}posegraph.json", out / f"{prefix}poses_optimized.csv"]
-    write_json_atomic(paths[0], report)
+    write_posegraph_json(paths[0], report)
     write_text_atomic(paths[1], poses_csv(poses))
     return {k: v for k, v in report.items() if k != "closure_list"}, paths

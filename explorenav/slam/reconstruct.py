@@ -53,7 +53,7 @@ from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyMap, padded_spec
 from explorenav.slam.cloud import frame_cloud, frames_cloud, o3d_intrinsic, rgbd_image, world_to_camera
 from explorenav.slam.frames import Frames, load_frames, poses_csv
-from explorenav.slam.posegraph import optimize
+from explorenav.slam.posegraph import optimize, write_posegraph_json
 
 POSE_SOURCES = ("true", "estimated", "optimized")
 MAP_MARGIN_M = 5.0  # as the env's map: room for drifted poses beyond the walls
@@ -309,6 +309,6 @@ def reconstruct(
         report["posegraph"] = pg_report
         files["poses"] = "poses_optimized.csv"
         write_text_atomic(out / files["poses"], poses_csv(chosen))
-        write_json_atomic(out / "posegraph.json", pg_report)
+        write_posegraph_json(out / "posegraph.json", pg_report)
     write_json_atomic(out / f"reconstruct_{poses}.json", report)
     return report
