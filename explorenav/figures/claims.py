@@ -64,11 +64,12 @@ def seed_labels(run: str, stage: str) -> tuple[str, ...]:
     return tuple(f"{run}_s{k}-{stage}" for k in TRAINING_SEEDS)
 
 
-# Curves trained with several seeds (recipe revision 2): judged on every seed once all have results,
-# else on the single run of CURVES.
+# Curves trained with several seeds (recipes/study/revision2.yaml), with their recipe revision: judged on
+# every seed once all have results, else on the single run of CURVES. BC has no revision-2 change, so
+# IL Map+RGB's seed 0 is the shipped BC stage.
 SEEDED: dict[str, tuple[tuple[str, ...], int]] = {
     "IL+RL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "ppo-last"), 2),
-    "IL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "bc-best"), 2),
+    "IL Map+RGB": (("il_rl_map_rgb-bc-best", "il_map_rgb_s1-bc-best", "il_map_rgb_s2-bc-best"), 1),
     "RL Map+RGB": (seed_labels("rl_map_rgb_r2", "ppo-last"), 2),
 }
 # The recipe revision of the single-run labels that are not revision 1.
@@ -127,7 +128,8 @@ class Results:
         path = self.root / task / label / "summary.json"
         return json.loads(path.read_text()) if path.is_file() else None
 
-    def _has(self, task: str, label: str, eta: str, step: str) -> bool:
+    def has_results(self, task: str, label: str, eta: str, step: str) -> bool:
+        """Whether `label` has `task` results at `eta` reaching `step` (a hook: the figures accept any length)."""
         s = self.summary(task, label)
         return s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]
 
@@ -136,10 +138,10 @@ class Results:
         results, else the first label of CURVES that has; None when none has."""
         if curve in SEEDED:
             labels, revision = SEEDED[curve]
-            if all(self._has(task, label, eta, step) for label in labels):
+            if all(self.has_results(task, label, eta, step) for label in labels):
                 return Members(curve, labels, revision)
         for label in CURVES.get(curve, (curve,)):
-            if self._has(task, label, eta, step):
+            if self.has_results(task, label, eta, step):
                 return Members(curve, (label,), REVISIONS.get(label, 1))
         return None
 

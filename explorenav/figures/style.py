@@ -136,6 +136,6 @@ class DrawnResults(Results):
             self._read[task, label] = super().summary(task, label)
         return self._read[task, label]
 
-    def _has(self, task: str, label: str, eta: str, step: str) -> bool:
+    def has_results(self, task: str, label: str, eta: str, step: str) -> bool:
         s = self.summary(task, label)
         return s is not None and eta in s["by_eta"]

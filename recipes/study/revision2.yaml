@@ -1,0 +1,31 @@
+# Revision 2 (docs/learning.md, "Revision 2: the learner settings"; issue: verdicts a reviewer would sign):
+# training seeds for the headline and its ablation neighbours, and an agent that has met doors.
+#   explorenav study plan recipes/study/revision2.yaml
+#   explorenav study run recipes/study/revision2.yaml
+# The BC stage has no revision-2 change, so IL Map+RGB's seed 0 is the shipped
+# il_rl_map_rgb/bc (seed 0); seeds 1 and 2 are trained here with recipes/cpu/il_map_rgb.yaml.
+# The PPO stages (IL+RL and RL only, seeds 0-2, and the door agent) join once the decision runs
+# (recipes/study/decisions.yaml) have chosen the learning rates.
+name: revision2
+setup:
+  houses: {seed: 0, train: 20, test: 20}
+  demos: {count: 693, seed: 0, passable_dataset: data/demos/dataset_passable}
+trainings:
+  - {name: il_map_rgb_s1, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_s1, set: [seed=1]}
+  - {name: il_map_rgb_s2, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_s2, set: [seed=2]}
+  # the door agent's IL stage: the same demos replayed with door panels drawn but passable
+  - {name: il_map_rgb_doors, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_doors,
+     set: [bc.demos=data/demos/dataset_passable, env.door_mode=passable]}
+evaluations:
+  - task: coverage
+    agents: [il_map_rgb_s1/bc, il_map_rgb_s2/bc]
+    steps: 1000
+    runs: 3
+  - task: coverage
+    agents: [il_map_rgb_doors/bc]
+    steps: 1000
+    runs: 3
+  - task: affordance
+    agents: [il_map_rgb_doors/bc]
+    runs: 3
+figures: null
