@@ -26,8 +26,8 @@ def _bench(root: Path, episodes: int = 3, steps: int = 12, workers: int = 1) -> 
     return ["--episodes-file", str(root / "episodes.json"), "--episodes", str(episodes), "--steps", str(steps), "--runs", "1", "--workers", str(workers)]
 
 
-def _eval_json(args: list[str]) -> dict:
-    r = runner.invoke(app, ["eval", "--task", "coverage", *map(str, args), "--json"])
+def _eval_json(args: list[str], task: str = "coverage") -> dict:
+    r = runner.invoke(app, ["eval", "--task", task, *map(str, args), "--json"])
     assert r.exit_code == 0, r.output
     return json.loads(r.stdout[r.stdout.index("{") :])
 
@@ -114,6 +114,21 @@ def test_a_module_spec_with_arguments_and_label_in_every_task_folder(bench_set, 
     assert len(identity["source_sha256"]) == 64
     default = _eval_json(["--agent", "my_agent:BumpTurnAgent", *_bench(root, episodes=1)])
     assert agent_label(default["agent"]) == "BumpTurnAgent" and Path("results/coverage/BumpTurnAgent").is_dir()
+
+
+def test_a_spec_works_in_every_eval_task(bench_set, agent_file, tmp_path, monkeypatch):
+    root, _ = bench_set
+    spec = f"{agent_file}:BumpTurnAgent"
+    noise = _eval_json(["--agent", spec, "--out", tmp_path / "noise", "--noise", "0,0.1", *_bench(root, episodes=1, steps=5)], task="noise")
+    assert set(noise["by_eta"]) == {"0.00", "0.10"}
+    doors = _eval_json(["--agent", spec, "--out", tmp_path / "doors", *_bench(root, episodes=1, steps=5)], task="affordance")
+    assert doors["door_mode"] == "passable"
+    monkeypatch.chdir(tmp_path)  # the downstream tasks' query sets come from data/houses/test
+    save(two_rooms(), tmp_path / "data/houses/test")
+    for task in ("spl", "localization"):
+        r = runner.invoke(app, ["eval", "--task", task, "--agent", spec, "--label", "bt", "--houses", "1", "--queries", "1", "--workers", "1", "--json"])
+        assert r.exit_code == 0, r.output
+        assert json.loads(r.stdout)["label"] == "bt" and Path(f"results/{task}/bt/summary.json").is_file()
 
 
 def test_rollout_with_video_and_bench_eval_take_a_spec(agent_file, tmp_path, monkeypatch):

@@ -13,6 +13,7 @@ folders; building an agent from a spec is explorenav.tasks.agents.make_agent.
 from __future__ import annotations
 
 import json
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,14 +107,15 @@ def outside_spec(spec: str) -> OutsideSpec | None:
         mode = mode or "sample"
         if mode not in ACTION_MODES or not path.endswith(".zip"):
             raise ExploreNavError(f"{base}: expected sb3:PATH.zip, sb3:PATH.zip#sample or sb3:PATH.zip#argmax")
-        found = OutsideSpec("sb3", path, "", mode)
+        found = OutsideSpec("sb3", os.path.normpath(path), "", mode)  # ./a.zip and a.zip: one agent, one results folder
     else:
         target, colon, factory = base.rpartition(":")
         if not colon or not (target.endswith(".py") or _MODULE.fullmatch(target)):
             return None
         if not _FACTORY.fullmatch(factory):
             raise ExploreNavError(f"{base}: {factory!r} is not a name to import (expected {target}:FACTORY, a class or function)")
-        found = OutsideSpec("file" if target.endswith(".py") else "module", target, factory)
+        is_file = target.endswith(".py")
+        found = OutsideSpec("file" if is_file else "module", os.path.normpath(target) if is_file else target, factory)
     if not brace:
         return found
     try:
@@ -151,7 +153,7 @@ def outside_spec_with(spec: str, args: dict[str, Any] | None = None, label: str 
     found = outside_spec(spec)
     if found is None:
         raise ExploreNavError(f"--agent-arg and --label apply to outside agents (package.module:factory, path/file.py:factory, sb3:PATH.zip), not {spec!r}")
-    if found.base != spec:
+    if spec.partition("{")[1]:
         raise ExploreNavError(f"{spec}: give the agent's arguments and label either inside the spec or with --agent-arg/--label, not both")
     found = _with(found, args or {}, label, spec)
     options = {k: v for k, v in (("args", found.args), ("label", found.chosen_label)) if v}
