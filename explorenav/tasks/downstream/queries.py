@@ -11,7 +11,7 @@ import numpy as np
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
-from explorenav.houses.schema import house_files
+from explorenav.houses.schema import house_files, load_house
 from explorenav.io import canonical_json, file_sha256, write_json_atomic
 from explorenav.sim.collision import sample_free_pose
 
@@ -40,7 +40,6 @@ def make_house_queries(house_file: Path, house_index: int, queries: int = QUERIE
     """One house's exploration start and `queries` (goal pose, start pose, true geodesic l) entries."""
     from explorenav.houses.geometry import collision_boxes
     from explorenav.houses.raster import house_raster
-    from explorenav.houses.schema import load_house
     from explorenav.sim.collision import Collider
     from explorenav.tasks.spl import shortest_path_m, true_traversable
 
@@ -109,10 +108,7 @@ def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAUL
     """Load the set at `path`, first building what it lacks of the first `houses` houses of `house_dir` (None: all),
     saying so on `console`. A house's queries depend only on the house and its place in the folder, so a set built
     for a few houses grows to more without changing the ones it has."""
-    files = house_files(Path(house_dir))
-    if houses is not None and not 1 <= houses <= len(files):
-        raise ExploreNavError(f"--houses must be between 1 and {len(files)} (the houses in {house_dir}), got {houses}")
-    want = len(files) if houses is None else houses
+    files, want = house_files(Path(house_dir)), len(_first_houses(house_dir, houses))
     qset = load_query_set(Path(path)) if Path(path).exists() else {**set_header(house_dir), "houses": []}
     have = len(qset["houses"])
     if [e["house_file"] for e in qset["houses"]] != [str(f) for f in files[:have]]:
@@ -123,6 +119,14 @@ def ensure_query_set(path: Path = DEFAULT_QUERIES_FILE, house_dir: Path = DEFAUL
         write_json_atomic(path, {**qset, "houses": qset["houses"] + _build_houses(qset, files[:want], have, console)})
         qset = load_query_set(Path(path))
     return qset
+
+
+def _first_houses(house_dir: Path, houses: int | None) -> list[Path]:
+    """The first `houses` house files of `house_dir` (None: all); a one-line error if there are not that many."""
+    files = house_files(Path(house_dir))
+    if houses is not None and not 1 <= houses <= len(files):
+        raise ExploreNavError(f"--houses must be between 1 and {len(files)} (the houses in {house_dir}), got {houses}")
+    return files[:houses]
 
 
 def _check_queries(queries: int | None, per_house: int) -> int:
@@ -163,16 +167,10 @@ def _holds(queries_file: Path, house_dir: Path, houses: int | None) -> bool:
 def planned_entries(house_dir: Path, houses: int | None, queries: int | None, door_mode: str) -> list[dict]:
     """The first `houses` houses of `house_dir` as the default query set would hold them, without building it: house
     id, file, hash and `source`, but no queries (they take seconds a house to draw)."""
-    from explorenav.houses.schema import load_house
-    from explorenav.io import file_sha256
-
-    files = house_files(Path(house_dir))
-    if houses is not None and not 1 <= houses <= len(files):
-        raise ExploreNavError(f"--houses must be between 1 and {len(files)} (the houses in {house_dir}), got {houses}")
     header = set_header(house_dir, door_mode=door_mode)
     n_q = _check_queries(queries, header["queries_per_house"])
     entries = []
-    for i, f in enumerate(files[:houses]):
+    for i, f in enumerate(_first_houses(house_dir, houses)):
         sha = file_sha256(f)
         entries.append({"house_id": load_house(f).id, "house_file": str(f), "house_sha256": sha, "source": queries_source(header, i, sha, n_q)})
     return entries
