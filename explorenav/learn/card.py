@@ -179,7 +179,7 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     out = [
         f"# Model card: {run.name}",
         "",
-        f"- recipe: `{run / 'recipe.resolved.yaml'}` (resolved; seed {recipe['seed']}, device {meta.get('device')})",
+        f"- recipe: `{run / 'recipe.resolved.yaml'}` (resolved; revision {recipe.get('revision', 1)}, seed {recipe['seed']}, device {meta.get('device')})",
         f"- model: variant {model['variant']}, encoder {model['encoder']}; stages: "
         + ", ".join(f"{k} ({meta['stages'].get(k, {}).get('status', '?')})" for k in stages),
         f"- code version: {meta.get('code_version')}; created {meta.get('created')}, updated {meta.get('updated')}",
