@@ -24,15 +24,17 @@ def curiosity_cmd(
     epochs: list[int] = typer.Option([1], metavar="N", help="forward-model passes over each batch; repeatable (every features x epochs pair is probed on the same rollouts)"),
     batch_size: int = typer.Option(1024, min=1, help="forward-model minibatch, transitions"),
     batch_episodes: int = typer.Option(4, min=1, help="episodes per batch (a PPO iteration's episodes)"),
-    warmup: int = typer.Option(1, min=0, help="batches trained on before errors are counted"),
+    holdout: int = typer.Option(4, min=1, help="last episodes the forward model is measured on, never trained on"),
+    passes: int = typer.Option(1, min=1, help="passes over the training episodes (more: the model of a longer run)"),
     seed: int = typer.Option(0, min=0, help="seed of the episodes and the forward model"),
+    rollouts: Optional[Path] = typer.Option(None, help="cache of the played rollouts (.npz): read when it exists, else written after playing"),
     out: Optional[Path] = typer.Option(None, help="also write the report to this JSON file"),
     json_: bool = typer.Option(False, "--json", help="print only the JSON report on stdout"),
 ) -> None:
     """Forward-model error (the curiosity reward) by action and by bump on a policy's rollouts."""
     from explorenav.config import validated
     from explorenav.io import write_text_atomic
-    from explorenav.learn.curiosity_probe import play, probe
+    from explorenav.learn.curiosity_probe import load_rollouts, play, probe, save_rollouts
     from explorenav.learn.recipe import CuriosityConfig
 
     for name in features:
@@ -40,13 +42,17 @@ def curiosity_cmd(
             fail(f"--features must be small or resnet18, got {name!r}")
     if any(e < 1 for e in epochs):
         fail("--epochs must be at least 1")
-    if warmup * batch_episodes >= episodes:
-        fail(f"--warmup {warmup} x --batch-episodes {batch_episodes} leaves no batch of the {episodes} episodes to measure")
+    if holdout >= episodes:
+        fail(f"--holdout {holdout} leaves none of the {episodes} episodes to train the forward model on")
     cfgs = [validated(CuriosityConfig, {"features": f, "epochs": e, "batch_size": batch_size}, "probe curiosity") for f in features for e in epochs]
-    data = play(str(agent), str(house_dir), split, episodes, steps, seed)
+    data = load_rollouts(rollouts, episodes, steps) if rollouts is not None and rollouts.is_file() else None
+    if data is None:
+        data = play(str(agent), str(house_dir), split, episodes, steps, seed)
+        if rollouts is not None:
+            save_rollouts(rollouts, data)
     report = {"agent": str(agent), "split": split, "episodes": episodes, "steps": steps, "batch_size": batch_size,
-              "batch_episodes": batch_episodes, "warmup": warmup,
-              "probes": [{"epochs": c.epochs, **probe(data, c, batch_episodes, warmup, seed)} for c in cfgs]}  # fmt: skip
+              "batch_episodes": batch_episodes, "holdout": holdout, "passes": passes,
+              "probes": [{"epochs": c.epochs, **probe(data, c, batch_episodes, holdout, passes, seed)} for c in cfgs]}  # fmt: skip
     text = json.dumps(report, indent=2)
     if out is not None:
         write_text_atomic(out, text + "\n")

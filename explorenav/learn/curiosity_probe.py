@@ -1,11 +1,10 @@
 """What the curiosity reward pays for: forward-model error by action and by bump on a policy's rollouts.
 
 `explorenav probe curiosity` plays a policy checkpoint (the BC stage that the curiosity agent starts from)
-in the training houses, then replays those transitions through `explorenav.learn.curiosity.Curiosity`
-exactly as PPO would, batch after batch: each batch's errors are measured BEFORE the forward model is
-trained on it (they are the rewards PPO would get), then the model is trained on the batch with the
-recipe's epochs and minibatch size. The report is the mean error of the batches after the first
-`warmup` ones, split by action and by whether the move bumped, and each action's share of the reward.
+in the training houses, then feeds those transitions to `explorenav.learn.curiosity.Curiosity` as PPO
+would, batch after batch, with the recipe's epochs and minibatch size. The forward model's error on
+held-out episodes is the reward PPO would pay there: the report splits it by action and by whether the
+move bumped, with each group's share of the reward.
 
 A reward that pays more for an action than the others pulls the policy towards it: that is what this
 measures, before any PPO run is spent on it.
@@ -13,16 +12,18 @@ measures, before any PPO run is spent on it.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from explorenav.env.explore_env import ExploreNavEnv
+from explorenav.errors import ExploreNavError
 from explorenav.learn.agent import PolicyAgent
 from explorenav.learn.curiosity import Curiosity
 from explorenav.learn.recipe import CuriosityConfig
-from explorenav.seeding import episode_streams
 from explorenav.sim.actions import ACTION_NAMES, NUM_ACTIONS
 
 
@@ -58,29 +59,45 @@ def play(checkpoint: str, house_dir: str, split: str, episodes: int, steps: int,
     return Transitions(np.stack(rgb, axis=1), np.array(actions, np.int64).T, np.array(bumped).T)
 
 
-def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, warmup: int, seed: int = 0) -> dict:
-    """Replay `data` through a fresh Curiosity, `batch_episodes` episodes a batch; errors of batches after
-    `warmup` by action (name -> mean error, count, share of the summed error) and by bump."""
+def save_rollouts(path: Path, data: Transitions) -> None:
+    """Write `data` to `path` (.npz), atomically."""
+    tmp = path.with_name(f".{path.name}.partial.npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(tmp, rgb=data.rgb, actions=data.actions, bumped=data.bumped)
+    os.replace(tmp, path)
+
+
+def load_rollouts(path: Path, episodes: int, steps: int) -> Transitions:
+    """Rollouts saved by save_rollouts; a one-line error when unreadable or of another size."""
+    try:
+        with np.load(path) as f:
+            data = Transitions(f["rgb"], f["actions"], f["bumped"])
+    except (OSError, ValueError, KeyError) as err:
+        raise ExploreNavError(f"{path}: not a rollouts file ({type(err).__name__})") from None
+    if data.actions.shape != (steps, episodes):
+        raise ExploreNavError(f"{path}: holds {data.actions.shape[1]} episodes of {data.actions.shape[0]} steps, not {episodes} of {steps}")
+    return data
+
+
+def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, holdout: int, passes: int = 1, seed: int = 0) -> dict:
+    """Train a fresh Curiosity's forward model on all but the last `holdout` episodes, `batch_episodes` a batch
+    as PPO feeds it, `passes` times over them; then its error (the reward) on the held-out episodes, by action
+    (name -> mean error, count, share of the summed error) and by bump."""
     torch.manual_seed(seed)
     cur = Curiosity(cfg, gamma=0.999, device=torch.device("cpu"), rgb_size=data.rgb.shape[2])
     gen = torch.Generator().manual_seed(seed)
-    errors, kept = [], []
     n = data.actions.shape[1]
-    for b, start in enumerate(range(0, n, batch_episodes)):
-        cols = slice(start, min(n, start + batch_episodes))
-        feats = cur.features(torch.as_tensor(data.rgb[:, cols]))
-        actions = torch.as_tensor(data.actions[:, cols])
-        with torch.no_grad():
-            err = cur._error(feats, actions).numpy()
-        cur.update(feats, actions, gen)
-        if b >= warmup:
-            errors.append(err)
-            kept.append(cols)
-    if not errors:
-        raise ValueError("no batch after the warm-up: play more episodes or lower warmup")
-    err = np.concatenate(errors, axis=1)
-    acts = np.concatenate([data.actions[:, c] for c in kept], axis=1)
-    bump = np.concatenate([data.bumped[:, c] for c in kept], axis=1)
+    if not 0 < holdout < n:
+        raise ValueError(f"holdout must leave episodes to train on and to measure: 0 < {holdout} < {n}")
+    train = n - holdout
+    for _ in range(passes):
+        for start in range(0, train, batch_episodes):
+            cols = slice(start, min(train, start + batch_episodes))
+            cur.update(cur.features(torch.as_tensor(data.rgb[:, cols])), torch.as_tensor(data.actions[:, cols]), gen)
+    kept = slice(train, n)
+    with torch.no_grad():
+        err = cur._error(cur.features(torch.as_tensor(data.rgb[:, kept])), torch.as_tensor(data.actions[:, kept])).numpy()
+    acts, bump = data.actions[:, kept], data.bumped[:, kept]
     total = float(err.sum())
 
     def group(mask: np.ndarray) -> dict:
