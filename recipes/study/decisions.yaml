@@ -34,4 +34,11 @@ evaluations:
     steps: 1000
     runs: 1
     results: decisions
+  # the IL+RL runs' common start, the shipped BC stage, on the same episodes
+  - task: coverage
+    split: train
+    agents: [checkpoints/cpu/il_rl_map_rgb/bc/best.pt]
+    steps: 1000
+    runs: 1
+    results: decisions
 figures: null
