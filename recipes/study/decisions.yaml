@@ -34,10 +34,11 @@ evaluations:
     steps: 1000
     runs: 1
     results: decisions
-  # the IL+RL runs' common start, the shipped BC stage, on the same episodes
+  # the IL+RL runs' common start (the shipped BC stage) and revision 1's finished IL+RL (1.6M steps) on the
+  # same episodes: does the training-house evaluation agree with the training coverage of a policy?
   - task: coverage
     split: train
-    agents: [checkpoints/cpu/il_rl_map_rgb/bc/best.pt]
+    agents: [checkpoints/cpu/il_rl_map_rgb/bc/best.pt, checkpoints/cpu/il_rl_map_rgb/ppo/last.pt]
     steps: 1000
     runs: 1
     results: decisions
