@@ -57,3 +57,16 @@ def bench_set(tmp_path):
     save(two_rooms(), houses)
     save(box_room(), houses)
     return tmp_path, ensure_episode_set(tmp_path / "episodes.json", houses)
+
+
+def cli_error(args: list) -> str:
+    """The one-line ExploreNavError that `explorenav ARGS` stops with (fails the test on anything else)."""
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+    from explorenav.errors import ExploreNavError
+
+    r = CliRunner().invoke(app, [str(a) for a in args])
+    assert isinstance(r.exception, ExploreNavError), r.output
+    assert "\n" not in str(r.exception)
+    return str(r.exception)

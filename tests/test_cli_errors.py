@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import cli_error as _error
 from conftest import save, two_rooms
 from test_learn_helpers import FakeDemoDataset, tiny_sets
 from typer.testing import CliRunner
@@ -19,13 +20,6 @@ from explorenav.learn.train import train
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _error(args: list[str]) -> str:
-    r = runner.invoke(app, [str(a) for a in args])
-    assert isinstance(r.exception, ExploreNavError), r.output
-    assert "\n" not in str(r.exception)
-    return str(r.exception)
 
 
 @pytest.fixture

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import cli_error as _error
 from conftest import save, two_rooms
 from typer.testing import CliRunner
 
@@ -30,13 +31,6 @@ def _eval_json(args: list[str], task: str = "coverage") -> dict:
     r = runner.invoke(app, ["eval", "--task", task, *map(str, args), "--json"])
     assert r.exit_code == 0, r.output
     return json.loads(r.stdout[r.stdout.index("{") :])
-
-
-def _error(args: list[str]) -> str:
-    r = runner.invoke(app, [str(a) for a in args])
-    assert isinstance(r.exception, ExploreNavError), r.output
-    assert "\n" not in str(r.exception)
-    return str(r.exception)
 
 
 @pytest.fixture
