@@ -60,8 +60,9 @@ def curiosity_cmd(
         print(text)
         return
     for p in report["probes"]:
-        console.print(f"{p['features']} features, {p['epochs']} epochs: mean forward-model error {p['mean_error']:.4g} over {p['transitions']} transitions")
-        for group in ("by_action", "by_bump"):
+        console.print(f"{p['features']} features ({p['feature_ms_per_frame']} ms a frame), {p['epochs']} epochs: "
+                      f"mean forward-model error {p['mean_error']:.4g} over {p['transitions']} held-out transitions")
+        for group in ("by_action", "by_bump", "by_action_bumped"):
             for name, g in p[group].items():
                 err = "—" if g["mean_error"] is None else f"{g['mean_error']:.4g}"
                 console.print(f"  {name:>12}: error {err:>9}  n {g['count']:>6}  share of reward {100 * g['share_of_reward']:5.1f}%", highlight=False)

@@ -13,6 +13,7 @@ measures, before any PPO run is spent on it.
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,10 +91,14 @@ def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, holdout:
     if not 0 < holdout < n:
         raise ValueError(f"holdout must leave episodes to train on and to measure: 0 < {holdout} < {n}")
     train = n - holdout
+    feature_s = 0.0
     for _ in range(passes):
         for start in range(0, train, batch_episodes):
             cols = slice(start, min(train, start + batch_episodes))
-            cur.update(cur.features(torch.as_tensor(data.rgb[:, cols])), torch.as_tensor(data.actions[:, cols]), gen)
+            t0 = time.perf_counter()
+            feats = cur.features(torch.as_tensor(data.rgb[:, cols]))
+            feature_s += time.perf_counter() - t0
+            cur.update(feats, torch.as_tensor(data.actions[:, cols]), gen)
     kept = slice(train, n)
     with torch.no_grad():
         err = cur._error(cur.features(torch.as_tensor(data.rgb[:, kept])), torch.as_tensor(data.actions[:, kept])).numpy()
@@ -111,4 +116,6 @@ def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, holdout:
         "by_action": {ACTION_NAMES[a]: group(acts == a) for a in range(NUM_ACTIONS)},
         "by_bump": {"bumped": group(bump), "moved": group(~bump)},
         "by_action_moved": {ACTION_NAMES[a]: group((acts == a) & ~bump) for a in range(NUM_ACTIONS)},
+        "by_action_bumped": {ACTION_NAMES[a]: group((acts == a) & bump) for a in range(NUM_ACTIONS)},
+        "feature_ms_per_frame": round(1000 * feature_s / (passes * train * data.rgb.shape[0]), 3),
     }
