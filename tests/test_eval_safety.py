@@ -159,3 +159,19 @@ def test_a_checkpoint_that_cannot_build_its_policy_is_refused_before_any_episode
     message = "weights do not fit its model_config" if broken.startswith("weights") else "bad model_config"
     assert isinstance(r.exception, ExploreNavError) and message in str(r.exception) and str(path) in str(r.exception)
     assert "episodes" not in r.output and not out.exists()
+
+
+def test_a_folder_holding_only_another_agents_summary_is_refused(bench_set):
+    """A fresh clone ships summaries without their episode files: another agent must not overwrite one."""
+    root, episodes = bench_set
+    out = root / "shipped"
+    jobs = plan_jobs("random", episodes[:2], out, runs=1, steps=6, etas=(0.0,), door_mode="open")
+    run_jobs(jobs, 1, "x", quiet)
+    summary = summarise(out, jobs, {"agent": "random"})
+    assert summary["agent_identity"] == agent_identity("random")
+    shutil.rmtree(out / "eta_0.00")  # what a clone holds: the summary alone
+    before = (out / "summary.json").read_bytes()
+    with pytest.raises(ExploreNavError, match="holds the summary of another agent"):
+        check_results_owner(out, agent_identity("straight"))
+    check_results_owner(out, agent_identity("random"))  # its own agent may rerun into it
+    assert (out / "summary.json").read_bytes() == before

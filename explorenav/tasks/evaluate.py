@@ -162,11 +162,17 @@ def check_results_owner(out: Path, identity: dict) -> None:
     from explorenav.agents.outside import owner_key
     from explorenav.errors import ExploreNavError
 
+    hint = " or --label" if "factory" in identity else ""  # outside agents named alike share a default label
     for path in sorted(Path(out).glob("eta_*/run*/ep*.json")):  # every file: two runs into one folder mixed them
         found = (recorded_fingerprint(path) or {}).get("agent")  # None when unreadable: it will be rerun
         if found is not None and owner_key(found) != owner_key(identity):
-            hint = " or --label" if "factory" in identity else ""  # outside agents named alike share a default label
             raise ExploreNavError(f"{out} holds episodes of another agent ({path.relative_to(out)}: {found}, not {identity}); choose another --out{hint}")
+    try:  # a shipped folder holds only its summary: that is another agent's results too
+        found = json.loads((Path(out) / "summary.json").read_text()).get("agent_identity")
+    except (OSError, ValueError, AttributeError):
+        found = None  # none, unreadable, or written before summaries named their agent
+    if found is not None and owner_key(found) != owner_key(identity):
+        raise ExploreNavError(f"{out} holds the summary of another agent ({found}, not {identity}); choose another --out{hint}")
 
 
 def recorded_fingerprint(path: Path) -> dict | None:
@@ -620,7 +626,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
         if costs:
             by_eta[f"{eta:.2f}"]["posegraph_cost"] = posegraph_cost(costs)
         csv_rows += [(f"{eta:.2f}", s, f"{mean[s]:.3f}", f"{lo[s]:.3f}", f"{hi[s]:.3f}") for s in range(steps + 1)]
-    summary = {**meta, "format": RESULTS_FORMAT, "jobs_digest": jobs_digest(jobs), "runs": len(runs), "steps": steps,
+    summary = {**meta, "agent_identity": json.loads(jobs[0].fingerprint)["agent"], "format": RESULTS_FORMAT, "jobs_digest": jobs_digest(jobs), "runs": len(runs), "steps": steps,
                "episodes": len({j.index for j in jobs}), "by_eta": by_eta}  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
     if (out / PARTS_DIR).is_dir():
