@@ -4,8 +4,11 @@
 #   explorenav study run recipes/study/revision2.yaml
 # The BC stage has no revision-2 change, so IL Map+RGB's seed 0 is the shipped
 # il_rl_map_rgb/bc (seed 0); seeds 1 and 2 are trained here with recipes/cpu/il_map_rgb.yaml.
-# The PPO stages (IL+RL and RL only, seeds 0-2, and the door agent) join once the decision runs
-# (recipes/study/decisions.yaml) have chosen the learning rates.
+# The PPO stages join once the decision runs (recipes/study/decisions.yaml) have chosen the learning
+# rates, under the names the claims table reads (explorenav/figures/claims.py, SEEDED and CURVES):
+# il_rl_map_rgb_r2_s{0,1,2} (PPO from the IL seed's bc/best.pt), rl_map_rgb_r2_s{0,1,2}, the door agent
+# il_rl_map_rgb_doors_r2 (PPO with env.door_mode passable from il_map_rgb_doors/bc) and the revised
+# curiosity agent il_rl_curiosity_r2.
 name: revision2
 setup:
   houses: {seed: 0, train: 20, test: 20}
