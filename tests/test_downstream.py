@@ -239,16 +239,24 @@ def test_exploration_key_names_a_checkpoint_by_content_and_action_mode(tmp_path)
 
     from explorenav.learn.checkpoint import save_checkpoint
 
+    from explorenav.learn.policy import PolicyNet
+    from explorenav.learn.recipe import ModelConfig
+
+    cfg = ModelConfig(variant="map", encoder="small")
+    net = PolicyNet(cfg, rgb_size=80, load_pretrained=False)
+    payload = {"model_config": cfg.model_dump(mode="json"), "model": net.state_dict()}
     ckpt = tmp_path / "run" / "ppo" / "last.pt"
-    save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.zeros(3)}, "counters": {"elapsed_s": 1.0}})
+    save_checkpoint(ckpt, {**payload, "counters": {"elapsed_s": 1.0}})
     entry = {"house_sha256": "h", "explore_start": [0.0, 0.0, 0.0], "explore_seed": 1}
     sampled = explore_key(str(ckpt), entry, 10, "open")
     greedy = explore_key(f"{ckpt}#argmax", entry, 10, "open")
     assert greedy["agent"]["action_mode"] == "argmax" and sampled["agent"]["action_mode"] == "sample"
     assert greedy["agent"]["policy_sha256"] == sampled["agent"]["policy_sha256"]
-    save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.zeros(3)}, "counters": {"elapsed_s": 9.0}})
+    save_checkpoint(ckpt, {**payload, "counters": {"elapsed_s": 9.0}})
     assert explore_key(str(ckpt), entry, 10, "open") == sampled  # the same policy, whatever else the file holds
-    save_checkpoint(ckpt, {"model_config": {"variant": "map"}, "model": {"w": torch.ones(3)}})
+    with torch.no_grad():
+        next(net.parameters()).add_(1.0)
+    save_checkpoint(ckpt, {**payload, "model": net.state_dict()})
     assert explore_key(str(ckpt), entry, 10, "open") != sampled  # same path, new weights: explored again
 
 
