@@ -96,7 +96,7 @@ def test_bc_nan_loss_stops_in_epoch_two_and_keeps_epoch_one(dataset, tmp_path, m
 
 def test_bench_bc_reports_samples_and_breakdown(dataset, tmp_path):
     from explorenav.errors import ExploreNavError
-    from explorenav.learn.train import bench_bc
+    from explorenav.bench import bench_bc
 
     path, house = dataset
     recipe = tmp_path / "r.yaml"

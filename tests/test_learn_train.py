@@ -19,7 +19,8 @@ from explorenav.houses.schema import load_house
 from explorenav.learn.agent import PolicyAgent
 from explorenav.learn.envpool import EnvPool
 from explorenav.learn.rewards import ExtrinsicReward
-from explorenav.learn.train import bench_train, train
+from explorenav.bench import bench_train
+from explorenav.learn.train import train
 
 torch.set_num_threads(1)  # the learner's setting on small machines; 2 threads on a busy 2-core box crawl
 

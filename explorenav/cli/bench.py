@@ -58,7 +58,7 @@ def bench_train_cmd(
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
     """End-to-end PPO env-steps/s (rollout and update together) and where the time goes."""
-    from explorenav.learn.train import bench_train
+    from explorenav.bench import bench_train
 
     result = bench_train(recipe, set_, steps, device)
     _report(result, as_json)
@@ -74,7 +74,7 @@ def bench_bc_cmd(
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
 ) -> None:
     """Behavioural-cloning samples/s (demonstrated steps a second) and where the time goes."""
-    from explorenav.learn.train import bench_bc
+    from explorenav.bench import bench_bc
 
     result = bench_bc(recipe, set_, updates, val_windows, device)
     _report(result, as_json)

@@ -62,6 +62,24 @@ def start_cells(house: House, door_mode: str) -> tuple[GridSpec, np.ndarray]:
     return raster.spec, np.stack([rows, cols], axis=1).astype(np.int32)
 
 
+def observation_space(image_size: int) -> spaces.Dict:
+    """The env's observation space for RGB images of `image_size` pixels (the class docstring explains each key)."""
+    s = image_size
+    return spaces.Dict(
+        {
+            "rgb": spaces.Box(0, 255, (s, s, 3), np.uint8),
+            "coarse_map": spaces.Box(0, 255, (CROP_SIZE_PX, CROP_SIZE_PX, 3), np.uint8),
+            "fine_map": spaces.Box(0, 255, (CROP_SIZE_PX, CROP_SIZE_PX, 3), np.uint8),
+            "bump": spaces.Box(0.0, 1.0, (1,), np.float32),
+            "depth": spaces.Box(0.0, DEPTH_CLIP_M, (s, s, 1), np.float32),
+            "pose_estimate": spaces.Box(
+                np.array([-POSE_LIMIT_M, -POSE_LIMIT_M, -math.pi], np.float32),
+                np.array([POSE_LIMIT_M, POSE_LIMIT_M, math.pi], np.float32),
+            ),
+        }
+    )
+
+
 class ExploreNavEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
@@ -76,20 +94,7 @@ class ExploreNavEnv(gym.Env):
         else:
             self.house_paths = house_files(Path(cfg.house_dir) / cfg.split)
         self.camera = CameraModel(cfg.image_size)
-        s = cfg.image_size
-        self.observation_space = spaces.Dict(
-            {
-                "rgb": spaces.Box(0, 255, (s, s, 3), np.uint8),
-                "coarse_map": spaces.Box(0, 255, (CROP_SIZE_PX, CROP_SIZE_PX, 3), np.uint8),
-                "fine_map": spaces.Box(0, 255, (CROP_SIZE_PX, CROP_SIZE_PX, 3), np.uint8),
-                "bump": spaces.Box(0.0, 1.0, (1,), np.float32),
-                "depth": spaces.Box(0.0, DEPTH_CLIP_M, (s, s, 1), np.float32),
-                "pose_estimate": spaces.Box(
-                    np.array([-POSE_LIMIT_M, -POSE_LIMIT_M, -math.pi], np.float32),
-                    np.array([POSE_LIMIT_M, POSE_LIMIT_M, math.pi], np.float32),
-                ),
-            }
-        )
+        self.observation_space = observation_space(cfg.image_size)
         self.action_space = spaces.Discrete(NUM_ACTIONS)
         self._house_cache: dict[Path, tuple[House, GridSpec, np.ndarray]] = {}
         # A missing or malformed house fails here, at construction, not at the first reset.

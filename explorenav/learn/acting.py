@@ -20,7 +20,9 @@ Shapes, for a group of G envs and T-step episodes:
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import torch
@@ -67,6 +69,99 @@ def state_arrays(net: torch.nn.Module) -> dict[str, np.ndarray]:
     return {k: v.detach().cpu().numpy() for k, v in net.state_dict().items()}
 
 
+class LocalGroup:
+    """A group of lock-stepped envs in this process (envpool._EnvSlice), driven like a pool's group:
+    `send(cmd, arg)` runs the command, `recv()` returns its answer."""
+
+    def __init__(self, envs):
+        self.envs = envs
+        self.pending = None
+
+    def send(self, cmd: str, arg: list[int]) -> None:
+        self.pending = getattr(self.envs, cmd)(arg)
+
+    def recv(self):
+        out, self.pending = self.pending, None
+        return out
+
+
+class PoolGroup:
+    """Group `g` of an envpool.EnvPool, driven one at a time (`send`, then `recv`)."""
+
+    def __init__(self, pool, g: int):
+        self.pool, self.g = pool, g
+
+    def send(self, cmd: str, arg: list[int]) -> None:
+        self.pool.send(self.g, cmd, arg)
+
+    def recv(self):
+        return self.pool.recv(self.g)
+
+
+def play_rollout(net: PolicyNet, groups: list, seeds: list[list[int]], T: int, rng_seeds: list[int], keys: tuple[str, ...],
+                 device: torch.device | str = "cpu", on_step: Callable[[int], None] | None = None) -> tuple[EpisodeColumns, float]:  # fmt: skip
+    """THE rollout loop: reset every group's envs with its `seeds`, then play T steps with actions
+    sampled from `net`, one random stream per episode (rng_seeds, one per column, groups in order).
+
+    groups: objects with send(cmd, arg) / recv() (LocalGroup, PoolGroup). They are pipelined: while
+    the policy picks group g's next actions, the other groups' envs are still stepping.
+    Returns the episodes' columns (module docstring for shapes) and the seconds spent waiting on the envs.
+    on_step(t): called after every step t of all groups.
+    """
+    sizes = [len(s) for s in seeds]
+    bounds = np.cumsum([0, *sizes])
+    cols = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+    N = int(bounds[-1])
+    rngs = [np.random.default_rng(s) for s in rng_seeds]
+    out: EpisodeColumns | None = None
+    env_s = 0.0
+    t0 = time.perf_counter()
+    for group, group_seeds in zip(groups, seeds):
+        group.send("reset", group_seeds)
+    env_s += time.perf_counter() - t0
+    hidden = [net.initial_state(n, device) for n in sizes]
+    infos_at_end: list[dict] = [{} for _ in range(N)]
+    for t in range(T + 1):
+        for g, (group, c) in enumerate(zip(groups, cols)):
+            t0 = time.perf_counter()
+            obs, rewards, infos = group.recv()
+            env_s += time.perf_counter() - t0
+            if out is None:  # shapes and dtypes as the env gives them
+                out = _allocate(obs, keys, T, N)
+            for k in keys:
+                out.obs[k][t, c] = obs[k]
+            if t > 0:
+                out.rewards[t - 1, c] = rewards
+            step_obs = {k: torch.from_numpy(out.obs[k][t, c]).to(device) for k in net.obs_keys}
+            starts = torch.full((sizes[g],), t == 0, dtype=torch.bool, device=device)
+            logits, value, hidden[g] = net.forward_step(step_obs, hidden[g], starts)
+            out.values[t, c] = value.cpu().numpy()
+            if t == T:
+                infos_at_end[c] = infos
+                continue
+            actions, logp = sample_actions(logits.cpu(), rngs[c])
+            out.actions[t, c], out.logp[t, c] = actions, logp
+            t0 = time.perf_counter()
+            group.send("step", actions.tolist())  # an in-process group steps here
+            env_s += time.perf_counter() - t0
+        if on_step is not None:
+            on_step(t)
+    returns = out.rewards.astype(np.float64).sum(0)
+    out.stats = [{"env_return": float(returns[j]), **infos_at_end[j]} for j in range(N)]
+    return out, env_s
+
+
+def _allocate(obs: dict[str, np.ndarray], keys: tuple[str, ...], T: int, N: int) -> EpisodeColumns:
+    return EpisodeColumns(
+        obs={k: np.empty((T + 1, N, *obs[k].shape[1:]), dtype=obs[k].dtype) for k in keys},
+        actions=np.empty((T, N), np.int64),
+        logp=np.empty((T, N), np.float32),
+        values=np.empty((T + 1, N), np.float32),
+        rewards=np.empty((T, N), np.float32),
+        stats=[],
+    )
+
+
 class Actor:
     """A copy of the policy that plays whole episodes on an env group (`reset(seeds)`, `step(actions)`)."""
 
@@ -81,36 +176,4 @@ class Actor:
     def play(self, envs, seeds: list[int], steps: int, rng_seeds: list[int], keys: tuple[str, ...]) -> EpisodeColumns:
         """Reset the G envs with `seeds`, play `steps` steps with actions sampled from the policy."""
         with small_batch_kernels():
-            return self._play(envs, seeds, steps, rng_seeds, keys)
-
-    def _play(self, envs, seeds, T, rng_seeds, keys) -> EpisodeColumns:
-        G = len(seeds)
-        rngs = [np.random.default_rng(s) for s in rng_seeds]
-        obs, rewards, infos = envs.reset(seeds)
-        out = EpisodeColumns(
-            obs={k: np.empty((T + 1, *obs[k].shape), dtype=obs[k].dtype) for k in keys},
-            actions=np.empty((T, G), np.int64),
-            logp=np.empty((T, G), np.float32),
-            values=np.empty((T + 1, G), np.float32),
-            rewards=np.empty((T, G), np.float32),
-            stats=[],
-        )
-        hidden = self.net.initial_state(G)
-        starts = torch.ones(G, dtype=torch.bool)
-        for t in range(T + 1):
-            for k in keys:
-                out.obs[k][t] = obs[k]
-            if t > 0:
-                out.rewards[t - 1] = rewards
-            step_obs = {k: torch.from_numpy(out.obs[k][t]) for k in self.net.obs_keys}
-            logits, value, hidden = self.net.forward_step(step_obs, hidden, starts)
-            starts = torch.zeros(G, dtype=torch.bool)
-            out.values[t] = value.numpy()
-            if t == T:
-                break
-            actions, logp = sample_actions(logits, rngs)
-            out.actions[t], out.logp[t] = actions, logp
-            obs, rewards, infos = envs.step(actions.tolist())
-        returns = out.rewards.astype(np.float64).sum(0)
-        out.stats = [{"env_return": float(returns[g]), **infos[g]} for g in range(G)]
-        return out
+            return play_rollout(self.net, [LocalGroup(envs)], [list(seeds)], steps, rng_seeds, keys)[0]

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any, Iterable
 
 import numpy as np
 import torch
@@ -34,13 +34,13 @@ import torch.nn.functional as F
 
 from explorenav.errors import ExploreNavError
 from explorenav.io import remove_stale_temps
-from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from explorenav.learn.checkpoint import save_checkpoint
 from explorenav.learn.demo_stream import WindowStream, open_demo_dataset
 from explorenav.learn.metrics import MetricsLog
 from explorenav.progress import LiveProgress
 from explorenav.learn.policy import PolicyNet
-from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
-from explorenav.learn.recipe import BCStage, Recipe, recipe_dict
+from explorenav.learn.stage import StageRun, StageTrainer, make_adam, stream_seed
+from explorenav.learn.recipe import BCStage, Recipe
 
 STREAM_BC_TRAIN, STREAM_BC_VAL = 11, 12
 
@@ -64,25 +64,15 @@ class BCTrainer(StageTrainer):
     stage = "bc"
     cfg: BCStage
 
-    def __init__(
-        self,
-        recipe: Recipe,
-        out_dir: str | Path,
-        device: str = "cpu",
-        resume: bool = False,
-        dataset: Any = None,
-        progress: bool = False,
-        hooks: dict[str, Callable] | None = None,
-        code_version: str = "",
-        on_checkpoint: Callable[[dict], None] | None = None,
-    ):
-        super().__init__(recipe, out_dir, device, progress, hooks, code_version, on_checkpoint)
+    def __init__(self, recipe: Recipe, out_dir: str | Path, run: StageRun = StageRun(), dataset: Any = None):
+        """dataset: a demo dataset to read instead of bc.demos (tests)."""
+        super().__init__(recipe, out_dir, run)
         self.last_path, self.best_path = self.dir / "last.pt", self.dir / "best.pt"
         for path in (self.last_path, self.best_path):
             remove_stale_temps(path)  # a write killed half-way
         self.injected = dataset
         self.dataset = dataset if dataset is not None else open_demo_dataset(self.cfg.demos)
-        resumed = resume and self.last_path.is_file()
+        resumed = run.resume and self.last_path.is_file()
         torch.manual_seed(recipe.seed)
         self.net = PolicyNet(recipe.model, rgb_size=recipe.env.image_size, load_pretrained=not resumed).to(self.device)
         self.opt = make_adam(self.net.parameters(), self.cfg.lr, self.cfg.adam_eps)
@@ -91,33 +81,19 @@ class BCTrainer(StageTrainer):
         self.best_val = -math.inf
         self.best_epoch = 0
         if resumed:
-            data = load_checkpoint(self.last_path, "bc checkpoint")
-            self.net.load_state_dict(data["model"])
-            self.opt.load_state_dict(data["optimizer"])
-            c = data["counters"]
+            c = self.restore(self.last_path)["counters"]
             self.epoch, self.updates, self.best_val, self.best_epoch, self.elapsed_s = (
                 c["epoch"], c["updates"], c["best_val_accuracy"], c["best_epoch"], c["elapsed_s"]
             )
-            set_rng_state(data["rng"])
         self.metrics = MetricsLog(self.dir, "epoch", resume_upto=self.epoch if resumed else None)
         self.keys = tuple(k for k in self.net.obs_keys)
 
     # -- checkpoints ---------------------------------------------------------------------------------
     def _payload(self, with_optimizer: bool) -> dict:
-        return {
-            "stage": "bc",
-            "model_config": self.recipe.model.model_dump(mode="json"),
-            "rgb_size": self.recipe.env.image_size,
-            "model": self.net.state_dict(),
-            "optimizer": self.opt.state_dict() if with_optimizer else None,
-            "counters": {"epoch": self.epoch, "updates": self.updates, "best_val_accuracy": self.best_val,
-                         "best_epoch": self.best_epoch, "elapsed_s": self.elapsed_s},  # fmt: skip
-            "rng": rng_state(),
-            "extra": {"data_rule": "epoch e reads windows('train', ...) with rng = default_rng(stream_seed(seed, 11, e))"},
-            "recipe": recipe_dict(self.recipe),
-            "code_version": self.code_version,
-            "seed": self.recipe.seed,
-        }
+        counters = {"epoch": self.epoch, "updates": self.updates, "best_val_accuracy": self.best_val,
+                    "best_epoch": self.best_epoch, "elapsed_s": self.elapsed_s}  # fmt: skip
+        extra = {"data_rule": "epoch e reads windows('train', ...) with rng = default_rng(stream_seed(seed, 11, e))"}
+        return self.payload(counters, extra, with_optimizer)
 
     def done(self) -> bool:
         return self.epoch >= self.cfg.epochs or (self.cfg.max_updates is not None and self.updates >= self.cfg.max_updates)
@@ -174,7 +150,7 @@ class BCTrainer(StageTrainer):
                 correct += int(((logits.argmax(-1) == actions) & mask).sum())
                 counted += int(mask.sum())
 
-        for w in self._stream("val", stream_seed(self.recipe.seed, STREAM_BC_VAL)):
+        for w in self.window_stream("val", stream_seed(self.recipe.seed, STREAM_BC_VAL)):
             batch.append(w)
             seen += 1
             if len(batch) == self.cfg.batch_windows:
@@ -200,7 +176,7 @@ class BCTrainer(StageTrainer):
                 loss_sum = 0.0
                 batch: list[dict] = []
                 seen = 0
-                for w in self._stream("train", stream_seed(self.recipe.seed, STREAM_BC_TRAIN, self.epoch)):
+                for w in self.train_windows(self.epoch):
                     batch.append(w)
                     seen += 1
                     if len(batch) == cfg.batch_windows:
@@ -254,8 +230,13 @@ class BCTrainer(StageTrainer):
             self.metrics.close()
         return row
 
-    def _stream(self, split: str, seed: int) -> WindowStream:
-        # validation is a small split read once an epoch: decoded here, sparing process start-ups
+    def train_windows(self, epoch: int) -> WindowStream:
+        """The training windows of epoch `epoch`, in that epoch's order (the module docstring)."""
+        return self.window_stream("train", stream_seed(self.recipe.seed, STREAM_BC_TRAIN, epoch))
+
+    def window_stream(self, split: str, seed: int) -> WindowStream:
+        """The windows of `split` in the order drawn from `seed`, decoded in the loader processes (train)
+        or here (validation: a small split read once an epoch, sparing process start-ups)."""
         workers = self.cfg.loader_workers if self.injected is None and split == "train" else 0
         return WindowStream(self.dataset, self.cfg.demos, split, self.cfg.window_segments, self.cfg.seq_len, seed, workers, self.net.image_keys)
 

@@ -6,10 +6,12 @@ the paper / exp4nav value and explained there. One ITERATION reads top to bottom
   1. rollout   every env plays `rollouts_per_env` full episodes of T = env.max_steps steps
                (exp4nav: 8 envs x 2 = 16 episodes x 500 steps = 8000 steps), all N episodes
                at once (each env worker hosts rollouts_per_env simulators), actions sampled from
-               the policy's softmax, one random stream per episode (explorenav.learn.acting).
+               the policy's softmax, one random stream per episode, in the one rollout loop
+               (explorenav.learn.acting.play_rollout).
                `acting`: on a CPU each worker plays its episodes with a copy of the policy;
                on a GPU the learner acts, batched over each worker's episodes and pipelined
-               across workers. The buffer is time-major:
+               across workers. The buffer is time-major, its shapes those of the env's
+               observation space (explorenav.env.explore_env.observation_space):
                obs (T+1, N, ...) uint8, actions/logp/rewards (T, N), values (T+1, N);
                N = n_envs * rollouts_per_env episodes, one per column.
   2. reward    coverage: the env reward as is; extrinsic: computed in the env workers
@@ -36,9 +38,9 @@ from __future__ import annotations
 
 import math
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -46,15 +48,16 @@ import torch.nn.functional as F
 
 from explorenav.errors import ExploreNavError
 from explorenav.io import remove_stale_temps
-from explorenav.learn.acting import action_seeds, sample_actions, state_arrays
-from explorenav.learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
+from explorenav.env.explore_env import observation_space
+from explorenav.learn.acting import EpisodeColumns, PoolGroup, action_seeds, play_rollout, state_arrays
+from explorenav.learn.checkpoint import load_checkpoint, save_checkpoint
 from explorenav.learn.envpool import EnvPool
 from explorenav.learn.metrics import MetricsLog
 from explorenav.progress import LiveProgress
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.speed import small_batch_kernels
-from explorenav.learn.recipe import PPOStage, Recipe, recipe_dict
-from explorenav.learn.stage import StageTrainer, make_adam, stream_seed
+from explorenav.learn.recipe import PPOStage, Recipe
+from explorenav.learn.stage import StageRun, StageTrainer, make_adam, stream_seed
 
 # Stream tags for np.random.SeedSequence([seed, TAG, iteration, ...]); STREAM_ACTIONS = 2 (acting).
 STREAM_ENV, STREAM_CURIOSITY = 1, 3
@@ -88,17 +91,23 @@ class RolloutBuffer:
     episode_stats: list[dict] = field(default_factory=list)
 
     @classmethod
-    def allocate(cls, T: int, N: int, obs_space: dict[str, tuple[tuple[int, ...], torch.dtype]], device) -> "RolloutBuffer":
+    def allocate(cls, T: int, N: int, obs_space, keys: tuple[str, ...], device) -> "RolloutBuffer":
+        """Zeroed storage for the observation keys `keys` of `obs_space` (a gymnasium Dict space)."""
         starts = torch.zeros(T, N, dtype=torch.bool, device=device)
         starts[0] = True
+        boxes = {k: obs_space[k] for k in keys}
         return cls(
-            obs={k: torch.zeros(T + 1, N, *shape, dtype=dtype, device=device) for k, (shape, dtype) in obs_space.items()},
+            obs={k: torch.zeros(T + 1, N, *b.shape, dtype=_torch_dtype(b.dtype), device=device) for k, b in boxes.items()},
             actions=torch.zeros(T, N, dtype=torch.int64, device=device),
             logp=torch.zeros(T, N, device=device),
             values=torch.zeros(T + 1, N, device=device),
             rewards=torch.zeros(T, N, device=device),
             starts=starts,
         )
+
+
+def _torch_dtype(dtype: np.dtype) -> torch.dtype:
+    return torch.from_numpy(np.zeros(0, dtype)).dtype
 
 
 def compute_gae(rewards: torch.Tensor, values: torch.Tensor, gamma: float, lam: float, bootstrap: bool):
@@ -152,19 +161,9 @@ class PPOTrainer(StageTrainer):
     stage = "ppo"
     cfg: PPOStage
 
-    def __init__(
-        self,
-        recipe: Recipe,
-        out_dir: str | Path,
-        device: str = "cpu",
-        resume: bool = False,
-        init_checkpoint: str | Path | None = None,
-        progress: bool = False,
-        hooks: dict[str, Callable] | None = None,
-        code_version: str = "",
-        on_checkpoint: Callable[[dict], None] | None = None,
-    ):
-        super().__init__(recipe, out_dir, device, progress, hooks, code_version, on_checkpoint)
+    def __init__(self, recipe: Recipe, out_dir: str | Path, run: StageRun = StageRun(), init_checkpoint: str | Path | None = None):
+        """init_checkpoint: the weights to start from (ppo.init), unless the run resumes."""
+        super().__init__(recipe, out_dir, run)
         self.ckpt_path = self.dir / "last.pt"
         remove_stale_temps(self.ckpt_path)  # a write killed half-way
         env = recipe.env
@@ -174,8 +173,26 @@ class PPOTrainer(StageTrainer):
         self.iter_steps = self.T * self.N
         self.n_iterations = max(1, math.ceil(self.cfg.total_steps / self.iter_steps))
         self.total_steps = self.n_iterations * self.iter_steps
+        resumed = run.resume and self.ckpt_path.is_file()
+        self._build(init_checkpoint, resumed)
+        self.metrics = MetricsLog(self.dir, "iteration", resume_upto=self.iteration if resumed else None)
+        if not resumed:
+            self.metrics.flush()
+        keys = set(self.net.obs_keys) | {"bump"}
+        if self.curiosity is not None:
+            keys.add("rgb")
+        self.keys = tuple(sorted(keys))
+        self.buf = RolloutBuffer.allocate(self.T, self.N, observation_space(env.image_size), self.keys, self.device)
+        self.timers = dict.fromkeys(("env_s", "policy_s", "rollout_s", "reward_s", "update_s", "checkpoint_s"), 0.0)
+        self.acting = self.cfg.acting if self.cfg.acting != "auto" else ("workers" if self.device.type == "cpu" else "learner")
+        self.pool: EnvPool | None = None
+        self.progress: LiveProgress | None = None
+        if not resumed:
+            self.save()  # the "last good checkpoint" exists from the start
 
-        resumed = resume and self.ckpt_path.is_file()
+    def _build(self, init_checkpoint: str | Path | None, resumed: bool) -> None:
+        """The network, optimiser and curiosity model, from the run's checkpoint, ppo.init or scratch; the counters."""
+        recipe, env = self.recipe, self.recipe.env
         torch.manual_seed(recipe.seed)
         fresh = not resumed and init_checkpoint is None  # otherwise the weights come from a checkpoint
         self.net = PolicyNet(recipe.model, rgb_size=env.image_size, load_pretrained=fresh).to(self.device).eval()
@@ -198,22 +215,6 @@ class PPOTrainer(StageTrainer):
                 self.net.load_state_dict(data["model"])
             except RuntimeError as err:
                 raise ExploreNavError(f"init checkpoint {init_checkpoint}: does not fit this recipe's model ({str(err).splitlines()[0][:120]})") from None
-        self.metrics = MetricsLog(self.dir, "iteration", resume_upto=self.iteration if resumed else None)
-        if not resumed:
-            self.metrics.flush()
-        keys = set(self.net.obs_keys) | {"bump"}
-        if self.curiosity is not None:
-            keys.add("rgb")
-        self.keys = tuple(sorted(keys))
-        s = env.image_size
-        space = {"rgb": ((s, s, 3), torch.uint8), "coarse_map": ((80, 80, 3), torch.uint8), "fine_map": ((80, 80, 3), torch.uint8), "bump": ((1,), torch.float32)}
-        self.buf = RolloutBuffer.allocate(self.T, self.N, {k: space[k] for k in self.keys}, self.device)
-        self.timers = dict.fromkeys(("env_s", "policy_s", "rollout_s", "reward_s", "update_s", "checkpoint_s"), 0.0)
-        self.acting = self.cfg.acting if self.cfg.acting != "auto" else ("workers" if self.device.type == "cpu" else "learner")
-        self.pool: EnvPool | None = None
-        self.progress: LiveProgress | None = None
-        if not resumed:
-            self.save()  # the "last good checkpoint" exists from the start
 
     # -- checkpoints ---------------------------------------------------------------------------------
     def _counters(self) -> dict:
@@ -222,135 +223,79 @@ class PPOTrainer(StageTrainer):
 
     def save(self) -> None:
         t0 = time.perf_counter()
-        payload = {
-            "stage": "ppo",
-            "model_config": self.recipe.model.model_dump(mode="json"),
-            "rgb_size": self.recipe.env.image_size,
-            "model": self.net.state_dict(),
-            "optimizer": self.opt.state_dict(),
-            "counters": self._counters(),
-            "rng": rng_state(),
-            "extra": {
-                "curiosity": self.curiosity.state_dict() if self.curiosity is not None else None,
-                "env_seed_rule": "reset seed of env e, rollout r, iteration i = SeedSequence([seed, 1, i, r, e]) mod 2**32",
-                "action_rule": "episode column j of iteration i samples from default_rng(stream_seed(seed, 2, i, j))",
-                "next_env_seeds": [episode_seeds(self.recipe.seed, self.iteration, r, self.E) for r in range(self.cfg.rollouts_per_env)],
-            },
-            "recipe": recipe_dict(self.recipe),
-            "code_version": self.code_version,
-            "seed": self.recipe.seed,
+        extra = {
+            "curiosity": self.curiosity.state_dict() if self.curiosity is not None else None,
+            "env_seed_rule": "reset seed of env e, rollout r, iteration i = SeedSequence([seed, 1, i, r, e]) mod 2**32",
+            "action_rule": "episode column j of iteration i samples from default_rng(stream_seed(seed, 2, i, j))",
+            "next_env_seeds": [episode_seeds(self.recipe.seed, self.iteration, r, self.E) for r in range(self.cfg.rollouts_per_env)],
         }
-        save_checkpoint(self.ckpt_path, payload)
+        save_checkpoint(self.ckpt_path, self.payload(self._counters(), extra))
         self.timers["checkpoint_s"] += time.perf_counter() - t0
         if self.on_checkpoint is not None:
             self.on_checkpoint(self._counters())
 
     def _load(self, path: Path) -> None:
-        data = load_checkpoint(path, "ppo checkpoint")
-        if data.get("stage") != "ppo":
-            raise ExploreNavError(f"ppo checkpoint {path}: written by stage {data.get('stage')!r}")
-        self.net.load_state_dict(data["model"])
-        self.opt.load_state_dict(data["optimizer"])
+        data = self.restore(path)
         c = data["counters"]
         self.iteration, self.steps, self.updates, self.elapsed_s = c["iteration"], c["steps"], c["updates"], c["elapsed_s"]
         if self.curiosity is not None and data["extra"].get("curiosity"):
             self.curiosity.load_state_dict(data["extra"]["curiosity"])
-        set_rng_state(data["rng"])
 
     # -- 1. rollout ----------------------------------------------------------------------------------
     @torch.no_grad()
     def collect(self, iteration: int) -> None:
-        """Fill self.buf with this iteration's episodes (see RolloutBuffer)."""
+        """Fill self.buf with this iteration's episodes (see RolloutBuffer), played by
+        acting.play_rollout: in the env workers (acting "workers") or here, pipelined over the
+        workers' groups ("learner"). env_s: waiting on the envs; policy_s: the rest."""
+        pool, t_start = self.pool, time.perf_counter()
+        seeds = self._iteration_seeds(iteration)
+        rng_seeds = action_seeds(self.recipe.seed, iteration, range(self.N))
         if self.acting == "workers":
-            return self._collect_in_workers(iteration)
-        if self.device.type != "cpu":
-            return self._collect(iteration)
-        with small_batch_kernels():
-            return self._collect(iteration)
+            parts, env_s = self._play_in_workers(seeds, rng_seeds)
+        else:
+            groups = [PoolGroup(pool, g) for g in range(len(pool.groups))]
+            on_step = lambda t: self.progress.update(self.steps + (t + 1) * self.N) if self.progress is not None and t % 50 == 49 else None  # noqa: E731
+            with small_batch_kernels() if self.device.type == "cpu" else nullcontext():
+                part, env_s = play_rollout(self.net, groups, [seeds[c] for c in pool.groups], self.T, rng_seeds, self.keys, self.device, on_step)
+            parts = [(slice(0, self.N), part)]
+        self.buf.episode_stats = []
+        for cols, part in parts:
+            self._store(cols, part)
+        total = time.perf_counter() - t_start
+        self.timers["env_s"] += env_s
+        self.timers["policy_s"] += total - env_s
+        self.timers["rollout_s"] += total
+        if self.acting == "workers" and self.progress is not None:
+            self.progress.update(self.steps + self.iter_steps)
 
     def _iteration_seeds(self, iteration: int) -> list[int]:
         return [s for r in range(self.cfg.rollouts_per_env) for s in episode_seeds(self.recipe.seed, iteration, r, self.E)]
 
-    def _collect_in_workers(self, iteration: int) -> None:
-        # Each group's worker plays its whole episodes with a copy of the policy; the trainer
-        # only sends the weights and copies the answers into the buffer. env_s: waiting for the
-        # episodes (simulation and the workers' policy); policy_s: the trainer's own share.
-        buf, pool = self.buf, self.pool
-        t_start = time.perf_counter()
-        state = state_arrays(self.net)
-        seeds = self._iteration_seeds(iteration)
+    def _play_in_workers(self, seeds: list[int], rng_seeds: list[int]) -> tuple[list[tuple[slice, EpisodeColumns]], float]:
+        """Each group's worker plays its whole episodes with a copy of the policy; the trainer only
+        sends the weights and collects the columns. Returns them and the seconds spent waiting."""
+        pool, state = self.pool, state_arrays(self.net)
         t0 = time.perf_counter()
         for g, cols in enumerate(pool.groups):
-            pool.send_play(g, state, seeds[cols], self.T, action_seeds(self.recipe.seed, iteration, range(cols.start, cols.stop)))
+            pool.send_play(g, state, seeds[cols], self.T, rng_seeds[cols])
         env_s = time.perf_counter() - t0  # an in-process pool plays here
-        buf.episode_stats = []
+        parts = []
         for g, cols in enumerate(pool.groups):
             t0 = time.perf_counter()
-            part = pool.recv(g)
+            parts.append((cols, pool.recv(g)))
             env_s += time.perf_counter() - t0
-            for k in self.keys:
-                buf.obs[k][:, cols] = torch.from_numpy(part.obs[k])
-            buf.actions[:, cols] = torch.from_numpy(part.actions)
-            buf.logp[:, cols] = torch.from_numpy(part.logp)
-            buf.values[:, cols] = torch.from_numpy(part.values)
-            buf.rewards[:, cols] = torch.from_numpy(part.rewards)
-            buf.episode_stats += part.stats
-        total = time.perf_counter() - t_start
-        self.timers["env_s"] += env_s
-        self.timers["policy_s"] += total - env_s
-        self.timers["rollout_s"] += total
-        if self.progress is not None:
-            self.progress.update(self.steps + self.iter_steps)
+        return parts, env_s
 
-    def _collect(self, iteration: int) -> None:
-        # All N episodes run at once, N = n_envs * rollouts_per_env simulators in the pool's
-        # worker groups. The groups are pipelined: while the policy picks group g's next
-        # actions, the other groups' workers are still stepping, so the learner's forward
-        # pass and the env steps overlap instead of taking turns.
-        buf, T, pool = self.buf, self.T, self.pool
-        rngs = [np.random.default_rng(s) for s in action_seeds(self.recipe.seed, iteration, range(self.N))]
-        buf.episode_stats = [{} for _ in range(self.N)]
-        t_start = time.perf_counter()
-        env_s = 0.0
-        seeds = self._iteration_seeds(iteration)
-        t0 = time.perf_counter()
-        for g, cols in enumerate(pool.groups):
-            pool.send(g, "reset", seeds[cols])
-        env_s += time.perf_counter() - t0
-        hidden = self.net.initial_state(self.N, self.device)
-        is_start = torch.ones(self.N, dtype=torch.bool, device=self.device)
-        not_start = torch.zeros(self.N, dtype=torch.bool, device=self.device)
-        episode_return = np.zeros(self.N)
-        for t in range(T + 1):
-            for g, cols in enumerate(pool.groups):
-                t0 = time.perf_counter()
-                obs, rewards, infos = pool.recv(g)
-                env_s += time.perf_counter() - t0
-                if t > 0:
-                    buf.rewards[t - 1, cols] = torch.from_numpy(rewards).to(self.device)
-                    episode_return[cols] += rewards
-                for k in self.keys:
-                    buf.obs[k][t, cols] = torch.from_numpy(obs[k])
-                step_obs = {k: buf.obs[k][t, cols] for k in self.net.obs_keys}
-                starts = (is_start if t == 0 else not_start)[cols]
-                logits, value, hidden[:, cols] = self.net.forward_step(step_obs, hidden[:, cols], starts)
-                buf.values[t, cols] = value
-                if t == T:
-                    for j, info in zip(range(cols.start, cols.stop), infos):
-                        buf.episode_stats[j] = {"env_return": float(episode_return[j]), **info}
-                    continue
-                actions, logp = sample_actions(logits.cpu(), rngs[cols])
-                t0 = time.perf_counter()
-                pool.send(g, "step", actions.tolist())  # an in-process pool steps here
-                env_s += time.perf_counter() - t0
-                buf.actions[t, cols] = torch.from_numpy(actions).to(self.device)
-                buf.logp[t, cols] = torch.from_numpy(logp).to(self.device)
-            if self.progress is not None and t % 50 == 49:
-                self.progress.update(self.steps + (t + 1) * self.N)
-        total = time.perf_counter() - t_start
-        self.timers["env_s"] += env_s
-        self.timers["policy_s"] += total - env_s
-        self.timers["rollout_s"] += total
+    def _store(self, cols: slice, part: EpisodeColumns) -> None:
+        """Copy episode columns into the buffer's columns `cols`."""
+        buf = self.buf
+        for k in self.keys:
+            buf.obs[k][:, cols] = torch.from_numpy(part.obs[k])
+        buf.actions[:, cols] = torch.from_numpy(part.actions)
+        buf.logp[:, cols] = torch.from_numpy(part.logp)
+        buf.values[:, cols] = torch.from_numpy(part.values)
+        buf.rewards[:, cols] = torch.from_numpy(part.rewards)
+        buf.episode_stats += part.stats
 
     # -- 2. reward -----------------------------------------------------------------------------------
     def shape_rewards(self, iteration: int) -> dict:
@@ -431,9 +376,9 @@ class PPOTrainer(StageTrainer):
             while self.iteration < stop:
                 i = self.iteration
                 t0 = time.perf_counter()
-                self.collect(i)
-                shaped = self.shape_rewards(i)
-                losses = self.update(i)
+                self.phase("rollout", self.collect, i)
+                shaped = self.phase("reward", self.shape_rewards, i)
+                losses = self.phase("update", self.update, i)
                 dt = time.perf_counter() - t0
                 self.iteration += 1
                 self.steps += self.iter_steps
@@ -444,6 +389,8 @@ class PPOTrainer(StageTrainer):
                     self.save()
                 if self.progress is not None:
                     self.progress.update(self.steps, self._summary(row))
+                for cb in self.callbacks:
+                    cb.on_iteration_end(self)
                 if "after_iteration" in self.hooks:
                     self.hooks["after_iteration"](self)
         finally:

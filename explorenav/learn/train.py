@@ -1,4 +1,4 @@
-"""Run a recipe: its stages in order, into one output folder; and the training benchmark.
+"""Run a recipe: its stages in order, into one output folder (the training benchmark: explorenav.bench).
 
 Output folder layout::
 
@@ -20,9 +20,6 @@ saved recipe is rewritten.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-import time
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable
@@ -34,6 +31,7 @@ from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.learn.recipe import Recipe, load_recipe, recipe_dict, recipe_yaml
+from explorenav.learn.stage import StageRun
 
 DEFAULT_RUNS_ROOT = "runs"
 TRAIN_LOCK = ".train.lock"  # OUT/.train.lock: held while a process trains in OUT (explorenav.locks)
@@ -304,18 +302,19 @@ def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_d
             continue
         meta.stage(kind, status="running", started=meta.data["stages"][kind].get("started") or datetime.now(timezone.utc).isoformat(timespec="seconds"))
         on_ckpt = lambda counters, kind=kind: meta.stage(kind, **counters)  # noqa: E731
+        run = StageRun(recipe.device, resume, progress, hooks, version, on_ckpt)
         try:
             if kind == "bc":
                 from explorenav.learn.bc import BCTrainer
 
-                trainer = BCTrainer(recipe, stage_dir, recipe.device, resume, demo_dataset, progress, hooks, version, on_ckpt)
+                trainer = BCTrainer(recipe, stage_dir, run, dataset=demo_dataset)
                 row = trainer.run()
                 previous_ckpt = trainer.best_path
             else:
                 from explorenav.learn.ppo import PPOTrainer
 
                 init = None if _ppo_resumes(out, resume) else _ppo_init(stage.init, previous_ckpt)
-                trainer = PPOTrainer(recipe, stage_dir, recipe.device, resume, init, progress, hooks, version, on_ckpt)
+                trainer = PPOTrainer(recipe, stage_dir, run, init_checkpoint=init)
                 row = trainer.run()
                 previous_ckpt = trainer.ckpt_path
         except ExploreNavError as err:
@@ -346,194 +345,3 @@ def _ppo_init(init: str, previous: Path | None) -> Path | None:
     if not path.is_file():
         raise ExploreNavError(f"ppo.init: checkpoint {path} not found (or use previous / scratch)")
     return path
-
-
-def _env_steps_per_s(recipe: Recipe, steps: int = 300) -> float:
-    """One env, this process, random actions, on the recipe's first house: the single-core env rate the
-    end-to-end rate is compared with (cf. `explorenav bench env`)."""
-    import numpy as np
-
-    from explorenav.env.explore_env import ExploreNavEnv
-
-    env = ExploreNavEnv(**{**recipe.env.model_dump(), "max_steps": steps + 10})
-    rng = np.random.default_rng(0)
-    env.reset(seed=0, options={"house": 0})  # always the recipe's first house: scenes differ in render cost
-    for _ in range(10):
-        env.step(int(rng.integers(6)))
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.step(int(rng.integers(6)))
-    dt = time.perf_counter() - t0
-    env.close()
-    return round(steps / dt, 1)
-
-
-def _cpu_timed(fn: Callable, acc: dict, key: str) -> Callable:
-    def wrapped(*args, **kwargs):
-        c0 = time.process_time()
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            acc[key] += time.process_time() - c0
-
-    return wrapped
-
-
-def _workers_cpu(trainer) -> dict[int, float]:
-    """CPU seconds (user + system) used so far by each env worker process, from /proc (Linux)."""
-    out = {}
-    ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
-    for p in getattr(trainer.pool, "procs", []) if trainer.pool is not None else []:
-        try:
-            fields = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()
-            out[p.pid] = (int(fields[11]) + int(fields[12])) / ticks
-        except (OSError, IndexError, ValueError):
-            pass
-    return out
-
-
-def _bench_header(recipe_path: str | Path, recipe: Recipe) -> dict:
-    """What every benchmark report starts with: the recipe and its model."""
-    return {"recipe": str(recipe_path), "device": recipe.device, "encoder": recipe.model.encoder, "variant": recipe.model.variant}
-
-
-def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), steps: int = 4000, device: str | None = None) -> dict:
-    """End-to-end PPO env-steps/s of a recipe's ppo stage (rollout + reward + update), with a time breakdown.
-
-    Runs whole iterations (at least one) until `steps` env steps are done, from a fresh
-    model, in a temporary folder. Worker start-up is timed separately and excluded.
-    Breakdown: rollout_s = env_s (waiting on the env workers: simulation, mapping, IPC)
-    + policy_s (batched policy forward, sampling, buffer writes); reward_s (curiosity
-    only); update_s (GAE + PPO epochs); checkpoint_s. env_alone_steps_per_s: one env stepped
-    alone in this process first, to tell a busy machine from a slow trainer.
-    idle_estimate_steps_per_s: what the same loop would do on otherwise idle cores, from CPU
-    time instead of wall time (trainer CPU + the slowest worker's CPU per step; Linux /proc).
-    """
-    from explorenav.learn.ppo import PPOTrainer
-
-    if steps < 1:
-        raise ExploreNavError(f"bench train: steps must be at least 1, got {steps}")
-    recipe = resolve_recipe(recipe_path, sets, device)
-    if recipe.stage("ppo") is None:
-        raise ExploreNavError(f"recipe {recipe_path}: has no ppo stage to benchmark")
-    preflight(recipe, need_demos=False)
-    cfg = recipe.stage("ppo")
-    env_alone = _env_steps_per_s(recipe)
-    with tempfile.TemporaryDirectory(prefix="explorenav-bench-") as tmp:
-        tr = PPOTrainer(recipe, Path(tmp) / "ppo", recipe.device, init_checkpoint=None)
-        iters = max(1, math.ceil(steps / tr.iter_steps))
-        t0 = time.perf_counter()
-        tr.open_pool()
-        startup = time.perf_counter() - t0
-        for k in tr.timers:
-            tr.timers[k] = 0.0
-        cpu = {"rollout": 0.0, "reward": 0.0, "update": 0.0}
-        for phase, method in (("rollout", "collect"), ("reward", "shape_rewards"), ("update", "update")):
-            tr.__dict__[method] = _cpu_timed(getattr(tr, method), cpu, phase)
-        workers_cpu0 = _workers_cpu(tr)
-        workers_cpu = {}
-        hooks = {"after_iteration": lambda t: workers_cpu.update(_workers_cpu(t)) if t.iteration == iters else None}
-        tr.hooks = hooks
-        load_before = os.getloadavg()[0]
-        t0 = time.perf_counter()
-        tr.run(max_iterations=iters)
-        wall = time.perf_counter() - t0
-        timers = dict(tr.timers)
-        done = iters * tr.iter_steps
-        updates = tr.updates
-    worker_cpu = max((workers_cpu.get(k, 0.0) - v for k, v in workers_cpu0.items()), default=0.0)
-    # synchronous loop on otherwise idle cores: trainer CPU (policy, update) + the slowest worker's CPU
-    idle_estimate = done / (sum(cpu.values()) + worker_cpu) if workers_cpu0 else None
-    r = lambda x: round(x, 3)  # noqa: E731
-    return {
-        **_bench_header(recipe_path, recipe),
-        "reward": cfg.reward.kind,
-        "n_envs": cfg.n_envs,
-        "workers": cfg.n_envs if cfg.workers is None else cfg.workers,
-        "torch_threads": tr.threads,
-        "cpus": os.cpu_count(),
-        "load_avg_1m_before": round(load_before, 2),
-        "env_alone_steps_per_s": env_alone,
-        "load_avg_1m_after": round(os.getloadavg()[0], 2),
-        "iterations": iters,
-        "steps": done,
-        "optimizer_steps": updates,
-        "startup_s": r(startup),
-        "wall_s": r(wall),
-        "steps_per_s": round(done / wall, 1),
-        "rollout_steps_per_s": round(done / timers["rollout_s"], 1) if timers["rollout_s"] else None,
-        "update_samples_per_s": round(done * cfg.epochs / timers["update_s"], 1) if timers["update_s"] else None,
-        "breakdown_s": {k.removesuffix("_s"): r(v) for k, v in timers.items()},
-        "breakdown_frac": {k.removesuffix("_s"): round(v / wall, 3) for k, v in timers.items() if k not in ("env_s", "policy_s")},
-        "rollout_frac": {"env": round(timers["env_s"] / timers["rollout_s"], 3), "policy": round(timers["policy_s"] / timers["rollout_s"], 3)} if timers["rollout_s"] else {},
-        "ms_per_step": {k.removesuffix("_s"): round(1000 * v / done, 3) for k, v in timers.items()},
-        "cpu_ms_per_step": {**{f"trainer_{k}": round(1000 * v / done, 3) for k, v in cpu.items()},
-                            "slowest_worker": round(1000 * worker_cpu / done, 3)},  # fmt: skip
-        "idle_estimate_steps_per_s": round(idle_estimate, 1) if idle_estimate else None,
-    }
-
-
-def bench_bc(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), updates: int = 40, val_windows: int = 32, device: str | None = None) -> dict:
-    """Behavioural-cloning samples/s of a recipe's bc stage, with a time breakdown.
-
-    Trains a fresh model for `updates` optimiser steps (whole batches of the first epoch's
-    window order), in a temporary folder, then runs validation on `val_windows` windows.
-    data_s: waiting for the next window from the stream (decoding, in the loader processes
-    or here); train_s: batching and the model (forward, backward, Adam). A sample is one
-    demonstrated step (padding excluded).
-    """
-    from explorenav.learn.bc import STREAM_BC_TRAIN, BCTrainer
-    from explorenav.learn.stage import stream_seed
-
-    if updates < 1 or val_windows < 1:
-        raise ExploreNavError(f"bench bc: updates and val_windows must be at least 1, got {updates} and {val_windows}")
-    recipe = resolve_recipe(recipe_path, sets, device)
-    cfg = recipe.stage("bc")
-    if cfg is None:
-        raise ExploreNavError(f"recipe {recipe_path}: has no bc stage to benchmark")
-    preflight(recipe, need_demos=True)
-    load_before = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory(prefix="explorenav-bench-") as tmp:
-        tr = BCTrainer(recipe, Path(tmp) / "bc", recipe.device)
-        tr.cfg = cfg.model_copy(update={"max_updates": updates, "max_val_windows": val_windows})
-        data_s = train_s = 0.0
-        samples = 0
-        stream = tr._stream("train", stream_seed(recipe.seed, STREAM_BC_TRAIN, 0))
-        windows = iter(stream)
-        t_start = time.perf_counter()
-        try:
-            while tr.updates < updates:
-                t0 = time.perf_counter()
-                batch = [w for _, w in zip(range(cfg.batch_windows), windows)]
-                t1 = time.perf_counter()
-                if not batch:
-                    break
-                _, n, _ = tr.train_batch(batch)
-                data_s, train_s = data_s + t1 - t0, train_s + time.perf_counter() - t1
-                samples += n
-        finally:
-            stream.close()
-        wall = time.perf_counter() - t_start
-        t0 = time.perf_counter()
-        _, val_n = tr.evaluate()
-        val_s = time.perf_counter() - t0
-    r = lambda x: round(x, 3)  # noqa: E731
-    return {
-        **_bench_header(recipe_path, recipe),
-        "batch_windows": cfg.batch_windows,
-        "window_segments": cfg.window_segments,
-        "seq_len": cfg.seq_len,
-        "loader_workers": cfg.loader_workers,
-        "torch_threads": tr.threads,
-        "cpus": os.cpu_count(),
-        "load_avg_1m_before": round(load_before, 2),
-        "updates": tr.updates,
-        "samples": samples,
-        "wall_s": r(wall),
-        "samples_per_s": round(samples / wall, 1),
-        "breakdown_s": {"data": r(data_s), "train": r(train_s)},
-        "ms_per_sample": {"data": round(1000 * data_s / max(samples, 1), 4), "train": round(1000 * train_s / max(samples, 1), 4)},
-        "val_samples": val_n,
-        "val_s": r(val_s),
-        "val_samples_per_s": round(val_n / val_s, 1) if val_s > 0 else None,
-    }
