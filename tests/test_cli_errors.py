@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 from conftest import save, two_rooms
-from test_learn_helpers import FakeDemoDataset, tiny_sets
+from learn_helpers import FakeDemoDataset, tiny_sets
 from typer.testing import CliRunner
 
 from explorenav.cli import app

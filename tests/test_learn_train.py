@@ -1,4 +1,4 @@
-"""Training: smoke runs of every recipe, resume after a kill, NaN stops, rewards, env workers, bench."""
+"""Training (learn/train.py): smoke runs of every recipe, resume after a kill, NaN stops, init, continue, ship."""
 
 from __future__ import annotations
 
@@ -9,17 +9,12 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from test_learn_helpers import FakeDemoDataset, tiny_sets
+from learn_helpers import FakeDemoDataset, tiny_sets
 
 import explorenav.learn.ppo as ppo_mod
 from explorenav.env.explore_env import ExploreNavEnv
 from explorenav.errors import ExploreNavError
-from explorenav.houses.raster import house_raster
-from explorenav.houses.schema import load_house
 from explorenav.learn.agent import PolicyAgent
-from explorenav.learn.envpool import EnvPool
-from explorenav.learn.rewards import ExtrinsicReward
-from explorenav.bench import bench_train
 from explorenav.learn.train import train
 
 torch.set_num_threads(1)  # the learner's setting on small machines; 2 threads on a busy 2-core box crawl
@@ -271,132 +266,6 @@ def test_bc_keeps_the_best_validation_checkpoint(two_rooms_path, tmp_path, monke
     assert all(0 <= r["train_accuracy"] <= 1 for r in rows)
 
 
-# -- rewards ----------------------------------------------------------------------------------------
-def test_extrinsic_locations_spread_evenly_and_pay_once(two_rooms_path):
-    house = load_house(two_rooms_path)
-    free_m2 = house_raster(house).traversable_area_m2()
-    for density in (1.0, 4.0):
-        env = ExtrinsicReward(ExploreNavEnv(houses=(str(two_rooms_path),), max_steps=200), density, 0.5, None, bump_penalty=True)
-        obs, info = env.reset(seed=1)
-        n = info["extrinsic_locations"]
-        assert abs(n - density * free_m2) <= 0.25 * density * free_m2 + 2
-        rng = np.random.default_rng(0)
-        total, collected0 = 0.0, info["extrinsic_collected"]
-        for _ in range(200):
-            obs, r, _, _, info = env.step(int(rng.choice([0, 0, 0, 4, 5, 2, 3])))
-            total += r
-        gained = info["extrinsic_collected"] - collected0
-        assert gained > 0 and info["extrinsic_collected"] <= n
-        assert total == pytest.approx(gained * 0.2 / density - 0.006 * info["collisions"], abs=1e-6)
-
-
-def test_curiosity_rewards_and_forward_model_learns():
-    from explorenav.learn.curiosity import Curiosity
-    from explorenav.learn.recipe import CuriosityConfig
-
-    torch.manual_seed(0)
-    cur = Curiosity(CuriosityConfig(feature_size=32, hidden=64, lr=1e-3, batch_size=64), 0.99, torch.device("cpu"), 80)
-    rgb = torch.randint(0, 256, (21, 2, 80, 80, 3), dtype=torch.uint8)
-    actions = torch.randint(0, 6, (20, 2))
-    r, feats = cur.rewards(rgb, actions)
-    assert r.shape == (20, 2) and torch.isfinite(r).all() and (r >= 0).all()
-    frozen = [p.clone() for p in cur.phi.parameters()]
-    losses = [cur.update(feats, actions, torch.Generator().manual_seed(i)) for i in range(30)]
-    assert losses[-1] < losses[0]
-    assert all(torch.equal(a, b) for a, b in zip(frozen, cur.phi.parameters()))  # the feature space is fixed
-    r2, _ = cur.rewards(rgb, actions)
-    assert float(r2.mean()) < float(r.mean())  # seen transitions become less surprising
-
-
-# -- env workers ------------------------------------------------------------------------------------
-def test_worker_processes_match_in_process_envs(two_rooms_path):
-    kwargs = {"houses": (str(two_rooms_path),), "max_steps": 15}
-    keys = ("coarse_map", "fine_map", "rgb", "bump")
-    runs = []
-    for workers in (0, 2):
-        with EnvPool(kwargs, 2, workers, keys=keys) as pool:
-            obs, _, infos = pool.reset([5, 6])
-            trace = [obs]
-            for t in range(15):
-                obs, rewards, infos = pool.step([t % 6, (t * 5) % 6])
-                trace.append({**obs, "r": rewards})
-            runs.append((trace, infos))
-    (ta, ia), (tb, ib) = runs
-    assert ia == ib
-    for a, b in zip(ta, tb):
-        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
-    assert ta[0]["rgb"].shape == (2, 80, 80, 3) and ta[0]["rgb"].dtype == np.uint8
-
-
-@pytest.mark.parametrize("acting,workers", [("learner", 2), ("workers", 0), ("workers", 2)])
-def test_rollout_matches_in_process_learner_rollout(two_rooms_path, tmp_path, acting, workers):
-    """Pipelined learner-side acting over 2 workers, and copies of the policy playing in this process or
-    in 2 workers, all fill the buffer that the learner acting for 4 in-process episodes fills."""
-    from explorenav.learn.ppo import PPOTrainer, episode_seeds
-    from explorenav.learn.train import resolve_recipe
-
-    bufs = []
-    for mode, w in (("learner", 0), (acting, workers)):
-        sets = tiny_sets(two_rooms_path, steps=12, rollouts=2, n_envs=2, bc=False) + [f"ppo.workers={w}", "ppo.init=scratch", f"ppo.acting={mode}"]
-        recipe = resolve_recipe(ROOT / "recipes/cpu/rl_map_rgb.yaml", sets)
-        trainer = PPOTrainer(recipe, tmp_path / f"{mode}{w}")
-        try:
-            trainer.open_pool()
-            assert len(trainer.pool.groups) == max(w, 1)
-            trainer.collect(0)
-        finally:
-            trainer.close()
-        bufs.append(trainer.buf)
-    a, b = bufs
-    for k in a.obs:
-        assert torch.equal(a.obs[k], b.obs[k]), k
-    assert torch.equal(a.actions, b.actions) and torch.equal(a.rewards, b.rewards)
-    assert len(set(a.actions[:, 0].tolist())) > 1  # a real policy's samples, not one action
-    # other batch sizes through the network: equal up to float summation order
-    assert torch.allclose(a.values, b.values, atol=1e-5) and torch.allclose(a.logp, b.logp, atol=1e-5)
-    assert a.episode_stats == b.episode_stats and len(a.episode_stats) == 4
-    # column j = rollout j // 2, env j % 2 keeps its documented reset seed
-    env = ExploreNavEnv(houses=(str(two_rooms_path),), max_steps=12)
-    for j in range(4):
-        obs, _ = env.reset(seed=episode_seeds(0, 0, j // 2, 2)[j % 2])
-        assert np.array_equal(obs["rgb"], a.obs["rgb"][0, j].numpy())
-    env.close()
-
-
-def test_sampled_actions_follow_the_softmax_and_their_own_streams():
-    from explorenav.learn.acting import sample_actions
-
-    logits = torch.log(torch.tensor([[0.7, 0.1, 0.1, 0.05, 0.05, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]))
-    rngs = [np.random.default_rng(1), np.random.default_rng(2)]
-    draws = np.array([sample_actions(logits, rngs)[0] for _ in range(4000)])
-    freq = np.bincount(draws[:, 0], minlength=6) / len(draws)
-    assert np.allclose(freq, [0.7, 0.1, 0.1, 0.05, 0.05, 0.0], atol=0.025)
-    assert (draws[:, 1] == 5).all()  # a zero-probability action is never drawn
-    _, logp = sample_actions(logits, [np.random.default_rng(3)] * 2)
-    assert logp[1] == pytest.approx(0.0)
-    # column 0's draws do not depend on what column 1 draws
-    again = [sample_actions(logits[:1], [r])[0][0] for r in [np.random.default_rng(1)] for _ in range(4000)]
-    assert np.array_equal(np.array(again), draws[:, 0])
-
-
-def test_worker_failure_is_one_line_error(tmp_path):
-    with pytest.raises(ExploreNavError) as err:
-        EnvPool({"houses": (str(tmp_path / "missing.json"),), "max_steps": 5}, 1, 1).reset([0])
-    assert "env worker failed" in str(err.value) and "\n" not in str(err.value)
-
-
-def test_bench_train_reports_throughput_and_breakdown(two_rooms_path):
-    sets = tiny_sets(two_rooms_path, steps=40, rollouts=1, bc=False)
-    out = bench_train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", sets, steps=40)
-    assert out["steps"] == 40 and out["steps_per_s"] > 0
-    b = out["breakdown_s"]
-    assert b["rollout"] > 0 and b["update"] > 0 and b["env"] > 0 and b["policy"] > 0
-    assert abs(b["env"] + b["policy"] - b["rollout"]) < 1e-2
-    assert set(out["rollout_frac"]) == {"env", "policy"}
-    with pytest.raises(ExploreNavError, match="no ppo stage"):
-        bench_train(ROOT / "recipes/cpu/il_map_rgb.yaml", [], steps=10)
-
-
 def test_cuda_request_without_cuda_is_one_line_error(tmp_path, two_rooms_path):
     if torch.cuda.is_available():
         pytest.skip("this machine has CUDA")
@@ -420,68 +289,6 @@ def test_missing_inputs_fail_before_anything_is_written(tmp_path, two_rooms_path
         train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", base + sets, tmp_path / "out", progress=False)
     assert msg in str(err.value) and "\n" not in str(err.value)
     assert not (tmp_path / "out").exists()
-
-
-def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path, demos):
-    from explorenav.learn.card import write_model_card
-
-    out = tmp_path / "il_rl"
-    train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", tiny_sets(two_rooms_path), out, demo_dataset=demos, progress=False)
-    results = tmp_path / "results"
-    label = "il_rl-ppo-last"
-    summary = {"task": "coverage", "agent": str(out / "ppo/last.pt"), "episodes": 2, "runs": 3, "steps": 1000,
-               "by_eta": {"0.00": {"at": {"500": {"mean": 11.0, "min": 10.0, "max": 12.0},
-                                          "1000": {"mean": 21.0, "min": 20.0, "max": 22.5}}}}}  # fmt: skip
-    (results / "coverage" / label).mkdir(parents=True)
-    (results / "coverage" / label / "summary.json").write_text(json.dumps(summary))
-    noise = {"task": "noise", "agent": str(out / "ppo/last.pt"), "episodes": 2, "runs": 3, "steps": 1000,
-             "by_eta": {"0.00": {"final": {"mean": 21.0, "min": 20.0, "max": 22.5}},
-                        "0.10": {"final": {"mean": 15.5, "min": 14.0, "max": 17.0}}}}  # fmt: skip
-    (results / "noise" / label).mkdir(parents=True)
-    (results / "noise" / label / "summary.json").write_text(json.dumps(noise))
-    (results / "affordance" / label).mkdir(parents=True)
-    (results / "affordance" / label / "summary.json").write_text(json.dumps({**summary, "task": "affordance", "by_eta": {"0.00": {"at": {"1000": {"mean": 9.5, "min": 9.0, "max": 10.0}}}}}))
-    at = {"1.0": {"top1": 0.25, "top5": 0.5}, "2.0": {"top1": 0.5, "top5": 0.75}}
-    localization = {"by_features": {"colour-layout": {"at": at, "houses": 2, "explore_coverage_m2_mean": 30.0,
-                                                      "per_house": {"a": {"top1_1m": 0.0}, "b": {"top1_1m": 0.5}}}}}  # fmt: skip
-    spl = {"default_radius": "0.20", "houses": 2, "queries": 4, "per_house": {"a": {"with_spl": 0.5}, "b": {"with_spl": 0.9}},
-           "no_exploration": {"by_radius": {"0.20": {"spl": 0.6, "success_rate": 0.75}}},
-           "with_exploration": {"by_radius": {"0.20": {"spl": 0.7, "success_rate": 1.0}}}}  # fmt: skip
-    for task, payload in (("localization", localization), ("spl", spl)):
-        (results / task / label).mkdir(parents=True)
-        (results / task / label / "summary.json").write_text(json.dumps(payload))
-    (out / "NOTES.md").write_text("## Findings\nhand-written")
-    text = write_model_card(out, results).read_text()
-    bc_rows = (out / "bc/metrics.csv").read_text().splitlines()
-    best = max(float(r.split(",")[6]) for r in bc_rows[1:])
-    assert f"best {best:.3f}" in text and "ppo: 160 of 160 env steps" in text
-    assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
-    assert "η=0.00: 21.0 (20.0–22.5), η=0.10: 15.5 (14.0–17.0)" in text
-    assert "doors drawn but passable, 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 9.5 (9.0–10.0)" in text
-    assert "within 1 m 0.250 / 0.500, within 2 m 0.500 / 0.750; top-1 within 1 m per house 0.00–0.50" in text
-    assert "success within 0.20 m (2 test houses, 4 queries): 0.700 (per house 0.500–0.900; without exploration 0.600)" in text
-    assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
-    with pytest.raises(ExploreNavError, match="not a training run folder"):
-        write_model_card(tmp_path / "nowhere", results)
-
-
-def test_model_card_training_curve_is_window_means_of_the_metrics():
-    """Columns every 100 iterations, each the mean of 25, plus the last 25; a metric the run does not log has no row."""
-    from explorenav.learn.card import _ppo_lines
-
-    keys = ("true_coverage_m2", "reward_mean", "collisions", "entropy", "explained_variance")
-    rows = [{"iteration": str(i), "steps": str(i * 2000), "time_s": str(i * 10.0), "steps_per_s": str(100 + i % 7),
-             **{k: str(float(i)) for k in keys}} for i in range(1, 231)]  # fmt: skip
-    text = "\n".join(_ppo_lines(rows, 460_000))
-    assert "| iterations | 1–25 | 101–125 | 201–225 | 206–230 |" in text
-    assert "| true coverage, m² | 13.0 | 113.0 | 213.0 | 218.0 |" in text
-    assert "| collisions per episode | 13.0 | 113.0 | 213.0 | 218.0 |" in text
-    assert "locations collected" not in text and "curiosity" not in text
-    assert "per iteration median 103, 100–106" in text
-    assert "| iterations | 1–25 | 101–125 | 201–225 |" in "\n".join(_ppo_lines(rows[:225], None))  # no repeated last column
-    short = "\n".join(_ppo_lines(rows[:24], None))  # too short for one window: first and last 10 iterations instead
-    assert "iterations |" not in short and "first 5.5 m², last 19.5 m²" in short
-    assert "first 5.5" not in text  # the table says it when there is one
 
 
 def _differences(a, b, where=""):

@@ -1,4 +1,4 @@
-"""Helpers for the learning tests (no tests here): an in-memory DemoDataset with the lead's interface."""
+"""Helpers for the learning tests: an in-memory DemoDataset with the lead's interface."""
 
 from __future__ import annotations
 

@@ -1,0 +1,84 @@
+"""Model cards (learn/card.py): a run's training and evaluation in one page."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from learn_helpers import FakeDemoDataset, tiny_sets
+
+from explorenav.errors import ExploreNavError
+from explorenav.learn.train import train
+
+torch.set_num_threads(1)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return FakeDemoDataset(n_demos=4, demo_len=30)
+
+
+def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path, demos):
+    from explorenav.learn.card import write_model_card
+
+    out = tmp_path / "il_rl"
+    train(ROOT / "recipes/cpu/il_rl_map_rgb.yaml", tiny_sets(two_rooms_path), out, demo_dataset=demos, progress=False)
+    results = tmp_path / "results"
+    label = "il_rl-ppo-last"
+    summary = {"task": "coverage", "agent": str(out / "ppo/last.pt"), "episodes": 2, "runs": 3, "steps": 1000,
+               "by_eta": {"0.00": {"at": {"500": {"mean": 11.0, "min": 10.0, "max": 12.0},
+                                          "1000": {"mean": 21.0, "min": 20.0, "max": 22.5}}}}}  # fmt: skip
+    (results / "coverage" / label).mkdir(parents=True)
+    (results / "coverage" / label / "summary.json").write_text(json.dumps(summary))
+    noise = {"task": "noise", "agent": str(out / "ppo/last.pt"), "episodes": 2, "runs": 3, "steps": 1000,
+             "by_eta": {"0.00": {"final": {"mean": 21.0, "min": 20.0, "max": 22.5}},
+                        "0.10": {"final": {"mean": 15.5, "min": 14.0, "max": 17.0}}}}  # fmt: skip
+    (results / "noise" / label).mkdir(parents=True)
+    (results / "noise" / label / "summary.json").write_text(json.dumps(noise))
+    (results / "affordance" / label).mkdir(parents=True)
+    (results / "affordance" / label / "summary.json").write_text(json.dumps({**summary, "task": "affordance", "by_eta": {"0.00": {"at": {"1000": {"mean": 9.5, "min": 9.0, "max": 10.0}}}}}))
+    at = {"1.0": {"top1": 0.25, "top5": 0.5}, "2.0": {"top1": 0.5, "top5": 0.75}}
+    localization = {"by_features": {"colour-layout": {"at": at, "houses": 2, "explore_coverage_m2_mean": 30.0,
+                                                      "per_house": {"a": {"top1_1m": 0.0}, "b": {"top1_1m": 0.5}}}}}  # fmt: skip
+    spl = {"default_radius": "0.20", "houses": 2, "queries": 4, "per_house": {"a": {"with_spl": 0.5}, "b": {"with_spl": 0.9}},
+           "no_exploration": {"by_radius": {"0.20": {"spl": 0.6, "success_rate": 0.75}}},
+           "with_exploration": {"by_radius": {"0.20": {"spl": 0.7, "success_rate": 1.0}}}}  # fmt: skip
+    for task, payload in (("localization", localization), ("spl", spl)):
+        (results / task / label).mkdir(parents=True)
+        (results / task / label / "summary.json").write_text(json.dumps(payload))
+    (out / "NOTES.md").write_text("## Findings\nhand-written")
+    text = write_model_card(out, results).read_text()
+    bc_rows = (out / "bc/metrics.csv").read_text().splitlines()
+    best = max(float(r.split(",")[6]) for r in bc_rows[1:])
+    assert f"best {best:.3f}" in text and "ppo: 160 of 160 env steps" in text
+    assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
+    assert "η=0.00: 21.0 (20.0–22.5), η=0.10: 15.5 (14.0–17.0)" in text
+    assert "doors drawn but passable, 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 9.5 (9.0–10.0)" in text
+    assert "within 1 m 0.250 / 0.500, within 2 m 0.500 / 0.750; top-1 within 1 m per house 0.00–0.50" in text
+    assert "success within 0.20 m (2 test houses, 4 queries): 0.700 (per house 0.500–0.900; without exploration 0.600)" in text
+    assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
+    with pytest.raises(ExploreNavError, match="not a training run folder"):
+        write_model_card(tmp_path / "nowhere", results)
+
+
+def test_model_card_training_curve_is_window_means_of_the_metrics():
+    """Columns every 100 iterations, each the mean of 25, plus the last 25; a metric the run does not log has no row."""
+    from explorenav.learn.card import _ppo_lines
+
+    keys = ("true_coverage_m2", "reward_mean", "collisions", "entropy", "explained_variance")
+    rows = [{"iteration": str(i), "steps": str(i * 2000), "time_s": str(i * 10.0), "steps_per_s": str(100 + i % 7),
+             **{k: str(float(i)) for k in keys}} for i in range(1, 231)]  # fmt: skip
+    text = "\n".join(_ppo_lines(rows, 460_000))
+    assert "| iterations | 1–25 | 101–125 | 201–225 | 206–230 |" in text
+    assert "| true coverage, m² | 13.0 | 113.0 | 213.0 | 218.0 |" in text
+    assert "| collisions per episode | 13.0 | 113.0 | 213.0 | 218.0 |" in text
+    assert "locations collected" not in text and "curiosity" not in text
+    assert "per iteration median 103, 100–106" in text
+    assert "| iterations | 1–25 | 101–125 | 201–225 |" in "\n".join(_ppo_lines(rows[:225], None))  # no repeated last column
+    short = "\n".join(_ppo_lines(rows[:24], None))  # too short for one window: first and last 10 iterations instead
+    assert "iterations |" not in short and "first 5.5 m², last 19.5 m²" in short
+    assert "first 5.5" not in text  # the table says it when there is one
