@@ -118,12 +118,12 @@ def test_study_plan_left_lists_only_what_is_not_done(tmp_path, monkeypatch):
 def test_figures_list_what_they_wrote_and_take_several_results_roots(fixture_results, monkeypatch):
     import csv
 
-    import explorenav.figures.paper as paper
+    import explorenav.tasks.snapshots as snapshots
     from test_figures import STEPS, _coverage, _write
 
     root = fixture_results
-    monkeypatch.setattr(paper, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier snapshots: no torch, fast
-    monkeypatch.setattr(paper, "SNAPSHOT_STEPS", STEPS)
+    monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier snapshots: no torch, fast
+    monkeypatch.setattr(snapshots, "SNAPSHOT_STEPS", STEPS)
     mine = root / "mine"
     _write(mine, "coverage", "random", _coverage(45.0, agent="random"))  # replaces the first root's random
     _write(mine, "coverage", "straight", _coverage(35.0, agent="straight"))  # one the first root lacks

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 from conftest import box_room, two_rooms
 
+import explorenav.figures.output as output
 import explorenav.figures.paper as paper
+import explorenav.tasks.snapshots as snapshots
 from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import PAPER_ROW, draw_downstream_figures
 from explorenav.io import canonical_json, write_text_atomic
@@ -77,10 +79,10 @@ def _rows(path: Path) -> list[dict]:
 
 def test_every_figure_is_written(fixture_results, monkeypatch):
     root = fixture_results
-    monkeypatch.setattr(paper, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier: no torch, fast
-    monkeypatch.setattr(paper, "SNAPSHOT_STEPS", STEPS)
+    monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier: no torch, fast
+    episode = snapshots.snapshot_episode(root / "houses", steps=STEPS)
     out = root / "figs"
-    status = {**paper.make_all(root / "results", root / "houses", [root / "runs"], out), **draw_downstream_figures(root / "results", out)}
+    status = {**paper.make_all(root / "results", root / "houses", [root / "runs"], out, snapshots=episode), **draw_downstream_figures(root / "results", out)}
     assert not [v for v in status.values() if isinstance(v, str)], status
     figures = ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch", "ablations", "house_layouts", "house_area_histogram", "map_snapshots", "policy_inputs",
                "training_curve", "localization_success", "spl_table")  # fmt: skip
@@ -150,7 +152,7 @@ def _drawn_styles(monkeypatch) -> dict[str, dict[str, tuple]]:
         lines = [line for ax in fig.axes for line in ax.get_lines() if line.get_gid()]
         drawn[Path(path).stem] = {line.get_gid(): (matplotlib.colors.to_hex(line.get_color()), line.get_linestyle()) for line in lines}
 
-    monkeypatch.setattr(paper, "save_figure", record)
+    monkeypatch.setattr(output, "save_figure", record)
     return drawn
 
 
@@ -195,7 +197,7 @@ def test_figures_draw_an_outside_agent_with_its_label(fixture_results, monkeypat
     def record(fig, path):  # each panel's legend texts
         panels[Path(path).stem] = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]
 
-    monkeypatch.setattr(paper, "save_figure", record)
+    monkeypatch.setattr(output, "save_figure", record)
     for with_agents in ((), ("bump_turn",)):
         paper.coverage_vs_time(results, fixture_results / "figs", with_agents)
         paper.coverage_vs_noise(results, fixture_results / "figs", with_agents)
@@ -210,7 +212,7 @@ def test_figures_draw_an_outside_agent_with_its_label(fixture_results, monkeypat
 
 
 def test_a_curve_with_seeds_is_their_mean_with_the_per_seed_range(fixture_results):
-    from explorenav.figures.claims import SEEDED
+    from explorenav.analysis.curves import SEEDED
 
     results = fixture_results / "results"
     seeds, _ = SEEDED["IL+RL Map+RGB"]
@@ -245,10 +247,12 @@ def test_spl_table_has_the_papers_row(fixture_results):
     assert {r["agent"] for r in rows} == {"straight", "frontier_tuned", PAPER_ROW}
 
 
-@pytest.mark.skipif(not (REPO / paper.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
+@pytest.mark.skipif(not (REPO / snapshots.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
 def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):
-    monkeypatch.setattr(paper, "SNAPSHOT_CHECKPOINT", REPO / paper.SNAPSHOT_CHECKPOINT)  # wherever pytest runs
-    paths = paper.map_snapshots(fixture_results / "houses", fixture_results / "figs", steps=10)
+    monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", REPO / snapshots.SNAPSHOT_CHECKPOINT)  # wherever pytest runs
+    episode = snapshots.snapshot_episode(fixture_results / "houses", steps=10)
+    assert episode.spec == str(REPO / snapshots.SNAPSHOT_CHECKPOINT) and episode.missing is None
+    paths = paper.map_snapshots(episode, fixture_results / "figs")
     assert len(paths) == 6
     assert {r["agent"] for r in _rows(fixture_results / "figs" / "map_snapshots.csv")} == {"il_rl_map_rgb-ppo-last"}
 

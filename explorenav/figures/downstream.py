@@ -14,7 +14,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from explorenav.figures.paper import _save, _summaries, legend_name  # noqa: E402
+from explorenav.analysis.curves import task_summaries  # noqa: E402
+from explorenav.figures.output import save_figure_files  # noqa: E402
+from explorenav.figures.paper import legend_name  # noqa: E402
 from explorenav.figures.style import palette  # noqa: E402
 from explorenav.tasks.downstream import NO_EXPLORATION  # noqa: E402
 from explorenav.tasks.localization import DEFAULT_FEATURES  # noqa: E402
@@ -27,7 +29,7 @@ PAPER_ROW = "Paper (Chen et al., 2019)"
 
 def _agent_summaries(results: Path, task: str) -> dict[str, dict]:
     """The agents' summaries of `task`, without the agent-independent no-exploration folder."""
-    return {a: s for a, s in _summaries(Path(results), task).items() if a != NO_EXPLORATION}
+    return {a: s for a, s in task_summaries(Path(results), task).items() if a != NO_EXPLORATION}
 
 
 def _pick_features(summaries: dict[str, dict]) -> str:
@@ -68,7 +70,7 @@ def localization_figure(results: Path, out: Path) -> list[Path] | str:
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("success rate")
     axes[1].legend(fontsize=7, loc="upper left", title="agent (houses×queries)", title_fontsize=7)
-    return _save(fig, out, "localization_success", ("agent", "features", "houses", "queries", "threshold_m", "top1", "top5"), rows)
+    return save_figure_files(fig, out, "localization_success", ("agent", "features", "houses", "queries", "threshold_m", "top1", "top5"), rows)
 
 
 def _bold_better(table, row: int, spl_without: float, spl_with: float) -> None:
@@ -112,7 +114,7 @@ def spl_table_figure(results: Path, out: Path) -> list[Path] | str:
     for j, (spl_without, spl_with) in enumerate(spls, start=1):
         _bold_better(table, j, spl_without, spl_with)
     ax.set_title(f"Navigation SPL (ours: success within {radius} m)", fontsize=9)
-    return _save(fig, out, "spl_table", ("agent", "condition", "radius_m", "houses", "queries", "max_steps", "spl", "success_rate", "path_ratio_mean"), rows)
+    return save_figure_files(fig, out, "spl_table", ("agent", "condition", "radius_m", "houses", "queries", "max_steps", "spl", "success_rate", "path_ratio_mean"), rows)
 
 
 def draw_downstream_figures(results_root: Path, out_dir: Path) -> dict[str, list[Path] | str]:

@@ -10,11 +10,9 @@ the min–max of the per-seed means as its band.
 from __future__ import annotations
 
 import csv
-import io
-import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import matplotlib
 
@@ -26,16 +24,18 @@ import numpy as np  # noqa: E402
 from explorenav.agents import agent_label  # noqa: E402
 from explorenav.constants import COARSE_EXTENT_M, FINE_EXTENT_M  # noqa: E402
 from explorenav.errors import ExploreNavError  # noqa: E402
-from explorenav.figures.claims import CURVES, PARADIGMS, write_claims  # noqa: E402
+from explorenav.analysis.claims import write_claims  # noqa: E402
+from explorenav.analysis.curves import AGENT_ORDER, CURVES, PARADIGMS  # noqa: E402
+from explorenav.figures.output import save_figure_files  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND, finished_stage_logs  # noqa: E402
 from explorenav.houses.topdown import (LAYOUT_COLOURS, MAP_COLOURS, colour_handles, draw_house, draw_path, layout_rgb, map_image,  # noqa: E402
-                                     path_handles, save_figure, scale_bar)  # fmt: skip
+                                     path_handles, scale_bar)  # fmt: skip
 from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, curve_of, palette, revision_of, seed_of  # noqa: E402
-from explorenav.io import write_text_atomic  # noqa: E402
 from explorenav.mapping.egocentric import FREE_RGB, OCCUPIED_RGB, UNKNOWN_RGB  # noqa: E402
-from explorenav.seeding import agent_seed  # noqa: E402
 
-AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
+if TYPE_CHECKING:
+    from explorenav.tasks.snapshots import SnapshotEpisode
+
 # legend and CSV name of a curve, where not the agent label
 CURVE_NAMES = {"frontier_pg": "frontier_tuned + pose graph"}
 
@@ -65,27 +65,6 @@ def _counts(episodes: int | None, runs: int) -> str:
     """'100 ep. × 3 runs', '1 run'."""
     r = f"{runs} run{'s' if runs != 1 else ''}"
     return f"{episodes} ep. × {r}" if episodes else r
-
-
-def _save(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{name}.{ext}" for ext in ("png", "pdf")]
-    for path in paths:
-        save_figure(fig, path)
-    plt.close(fig)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    w.writerows(rows)
-    write_text_atomic(out / f"{name}.csv", buf.getvalue())
-    return paths + [out / f"{name}.csv"]
-
-
-def _summaries(results: Path, task: str) -> dict[str, dict]:
-    """agent label -> summary.json of results/TASK/AGENT, in a stable order."""
-    found = {p.parent.name: json.loads(p.read_text()) for p in sorted((results / task).glob("*/summary.json"))}
-    rank = {a: i for i, a in enumerate(AGENT_ORDER)}
-    return dict(sorted(found.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
 
 
 # -- what a figure draws as one line ------------------------------------------------------------------
@@ -224,7 +203,7 @@ def coverage_vs_time(results: Path, out: Path, with_agents: tuple[str, ...] = ()
         _coverage_axes(ax, title)
         _legend_below(ax)
     fig.suptitle(f"Coverage on test houses (mean; {BANDS})", fontsize=10)
-    return _save(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
+    return save_figure_files(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 # The paper's ablation figure (§4.3): left, the RGB input (Map+RGB against Map) and centre, the map input
@@ -262,7 +241,7 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
         _coverage_axes(ax, title)
         _legend_below(ax)
     fig.suptitle(f"Ablations: coverage on test houses (mean; {BANDS})", fontsize=10)
-    return _save(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
+    return save_figure_files(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 # The paper's doors figure: Frontier and the learned agent with doors open and drawn but passable.
@@ -296,7 +275,7 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
     axes[1].set_ylim(bottom=0)
     rows += _coverage_lost(axes[2], r, pal, first + others)
     fig.suptitle(f"Doors: open against drawn but passable (mean; {BANDS})", fontsize=10)
-    return _save(fig, out, "affordance_mismatch", ("panel", "agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
+    return save_figure_files(fig, out, "affordance_mismatch", ("panel", "agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 def _coverage_lost(ax, r: DrawnResults, pal: Palette, keys: list[str]) -> list[tuple]:
@@ -374,7 +353,7 @@ def coverage_vs_noise(results: Path, out: Path, with_agents: tuple[str, ...] = (
     axes[0][0].set_ylabel("coverage at episode end (m²)")
     axes[0][0].set_ylim(0, 1.08 * max(row[-1] for row in rows))  # from 0: the drop with η at its true size
     fig.suptitle("Coverage under odometry noise (mean; bars: min–max over runs, or of the per-seed means)", fontsize=10)
-    return _save(fig, out, "coverage_vs_noise", ("agent", "curve", "eta", "steps", "episodes", "runs", "mean_m2", "min_m2", "max_m2"), rows)
+    return save_figure_files(fig, out, "coverage_vs_noise", ("agent", "curve", "eta", "steps", "episodes", "runs", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 HOUSE_ROW_MAX_HEIGHT_IN = 2.4  # the tallest house's height, less where the row would pass the width below
@@ -417,7 +396,7 @@ def house_layouts(houses: Path, out: Path) -> list[Path] | str:
     scale_bar(axes[0], images[0].shape[1] * specs[0].res_m)
     fig.suptitle("Training and test houses, all drawn to the same scale", fontsize=9, y=1.0)
     fig.legend(handles=colour_handles(LAYOUT_COLOURS), loc="lower right", ncol=3, fontsize=7, frameon=False, bbox_to_anchor=(1.0, 0.0))
-    paths = _save(fig, out, "house_layouts", ("house_id", "split", "traversable_area_m2", "width_m", "height_m"), rows)
+    paths = save_figure_files(fig, out, "house_layouts", ("house_id", "split", "traversable_area_m2", "width_m", "height_m"), rows)
 
     areas = {split: [load_house(p).meta.traversable_area_m2 for p in files] for split, files in (("train", train), ("test", test))}
     fig, ax = plt.subplots(figsize=(5, 3.4))
@@ -430,32 +409,11 @@ def house_layouts(houses: Path, out: Path) -> list[Path] | str:
     ax.legend(fontsize=8)
     ax.set_title("Area of training and test houses")
     rows = [(split, i, a) for split, vals in areas.items() for i, a in enumerate(vals)]
-    return paths + _save(fig, out, "house_area_histogram", ("split", "index", "traversable_area_m2"), rows)
+    return paths + save_figure_files(fig, out, "house_area_histogram", ("split", "index", "traversable_area_m2"), rows)
 
 
-# The map snapshots show the shipped learned agent (IL+RL Map+RGB), as the paper does; without it, frontier.
-SNAPSHOT_CHECKPOINT = Path("checkpoints/cpu/il_rl_map_rgb/ppo/last.pt")
-SNAPSHOT_FALLBACK = "frontier"
-SNAPSHOT_STEPS = 1000
-SNAPSHOT_HOUSE = Path("test/test_000.json")  # under the house root
 POLICY_INPUTS = {"rgb": "RGB view", "coarse_map": f"coarse map ({COARSE_EXTENT_M:g} m)", "fine_map": f"fine map ({FINE_EXTENT_M:g} m)"}
 HEADING_ARROW_FRACTION = 0.08  # arrow length, of the house's width
-
-
-class _Snapshots:
-    """A run_episode recorder: the true map at `map_steps`, the policy inputs at `input_steps`."""
-
-    def __init__(self, env, map_steps: set[int], input_steps: set[int]):
-        self.env, self.map_steps, self.input_steps = env, map_steps, input_steps
-        self.maps: dict[int, np.ndarray] = {}
-        self.inputs: dict[int, dict[str, np.ndarray]] = {}
-
-    def add(self, obs: dict, info: dict) -> None:
-        t = info["step"]
-        if t in self.map_steps:
-            self.maps[t] = self.env.map_view("true")[0]
-        if t in self.input_steps:
-            self.inputs[t] = {k: obs[k].copy() for k in POLICY_INPUTS}
 
 
 def _draw_snapshots(house, grid, poses: list[dict], maps: dict[int, np.ndarray], title: str) -> tuple:
@@ -502,38 +460,19 @@ def _draw_policy_inputs(inputs: dict[int, dict[str, np.ndarray]], agent_name: st
     return fig, rows
 
 
-def map_snapshots(houses: Path, out: Path, agent: str | None = None, steps: int | None = None) -> list[Path] | str:
-    """One episode on SNAPSHOT_HOUSE: the true map at four times, and the policy inputs at t and t+10.
-
-    `agent`: a baseline name or checkpoint (default: SNAPSHOT_CHECKPOINT if it exists, else frontier);
-    `steps` (at least 10; default SNAPSHOT_STEPS): the episode length.
-    """
-    from explorenav.tasks.agents import make_agent
-    from explorenav.env.explore_env import ExploreNavEnv
-    from explorenav.houses.schema import load_house
-    from explorenav.tasks.rollout import TRAJECTORY_FIELDS, run_episode
-
-    path = houses / SNAPSHOT_HOUSE
-    if not path.is_file():
-        return f"{path} missing (run `explorenav houses generate --split test`)"
-    steps = SNAPSHOT_STEPS if steps is None else steps
-    missing = agent is None and not SNAPSHOT_CHECKPOINT.is_file()
-    spec = agent or (SNAPSHOT_FALLBACK if missing else str(SNAPSHOT_CHECKPOINT))
-    label, name = agent_label(spec), legend_name(agent_label(spec))
-    house = load_house(path)
-    env = ExploreNavEnv(houses=(str(path),), max_steps=steps)
-    recorder = _Snapshots(env, {steps // 10, steps // 4, steps // 2, steps}, {steps // 10, steps // 10 + 10})
-    try:
-        record = run_episode(env, make_agent(spec, seed=agent_seed(0), house=house), steps, seed=0, recorder=recorder)
-        grid = env.map_view("true")[1]
-    finally:
-        env.close()
-    title = f"{name} on {house.id}, {steps} steps" + (f" (no learned agent: {SNAPSHOT_CHECKPOINT} not found)" if missing else "")
-    fig, rows = _draw_snapshots(house, grid, [dict(zip(TRAJECTORY_FIELDS, r)) for r in record.rows], recorder.maps, title)
+def map_snapshots(episode: "SnapshotEpisode | str", out: Path) -> list[Path] | str:
+    """The episode's true map at four times, and the policy inputs at t and t+10
+    (explorenav.tasks.snapshots.snapshot_episode plays it; a string says why there is none)."""
+    if isinstance(episode, str):
+        return episode
+    label = agent_label(episode.spec)
+    name, house, steps = legend_name(label), episode.house, episode.steps
+    title = f"{name} on {house.id}, {steps} steps" + (f" (no learned agent: {episode.missing} not found)" if episode.missing else "")
+    fig, rows = _draw_snapshots(house, episode.grid, episode.poses, episode.maps, title)
     header = ("agent", "house_id", "step", "x_m", "y_m", "yaw_rad", "true_coverage_m2", "panel")
-    paths = _save(fig, out, "map_snapshots", header, [(label, house.id, *r) for r in rows])
-    fig, rows = _draw_policy_inputs(recorder.inputs, name)
-    return paths + _save(fig, out, "policy_inputs", ("agent", "step", "input", "known_pixels"), [(label, *r) for r in rows])
+    paths = save_figure_files(fig, out, "map_snapshots", header, [(label, house.id, *r) for r in rows])
+    fig, rows = _draw_policy_inputs(episode.inputs, name)
+    return paths + save_figure_files(fig, out, "policy_inputs", ("agent", "step", "input", "known_pixels"), [(label, *r) for r in rows])
 
 
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
@@ -639,25 +578,27 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
     axes[0][0].set_ylabel("mean episode coverage (m², 500 steps)")
     fig.suptitle(f"Training curves on the training houses: running mean of the last {TRAINING_CURVE_WINDOW_EPISODES} episodes "
                  "(faint: each iteration's mean; seeds: their mean and min–max)", fontsize=10)  # fmt: skip
-    return _save(fig, out, "training_curve", ("run", "steps", "true_coverage_m2", "smoothed_m2"), rows)
+    return save_figure_files(fig, out, "training_curve", ("run", "steps", "true_coverage_m2", "smoothed_m2"), rows)
 
 
-def _figures(with_agents: tuple[str, ...]) -> dict[str, Callable]:
+def _figures(with_agents: tuple[str, ...], snapshots: "SnapshotEpisode | str") -> dict[str, Callable]:
     return {
         "coverage_vs_time": lambda r, h, ru, o: coverage_vs_time(r, o, with_agents),
         "coverage_vs_noise": lambda r, h, ru, o: coverage_vs_noise(r, o, with_agents),
         "affordance_mismatch": lambda r, h, ru, o: affordance(r, o),
         "ablations": lambda r, h, ru, o: ablations(r, o),
         "house_layouts": lambda r, h, ru, o: house_layouts(h, o),
-        "map_snapshots": lambda r, h, ru, o: map_snapshots(h, o),
+        "map_snapshots": lambda r, h, ru, o: map_snapshots(snapshots, o),
         "training_curve": lambda r, h, ru, o: training_curves(ru, o, r),
         "claims": lambda r, h, ru, o: write_claims(r, o),
     }
 
 
 
-def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = ()) -> dict[str, list[Path] | str]:
+def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = (),
+             snapshots: "SnapshotEpisode | str" = "no snapshot episode given") -> dict[str, list[Path] | str]:  # fmt: skip
     """Draw every figure it can; a string value names what is missing. `with_agents`: results labels drawn
-    beside the paper's agents in the coverage and noise figures (check_with first)."""
+    beside the paper's agents in the coverage and noise figures (check_with first); `snapshots`: the episode
+    of the map snapshots (explorenav.tasks.snapshots.snapshot_episode)."""
     check_with(results, with_agents)
-    return {name: fn(results, houses, runs, out) for name, fn in _figures(tuple(with_agents)).items()}
+    return {name: fn(results, houses, runs, out) for name, fn in _figures(tuple(with_agents), snapshots).items()}

@@ -1,6 +1,6 @@
 """One style per agent, used by every figure: a colour, and a line style.
 
-An agent is a curve of the paper's figures (explorenav.figures.claims.CURVES, its
+An agent is a curve of the paper's figures (explorenav.analysis.curves.CURVES, its
 seeds in SEEDED) or one of the baselines drawn beside them (EXTRA_CURVES). Its
 style comes from AGENT_STYLES whatever the figure:
 
@@ -23,7 +23,7 @@ from pathlib import Path
 
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
-from explorenav.figures.claims import CURVES, REVISIONS, SEEDED, TRAINING_SEEDS, Results
+from explorenav.analysis.curves import CURVES, REVISIONS, SEEDED, TRAINING_SEEDS, Results
 from explorenav.figures.inputs import DRAWN_TASKS
 
 

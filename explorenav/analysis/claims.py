@@ -1,6 +1,7 @@
 """The paper's claims, one row each, with ours and a verdict computed from the shipped results.
 
-`explorenav figures` writes the table as paper_figures/claims.md and claims.csv.
+`explorenav figures` writes the table as paper_figures/claims.md and claims.csv; the curves and
+the results they stand for are explorenav.analysis.curves.
 Every number comes from a results summary (`explorenav eval`). The standard of
 evidence is one for both directions (docs/claims.md):
 
@@ -20,93 +21,14 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from explorenav.analysis.curves import INPUTS, PARADIGMS, Results
 from explorenav.io import write_text_atomic
-from explorenav.tasks.episodes import STARTS_PER_HOUSE
 
 SIGN_TEST_P = 0.05  # a paired lead counts as shown when a two-sided sign test over houses puts it below this
-
-# Results label (explorenav.agents.agent_label) of each curve of the paper's figures, first found wins.
-CURVES: dict[str, tuple[str, ...]] = {
-    "Random": ("random",),
-    "Straight": ("straight",),
-    "Frontier": ("frontier",),
-    "Frontier (tuned)": ("frontier_tuned",),
-    "IL+RL Map+RGB": ("il_rl_map_rgb-ppo-last",),
-    "IL+RL RGB": ("il_rl_rgb-ppo-last",),
-    "IL+RL Map": ("il_rl_map-ppo-last",),
-    "IL+RL Curiosity": ("il_rl_curiosity_r2-ppo-last", "il_rl_curiosity-ppo-last"),
-    "IL Map+RGB": ("il_map_rgb-bc-best", "il_rl_map_rgb-bc-best"),
-    "IL RGB": ("il_rgb-bc-best", "il_rl_rgb-bc-best"),
-    "IL Map": ("il_map-bc-best", "il_rl_map-bc-best"),
-    "RL Map+RGB": ("rl_map_rgb-ppo-last",),
-    "RL RGB": ("rl_rgb-ppo-last",),
-    "RL Map": ("rl_map-ppo-last",),
-    "IL+RL extrinsic 1/m²": ("il_rl_extrinsic_1-ppo-last",),
-    "IL+RL extrinsic 4/m²": ("il_rl_extrinsic_4-ppo-last",),
-    "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
-    "IL+RL Map+RGB, 3.2M PPO steps": ("il_rl_map_rgb_3m2-ppo-last",),
-    "IL+RL Map+RGB, trained with doors": ("il_rl_map_rgb_doors_r2-ppo-last",),
-}
-# The ablation grid (paper §4.3): each training paradigm with each input; "PARADIGM INPUT" names a curve.
-PARADIGMS = ("RL", "IL", "IL+RL")
-INPUTS = ("Map+RGB", "RGB", "Map")
-
-TRAINING_SEEDS = (0, 1, 2)
-
-
-def seed_labels(run: str, stage: str) -> tuple[str, ...]:
-    """The results labels of a training's seeds: run `RUN_sK` for K in TRAINING_SEEDS, `stage` e.g. 'ppo-last'."""
-    return tuple(f"{run}_s{k}-{stage}" for k in TRAINING_SEEDS)
-
-
-# Curves trained with several seeds (recipes/study/revision2.yaml), with their recipe revision: judged on
-# every seed once all have results, else on the single run of CURVES. BC has no revision-2 change, so
-# IL Map+RGB's seed 0 is the shipped BC stage.
-SEEDED: dict[str, tuple[tuple[str, ...], int]] = {
-    "IL+RL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "ppo-last"), 2),
-    "IL Map+RGB": (("il_rl_map_rgb-bc-best", "il_map_rgb_s1-bc-best", "il_map_rgb_s2-bc-best"), 1),
-    "RL Map+RGB": (seed_labels("rl_map_rgb_r2", "ppo-last"), 2),
-}
-# The recipe revision of the single-run labels that are not revision 1.
-REVISIONS: dict[str, int] = {"il_rl_curiosity_r2-ppo-last": 2, "il_rl_map_rgb_doors_r2-ppo-last": 2}
-
-
-@dataclass(frozen=True)
-class Members:
-    """What stands for a curve in one task: one results label per training seed, and their recipe revision."""
-
-    curve: str
-    labels: tuple[str, ...]
-    revision: int
-
-    @property
-    def seeds(self) -> int:
-        return len(self.labels)
-
-    def describe(self) -> str:
-        return f"{self.curve} (revision {self.revision}, {self.seeds} seed{'s' if self.seeds > 1 else ''})"
-
-
-@dataclass(frozen=True)
-class Stat:
-    """A curve's mean coverage (m²). One seed: min–max over its `runs` runs; seeds: the per-seed means."""
-
-    mean: float
-    lo: float
-    hi: float
-    runs: int
-    seed_means: tuple[float, ...] = ()
-
-    def __str__(self) -> str:
-        if len(self.seed_means) > 1:
-            seeds = ", ".join(f"{m:.1f}" for m in self.seed_means)
-            return f"{self.mean:.1f} ({len(self.seed_means)} seeds: {seeds}; {self.runs} runs each)"
-        return f"{self.mean:.1f} ({self.lo:.1f}–{self.hi:.1f}, {self.runs} runs)" if self.runs > 1 else f"{self.mean:.1f} (1 run)"
 
 
 @dataclass(frozen=True)
@@ -118,69 +40,6 @@ class Claim:
     rule: str = ""
 
 
-class Results:
-    """Reads the summaries under a results root (results/TASK/LABEL/summary.json)."""
-
-    def __init__(self, root: Path):
-        self.root = Path(root)
-
-    def summary(self, task: str, label: str) -> dict | None:
-        path = self.root / task / label / "summary.json"
-        return json.loads(path.read_text()) if path.is_file() else None
-
-    def has_results(self, task: str, label: str, eta: str, step: str) -> bool:
-        """Whether `label` has `task` results at `eta` reaching `step` (a hook: the figures accept any length)."""
-        s = self.summary(task, label)
-        return s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]
-
-    def members(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Members | None:
-        """The labels that stand for `curve` in `task` at `eta` up to `step`: its seeds when every one has
-        results, else the first label of CURVES that has; None when none has."""
-        if curve in SEEDED:
-            labels, revision = SEEDED[curve]
-            if all(self.has_results(task, label, eta, step) for label in labels):
-                return Members(curve, labels, revision)
-        for label in CURVES.get(curve, (curve,)):
-            if self.has_results(task, label, eta, step):
-                return Members(curve, (label,), REVISIONS.get(label, 1))
-        return None
-
-    def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Stat | None:
-        """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated."""
-        m = self.members(curve, task, eta, step)
-        if m is None:
-            return None
-        stats = [(s["by_eta"][eta]["at"][step], s["runs"]) for s in (self.summary(task, label) for label in m.labels)]
-        if len(stats) == 1:
-            (v, runs), = stats
-            return Stat(v["mean"], v["min"], v["max"], runs)
-        means = tuple(v["mean"] for v, _ in stats)
-        return Stat(sum(means) / len(means), min(means), max(means), stats[0][1], means)
-
-    def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00") -> dict[int, float] | None:
-        """A curve's final coverage (m²) per benchmark house (episode index // STARTS_PER_HOUSE, as the
-        episode set is laid out): the mean over the house's starts and runs, then over seeds; None when
-        not evaluated or when a summary has no per-episode finals."""
-        m = self.members(curve, task, eta)
-        if m is None:
-            return None
-        per_seed = [_house_means(self.summary(task, label), eta) for label in m.labels]
-        if any(h is None for h in per_seed) or any(set(h) != set(per_seed[0]) for h in per_seed):
-            return None
-        return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
-
-
-def _house_means(summary: dict, eta: str) -> dict[int, float] | None:
-    per = summary["by_eta"][eta].get("final_by_episode")
-    if per is None:
-        return None
-    values: dict[int, list[float]] = {}
-    for k, index in enumerate(per["index"]):
-        values.setdefault(index // STARTS_PER_HOUSE, []).extend(run[k] for run in per["runs"])
-    return {house: sum(v) / len(v) for house, v in values.items()}
-
-
-# -- the paired test ---------------------------------------------------------------------------------
 def sign_test_p(gains: list[float]) -> float:
     """Two-sided exact sign test: how likely a split of gains at least this lopsided is when up and down are
     equally likely (ties dropped)."""

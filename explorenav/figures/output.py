@@ -1,0 +1,30 @@
+"""How every figure is written: PNG and PDF, and a CSV of exactly what it draws."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from explorenav.houses.topdown import save_figure  # noqa: E402
+from explorenav.io import write_text_atomic  # noqa: E402
+
+
+def save_figure_files(fig, out: Path, name: str, header: tuple, rows: list) -> list[Path]:
+    """OUT/NAME.png, OUT/NAME.pdf and OUT/NAME.csv (`header`, then `rows`); closes `fig`."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{name}.{ext}" for ext in ("png", "pdf")]
+    for path in paths:
+        save_figure(fig, path)
+    plt.close(fig)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    write_text_atomic(out / f"{name}.csv", buf.getvalue())
+    return paths + [out / f"{name}.csv"]
