@@ -21,7 +21,6 @@ TURN_RAD = math.radians(9.0)
 
 # Allocentric occupancy grid (App. C.3).
 MAP_RES_M = 0.05
-CELL_AREA_M2 = MAP_RES_M * MAP_RES_M
 OBSTACLE_MIN_HEIGHT_M = 0.2
 OBSTACLE_MAX_HEIGHT_M = 1.8
 
@@ -36,7 +35,6 @@ REWARD_BETA_BUMP = 0.006
 
 # Episode lengths.
 TRAIN_EPISODE_STEPS = 500
-TEST_EPISODE_STEPS = 1000
 DOWNSTREAM_EXPLORE_STEPS = 1500
 
 # The paper's test-time odometry noise levels (Fig. 4): eta = 0 to 10%.

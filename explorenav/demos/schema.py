@@ -45,7 +45,6 @@ from explorenav.sim.actions import ACTION_NAMES
 DEMO_SCHEMA = "explorenav.demo"
 DEMO_VERSION = 1
 MIN_DEMO_STEPS = 100  # the paper drops human trajectories shorter than this (App. C.5)
-SOURCES = ("oracle", "human", "imported")
 
 Pose = tuple[float, float, float]
 

@@ -120,16 +120,6 @@ def object_boxes(house: House, door_mode: DoorMode) -> Boxes:
     return Boxes.from_rows(rows)
 
 
-def points_in_boxes(x_m: np.ndarray, y_m: np.ndarray, boxes: Boxes) -> np.ndarray:
-    """Boolean mask of points (any shape) inside any of the boxes' footprints."""
-    inside = np.zeros(np.shape(x_m), dtype=bool)
-    for i in range(len(boxes)):
-        c, s = math.cos(boxes.yaw_rad[i]), math.sin(boxes.yaw_rad[i])
-        dx, dy = x_m - boxes.center_xy[i, 0], y_m - boxes.center_xy[i, 1]
-        inside |= (np.abs(c * dx + s * dy) <= boxes.half_xy[i, 0]) & (np.abs(-s * dx + c * dy) <= boxes.half_xy[i, 1])
-    return inside
-
-
 def rotated_house(house: House, angle_rad: float, about_xy: tuple[float, float] | None = None) -> House:
     """The same house turned on the floor by `angle_rad` (counter-clockwise) about `about_xy` (default: the
     centre of its bounds): every point, yaw and the bounds move with it; areas and colours are unchanged.

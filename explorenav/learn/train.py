@@ -151,7 +151,7 @@ def _lookup(d: Any, keys: list[str]) -> tuple[bool, Any]:
     return True, d
 
 
-def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict[str, list]:
+def resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict[str, list]:
     """The allowed differences between the saved and the given recipe, {path: [old, new]}; else a one-line error."""
     changes: dict[str, list] = {}
     for path in _leaf_differences(old, new):
@@ -163,7 +163,7 @@ def _resume_changes(old: dict, new: dict, stage_status: dict, out: Path) -> dict
             kind, key = new["stages"][int(parts[1])].get("kind"), parts[2]
             saved_stage = old["stages"][int(parts[1])] if int(parts[1]) < len(old.get("stages", [])) else {}
             if not _lookup(saved_stage, parts[2:])[0] and _lookup(new["stages"][int(parts[1])], parts[2:])[1] == _stage_default(kind, parts[2:]):
-                continue  # a key added to the recipes later, at the default that does what the older code did
+                continue  # a key the saved recipe lacks, at its default: the same computation
             if key in RESUME_EXECUTION_KEYS:
                 allowed = True
             elif key in RESUME_BUDGET_KEYS.get(kind, ()):
@@ -266,7 +266,7 @@ def train(
         except (OSError, ValueError, yaml.YAMLError) as err:
             raise ExploreNavError(f"{out}: cannot resume, run files unreadable ({type(err).__name__})") from None
         new = recipe_dict(recipe)
-        changes = _resume_changes(old, new, meta.data["stages"], out)
+        changes = resume_changes(old, new, meta.data["stages"], out)
         bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
         preflight(recipe, need_demos=demo_dataset is None and not bc_done, ppo_started=_ppo_resumes(out, resume))  # a finished bc stage needs no demos
         meta.data["device"] = recipe.device

@@ -37,7 +37,6 @@ from explorenav.study.spec import Evaluation, Study, Training
 from explorenav.tasks import task_folder
 
 NOT_NEEDED = "not needed"  # unfinished, but every job that needs it is done (explorenav.study.runner.plan)
-STATES = ("done", "running", "ready", "waiting", "stale", "blocked", NOT_NEEDED)
 
 
 @dataclass(frozen=True)
@@ -166,7 +165,7 @@ def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
     import yaml
 
     from explorenav.learn.recipe import recipe_dict
-    from explorenav.learn.train import _resume_changes
+    from explorenav.learn.train import resume_changes
 
     out = Path(t.out)
     meta_path = out / "meta.json"
@@ -180,7 +179,7 @@ def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
     except (OSError, ValueError, KeyError, yaml.YAMLError) as err:
         return State("stale", f"{out}: run files unreadable ({type(err).__name__})", units, runnable=False)
     try:
-        _resume_changes(saved, recipe_dict(recipe), stages, out)
+        resume_changes(saved, recipe_dict(recipe), stages, out)
     except ExploreNavError as err:
         return State("stale", f"{err} (move the folder away to retrain)", units, runnable=False)
     info = stages.get(kind, {})
