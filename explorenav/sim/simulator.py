@@ -15,6 +15,16 @@ from explorenav.sim.pose import Pose2
 from explorenav.sim.scene import Scene
 
 
+def move(collider: Collider, pose: Pose2, action: Action) -> tuple[Pose2, bool, tuple[float, float, float]]:
+    """The motion model: `action` from `pose` -> (new pose, bump, executed robot-frame motion (forward_m, left_m,
+    dyaw_rad)). A translation whose path is blocked bumps and leaves the pose unchanged; a turn never bumps."""
+    forward_m, left_m, dyaw_rad = MOTION[Action(action)]
+    target = pose.moved(forward_m, left_m, dyaw_rad)
+    if (forward_m or left_m) and not collider.path_is_free(pose.x_m, pose.y_m, target.x_m, target.y_m):
+        return pose, True, (0.0, 0.0, 0.0)
+    return target, False, (forward_m, left_m, dyaw_rad)
+
+
 class Simulator:
     """One house, one agent. `step` applies a primitive; a blocked translation leaves the pose unchanged."""
 
@@ -33,12 +43,8 @@ class Simulator:
 
     def step(self, action: Action) -> tuple[bool, tuple[float, float, float]]:
         """Apply `action`; returns (bump, executed robot-frame motion (forward_m, left_m, dyaw_rad))."""
-        forward_m, left_m, dyaw_rad = MOTION[Action(action)]
-        target = self.pose.moved(forward_m, left_m, dyaw_rad)
-        if (forward_m or left_m) and not self.collider.path_is_free(self.pose.x_m, self.pose.y_m, target.x_m, target.y_m):
-            return True, (0.0, 0.0, 0.0)
-        self.pose = target
-        return False, (forward_m, left_m, dyaw_rad)
+        self.pose, bump, motion = move(self.collider, self.pose, action)
+        return bump, motion
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and depth (H, W) float32 metres at the true pose."""
