@@ -40,7 +40,7 @@ def bench_env(house: Path, steps: int = 2000, image_size: int = 80, seed: int = 
     env_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     for pose in poses:
-        env.sim.scene.render(*pose)
+        env.view_from(pose)
     render_s = time.perf_counter() - t0
     env.close()
     render_fps = steps / render_s

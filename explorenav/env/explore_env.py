@@ -197,6 +197,16 @@ class ExploreNavEnv(gym.Env):
         """The house at `path` as this env loaded it (for agents that are given the true layout)."""
         return self._house(Path(path))[0]
 
+    @property
+    def house(self) -> House:
+        """The current episode's house (after a reset)."""
+        return self.sim.house
+
+    def view_from(self, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """RGB (H, W, 3) uint8 and depth (H, W) float32 metres seen from `pose` (x_m, y_m, yaw_rad) in the
+        current house; the agent stays where it is (benchmarks time the renderer with it)."""
+        return self.sim.scene.render(*pose)
+
     def map_view(self, which: str = "true") -> tuple[np.ndarray, GridSpec]:
         """A copy of the current map's labels (rows, cols; UNKNOWN/FREE/OCCUPIED) and its grid:
         "true" is built from the true poses (coverage is scored on it), "agent" from the estimates."""

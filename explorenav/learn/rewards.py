@@ -56,7 +56,7 @@ class ExtrinsicReward(gym.Wrapper):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         base = self.env.unwrapped
-        house = base.sim.house
+        house = base.house
         if house.id not in self._free:
             raster = house_raster(house, base.config.door_mode)
             self._free[house.id] = (raster.free, raster.spec)
