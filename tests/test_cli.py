@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
@@ -77,6 +78,11 @@ def test_rollout_runs_house_aware_oracle(two_rooms_path, tmp_path):
     r = run("rollout", "--house", two_rooms_path, "--agent", "oracle", "--steps", 40, "--out", out)
     assert r.exit_code == 0, r.output
     assert json.loads((out / "summary.json").read_text())["agent"] == "oracle"
+    with open(out / "trajectory.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 41  # the start and 40 steps
+    assert {(r["x_m"], r["y_m"]) for r in rows} != {(rows[0]["x_m"], rows[0]["y_m"])}  # it moved
+    assert float(rows[-1]["true_coverage_m2"]) > float(rows[0]["true_coverage_m2"])  # and saw more of the house
 
 
 def test_malformed_house_is_one_line_error_and_writes_nothing(tmp_path):

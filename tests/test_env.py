@@ -68,8 +68,13 @@ def test_async_vector_env(two_rooms_path):
     )
     obs, info = envs.reset(seed=[1, 2])
     assert obs["rgb"].shape == (2, 80, 80, 3)
+    truncated = []
     for _ in range(6):  # crosses the truncation: autoreset
         obs, rew, term, trunc, info = envs.step(np.array([0, 4]))
+        truncated.append(trunc.tolist())
+    assert truncated == [[False, False]] * 4 + [[True, True], [False, False]]  # max_steps 5 truncates, never terminates
+    # the step after the truncation is the next episode's reset (gymnasium's next-step autoreset): step 0, no reward
+    assert info["step"].tolist() == [0, 0] and rew.tolist() == [0.0, 0.0] and not term.any()
     assert obs["coarse_map"].shape == (2, 80, 80, 3)
     envs.close()
 
