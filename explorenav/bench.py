@@ -205,15 +205,23 @@ def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (),
         "startup_s": r(startup),
         "wall_s": r(wall),
         "steps_per_s": round(done / wall, 1),
+        **_train_breakdown(timers, cpu, worker_cpu, done, wall, cfg.epochs),
+        "idle_estimate_steps_per_s": round(idle_estimate, 1) if idle_estimate else None,
+    }
+
+
+def _train_breakdown(timers: dict[str, float], cpu: dict[str, float], worker_cpu: float, done: int, wall: float, epochs: int) -> dict:
+    """bench_train's rates and time breakdown, from the trainer's timers and the CPU seconds (_TrainerCpu)."""
+    r = lambda x: round(x, 3)  # noqa: E731
+    return {
         "rollout_steps_per_s": round(done / timers["rollout_s"], 1) if timers["rollout_s"] else None,
-        "update_samples_per_s": round(done * cfg.epochs / timers["update_s"], 1) if timers["update_s"] else None,
+        "update_samples_per_s": round(done * epochs / timers["update_s"], 1) if timers["update_s"] else None,
         "breakdown_s": {k.removesuffix("_s"): r(v) for k, v in timers.items()},
         "breakdown_frac": {k.removesuffix("_s"): round(v / wall, 3) for k, v in timers.items() if k not in ("env_s", "policy_s")},
         "rollout_frac": {"env": round(timers["env_s"] / timers["rollout_s"], 3), "policy": round(timers["policy_s"] / timers["rollout_s"], 3)} if timers["rollout_s"] else {},
         "ms_per_step": {k.removesuffix("_s"): round(1000 * v / done, 3) for k, v in timers.items()},
         "cpu_ms_per_step": {**{f"trainer_{k}": round(1000 * v / done, 3) for k, v in cpu.items()},
                             "slowest_worker": round(1000 * worker_cpu / done, 3)},  # fmt: skip
-        "idle_estimate_steps_per_s": round(idle_estimate, 1) if idle_estimate else None,
     }
 
 

@@ -258,24 +258,7 @@ def train(
     if busy is not None:
         raise ExploreNavError(f"{out} is being trained by {locks.describe(busy)}")
     if resume and meta_path.is_file():
-        try:
-            old = yaml.safe_load(saved_recipe.read_text())
-            import json
-
-            meta = RunMeta(meta_path, json.loads(meta_path.read_text()))
-        except (OSError, ValueError, yaml.YAMLError) as err:
-            raise ExploreNavError(f"{out}: cannot resume, run files unreadable ({type(err).__name__})") from None
-        new = recipe_dict(recipe)
-        changes = resume_changes(old, new, meta.data["stages"], out)
-        bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
-        preflight(recipe, need_demos=demo_dataset is None and not bc_done, ppo_started=_ppo_resumes(out, resume))  # a finished bc stage needs no demos
-        meta.data["device"] = recipe.device
-        entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
-        if changes:
-            entry["changes"] = changes
-            write_text_atomic(saved_recipe, recipe_yaml(recipe))
-        meta.data.setdefault("resumed", []).append(entry)
-        meta.write()
+        meta = _reopen_run(recipe, out, version, need_demos=demo_dataset is None)
     else:
         preflight(recipe, need_demos=demo_dataset is None)
         out.mkdir(parents=True, exist_ok=True)
@@ -283,6 +266,31 @@ def train(
         meta = RunMeta.create(meta_path, recipe, version)
     with locks.held(out / TRAIN_LOCK, str(out)):
         return _run_stages(recipe, out, meta, resume, demo_dataset, progress, hooks, version, until)
+
+
+def _reopen_run(recipe: Recipe, out: Path, version: str, need_demos: bool) -> "RunMeta":
+    """The run in `out` to resume with `recipe`: its meta.json, with this resumption (and any allowed
+    recipe change, rewritten into recipe.resolved.yaml) logged under "resumed"."""
+    meta_path, saved_recipe = out / "meta.json", out / "recipe.resolved.yaml"
+    try:
+        old = yaml.safe_load(saved_recipe.read_text())
+        import json
+
+        meta = RunMeta(meta_path, json.loads(meta_path.read_text()))
+    except (OSError, ValueError, yaml.YAMLError) as err:
+        raise ExploreNavError(f"{out}: cannot resume, run files unreadable ({type(err).__name__})") from None
+    new = recipe_dict(recipe)
+    changes = resume_changes(old, new, meta.data["stages"], out)
+    bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
+    preflight(recipe, need_demos=need_demos and not bc_done, ppo_started=_ppo_resumes(out, True))  # a finished bc stage needs no demos
+    meta.data["device"] = recipe.device
+    entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
+    if changes:
+        entry["changes"] = changes
+        write_text_atomic(saved_recipe, recipe_yaml(recipe))
+    meta.data.setdefault("resumed", []).append(entry)
+    meta.write()
+    return meta
 
 
 def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_dataset, progress, hooks, version: str, until: str | None) -> dict:
