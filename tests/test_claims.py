@@ -231,7 +231,8 @@ def test_write_claims_writes_markdown_and_csv(tmp_path):
 
 
 def test_legends_use_the_papers_names():
-    from explorenav.figures.paper import _counts, legend_name
+    from explorenav.figures.paper import _counts
+    from explorenav.figures.style import legend_name
 
     assert legend_name("il_rl_map_rgb-ppo-last") == "IL+RL Map+RGB" and legend_name("il_rl_map_rgb-bc-best") == "IL Map+RGB"
     assert legend_name("frontier") == "Frontier (paper)" and legend_name("frontier_tuned").startswith("Frontier (tuned")

@@ -106,9 +106,9 @@ def test_eval_bad_arguments(args, message, tmp_path):
 
 
 def test_training_curve_from_metrics(tmp_path, monkeypatch):
-    import explorenav.figures.paper as paper
+    import explorenav.figures.training as training
 
-    monkeypatch.setattr(paper, "TRAINING_CURVE_WINDOW_EPISODES", 8)  # 2 iterations of 4 episodes
+    monkeypatch.setattr(training, "TRAINING_CURVE_WINDOW_EPISODES", 8)  # 2 iterations of 4 episodes
     def run(folder, metrics: str, status: str = "done"):
         (folder / "ppo").mkdir(parents=True)
         (folder / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + metrics)
@@ -117,7 +117,7 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
     run(tmp_path / "runs" / "cpu" / "il_rl_map_rgb", "1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
     run(tmp_path / "checkpoints" / "rl_map", "1,2000,4,10.0\n")
     run(tmp_path / "checkpoints" / "rl_rgb", "1,2000,4,15.0\n", status="running")  # still training: not drawn
-    training_curves = paper.training_curves
+    training_curves = training.training_curves
     paths = training_curves([tmp_path / "runs", tmp_path / "checkpoints"], tmp_path / "figs")  # several roots, as `figures --runs`
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()

@@ -11,7 +11,9 @@ import pytest
 from conftest import box_room, two_rooms
 
 import explorenav.figures.output as output
+import explorenav.figures.houses as house_figures
 import explorenav.figures.paper as paper
+import explorenav.figures.training as training
 import explorenav.tasks.snapshots as snapshots
 from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import PAPER_ROW, draw_downstream_figures
@@ -171,7 +173,7 @@ def test_each_agent_keeps_one_colour_in_every_figure(fixture_results, monkeypatc
     paper.coverage_vs_noise(results, out)
     paper.affordance(results, out)
     paper.ablations(results, out)
-    paper.training_curves([fixture_results / "runs"], out, results)
+    training.training_curves([fixture_results / "runs"], out, results)
     draw_downstream_figures(results, out)
     colours: dict[str, set] = {}
     for figure, styles in drawn.items():
@@ -227,15 +229,15 @@ def test_a_curve_with_seeds_is_their_mean_with_the_per_seed_range(fixture_result
 
 def test_training_curve_is_a_running_mean_over_the_last_episodes(tmp_path):
     values, counts = np.array([10.0, 20.0, 30.0, 40.0, 50.0]), np.array([4, 4, 4, 4, 4])
-    assert paper.running_mean(values, counts, 8).tolist() == [10.0, 15.0, 25.0, 35.0, 45.0]  # the last 2 iterations' 8 episodes
-    assert paper.running_mean(values, np.array([2, 2, 8, 2, 2]), 4).tolist() == pytest.approx([10.0, 15.0, 30.0, 32.0, 45.0])  # whole iterations, weighted by episodes
+    assert training.running_mean(values, counts, 8).tolist() == [10.0, 15.0, 25.0, 35.0, 45.0]  # the last 2 iterations' 8 episodes
+    assert training.running_mean(values, np.array([2, 2, 8, 2, 2]), 4).tolist() == pytest.approx([10.0, 15.0, 30.0, 32.0, 45.0])  # whole iterations, weighted by episodes
     # a run continuing another (the 3.2M run) logs from iteration 801 with 3200 episodes before it: still smoothed
     run = tmp_path / "runs" / "long" / "ppo"
     run.mkdir(parents=True)
     rows = [f"{801 + i},{1602000 + 2000 * i},{3204 + 4 * i},{v}" for i, v in enumerate((10.0, 30.0, 20.0, 40.0))]
     (run / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + "\n".join(rows) + "\n")
     (run.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
-    paper.training_curves([tmp_path / "runs"], tmp_path / "figs")
+    training.training_curves([tmp_path / "runs"], tmp_path / "figs")
     smoothed = [float(r["smoothed_m2"]) for r in _rows(tmp_path / "figs" / "training_curve.csv")]
     assert smoothed == pytest.approx([10.0, 20.0, 20.0, 25.0])  # fewer than 100 episodes yet: the mean of all so far
 
@@ -252,7 +254,7 @@ def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):
     monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", REPO / snapshots.SNAPSHOT_CHECKPOINT)  # wherever pytest runs
     episode = snapshots.snapshot_episode(fixture_results / "houses", steps=10)
     assert episode.spec == str(REPO / snapshots.SNAPSHOT_CHECKPOINT) and episode.missing is None
-    paths = paper.map_snapshots(episode, fixture_results / "figs")
+    paths = house_figures.map_snapshots(episode, fixture_results / "figs")
     assert len(paths) == 6
     assert {r["agent"] for r in _rows(fixture_results / "figs" / "map_snapshots.csv")} == {"il_rl_map_rgb-ppo-last"}
 

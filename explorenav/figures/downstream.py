@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from explorenav.analysis.curves import task_summaries  # noqa: E402
 from explorenav.figures.output import save_figure_files  # noqa: E402
-from explorenav.figures.paper import legend_name  # noqa: E402
+from explorenav.figures.style import legend_name  # noqa: E402
 from explorenav.figures.style import palette  # noqa: E402
 from explorenav.tasks.downstream import NO_EXPLORATION  # noqa: E402
 from explorenav.tasks.localization import DEFAULT_FEATURES  # noqa: E402

@@ -28,3 +28,10 @@ def save_figure_files(fig, out: Path, name: str, header: tuple, rows: list) -> l
     w.writerows(rows)
     write_text_atomic(out / f"{name}.csv", buf.getvalue())
     return paths + [out / f"{name}.csv"]
+
+
+def legend_below(ax, ncol: int = 1) -> None:
+    """The legend under the axes, so that the curves stay visible however many there are."""
+    if not ax.get_legend_handles_labels()[0]:
+        return
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False, ncol=ncol, handlelength=3)

@@ -139,3 +139,24 @@ class DrawnResults(Results):
     def has_results(self, task: str, label: str, eta: str, step: str) -> bool:
         s = self.summary(task, label)
         return s is not None and eta in s["by_eta"]
+
+
+BASELINE_NAMES = {
+    "random": "Random",
+    "straight": "Straight",
+    "frontier": "Frontier (paper)",
+    "frontier_tuned": "Frontier (tuned, ExploreNav)",
+    "frontier_pg": "Frontier (tuned) + pose graph",
+    "oracle": "Oracle (true layout)",
+}
+
+
+def legend_name(label: str) -> str:
+    """The paper's name of a results label (IL+RL Map+RGB, Frontier (paper), ...; a training seed's, its
+    curve's), else the label itself."""
+    if label in BASELINE_NAMES:
+        return BASELINE_NAMES[label]
+    seeded = seed_of(label)
+    if seeded is not None:
+        return seeded[0]
+    return next((name for name, labels in CURVES.items() if label in labels), label)
