@@ -13,7 +13,7 @@ from rich.console import Console
 
 from explorenav.demos.dataset import DemoDataset
 from explorenav.demos.generate import generate_demos
-from explorenav.demos.oracle import CollisionBody, plan_house
+from explorenav.demos.demonstrator import CollisionBody, plan_house
 from explorenav.demos.importer import import_demos
 from explorenav.demos.record import Recorder
 from explorenav.demos.replay import replay_demos

@@ -1,4 +1,4 @@
-"""`explorenav demos generate`: many oracle demos (explorenav.demos.oracle) over a house folder, in worker processes.
+"""`explorenav demos generate`: many oracle demos (explorenav.demos.demonstrator) over a house folder, in worker processes.
 
 Measured on the 20 default train houses: docs/learning.md (`demos generate`).
 """
@@ -9,7 +9,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Callable
 
-from explorenav.demos.oracle import MAX_DEMO_STEPS, HousePlan, explore, plan_house
+from explorenav.demos.demonstrator import MAX_DEMO_STEPS, HousePlan, explore, plan_house
 from explorenav.demos.schema import MIN_DEMO_STEPS, Demo
 from explorenav.errors import ExploreNavError
 from explorenav.houses.geometry import DoorMode
