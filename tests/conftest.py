@@ -57,3 +57,16 @@ def bench_set(tmp_path):
     save(two_rooms(), houses)
     save(box_room(), houses)
     return tmp_path, ensure_episode_set(tmp_path / "episodes.json", houses)
+
+
+def assert_figure_files(out, name: str) -> list[dict]:
+    """OUT/NAME.png and .pdf are images of their format, and OUT/NAME.csv holds the drawn numbers (a header and
+    at least one row); returns the rows."""
+    import csv
+
+    assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", f"{name}.png"
+    assert (out / f"{name}.pdf").read_bytes()[:5] == b"%PDF-", f"{name}.pdf"
+    with open(out / f"{name}.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows and all(k for k in rows[0]), f"{name}.csv"
+    return rows

@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 import pytest
-from conftest import save, two_rooms
+from conftest import assert_figure_files, save, two_rooms
 from typer.testing import CliRunner
 
 from explorenav.cli import app
@@ -62,8 +62,9 @@ def test_eval_cli_and_figures(bench_set):
     r = runner.invoke(app, ["figures", "--results", str(root / "results"), "--houses", str(root / "houses"), "--runs", str(root / "runs"), "--out", str(out)])
     assert r.exit_code == 0, r.output
     for name in ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch"):
-        for ext in ("png", "pdf", "csv"):
-            assert (out / f"{name}.{ext}").stat().st_size > 0
+        rows = assert_figure_files(out, name)
+        if name != "affordance_mismatch":  # that one draws the paper's affordance agents only
+            assert "random" in {r["agent"] for r in rows}, name  # the agent evaluated above is drawn
     assert "skipped" in r.output  # house layouts need 3+3 houses: named, not faked
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import box_room, two_rooms
+from conftest import assert_figure_files, box_room, two_rooms
 
 import explorenav.figures.output as output
 import explorenav.figures.houses as house_figures
@@ -89,8 +89,7 @@ def test_every_figure_is_written(fixture_results, monkeypatch):
     figures = ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch", "ablations", "house_layouts", "house_area_histogram", "map_snapshots", "policy_inputs",
                "training_curve", "localization_success", "spl_table")  # fmt: skip
     for name in figures:
-        for ext in ("png", "pdf", "csv"):
-            assert (out / f"{name}.{ext}").stat().st_size > 0, f"{name}.{ext}"
+        assert_figure_files(out, name)
     snaps = _rows(out / "map_snapshots.csv")
     assert {r["agent"] for r in snaps} == {"frontier"}
     assert len(snaps) == STEPS + 1 and [int(r["step"]) for r in snaps if r["panel"] == "1"] == [2, 5, 10, 20]
