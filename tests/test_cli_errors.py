@@ -11,7 +11,7 @@ import pytest
 import torch
 from conftest import cli_error as _error
 from conftest import save, two_rooms
-from test_learn_helpers import FakeDemoDataset, tiny_sets
+from learn_helpers import FakeDemoDataset, tiny_sets
 from typer.testing import CliRunner
 
 from explorenav.cli import app

@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 import pytest
-from conftest import save, two_rooms
+from conftest import assert_figure_files, save, two_rooms
 from typer.testing import CliRunner
 
 from explorenav.cli import app
@@ -62,8 +62,9 @@ def test_eval_cli_and_figures(bench_set):
     r = runner.invoke(app, ["figures", "--results", str(root / "results"), "--houses", str(root / "houses"), "--runs", str(root / "runs"), "--out", str(out)])
     assert r.exit_code == 0, r.output
     for name in ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch"):
-        for ext in ("png", "pdf", "csv"):
-            assert (out / f"{name}.{ext}").stat().st_size > 0
+        rows = assert_figure_files(out, name)
+        if name != "affordance_mismatch":  # that one draws the paper's affordance agents only
+            assert "random" in {r["agent"] for r in rows}, name  # the agent evaluated above is drawn
     assert "skipped" in r.output  # house layouts need 3+3 houses: named, not faked
 
 
@@ -106,9 +107,9 @@ def test_eval_bad_arguments(args, message, tmp_path):
 
 
 def test_training_curve_from_metrics(tmp_path, monkeypatch):
-    import explorenav.figures.paper as paper
+    import explorenav.figures.training as training
 
-    monkeypatch.setattr(paper, "TRAINING_CURVE_WINDOW_EPISODES", 8)  # 2 iterations of 4 episodes
+    monkeypatch.setattr(training, "TRAINING_CURVE_WINDOW_EPISODES", 8)  # 2 iterations of 4 episodes
     def run(folder, metrics: str, status: str = "done"):
         (folder / "ppo").mkdir(parents=True)
         (folder / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + metrics)
@@ -117,7 +118,7 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
     run(tmp_path / "runs" / "cpu" / "il_rl_map_rgb", "1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
     run(tmp_path / "checkpoints" / "rl_map", "1,2000,4,10.0\n")
     run(tmp_path / "checkpoints" / "rl_rgb", "1,2000,4,15.0\n", status="running")  # still training: not drawn
-    training_curves = paper.training_curves
+    training_curves = training.training_curves
     paths = training_curves([tmp_path / "runs", tmp_path / "checkpoints"], tmp_path / "figs")  # several roots, as `figures --runs`
     assert {p.suffix for p in paths} == {".png", ".pdf", ".csv"}
     rows = (tmp_path / "figs" / "training_curve.csv").read_text().splitlines()

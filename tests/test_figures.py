@@ -8,9 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import box_room, two_rooms
+from conftest import assert_figure_files, box_room, two_rooms
 
+import explorenav.figures.output as output
+import explorenav.figures.houses as house_figures
 import explorenav.figures.paper as paper
+import explorenav.figures.training as training
+import explorenav.tasks.snapshots as snapshots
 from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import PAPER_ROW, draw_downstream_figures
 from explorenav.io import canonical_json, write_text_atomic
@@ -77,16 +81,15 @@ def _rows(path: Path) -> list[dict]:
 
 def test_every_figure_is_written(fixture_results, monkeypatch):
     root = fixture_results
-    monkeypatch.setattr(paper, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier: no torch, fast
-    monkeypatch.setattr(paper, "SNAPSHOT_STEPS", STEPS)
+    monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", root / "absent.pt")  # frontier: no torch, fast
+    episode = snapshots.snapshot_episode(root / "houses", steps=STEPS)
     out = root / "figs"
-    status = {**paper.make_all(root / "results", root / "houses", [root / "runs"], out), **draw_downstream_figures(root / "results", out)}
+    status = {**paper.make_all(root / "results", root / "houses", [root / "runs"], out, snapshots=episode), **draw_downstream_figures(root / "results", out)}
     assert not [v for v in status.values() if isinstance(v, str)], status
     figures = ("coverage_vs_time", "coverage_vs_noise", "affordance_mismatch", "ablations", "house_layouts", "house_area_histogram", "map_snapshots", "policy_inputs",
                "training_curve", "localization_success", "spl_table")  # fmt: skip
     for name in figures:
-        for ext in ("png", "pdf", "csv"):
-            assert (out / f"{name}.{ext}").stat().st_size > 0, f"{name}.{ext}"
+        assert_figure_files(out, name)
     snaps = _rows(out / "map_snapshots.csv")
     assert {r["agent"] for r in snaps} == {"frontier"}
     assert len(snaps) == STEPS + 1 and [int(r["step"]) for r in snaps if r["panel"] == "1"] == [2, 5, 10, 20]
@@ -150,7 +153,7 @@ def _drawn_styles(monkeypatch) -> dict[str, dict[str, tuple]]:
         lines = [line for ax in fig.axes for line in ax.get_lines() if line.get_gid()]
         drawn[Path(path).stem] = {line.get_gid(): (matplotlib.colors.to_hex(line.get_color()), line.get_linestyle()) for line in lines}
 
-    monkeypatch.setattr(paper, "save_figure", record)
+    monkeypatch.setattr(output, "save_figure", record)
     return drawn
 
 
@@ -169,7 +172,7 @@ def test_each_agent_keeps_one_colour_in_every_figure(fixture_results, monkeypatc
     paper.coverage_vs_noise(results, out)
     paper.affordance(results, out)
     paper.ablations(results, out)
-    paper.training_curves([fixture_results / "runs"], out, results)
+    training.training_curves([fixture_results / "runs"], out, results)
     draw_downstream_figures(results, out)
     colours: dict[str, set] = {}
     for figure, styles in drawn.items():
@@ -195,7 +198,7 @@ def test_figures_draw_an_outside_agent_with_its_label(fixture_results, monkeypat
     def record(fig, path):  # each panel's legend texts
         panels[Path(path).stem] = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]
 
-    monkeypatch.setattr(paper, "save_figure", record)
+    monkeypatch.setattr(output, "save_figure", record)
     for with_agents in ((), ("bump_turn",)):
         paper.coverage_vs_time(results, fixture_results / "figs", with_agents)
         paper.coverage_vs_noise(results, fixture_results / "figs", with_agents)
@@ -210,7 +213,7 @@ def test_figures_draw_an_outside_agent_with_its_label(fixture_results, monkeypat
 
 
 def test_a_curve_with_seeds_is_their_mean_with_the_per_seed_range(fixture_results):
-    from explorenav.figures.claims import SEEDED
+    from explorenav.analysis.curves import SEEDED
 
     results = fixture_results / "results"
     seeds, _ = SEEDED["IL+RL Map+RGB"]
@@ -225,15 +228,15 @@ def test_a_curve_with_seeds_is_their_mean_with_the_per_seed_range(fixture_result
 
 def test_training_curve_is_a_running_mean_over_the_last_episodes(tmp_path):
     values, counts = np.array([10.0, 20.0, 30.0, 40.0, 50.0]), np.array([4, 4, 4, 4, 4])
-    assert paper.running_mean(values, counts, 8).tolist() == [10.0, 15.0, 25.0, 35.0, 45.0]  # the last 2 iterations' 8 episodes
-    assert paper.running_mean(values, np.array([2, 2, 8, 2, 2]), 4).tolist() == pytest.approx([10.0, 15.0, 30.0, 32.0, 45.0])  # whole iterations, weighted by episodes
+    assert training.running_mean(values, counts, 8).tolist() == [10.0, 15.0, 25.0, 35.0, 45.0]  # the last 2 iterations' 8 episodes
+    assert training.running_mean(values, np.array([2, 2, 8, 2, 2]), 4).tolist() == pytest.approx([10.0, 15.0, 30.0, 32.0, 45.0])  # whole iterations, weighted by episodes
     # a run continuing another (the 3.2M run) logs from iteration 801 with 3200 episodes before it: still smoothed
     run = tmp_path / "runs" / "long" / "ppo"
     run.mkdir(parents=True)
     rows = [f"{801 + i},{1602000 + 2000 * i},{3204 + 4 * i},{v}" for i, v in enumerate((10.0, 30.0, 20.0, 40.0))]
     (run / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + "\n".join(rows) + "\n")
     (run.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
-    paper.training_curves([tmp_path / "runs"], tmp_path / "figs")
+    training.training_curves([tmp_path / "runs"], tmp_path / "figs")
     smoothed = [float(r["smoothed_m2"]) for r in _rows(tmp_path / "figs" / "training_curve.csv")]
     assert smoothed == pytest.approx([10.0, 20.0, 20.0, 25.0])  # fewer than 100 episodes yet: the mean of all so far
 
@@ -245,10 +248,12 @@ def test_spl_table_has_the_papers_row(fixture_results):
     assert {r["agent"] for r in rows} == {"straight", "frontier_tuned", PAPER_ROW}
 
 
-@pytest.mark.skipif(not (REPO / paper.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
+@pytest.mark.skipif(not (REPO / snapshots.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
 def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):
-    monkeypatch.setattr(paper, "SNAPSHOT_CHECKPOINT", REPO / paper.SNAPSHOT_CHECKPOINT)  # wherever pytest runs
-    paths = paper.map_snapshots(fixture_results / "houses", fixture_results / "figs", steps=10)
+    monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", REPO / snapshots.SNAPSHOT_CHECKPOINT)  # wherever pytest runs
+    episode = snapshots.snapshot_episode(fixture_results / "houses", steps=10)
+    assert episode.spec == str(REPO / snapshots.SNAPSHOT_CHECKPOINT) and episode.missing is None
+    paths = house_figures.map_snapshots(episode, fixture_results / "figs")
     assert len(paths) == 6
     assert {r["agent"] for r in _rows(fixture_results / "figs" / "map_snapshots.csv")} == {"il_rl_map_rgb-ppo-last"}
 

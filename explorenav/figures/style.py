@@ -1,6 +1,6 @@
 """One style per agent, used by every figure: a colour, and a line style.
 
-An agent is a curve of the paper's figures (explorenav.figures.claims.CURVES, its
+An agent is a curve of the paper's figures (explorenav.analysis.curves.CURVES, its
 seeds in SEEDED) or one of the baselines drawn beside them (EXTRA_CURVES). Its
 style comes from AGENT_STYLES whatever the figure:
 
@@ -23,7 +23,7 @@ from pathlib import Path
 
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
-from explorenav.figures.claims import CURVES, REVISIONS, SEEDED, TRAINING_SEEDS, Results
+from explorenav.analysis.curves import CURVES, REVISIONS, SEEDED, TRAINING_SEEDS, Results
 from explorenav.figures.inputs import DRAWN_TASKS
 
 
@@ -139,3 +139,24 @@ class DrawnResults(Results):
     def has_results(self, task: str, label: str, eta: str, step: str) -> bool:
         s = self.summary(task, label)
         return s is not None and eta in s["by_eta"]
+
+
+BASELINE_NAMES = {
+    "random": "Random",
+    "straight": "Straight",
+    "frontier": "Frontier (paper)",
+    "frontier_tuned": "Frontier (tuned, ExploreNav)",
+    "frontier_pg": "Frontier (tuned) + pose graph",
+    "oracle": "Oracle (true layout)",
+}
+
+
+def legend_name(label: str) -> str:
+    """The paper's name of a results label (IL+RL Map+RGB, Frontier (paper), ...; a training seed's, its
+    curve's), else the label itself."""
+    if label in BASELINE_NAMES:
+        return BASELINE_NAMES[label]
+    seeded = seed_of(label)
+    if seeded is not None:
+        return seeded[0]
+    return next((name for name, labels in CURVES.items() if label in labels), label)
