@@ -98,7 +98,7 @@ class Curiosity:
         out = torch.cat([self.phi(flat[i : i + batch]) for i in range(0, len(flat), batch)])
         return out.view(*rgb.shape[:2], -1)
 
-    def _error(self, feats: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    def prediction_error(self, feats: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """feats (T+1, N, D), actions (T, N) -> per-transition 0.5 * mean squared error (T, N)."""
         onehot = F.one_hot(actions, NUM_ACTIONS).to(feats.dtype)
         pred = self.model(torch.cat([feats[:-1], onehot], dim=-1))
@@ -108,7 +108,7 @@ class Curiosity:
         """(scaled, normalised rewards (T, N), the features for `update`)."""
         feats = self.features(rgb)
         with torch.no_grad():
-            err = self._error(feats, actions)
+            err = self.prediction_error(feats, actions)
         r = (self.cfg.scale * err).cpu().numpy().astype(np.float64)
         if self.cfg.normalize:
             ret = np.zeros(r.shape[1])

@@ -101,7 +101,7 @@ def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, holdout:
             cur.update(feats, torch.as_tensor(data.actions[:, cols]), gen)
     kept = slice(train, n)
     with torch.no_grad():
-        err = cur._error(cur.features(torch.as_tensor(data.rgb[:, kept])), torch.as_tensor(data.actions[:, kept])).numpy()
+        err = cur.prediction_error(cur.features(torch.as_tensor(data.rgb[:, kept])), torch.as_tensor(data.actions[:, kept])).numpy()
     acts, bump = data.actions[:, kept], data.bumped[:, kept]
     total = float(err.sum())
 
