@@ -52,10 +52,23 @@ def worker_pool(workers: int) -> Iterator:
         pool.shutdown(wait=False, cancel_futures=True)
         for p in workers_now:
             p.terminate()
-        for p in workers_now:
-            p.join(timeout=5)
+        end_processes(workers_now)
         raise
     pool.shutdown()
+
+
+def end_processes(processes: list, timeout_s: float = 5.0) -> None:
+    """Wait until each of `processes` (already sent SIGTERM) is reaped, SIGKILL those left at `timeout_s`.
+
+    `join(timeout)` can return while a process is still alive: its sentinel pipe closes as it exits, a moment
+    before the kernel lets it be reaped. Polling `exitcode` until it is set closes that window."""
+    deadline = time.monotonic() + timeout_s
+    for p in processes:
+        while p.exitcode is None and time.monotonic() < deadline:
+            p.join(timeout=0.05)
+        if p.exitcode is None:
+            p.kill()
+            p.join(timeout=1)
 
 
 @contextmanager

@@ -70,3 +70,29 @@ def test_leftovers_of_killed_writers_are_removed(tmp_path):
         (d / "chunks").mkdir(parents=True)
     assert remove_dead_partials(tmp_path, "dataset") == [stale]
     assert live.exists() and not stale.exists()
+
+
+def _ignore_sigterm_and_sleep(ready) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    ready.set()
+    time.sleep(60)
+
+
+def test_end_processes_reaps_each_process_and_kills_one_that_ignores_sigterm():
+    """After end_processes no process is left alive: one that ignores SIGTERM is killed at the timeout."""
+    import multiprocessing
+
+    from explorenav.procs import end_processes
+
+    ctx = multiprocessing.get_context("spawn")
+    ready = ctx.Event()
+    stubborn, plain = ctx.Process(target=_ignore_sigterm_and_sleep, args=(ready,)), ctx.Process(target=time.sleep, args=(60,))
+    stubborn.start(), plain.start()
+    assert ready.wait(60)  # the stubborn one has set its handler
+    for p in (stubborn, plain):
+        p.terminate()
+    t0 = time.monotonic()
+    end_processes([stubborn, plain], timeout_s=1.0)
+    assert time.monotonic() - t0 < 4
+    assert stubborn.exitcode == -signal.SIGKILL and plain.exitcode == -signal.SIGTERM
+    assert not multiprocessing.active_children()

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from explorenav.errors import ExploreNavError
+from explorenav.procs import end_processes
 
 
 def open_demo_dataset(path: str | Path):
@@ -143,5 +144,5 @@ class WindowStream:
         for p in self.procs:
             if p.is_alive():
                 p.terminate()
-            p.join(timeout=5)
+        end_processes(self.procs)
         self.procs = []

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from explorenav.errors import ExploreNavError
+from explorenav.procs import end_processes
 
 INFO_KEYS = ("coverage_m2", "true_coverage_m2", "collisions", "extrinsic_collected", "extrinsic_locations")
 
@@ -233,6 +234,7 @@ class EnvPool:
             p.join(timeout=5)
             if p.is_alive():
                 p.terminate()
+        end_processes(self.procs)
         self.conns, self.procs = [], []
 
     def __enter__(self) -> "EnvPool":
