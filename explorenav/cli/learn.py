@@ -62,7 +62,7 @@ def compare_cmd(
     """Training runs side by side: the settings that differ, training statistics over one window, evaluations."""
     import json
 
-    from explorenav.learn.compare import compare_runs, markdown
+    from explorenav.analysis.compare import compare_runs, markdown
 
     lo, sep, hi = steps.partition(":")
     if not sep or not lo.isdigit() or not hi.isdigit() or int(lo) >= int(hi):

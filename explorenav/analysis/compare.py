@@ -6,7 +6,10 @@ For each run folder, from its own files only:
     iterations whose step counter falls in (lo, hi] of true coverage (m², the training episodes'
     end-of-episode coverage), collisions per episode, approx KL, clip fraction and explained variance;
   - its evaluation summary, when one exists under RESULTS/LABEL (e.g. `eval --split train` into
-    results/decisions/): mean coverage at 500 and 1000 steps.
+    results/decisions/): mean coverage at 500 and 1000 steps, collisions an episode, and the paired
+    test of the best evaluated run (most coverage at 1000 steps) against it: per-house final coverage,
+    the claims' two-sided sign test (explorenav.analysis.claims.paired_houses), so "best" is shown or not
+    by the same rule as every verdict.
 The window is the same for every run, so runs with other batch sizes compare at equal env steps.
 """
 
@@ -18,6 +21,8 @@ from pathlib import Path
 
 import yaml
 
+from explorenav.analysis.claims import paired_houses
+from explorenav.analysis.curves import Results
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.learn.recipe import Recipe, recipe_dict
@@ -60,23 +65,47 @@ def compare_runs(runs: list[Path], lo: int, hi: int, results: Path) -> dict:
         summary = results / label / "summary.json"
         evaluation = None
         if summary.is_file():
-            at = json.loads(summary.read_text())["by_eta"]["0.00"]["at"]
-            evaluation = {step: at[step]["mean"] for step in ("500", "1000") if step in at}
-        rows.append({"run": str(run), "settings": {k: recipes[run].get(k) for k in differ},
+            clean = json.loads(summary.read_text())["by_eta"]["0.00"]
+            evaluation = {step: clean["at"][step]["mean"] for step in ("500", "1000") if step in clean["at"]}
+            if "collisions_mean" in clean:
+                evaluation["collisions"] = clean["collisions_mean"]
+        rows.append({"run": str(run), "label": label, "settings": {k: recipes[run].get(k) for k in differ},
                      "train": window_means(run / "ppo" / "metrics.csv", lo, hi), "eval": evaluation})  # fmt: skip
+    _pair_with_best(rows, Results(results.parent), results.name)
     return {"window": [lo, hi], "settings": differ, "runs": rows}
+
+
+def _pair_with_best(rows: list[dict], results: Results, task: str) -> None:
+    """Give each evaluated row "vs_best": the best row's lead over it, paired by house (None for the best)."""
+    evaluated = [r for r in rows if r["eval"] and "1000" in r["eval"]]
+    for r in rows:
+        r["vs_best"] = None
+    if len(evaluated) < 2:
+        return
+    best = max(evaluated, key=lambda r: r["eval"]["1000"])
+    best_houses = results.house_means(best["label"], task)
+    for r in evaluated:
+        if r is not best:
+            t = paired_houses(best["label"], best_houses, r["label"], results.house_means(r["label"], task))
+            r["vs_best"] = {"best": best["run"], "up": t.up, "down": t.down, "p": t.p, "shown": t.shown}
 
 
 def markdown(report: dict) -> str:
     """The comparison as a Markdown table."""
     lo, hi = report["window"]
     head = ["run", *report["settings"], f"train coverage m² ({lo / 1e6:g}–{hi / 1e6:g}M)", "collisions", "approx KL", "clip frac",
-            "expl. var.", "eval 500 / 1000 steps m²"]  # fmt: skip
+            "expl. var.", "eval 500 / 1000 steps m²", "eval collisions", "best's lead (houses up / down, p)"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in report["runs"]:
         t, e = r["train"], r["eval"]
         ev = f"{e.get('500', float('nan')):.1f} / {e.get('1000', float('nan')):.1f}" if e else "—"
+        coll = f"{e['collisions']:.1f}" if e and "collisions" in e else "—"
+        v = r.get("vs_best")
+        lead = "best" if e and v is None and any(x.get("vs_best") for x in report["runs"]) else "—"
+        if v is not None:
+            lead = f"{v['up']} / {v['down']}, p = {v['p']:.2g}" if v["p"] is not None else "not paired"
         cells = [Path(r["run"]).name, *(str(r["settings"][k]) for k in report["settings"]), f"{t['true_coverage_m2']:.1f}",
-                 f"{t['collisions']:.1f}", f"{t['approx_kl']:.2g}", f"{t['clip_frac']:.3f}", f"{t['explained_variance']:.2f}", ev]  # fmt: skip
+                 f"{t['collisions']:.1f}", f"{t['approx_kl']:.2g}", f"{t['clip_frac']:.3f}", f"{t['explained_variance']:.2f}", ev,
+                 coll, lead]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from explorenav.errors import ExploreNavError
-from explorenav.learn.compare import compare_runs, markdown
+from explorenav.analysis.compare import compare_runs, markdown
 from explorenav.learn.recipe import load_recipe, recipe_dict
 
 COLUMNS = "iteration,steps,true_coverage_m2,collisions,approx_kl,clip_frac,explained_variance"
@@ -42,3 +42,28 @@ def test_runs_compare_at_equal_env_steps_whatever_their_batch(tmp_path):
         compare_runs([a], 100_000, 200_000, results)
     with pytest.raises(ExploreNavError, match="not a PPO run folder"):
         compare_runs([tmp_path / "nothing"], 0, 1, results)
+
+
+def _summary(final_by_house: list[float], at_1000: float, collisions: float) -> dict:
+    from explorenav.analysis.curves import STARTS_PER_HOUSE
+
+    finals = [v for v in final_by_house for _ in range(STARTS_PER_HOUSE)]
+    return {"by_eta": {"0.00": {"at": {"500": {"mean": at_1000 / 2}, "1000": {"mean": at_1000}}, "collisions_mean": collisions,
+                                "final_by_episode": {"index": list(range(len(finals))), "runs": [finals]}}}}
+
+
+def test_the_best_evaluated_run_is_paired_by_house_against_each_other_run(tmp_path):
+    """The lead of the run with most coverage at 1000 steps over each other run, by the claims' sign test:
+    shown over a run it beats in all 6 houses, not shown over one it beats in 4 of 6."""
+    runs = [_run(tmp_path, n, lr, 8000, [1.0, 2.0]) for n, lr in (("hi", 1e-4), ("lo", 3e-5), ("near", 1e-5))]
+    results = tmp_path / "results" / "decisions"
+    for name, houses in (("hi", [10, 10, 10, 10, 10, 10]), ("lo", [5, 5, 5, 5, 5, 5]), ("near", [9, 9, 9, 9, 11, 11])):
+        (results / f"{name}-ppo-last").mkdir(parents=True)
+        (results / f"{name}-ppo-last" / "summary.json").write_text(json.dumps(_summary(houses, sum(houses) / 6, 3.0)))
+    report = compare_runs(runs, 0, 16000, results)
+    hi, lo, near = report["runs"]
+    assert hi["vs_best"] is None and hi["eval"]["collisions"] == 3.0
+    assert (lo["vs_best"]["up"], lo["vs_best"]["down"], lo["vs_best"]["shown"]) == (6, 0, True)
+    assert (near["vs_best"]["up"], near["vs_best"]["down"], near["vs_best"]["shown"]) == (4, 2, False)
+    table = markdown(report)
+    assert "| best |" in table and "6 / 0, p = 0.031" in table and "4 / 2, p = 0.69" in table
