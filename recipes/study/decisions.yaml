@@ -17,20 +17,19 @@ trainings:
      out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr3e-4, set: [ppo.lr=3e-4]}
   - {name: il_rl_map_rgb_b16_lr3e-5, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
      out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr3e-5, set: [ppo.lr=3e-5]}
-  - {name: rl_map_rgb_b16_lr1e-4, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
-     out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-4, set: [ppo.lr=1e-4]}
   - {name: il_rl_map_rgb_b16_lr1e-5, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
      out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr1e-5, set: [ppo.lr=1e-5]}
-  - {name: il_rl_map_rgb_b16_lr3e-4, recipe: recipes/cpu/decisions/il_rl_map_rgb.yaml,
-     out: checkpoints/cpu/decisions/il_rl_map_rgb_b16_lr3e-4, set: [ppo.lr=3e-4]}
+  - {name: rl_map_rgb_b16_lr1e-4, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-4, set: [ppo.lr=1e-4]}
+  # IL+RL at 3e-4 is not run: at 1e-4 the final IL+RL policy already bumps 7x as often as its BC start
+  # and covers less at 500 steps (docs/learning.md), so the candidates above 1e-4 are dropped for IL+RL.
   - {name: rl_map_rgb_b16_lr1e-3, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
      out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-3, set: [ppo.lr=1e-3]}
 evaluations:
   - task: coverage
     split: train
     agents: [il_rl_map_rgb_b16_lr1e-4/ppo, rl_map_rgb_b16_lr3e-4/ppo, il_rl_map_rgb_b16_lr3e-5/ppo,
-             rl_map_rgb_b16_lr1e-4/ppo, il_rl_map_rgb_b16_lr1e-5/ppo, il_rl_map_rgb_b16_lr3e-4/ppo,
-             rl_map_rgb_b16_lr1e-3/ppo]
+             il_rl_map_rgb_b16_lr1e-5/ppo, rl_map_rgb_b16_lr1e-4/ppo, rl_map_rgb_b16_lr1e-3/ppo]
     steps: 1000
     runs: 1
     results: decisions
