@@ -18,6 +18,7 @@ from explorenav.cli.figures import figures
 from explorenav.cli.houses import houses_app
 from explorenav.cli.learn import card_cmd, compare_cmd, train_cmd
 from explorenav.cli.probe import probe_app
+from explorenav.cli.probe_horizon import horizon_cmd as _probe_horizon  # noqa: F401 (registers `probe horizon`)
 from explorenav.cli.slam import map_app
 from explorenav.cli.study import study_app
 from explorenav.errors import ExploreNavError
