@@ -66,3 +66,47 @@ def curiosity_cmd(
             for name, g in p[group].items():
                 err = "—" if g["mean_error"] is None else f"{g['mean_error']:.4g}"
                 console.print(f"  {name:>12}: error {err:>9}  n {g['count']:>6}  share of reward {100 * g['share_of_reward']:5.1f}%", highlight=False)
+
+
+@probe_app.command("paths")
+def paths_cmd(
+    agent: Path = typer.Option(..., help="PolicyNet checkpoint (bc/best.pt or ppo/last.pt) played through both loops"),
+    house_dir: Path = typer.Option(Path("data/houses"), help="houses root"),
+    split: str = typer.Option("train", help="house split (train: where PPO's metrics.csv coverage was measured)"),
+    episodes: int = typer.Option(16, min=1, help="episodes per path: episode i resets with seed SEED*100000+i (the env draws house and start)"),
+    steps: int = typer.Option(500, min=1, help="steps per episode"),
+    group: int = typer.Option(8, min=1, help="envs stepped together (the training path's group, the evaluation's batch); divides --episodes"),
+    seed: int = typer.Option(0, min=0, help="seed of the episodes and of the training path's action streams"),
+    out: Optional[Path] = typer.Option(None, help="also write the report to this JSON file"),
+    json_: bool = typer.Option(False, "--json", help="print only the JSON report on stdout"),
+) -> None:
+    """The same episodes through PPO's training rollout and through the evaluation loop: coverage and collisions of each."""
+    from explorenav.cli.common import check_out, progress_console
+    from explorenav.houses.schema import house_files
+    from explorenav.io import write_text_atomic
+    from explorenav.learn.checkpoint import load_checkpoint
+    from explorenav.tasks.paths_probe import probe_paths
+
+    if episodes % group:
+        fail(f"--episodes {episodes} is not a multiple of --group {group}")
+    check_out(out, "file")
+    load_checkpoint(agent, "policy checkpoint")  # a missing or foreign checkpoint: one line, before any episode
+    house_files(house_dir / split)  # a split without houses: likewise
+
+    def said(name: str, p: dict) -> None:
+        if not json_:
+            progress_console.print(f"{name} (G={p['group']}): coverage {p['mean_coverage_m2']:.2f} m², "
+                                   f"collisions {p['mean_collisions']:.1f} over {episodes} episodes, {p['wall_s']:.0f} s", highlight=False)  # fmt: skip
+
+    report = probe_paths(agent, house_dir, split, episodes, steps, group, seed, on_path=said)
+    text = json.dumps(report, indent=2)
+    if out is not None:
+        write_text_atomic(out, text + "\n")
+    if json_:
+        print(text)
+        return
+    d = report["difference_evaluation_minus_training"]
+    console.print(f"batched equals single: {report['batched_equals_single']}, same houses: {report['same_houses']}", highlight=False)
+    for key, unit in (("coverage_m2", " m²"), ("collisions", "")):
+        console.print(f"evaluation - training {key}: mean {d[key]['mean']:+.3f}{unit}, higher in {d[key]['higher']}, "
+                      f"lower in {d[key]['lower']} episodes (sign test p = {d[key]['sign_test_p']:.3g})", highlight=False)  # fmt: skip

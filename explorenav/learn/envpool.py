@@ -81,6 +81,9 @@ class _EnvSlice:
             env.close()
 
 
+EnvSlice = _EnvSlice  # the public name, for code outside the pool that builds an acting.LocalGroup (explorenav.tasks.paths_probe)
+
+
 def _actor(policy: dict, worker: bool):
     """A copy of the policy (imports torch); a worker's runs on one thread: one core per worker."""
     import torch
