@@ -175,7 +175,7 @@ def _spl_summary(root, per_house: list[tuple[float, float]]):
 
 
 def test_spl_claim_needs_a_gain_in_most_houses(tmp_path):
-    from explorenav.analysis.claims import sign_test_p
+    from explorenav.stats import sign_test_p
 
     assert sign_test_p([1.0] * 16 + [-1.0] * 4) == 2 * sum(__import__("math").comb(20, i) for i in range(5)) / 2**20
     assert sign_test_p([0.0, 0.0]) == 1.0 and sign_test_p([1.0, -1.0]) == 1.0

@@ -13,7 +13,7 @@ from explorenav.cli import app
 from explorenav.learn.checkpoint import save_checkpoint
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.recipe import ModelConfig
-from explorenav.tasks.paths_probe import episode_seeds, play_training, sign_test_p
+from explorenav.tasks.paths_probe import episode_seeds, play_training
 
 PATH_KEYS = {"group", "mean_coverage_m2", "mean_collisions", "coverage_m2", "collisions", "house_ids", "wall_s"}
 PAIRED_KEYS = {"mean", "higher", "lower", "sign_test_p", "per_episode"}
@@ -76,10 +76,3 @@ def test_episodes_not_a_multiple_of_group_is_one_line_and_writes_nothing(setting
     msg = cli_error(["probe", "paths", "--agent", ckpt, "--house-dir", tmp_path / "houses", "--split", "test", "--episodes", 2, "--group", 2, "--out", out])
     assert "contains no house files" in msg or "no such house directory" in msg
     assert not out.exists()
-
-
-def test_sign_test_matches_the_claims_rule():
-    from explorenav.analysis.claims import sign_test_p as claims_sign_test_p
-
-    for d in ([1, 2, 3], [1, -1, 0, 2, 3, 4, 5, 6], [], [0, 0], [-1] * 10 + [1]):
-        assert sign_test_p(d) == claims_sign_test_p(d)

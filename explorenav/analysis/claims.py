@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from explorenav.analysis.curves import INPUTS, PARADIGMS, Results
 from explorenav.io import write_text_atomic
+from explorenav.stats import sign_test_p
 
 SIGN_TEST_P = 0.05  # a paired lead counts as shown when a two-sided sign test over houses puts it below this
 
@@ -38,16 +38,6 @@ class Claim:
     ours: str
     verdict: str
     rule: str = ""
-
-
-def sign_test_p(gains: list[float]) -> float:
-    """Two-sided exact sign test: how likely a split of gains at least this lopsided is when up and down are
-    equally likely (ties dropped)."""
-    up, down = sum(g > 0 for g in gains), sum(g < 0 for g in gains)
-    n, k = up + down, min(up, down)
-    if n == 0:
-        return 1.0
-    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
 
 
 @dataclass(frozen=True)

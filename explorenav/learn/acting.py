@@ -70,7 +70,7 @@ def state_arrays(net: torch.nn.Module) -> dict[str, np.ndarray]:
 
 
 class LocalGroup:
-    """A group of lock-stepped envs in this process (envpool._EnvSlice), driven like a pool's group:
+    """A group of lock-stepped envs in this process (envpool.EnvSlice), driven like a pool's group:
     `send(cmd, arg)` runs the command, `recv()` returns its answer."""
 
     def __init__(self, envs):

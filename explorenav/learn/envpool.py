@@ -49,7 +49,7 @@ def make_env(env_kwargs: dict, extrinsic: dict | None):
     return env
 
 
-class _EnvSlice:
+class EnvSlice:
     """A few envs stepped together; the unit both the in-process pool and each worker run."""
 
     def __init__(self, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[str, ...]):
@@ -81,7 +81,6 @@ class _EnvSlice:
             env.close()
 
 
-EnvSlice = _EnvSlice  # the public name, for code outside the pool that builds an acting.LocalGroup (explorenav.tasks.paths_probe)
 
 
 def _actor(policy: dict, worker: bool):
@@ -103,7 +102,7 @@ def _worker(conn, env_kwargs: dict, n: int, extrinsic: dict | None, keys: tuple[
         import cv2
 
         cv2.setNumThreads(1)  # one core per worker; no hidden thread pools
-        envs = _EnvSlice(env_kwargs, n, extrinsic, keys)
+        envs = EnvSlice(env_kwargs, n, extrinsic, keys)
         actor = _actor(policy, worker=True) if policy is not None else None
         conn.send(("ok", None))
     except BaseException:  # noqa: BLE001 - report any start-up failure to the trainer
@@ -141,13 +140,13 @@ class EnvPool:
         self.n_envs = n_envs
         self.keys = tuple(keys)
         workers = n_envs if workers is None else min(workers, n_envs)
-        self.local: _EnvSlice | None = None
+        self.local: EnvSlice | None = None
         self.conns: list = []
         self.procs: list = []
         self.pending: list = []  # in-process pool: the result of the last send, until recv
         self.local_actor = None
         if workers == 0:
-            self.local = _EnvSlice(env_kwargs, n_envs, extrinsic, self.keys)
+            self.local = EnvSlice(env_kwargs, n_envs, extrinsic, self.keys)
             self.local_actor = _actor(policy, worker=True) if policy is not None else None
             self.groups = [slice(0, n_envs)]
             self.pending = [None]

@@ -30,7 +30,6 @@ was found at this many episodes.
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Callable
@@ -41,6 +40,7 @@ import torch
 from explorenav.learn.acting import LocalGroup, action_seeds, play_rollout
 from explorenav.learn.checkpoint import build_policy, load_checkpoint
 from explorenav.learn.envpool import EnvSlice
+from explorenav.stats import sign_test_p
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.speed import small_batch_kernels
 from explorenav.tasks.rollout import run_episodes
@@ -113,14 +113,6 @@ def path_summary(episodes: list[dict], group: int, wall_s: float) -> dict:
         "house_ids": [e["house_id"] for e in episodes],
         "wall_s": round(wall_s, 1),
     }
-
-
-def sign_test_p(diffs: list[float]) -> float:
-    """Two-sided exact sign test, ties dropped (explorenav.analysis.claims.sign_test_p's rule; analysis is a later
-    layer than tasks, so it cannot be imported here)."""
-    up, down = sum(d > 0 for d in diffs), sum(d < 0 for d in diffs)
-    n, k = up + down, min(up, down)
-    return 1.0 if n == 0 else min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
 
 
 def paired(a: list[float], b: list[float]) -> dict:
