@@ -1,6 +1,6 @@
 """The Python API: `explorenav.evaluate(...)`, the benchmark as `explorenav eval` runs it (docs/python.md).
 
-It calls the command's own function (explorenav.cli.episodes.run_evaluation), so
+It calls the command's own function (explorenav.tasks.evaluation.run_evaluation), so
 the same episodes, seeds, results folders, fingerprints and resumption apply, and
 it returns exactly the summary that `eval --json` prints.
 """
@@ -67,12 +67,13 @@ def evaluate(
     the command's defaults (None: the command's own, e.g. steps and runs of the coverage tasks), except workers = 1 (more spawn processes, which re-import a script that has no
     `if __name__ == "__main__":` guard). Bad input raises ExploreNavError with the command's one-line message.
     """
-    from explorenav.cli.episodes import run_evaluation
+    from explorenav.cli.common import progress_console
+    from explorenav.tasks.evaluation import run_evaluation
 
     spec = agent if isinstance(agent, str) else factory_spec(agent)
     spec = outside_spec_with(spec, agent_args, label)
     noise_text = None if noise is None else ",".join(repr(float(eta)) for eta in noise)
     summary, _, _ = run_evaluation(task, spec, steps, runs, noise_text, episodes, workers, None if out is None else Path(out), Path(episodes_file),
                                    Path(house_dir), houses, queries, split, features, None if weights is None else Path(weights), save_frames,
-                                   False, rotate_deg)  # fmt: skip
+                                   False, rotate_deg, console=progress_console)  # fmt: skip
     return summary

@@ -142,3 +142,20 @@ def append_jsonl(path: str | os.PathLike, obj: Any) -> None:
         f.write(json.dumps(obj) + "\n")
         f.flush()
         os.fsync(f.fileno())
+
+
+def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
+    """Before any work (a one-line ExploreNavError otherwise): `out` must be able to become a `kind` ("folder" or "file")."""
+    from explorenav.errors import ExploreNavError
+
+    if out is None:
+        return
+    if kind == "folder" and out.exists() and not out.is_dir():
+        raise ExploreNavError(f"{option} {out}: exists and is not a folder")
+    if kind == "file" and out.is_dir():
+        raise ExploreNavError(f"{option} {out}: is a folder, not a file")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ExploreNavError(f"{option} {out}: {parent} is a file, not a folder")
+            break

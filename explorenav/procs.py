@@ -13,7 +13,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Any, Callable, Iterator, Sequence
 
 POLL_S = 0.5
 
@@ -55,6 +55,24 @@ def worker_pool(workers: int) -> Iterator:
         end_processes(workers_now)
         raise
     pool.shutdown()
+
+
+def run_each(work: Callable[[Any], Any], jobs: Sequence, workers: int, on_done: Callable[[Any, Any], None]) -> None:
+    """Call `work(job)` for every job, and `on_done(job, result)` in this process as each finishes.
+
+    workers <= 1: one after another, here. Else in a worker_pool of min(workers, len(jobs)) spawned
+    processes, on_done in the order the jobs finish; `work` must then be a module-level function (the pool
+    pickles it by name). An error or Ctrl-C in a job or in on_done ends the workers at once (worker_pool)."""
+    if workers <= 1 or not jobs:
+        for job in jobs:
+            on_done(job, work(job))
+        return
+    from concurrent.futures import as_completed
+
+    with worker_pool(min(workers, len(jobs))) as pool:
+        futures = {pool.submit(work, job): job for job in jobs}
+        for f in as_completed(futures):
+            on_done(futures[f], f.result())
 
 
 def end_processes(processes: list, timeout_s: float = 5.0) -> None:

@@ -134,7 +134,7 @@ def test_episodes_are_reused_only_by_the_job_that_made_them(bench_set):
     """Fingerprints: other steps or a truncated file rerun the episode; another agent's folder is refused."""
     from rich.console import Console
 
-    from explorenav.tasks.evaluate import agent_identity, check_results_owner
+    from explorenav.tasks.results import agent_identity, check_results_owner
 
     root, episodes = bench_set
     out = root / "fp"

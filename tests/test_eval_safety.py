@@ -15,7 +15,8 @@ from typer.testing import CliRunner
 import explorenav.tasks.evaluate as evaluate
 from explorenav.cli import app
 from explorenav.errors import ExploreNavError
-from explorenav.tasks.evaluate import agent_identity, check_results_owner, plan_jobs, run_jobs, summarise
+from explorenav.tasks.evaluate import plan_jobs, run_jobs, summarise
+from explorenav.tasks.results import EVAL_LOCK, agent_identity, check_results_owner
 
 runner = CliRunner()
 quiet = Console(quiet=True)
@@ -45,7 +46,7 @@ def test_a_second_evaluation_into_a_running_ones_folder_is_refused(bench_set, mo
     assert isinstance(err, ExploreNavError) and f"results folder {out} is in use by pid {os.getpid()}" in str(err)
     assert json.loads(first.output[first.output.index("{") :])["agent"] == "random"
     assert [json.loads(p.read_text())["agent"] for p in sorted(out.glob("eta_*/run*/ep*.json"))] == ["random", "random"]
-    assert not (out / evaluate.EVAL_LOCK).exists()  # released when the run ends
+    assert not (out / EVAL_LOCK).exists()  # released when the run ends
     monkeypatch.setattr(evaluate, "run_group", real)
     assert runner.invoke(app, _eval_args(root, out, "--agent", "random")).exit_code == 0  # free again
 

@@ -95,7 +95,7 @@ def test_editing_the_file_reruns_its_episodes_and_agents_never_share_a_folder(be
 def test_a_module_spec_with_arguments_and_label_in_every_task_folder(bench_set, agent_file, monkeypatch):
     """`module:factory` imports from the working folder (as `python -m` would); the label names the folder."""
     from explorenav.agents import agent_label
-    from explorenav.tasks.evaluate import agent_identity
+    from explorenav.tasks.results import agent_identity
 
     root, _ = bench_set
     monkeypatch.chdir(agent_file.parent)

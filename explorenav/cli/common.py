@@ -1,4 +1,4 @@
-"""What every command shares: the consoles, one-line failures, and the output-path check."""
+"""What every command shares: the consoles, one-line failures, and the output-path check (explorenav.io.check_out)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 from rich.console import Console
 
 from explorenav.errors import ExploreNavError
+from explorenav.io import check_out  # noqa: F401  (every command checks its outputs with it)
 
 
 
@@ -24,21 +25,6 @@ progress_console = _console(stderr=True)  # progress and status lines: stdout st
 def fail(msg: str) -> None:
     """Stop the command with a one-line error (exit code 2, see explorenav.cli.main)."""
     raise ExploreNavError(msg)
-
-
-def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
-    """Before any work: `out` must be able to become a `kind` ("folder" or "file")."""
-    if out is None:
-        return
-    if kind == "folder" and out.exists() and not out.is_dir():
-        fail(f"{option} {out}: exists and is not a folder")
-    if kind == "file" and out.is_dir():
-        fail(f"{option} {out}: is a folder, not a file")
-    for parent in out.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                fail(f"{option} {out}: {parent} is a file, not a folder")
-            break
 
 
 AGENT_ARG_HELP = "a keyword argument to an outside agent's factory, KEY=VALUE with VALUE parsed as YAML (repeatable)"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Optional
 
@@ -12,11 +11,9 @@ from rich.table import Table
 
 from explorenav.agents import agent_label
 from explorenav.cli.common import AGENT_ARG_HELP, LABEL_HELP, agent_spec, check_out, console, fail, progress_console
-from explorenav.config import DEFAULT_HOUSE_ROOT
-from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS, NOISE_SWEEP_ETAS
-from explorenav.tasks import task_folder
 from explorenav.tasks.agents import baseline_names
-from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
+from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE
+from explorenav.tasks.evaluation import DEFAULT_NOISE, DEFAULT_RUNS, DEFAULT_STEPS, DOWNSTREAM_TASKS, TEST_HOUSE_DIR, run_evaluation
 
 
 # -- rollout ---------------------------------------------------------------------------------------
@@ -97,27 +94,6 @@ def rollout(
 
 
 # -- eval ----------------------------------------------------------------------------------------
-COVERAGE_TASKS = ("coverage", "noise", "affordance")
-DOWNSTREAM_TASKS = ("localization", "spl")
-DEFAULT_NOISE = ",".join(f"{eta:g}" for eta in NOISE_SWEEP_ETAS)
-DEFAULT_STEPS, DEFAULT_RUNS = 1000, 3  # the coverage tasks' episode length and passes (the benchmark's)
-
-
-def _parse_noise(text: str) -> tuple[float, ...]:
-    etas = []
-    for part in text.split(","):
-        try:
-            eta = float(part)
-        except ValueError:
-            fail(f"--noise: {part.strip()!r} is not a number (expected a comma-separated list such as {DEFAULT_NOISE})")
-        if not 0.0 <= eta <= 1.0:
-            fail(f"--noise: {eta} is outside [0, 1] (0.1 means 10% noise)")
-        etas.append(eta)
-    if len(set(etas)) != len(etas):
-        fail(f"--noise: {text!r} repeats a value")
-    return tuple(etas)
-
-
 def _downstream_table(task: str, agent: str, summary: dict) -> Table:
     if task == "spl":
         t = Table(title=f"SPL — {agent}: {summary['houses']} houses × {summary['queries']} queries")
@@ -150,7 +126,7 @@ def evaluate(
     workers: int = typer.Option(2, help="worker processes"),
     out: Optional[Path] = typer.Option(None, help="results folder [default: results/TASK/AGENT]"),
     episodes_file: Path = typer.Option(DEFAULT_EPISODES_FILE, help="benchmark episode set (made on first use)"),
-    house_dir: Path = typer.Option(Path(DEFAULT_HOUSE_ROOT) / "test", help="test houses, used when the episode set is made"),
+    house_dir: Path = typer.Option(TEST_HOUSE_DIR, help="test houses, used when the episode set is made"),
     houses: Optional[int] = typer.Option(None, help="localization/spl: use only the first N test houses"),
     queries: Optional[int] = typer.Option(None, help="localization/spl: use only the first K queries per house"),
     split: str = typer.Option("test", help="test (the benchmark houses) or train (the training houses, with their own episode or query set: to choose a method, or measure a generalisation gap, without the test houses; results under results/TASK_train/)"),
@@ -176,7 +152,7 @@ def evaluate(
     elif agent_arg or label is not None:
         fail("--agent-arg and --label need an --agent")
     summary, ran, out = run_evaluation(task, agent, steps, runs, noise, episodes, workers, out, episodes_file, house_dir, houses, queries, split,
-                                       features, weights, save_frames, posegraph, rotate_deg)  # fmt: skip
+                                       features, weights, save_frames, posegraph, rotate_deg, console=progress_console)  # fmt: skip
     if as_json:
         print(json.dumps(summary, indent=1))
         return
@@ -184,87 +160,6 @@ def evaluate(
         console.print(_downstream_table(task, summary["agent"], summary))
         return
     _coverage_table(task, summary, summary["runs"], summary["steps"], ran, out)
-
-
-def run_evaluation(
-    task: str, agent: str | None, steps: int | None = None, runs: int | None = None, noise: str | None = None, episodes: int | None = None, workers: int = 2,
-    out: Path | None = None, episodes_file: Path = DEFAULT_EPISODES_FILE, house_dir: Path = Path(DEFAULT_HOUSE_ROOT) / "test",
-    houses: int | None = None, queries: int | None = None, split: str = "test", features: str | None = None, weights: Path | None = None,
-    save_frames: bool = False, posegraph: bool = False, rotate_deg: float | None = None,
-) -> tuple[dict, int, Path | None]:  # fmt: skip
-    """What `explorenav eval` computes, its arguments as the command's options (explorenav.evaluate calls it too):
-    (the summary `eval --json` prints, how many episodes ran now, the results folder; None for localization/spl)."""
-    from explorenav.tasks.agents import check_agent_spec
-    from explorenav.tasks.evaluate import (TASK_DOORS, TIMING_FILE, jobs_to_run, plan_evaluation, repair_episodes, results_folder_lock, run_jobs,
-                                           shared_rows, summarise, summary_is_current, task_etas)  # fmt: skip
-
-    check_out(out, "folder")
-    if posegraph:
-        if task != "noise":
-            fail("--posegraph applies to --task noise only")
-        if agent not in (None, "frontier_tuned", "frontier_pg"):
-            fail(f"--posegraph evaluates frontier_pg (frontier_tuned + pose graph); it cannot be combined with --agent {agent}")
-        agent = "frontier_pg"
-    if agent is None:
-        fail("--agent is required (a baseline name or a checkpoint .pt; or --task noise --posegraph)")
-    if save_frames and task not in COVERAGE_TASKS:
-        fail(f"--save-frames applies to --task {'|'.join(COVERAGE_TASKS)} only")
-    if task in DOWNSTREAM_TASKS:
-        from explorenav.tasks.downstream import DownstreamSetup, run_localization, run_spl
-
-        ignored = [name for name, value in (("--steps", steps), ("--runs", runs), ("--episodes", episodes), ("--noise", noise), ("--rotate-deg", rotate_deg))
-                   if value is not None]  # fmt: skip
-        if ignored:
-            fail(f"{', '.join(ignored)} apply to the coverage tasks, not --task {task}: it explores each house once for {DOWNSTREAM_EXPLORE_STEPS} steps "
-                 "(use --houses and --queries)")
-        check_agent_spec(agent)
-        setup = DownstreamSetup.on_split(split, task, agent, out=out, workers=workers, houses=houses, queries=queries)
-        if task == "localization":
-            summary = run_localization(agent, setup, features=features, weights=weights, console=progress_console)
-        else:
-            if features or weights:
-                fail("--features and --weights apply to --task localization only")
-            summary = run_spl(agent, setup, console=progress_console)
-        return summary, summary["houses_run_now"], None
-    steps, runs = DEFAULT_STEPS if steps is None else steps, DEFAULT_RUNS if runs is None else runs
-    if split not in ("test", "train"):
-        fail(f"--split must be test or train, got {split!r}")
-    if split == "train":
-        if episodes_file != DEFAULT_EPISODES_FILE or house_dir != Path(DEFAULT_HOUSE_ROOT) / "test" or rotate_deg is not None:
-            fail(f"--split train uses the training houses' episode set ({TRAIN_EPISODES_FILE}); drop --episodes-file, --house-dir and --rotate-deg")
-        episodes_file, house_dir = TRAIN_EPISODES_FILE, Path(DEFAULT_HOUSE_ROOT) / "train"
-        out = out or Path("results") / task_folder(task, split) / agent_label(agent)
-    if houses is not None or queries is not None or features or weights:
-        fail("--houses, --queries, --features and --weights apply to --task localization|spl only")
-    if task not in COVERAGE_TASKS:
-        fail(f"--task must be one of {', '.join((*COVERAGE_TASKS, *DOWNSTREAM_TASKS))}, got {task!r}")
-    if noise is not None and task != "noise":
-        fail("--noise applies to --task noise only")
-    if rotate_deg is not None and (task != "coverage" or not math.isfinite(rotate_deg)):
-        fail("--rotate-deg applies to --task coverage only, with a finite angle")
-    for name, value in (("--steps", steps), ("--runs", runs), ("--workers", workers), ("--episodes", episodes if episodes is not None else 1)):
-        if value < 1:
-            fail(f"{name} must be at least 1, got {value}")
-    check_agent_spec(agent)
-    if noise is not None and not noise.strip():
-        fail(f"--noise is empty (give comma-separated eta values such as {DEFAULT_NOISE}, or leave it out for that default)")
-    etas = task_etas(task, None if noise is None else _parse_noise(noise))
-    out, jobs = plan_evaluation(task, agent, steps, runs, etas, episodes, out, episodes_file, house_dir, rotate_deg, save_frames)
-    check_out(out, "folder")
-    with results_folder_lock(out):  # the whole run: a second evaluation into `out` is refused
-        if not save_frames and summary_is_current(out, jobs):  # made from these very jobs (a fresh clone ships no episode files)
-            ran, summary = repair_episodes(jobs, workers, f"{task}: {agent}", progress_console), json.loads((out / "summary.json").read_text())
-            done = f"{ran} damaged episode file(s) rerun" if ran else "nothing to run"
-            progress_console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); {done}", highlight=False)
-        else:
-            shared = {} if save_frames else shared_rows(task, agent, out, jobs)
-            for eta, row in shared.items():
-                progress_console.print(f"η = {eta}: the coverage task's episodes, taken from {row['source']}", highlight=False)
-            todo = jobs_to_run(jobs, shared)
-            ran = sum(run_jobs(todo, workers, f"{task}: {agent}", progress_console, timing=out / TIMING_FILE).values()) if todo else 0
-            summary = summarise(out, jobs, {"task": task, "agent": agent, "door_mode": TASK_DOORS[task]}, shared)
-    slim = {**summary, "by_eta": {k: {kk: vv for kk, vv in v.items() if kk != "curve"} for k, v in summary["by_eta"].items()}}
-    return slim, ran, out
 
 
 def _coverage_table(task: str, summary: dict, runs: int, steps: int, ran: int, out: Path) -> None:

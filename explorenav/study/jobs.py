@@ -10,7 +10,7 @@ use to resume:
 - a training stage (bc or ppo): the run folder's meta.json says the stage is
   done, and its saved recipe is this one (up to what a resume may change);
 - an evaluation: every episode file carries this job's fingerprint
-  (explorenav.tasks.evaluate) and summary.json was made from them;
+  (explorenav.tasks.results) and summary.json was made from them;
 - spl / localisation: every house file is this agent's, on these queries;
 - a map study: its summary exists, and its rows were made from the frames recorded now (if any);
 - figures: OUT/inputs.json lists the digests of the results they read.
@@ -286,7 +286,8 @@ def _eval_job(study: Study, ev: Evaluation, spec: str) -> Job:
 
 def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
     from explorenav.tasks.episodes import DEFAULT_EPISODES_FILE, TRAIN_EPISODES_FILE
-    from explorenav.tasks.evaluate import jobs_to_run, plan_evaluation, shared_rows, summary_is_current, task_etas
+    from explorenav.tasks.evaluate import plan_evaluation, task_etas
+    from explorenav.tasks.results import evaluation_status
 
     etas = task_etas(ev.task, ev.noise)
     episodes_file = TRAIN_EPISODES_FILE if ev.split == "train" else DEFAULT_EPISODES_FILE
@@ -295,10 +296,11 @@ def _coverage_state(ev: Evaluation, agent: str, out: Path) -> State:
                                     save_frames=ev.save_frames, write=False)  # fmt: skip
     except ExploreNavError as err:
         return State("stale", str(err), 0, runnable=False)
-    if summary_is_current(out, jobs):
+    status = evaluation_status(ev.task, agent, out, jobs)  # a noise sweep's eta = 0 may be the coverage task's
+    if status.current:
         return State("done")
     counts: dict[str, int] = {}
-    own = jobs_to_run(jobs, shared_rows(ev.task, agent, out, jobs))  # a noise sweep's eta = 0 may be the coverage task's
+    own = status.todo
     for j in own:
         s = j.status()
         counts[s] = counts.get(s, 0) + 1
@@ -431,7 +433,7 @@ def expand(study: Study) -> list[Job]:
 
 def _after_coverage(evaluations: dict[str, tuple[Evaluation, Job]]) -> None:
     """A noise sweep through eta = 0 takes that pass from the same agent's coverage results
-    (explorenav.tasks.evaluate.shared_rows): it reads them, so it runs after a coverage job of the same
+    (explorenav.tasks.results.shared_rows): it reads them, so it runs after a coverage job of the same
     episodes, runs and steps."""
     from explorenav.tasks.evaluate import task_etas
 

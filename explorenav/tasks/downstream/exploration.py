@@ -26,7 +26,7 @@ class Exploration:
 def explore_key(agent: str, entry: dict, steps: int, door_mode: str) -> dict:
     """What an exploration cache was made by: the agent by name or checkpoint content (and action mode),
     the house, start, seed, steps, door mode and results format."""
-    from explorenav.tasks.evaluate import RESULTS_FORMAT, agent_identity
+    from explorenav.tasks.results import RESULTS_FORMAT, agent_identity
 
     return {
         "format": RESULTS_FORMAT,

@@ -52,7 +52,7 @@ class HouseJob:
     none_path: str | None = None  # spl: the shared no-exploration result file
     max_steps: int = 0
     radii_m: tuple[float, ...] = ()
-    identity: dict = field(default_factory=dict, hash=False)  # evaluate.agent_identity(agent)
+    identity: dict = field(default_factory=dict, hash=False)  # results.agent_identity(agent)
 
     @property
     def digest(self) -> str:
@@ -67,7 +67,7 @@ class HouseJob:
     @property
     def made_by(self) -> dict:
         """What a house result of this job records: the results format and the agent's identity."""
-        from explorenav.tasks.evaluate import RESULTS_FORMAT
+        from explorenav.tasks.results import RESULTS_FORMAT
 
         return {"format": RESULTS_FORMAT, "agent": self.identity}
 
@@ -137,7 +137,7 @@ def run_and_summarise(
     """Run the jobs not yet done (`run_house_jobs`), then return `summarise(out, jobs, meta)`, where meta holds
     the agent, its label, and how many houses the last run that ran any ran, in how many wall seconds (a
     re-run that runs nothing keeps the summary's, so it rewrites the same file and the study keeps its rate)."""
-    from explorenav.tasks.evaluate import results_folder_lock
+    from explorenav.tasks.results import results_folder_lock
 
     with results_folder_lock(out):  # as the coverage tasks: one run at a time writes `out`
         t0 = time.perf_counter()

@@ -74,7 +74,7 @@ def plan_localization(
     `features`: one of explorenav.tasks.localization.FEATURES (default colour-layout);
     resnet18-imagenet needs `weights`, a torchvision resnet18 state dict file.
     """
-    from explorenav.tasks.evaluate import agent_identity
+    from explorenav.tasks.results import agent_identity
     from explorenav.tasks.localization import DEFAULT_FEATURES, check_features
 
     label = setup.check(agent)

@@ -90,7 +90,7 @@ def plan_spl(
     smallest being where the agent stops (default 0.2 m from the agent's centre, Habitat's;
     also reported at 0.35, 0.5 and 1.0).
     """
-    from explorenav.tasks.evaluate import agent_identity
+    from explorenav.tasks.results import agent_identity
     from explorenav.tasks.spl import MAX_NAV_STEPS, REPORT_RADII_M
 
     label = setup.check(agent)
