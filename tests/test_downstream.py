@@ -15,8 +15,10 @@ from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import draw_downstream_figures
 from explorenav.planning.geodesic import geodesic_distance_m, plan_path
 from explorenav.tasks.downstream import DownstreamSetup, load_query_set, make_query_set, run_localization, run_spl
-from explorenav.tasks.localization import localization_errors, make_extractor, nearest_neighbours, success_curve
-from explorenav.tasks.spl import GoalNavigator, episode_spl, navigate, shortest_path_m, spl, summarise_episodes, true_traversable
+from explorenav.navigation import GoalNavigator
+from explorenav.tasks.downstream.localize import localization_errors, make_extractor, nearest_neighbours, success_curve
+from explorenav.tasks.downstream.navigate import episode_spl, navigate, spl, summarise_episodes
+from explorenav.tasks.downstream.queries import shortest_path_m, true_traversable
 
 
 def corner_door_house():

@@ -45,7 +45,7 @@ house layout: an upper reference for map-based exploration.
 Steps 1, 3 and 4 (mapping, bump marks, plan windows, traversable cells, path
 following, looking around) are the parts of explorenav.navigation, which
 FrontierAgent composes as the paper's frontier, the pose-graph frontier and
-the SPL task's GoalNavigator (explorenav.tasks.spl) do.
+the SPL task's GoalNavigator (explorenav.navigation.goal) do.
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ def rollout(
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
     from explorenav.seeding import agent_seed
-    from explorenav.tasks.rollout import RecorderGroup, run_episode, write_rollout
+    from explorenav.tasks.rollout import RecorderGroup, rollout_summary, run_episode, write_rollout
 
     agent = agent_spec(agent, agent_arg, label)
     if steps < 1:
@@ -70,21 +70,7 @@ def rollout(
         raise
     if clip is not None:
         clip.close()
-    final = record.final
-    summary = {
-        "house": str(house),
-        "house_id": record.house_id,
-        "agent": agent,
-        "steps": steps,
-        "seed": seed,
-        "noise_eta": noise,
-        "door_mode": door_mode,
-        "true_coverage_m2": round(final["true_coverage_m2"], 4),
-        "coverage_m2": round(final["coverage_m2"], 4),
-        "collisions": sum(r[8] for r in record.rows),
-        "path_length_m": round(record.path_length_m(), 4),
-        "actions": record.action_counts(),
-    }
+    summary = rollout_summary(record, house, agent, steps, seed, noise, door_mode)
     if recorder is not None:
         recorder.save(out)  # before summary.json, so a finished rollout always has its frames
     write_rollout(out, env, record, summary)

@@ -5,7 +5,6 @@ Measured on the 20 default train houses: docs/learning.md (`demos generate`).
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Callable
 
@@ -14,7 +13,7 @@ from explorenav.demos.schema import MIN_DEMO_STEPS, Demo
 from explorenav.errors import ExploreNavError
 from explorenav.houses.geometry import DoorMode
 from explorenav.houses.schema import house_files
-from explorenav.procs import pool_options
+from explorenav.procs import run_each
 
 DEFAULT_COUNT = 693  # the paper's number of human trajectories
 JOB_DEMOS = 8  # demos per worker job
@@ -36,6 +35,11 @@ def _plan_cached(path: str, door_mode: str) -> HousePlan:
 def _job(path: str, door_mode: str, seed: int, indices: list[int], max_steps: int, min_steps: int, rooms_range: tuple[int, int]) -> list[tuple[int, dict]]:
     plan = _plan_cached(path, door_mode)
     return [(i, explore(plan, seed, i, max_steps, min_steps, rooms_range).to_json_dict()) for i in indices]
+
+
+def _job_of(job: tuple) -> list[tuple[int, dict]]:
+    """`_job` on one tuple of its arguments (what procs.run_each hands a worker)."""
+    return _job(*job)
 
 
 def generate_demos(
@@ -69,20 +73,13 @@ def generate_demos(
             jobs.append((str(path), door_mode, seed, indices[k : k + JOB_DEMOS], max_steps, min_steps, (lo, hi)))
     results: dict[int, dict] = {}
     done = 0
-    if workers <= 1 or len(jobs) == 1:
-        for job in jobs:
-            for i, d in _job(*job):
-                results[i] = d
-            done += len(job[3])
-            if progress:
-                progress(done, count)
-    else:
-        with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
-            futures = {pool.submit(_job, *job): job for job in jobs}
-            for f in as_completed(futures):
-                for i, d in f.result():
-                    results[i] = d
-                done += len(futures[f][3])
-                if progress:
-                    progress(done, count)
+
+    def finished(job: tuple, demos: list[tuple[int, dict]]) -> None:
+        nonlocal done
+        results.update(demos)
+        done += len(job[3])
+        if progress:
+            progress(done, count)
+
+    run_each(_job_of, jobs, workers if len(jobs) > 1 else 1, finished)
     return [Demo.model_validate(results[i]) for i in range(count)]

@@ -24,7 +24,6 @@ import shutil
 import time
 import uuid
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Callable
 
@@ -34,7 +33,7 @@ from explorenav.demos.dataset import DATASET_SCHEMA, DATASET_VERSION, INDEX_FILE
 from explorenav.demos.schema import house_index, pose_error, read_demo_lines
 from explorenav.errors import ExploreNavError
 from explorenav.io import remove_dead_partials, write_json_atomic
-from explorenav.procs import pool_options
+from explorenav.procs import run_each
 from explorenav.sim.actions import NUM_ACTIONS, action_from_name
 
 CHUNK_STEPS = 100
@@ -137,6 +136,11 @@ def _job(items: list[tuple[str, dict]], house_file: str, root: str, tolerance_m:
     return [(demo_id, replay_one(d, house_file, Path(root), demo_id, tolerance_m, tolerance_rad, chunk_steps, door_mode)) for demo_id, d in items]
 
 
+def _job_of(job: tuple) -> dict[str, dict]:
+    """`_job` on one tuple of its arguments (what procs.run_each hands a worker)."""
+    return _job(*job)
+
+
 def _image_size(chunk: Path) -> int:
     with np.load(chunk) as z:
         return int(z["rgb"].shape[1])
@@ -213,20 +217,15 @@ def replay_demos(
         if progress:
             progress(done, total)
         args = (str(tmp), tolerance_m, tolerance_rad, chunk_steps, door_mode)
-        if workers <= 1 or len(jobs) <= 1:
-            for items, house in jobs:
-                results.update(_job(items, house, *args))
-                done += len(items)
-                if progress:
-                    progress(done, total)
-        else:
-            with ProcessPoolExecutor(max_workers=workers, **pool_options()) as pool:
-                futures = {pool.submit(_job, items, house, *args): len(items) for items, house in jobs}
-                for f in as_completed(futures):
-                    results.update(f.result())
-                    done += futures[f]
-                    if progress:
-                        progress(done, total)
+
+        def finished(job: tuple, replayed: dict[str, dict]) -> None:
+            nonlocal done
+            results.update(replayed)
+            done += len(job[0])
+            if progress:
+                progress(done, total)
+
+        run_each(_job_of, [(items, house, *args) for items, house in jobs], workers if len(jobs) > 1 else 1, finished)
 
         entries = []
         for demo_id in sorted(results):

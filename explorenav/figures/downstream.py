@@ -19,7 +19,7 @@ from explorenav.figures.output import save_figure_files  # noqa: E402
 from explorenav.figures.style import legend_name  # noqa: E402
 from explorenav.figures.style import palette  # noqa: E402
 from explorenav.tasks.downstream import NO_EXPLORATION  # noqa: E402
-from explorenav.tasks.localization import DEFAULT_FEATURES  # noqa: E402
+from explorenav.tasks.downstream.localize import DEFAULT_FEATURES  # noqa: E402
 
 CONDITIONS = ("no_exploration", "with_exploration")
 # The paper's navigation SPL without and with a prior exploration run of its learned policy.

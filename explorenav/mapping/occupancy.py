@@ -94,6 +94,23 @@ class OccupancyMap:
         self._refresh_coarse(r0, c0, r1, c1)
         return gained
 
+    def paste(self, labels: np.ndarray, spec: GridSpec) -> tuple[int, int, int, int] | None:
+        """Write another map's (rows, cols) `labels` (its GridSpec `spec`, on this map's lattice) over this
+        one where they overlap; returns the cell box written, (r0, c0, r1, c1), or None when they do not meet."""
+        if not math.isclose(spec.res_m, self.spec.res_m):
+            raise ValueError(f"prior map resolution {spec.res_m} m differs from the navigator's {self.spec.res_m} m")
+        dr = int(round((spec.origin_y_m - self.spec.origin_y_m) / self.spec.res_m))
+        dc = int(round((spec.origin_x_m - self.spec.origin_x_m) / self.spec.res_m))
+        rows, cols = labels.shape
+        r0, c0 = max(dr, 0), max(dc, 0)
+        r1, c1 = min(dr + rows, self.spec.rows), min(dc + cols, self.spec.cols)
+        if r1 <= r0 or c1 <= c0:
+            return None
+        self.labels[r0:r1, c0:c1] = labels[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
+        self.known_cells = int(np.count_nonzero(self.labels))
+        self._refresh_coarse(r0, c0, r1, c1)
+        return r0, c0, r1, c1
+
     def _refresh_coarse(self, r0: int, c0: int, r1: int, c1: int) -> None:
         f = COARSE_FACTOR
         br0, bc0 = r0 // f, c0 // f

@@ -6,19 +6,23 @@
 - `traversable_cells` / `lift_inflation` (traversable.py): which cells of a plan
   window the body may cross;
 - `PathFollower` and `LookAround` (follower.py): walk a planned path, and what
-  to do with none.
+  to do with none;
+- `GoalNavigator` (goal.py): these parts driven to a known goal position, the
+  navigator of the SPL task (explorenav.tasks.downstream.navigate).
 
 FrontierAgent, OracleAgent, PaperFrontierAgent (explorenav.agents), the
-pose-graph frontier (explorenav.slam.agent) and the SPL task's GoalNavigator
-(explorenav.tasks.spl) each choose their own targets and build on these.
+pose-graph frontier (explorenav.slam.agent) and GoalNavigator each choose their
+own targets and build on these.
 """
 
 from explorenav.navigation.follower import FULL_TURN_STEPS, HEADING_TOL_RAD, REPLAN_EVERY, LookAround, PathFollower
 from explorenav.navigation.planning_map import MAP_SIZE_M, PLAN_FACTOR, WINDOW_MARGIN_M, Point, PlanningMap
 from explorenav.navigation.traversable import INFLATE_M, lift_inflation, traversable_cells
+from explorenav.navigation.goal import GoalNavigator  # noqa: E402  (built from the parts above)
 
 __all__ = [
     "FULL_TURN_STEPS",
+    "GoalNavigator",
     "HEADING_TOL_RAD",
     "INFLATE_M",
     "MAP_SIZE_M",

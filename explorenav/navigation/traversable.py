@@ -16,9 +16,14 @@ from explorenav.planning.geodesic import inflate
 INFLATE_M = AGENT_RADIUS_M + 0.05  # body radius plus a margin for heading error and drift
 
 
-def traversable_cells(occupied: np.ndarray, bumps: np.ndarray, window: GridSpec, x_m: float, y_m: float) -> np.ndarray:
-    """All but obstacles and bump marks grown by INFLATE_M (unknown counts as free), lifted around the agent."""
-    traversable = ~inflate(occupied | bumps, window, INFLATE_M)
+def traversable_cells(occupied: np.ndarray, bumps: np.ndarray, window: GridSpec, x_m: float, y_m: float,
+                      inflate_m: float = INFLATE_M, bump_inflate_m: float = INFLATE_M) -> np.ndarray:  # fmt: skip
+    """All but obstacles grown by `inflate_m` and bump marks grown by `bump_inflate_m` (unknown counts as
+    free), lifted around the agent (`lift_inflation`)."""
+    if inflate_m == bump_inflate_m:  # one distance transform for both
+        traversable = ~inflate(occupied | bumps, window, inflate_m)
+    else:
+        traversable = ~(inflate(occupied, window, inflate_m) | inflate(bumps, window, bump_inflate_m))
     lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
     return traversable
 

@@ -176,7 +176,6 @@ def _worker_envs(job: EvalJob, n: int) -> list:
 
 def episode_result(job: EvalJob, record) -> dict:
     """An episode file's content: the job, its fingerprint and the per-step curves (record: an EpisodeRecord)."""
-    rows = np.array([r[2:5] + r[8:11] for r in record.rows], dtype=np.float64)  # x, y, yaw, bump, cov, true cov
     return {
         "house_id": job.house_id,
         "index": job.index,
@@ -188,10 +187,10 @@ def episode_result(job: EvalJob, record) -> dict:
         "door_mode": job.door_mode,
         "agent": job.agent,
         "fingerprint": json.loads(job.fingerprint),
-        "true_coverage_m2": np.round(rows[:, 5], 4).tolist(),
-        "coverage_m2": np.round(rows[:, 4], 4).tolist(),
-        "collisions": np.cumsum(rows[:, 3]).astype(int).tolist(),
-        "trajectory": np.round(rows[:, 0:3], 4).tolist(),
+        "true_coverage_m2": np.round(record.column("true_coverage_m2"), 4).tolist(),
+        "coverage_m2": np.round(record.column("coverage_m2"), 4).tolist(),
+        "collisions": np.cumsum(record.column("bump")).astype(int).tolist(),
+        "trajectory": np.round(record.poses(), 4).tolist(),
     }
 
 

@@ -6,7 +6,7 @@ import csv
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -15,28 +15,58 @@ from explorenav.env.explore_env import ExploreNavEnv
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.sim.actions import ACTION_NAMES
 
-TRAJECTORY_FIELDS = ("step", "action", "x_m", "y_m", "yaw_rad", "est_x_m", "est_y_m", "est_yaw_rad", "bump", "coverage_m2", "true_coverage_m2")
+
+class StepRow(NamedTuple):
+    """One step of an episode, as trajectory.csv writes it: the true pose (metres, radians), the agent's
+    estimate of it, whether the move was refused, and the coverage of its own and of the true map (m²)."""
+
+    step: int
+    action: str  # "" at step 0 (no action yet)
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    est_x_m: float
+    est_y_m: float
+    est_yaw_rad: float
+    bump: int
+    coverage_m2: float
+    true_coverage_m2: float
+
+
+TRAJECTORY_FIELDS = StepRow._fields
 
 
 @dataclass
 class EpisodeRecord:
-    """Per-step rows; row 0 is the start (no action yet)."""
+    """Per-step rows (StepRow); row 0 is the start (no action yet)."""
 
     house_id: str
-    rows: list[tuple] = field(default_factory=list)
+    rows: list[StepRow] = field(default_factory=list)
 
     @property
     def final(self) -> dict:
-        return dict(zip(TRAJECTORY_FIELDS, self.rows[-1]))
+        return self.rows[-1]._asdict()
+
+    def column(self, name: str) -> np.ndarray:
+        """(steps + 1,) one StepRow field over the episode, float64, the start first."""
+        return np.array([getattr(r, name) for r in self.rows], dtype=np.float64)
+
+    def poses(self) -> np.ndarray:
+        """(steps + 1, 3) true poses x_m, y_m, yaw_rad, the start first."""
+        return np.array([(r.x_m, r.y_m, r.yaw_rad) for r in self.rows], dtype=np.float64)
+
+    def collisions(self) -> int:
+        """How many moves were refused."""
+        return sum(r.bump for r in self.rows)
 
     def action_counts(self) -> dict[str, int]:
         """How often each action was taken (every action named, 0 for one never taken)."""
-        taken = [r[1] for r in self.rows[1:]]
+        taken = [r.action for r in self.rows[1:]]
         return {name: taken.count(name) for name in ACTION_NAMES}
 
     def xy_m(self) -> np.ndarray:
         """(steps + 1, 2) true positions, metres, the start first."""
-        return np.array([(r[2], r[3]) for r in self.rows], dtype=np.float64)
+        return np.array([(r.x_m, r.y_m) for r in self.rows], dtype=np.float64)
 
     def path_length_m(self) -> float:
         """Distance the true pose travelled, metres (a blocked move adds nothing)."""
@@ -51,10 +81,10 @@ class EpisodeRecord:
         return buf.getvalue()
 
 
-def _row(step: int, action: str, info: dict, obs: dict, bump: bool) -> tuple:
+def _row(step: int, action: str, info: dict, obs: dict, bump: bool) -> StepRow:
     x, y, yaw = info["pose"]
     ex, ey, eyaw = (float(v) for v in obs["pose_estimate"])
-    return (step, action, x, y, yaw, ex, ey, eyaw, int(bump), info["coverage_m2"], info["true_coverage_m2"])
+    return StepRow(step, action, x, y, yaw, ex, ey, eyaw, int(bump), info["coverage_m2"], info["true_coverage_m2"])
 
 
 class StepRecorder(Protocol):
@@ -140,8 +170,27 @@ def rollout_map(env: ExploreNavEnv, record: EpisodeRecord, title: str):
     from explorenav.houses.topdown import rollout_figure
 
     labels, spec = env.map_view("true")
-    poses = np.array([(r[2], r[3], r[4]) for r in record.rows], dtype=np.float64)
-    return rollout_figure(env.house_layout(env.house_path), labels, spec, poses, title)
+    return rollout_figure(env.house_layout(env.house_path), labels, spec, record.poses(), title)
+
+
+def rollout_summary(record: EpisodeRecord, house: Path, agent: str, steps: int, seed: int, noise_eta: float, door_mode: str) -> dict:
+    """summary.json of `explorenav rollout`: the settings, the final coverage (m², true and the agent's own),
+    collisions, the true path length (m) and the action counts."""
+    final = record.final
+    return {
+        "house": str(house),
+        "house_id": record.house_id,
+        "agent": agent,
+        "steps": steps,
+        "seed": seed,
+        "noise_eta": noise_eta,
+        "door_mode": door_mode,
+        "true_coverage_m2": round(final["true_coverage_m2"], 4),
+        "coverage_m2": round(final["coverage_m2"], 4),
+        "collisions": record.collisions(),
+        "path_length_m": round(record.path_length_m(), 4),
+        "actions": record.action_counts(),
+    }
 
 
 def write_rollout(out_dir: Path, env: ExploreNavEnv, record: EpisodeRecord, summary: dict) -> None:

@@ -63,7 +63,7 @@ def snapshot_episode(houses: Path, agent: str | None = None, steps: int | None =
     from explorenav.houses.schema import load_house
     from explorenav.seeding import agent_seed
     from explorenav.tasks.agents import make_agent
-    from explorenav.tasks.rollout import TRAJECTORY_FIELDS, run_episode
+    from explorenav.tasks.rollout import run_episode
 
     path = houses / SNAPSHOT_HOUSE
     if not path.is_file():
@@ -79,5 +79,5 @@ def snapshot_episode(houses: Path, agent: str | None = None, steps: int | None =
         grid = env.map_view("true")[1]
     finally:
         env.close()
-    poses = [dict(zip(TRAJECTORY_FIELDS, r)) for r in record.rows]
+    poses = [r._asdict() for r in record.rows]
     return SnapshotEpisode(spec, SNAPSHOT_CHECKPOINT if missing else None, house, grid, steps, poses, recorder.maps, recorder.inputs)

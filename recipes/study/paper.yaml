@@ -80,7 +80,7 @@ evaluations:
              il_rl_extrinsic_1/ppo, il_rl_extrinsic_4/ppo, il_rl_map_rgb_noise10/ppo]
     runs: 3
   # The localisation descriptor, chosen without the test houses: training houses 0-4 x 50 queries
-  # (results/localization_train/, the docstring of explorenav/tasks/localization.py).
+  # (results/localization_train/, docs/findings.md).
   - task: localization
     split: train
     houses: 5

@@ -16,8 +16,8 @@ Protocol:
   every house pinned by its SHA-256), grows when more are asked, and is the same
   for every agent. Each house result records its queries' digest and where they
   come from (queries_source), which a study checks without building the set.
-- Localisation: explorenav.tasks.localization. Navigation/SPL:
-  explorenav.tasks.spl (with the exploration map, and with no prior map).
+- Localisation: localize (features, matching, scoring). Navigation/SPL: navigate (the metric,
+  the episode loop of explorenav.navigation.GoalNavigator, with the exploration map and with no prior map).
 
 Results layout (JSON and CSV, written atomically; a re-run skips houses whose
 file exists with the same queries, so a killed run resumes):

@@ -68,13 +68,13 @@ def explore(agent: str, entry: dict, steps: int, cache: Path, door_mode: str = D
         house = env.house_layout(entry["house_file"])
         the_agent = make_agent(agent, seed=agent_seed(entry["explore_seed"]), house=house, door_mode=door_mode)
         record = run_episode(env, the_agent, steps, entry["explore_seed"], options={"start_pose": tuple(entry["explore_start"])})
-        poses = np.array([r[2:5] for r in record.rows], dtype=np.float64)
+        poses = record.poses()
         labels, spec = env.map_view("true")
         meta = {
             "key": key,
             "house_id": entry["house_id"],
-            "true_coverage_m2": round(float(record.rows[-1][10]), 3),
-            "collisions": int(sum(r[8] for r in record.rows)),
+            "true_coverage_m2": round(float(record.final["true_coverage_m2"]), 3),
+            "collisions": int(record.collisions()),
             "seconds": round(time.perf_counter() - t0, 2),
         }
     finally:

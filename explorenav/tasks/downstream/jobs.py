@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -13,7 +12,7 @@ from typing import Callable
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.io import check_inside
-from explorenav.procs import sigterm_interrupts, worker_pool
+from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.tasks import task_folder
 from explorenav.progress import LiveProgress
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
@@ -108,17 +107,16 @@ def run_house_jobs(jobs: list[HouseJob], work: Callable[[HouseJob], None], worke
     if not todo:
         return 0
     progress = LiveProgress(label, len(jobs), len(jobs) - len(todo), unit="houses", console=console, enabled=console is not None)
+    finished = len(jobs) - len(todo)
+
+    def done(job: HouseJob, result: None) -> None:
+        nonlocal finished
+        finished += 1
+        progress.update(finished)
+
     try:
         with sigterm_interrupts():
-            if workers <= 1 or len(todo) == 1:
-                for k, job in enumerate(todo, 1):
-                    work(job)
-                    progress.update(len(jobs) - len(todo) + k)
-            else:
-                with worker_pool(min(workers, len(todo))) as pool:
-                    for k, f in enumerate(as_completed([pool.submit(work, j) for j in todo]), 1):
-                        f.result()
-                        progress.update(len(jobs) - len(todo) + k)
+            run_each(work, todo, workers if len(todo) > 1 else 1, done)
     finally:
         progress.close()
     return len(todo)

@@ -11,8 +11,11 @@ import numpy as np
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
-from explorenav.houses.schema import house_files, load_house
+from explorenav.houses.raster import house_raster
+from explorenav.houses.schema import House, house_files, load_house
 from explorenav.io import canonical_json, file_sha256, write_json_atomic
+from explorenav.mapping.grid import GridSpec
+from explorenav.planning.geodesic import geodesic_distance_m, inflate
 from explorenav.sim.collision import sample_free_pose
 
 
@@ -28,6 +31,18 @@ MIN_GEODESIC_M = 1.0  # navigation starts at least this far (true geodesic) from
 DOOR_MODE = "open"
 
 
+# -- the true shortest path -----------------------------------------------------------------------
+def true_traversable(house: House, door_mode: str = "open", radius_m: float = AGENT_RADIUS_M) -> tuple[np.ndarray, GridSpec]:
+    """(traversable, spec): the house's free floor with obstacles grown by the agent's radius, 0.05 m cells."""
+    raster = house_raster(house, door_mode)
+    return ~inflate(raster.occupied, raster.spec, radius_m), raster.spec
+
+
+def shortest_path_m(traversable: np.ndarray, spec: GridSpec, start_xy, goal_xy) -> float:
+    """l: the shared planner's geodesic distance (np.inf if unreachable)."""
+    return geodesic_distance_m(traversable, spec, tuple(start_xy), tuple(goal_xy))
+
+
 def _sample_pose(rng: np.random.Generator, spec, cells: np.ndarray, collider) -> list[float]:
     """The env's start sampler (sim.collision.sample_free_pose), rounded to the 6 decimals the set stores."""
     pose = sample_free_pose(rng, spec, cells, collider, tries=1000)
@@ -39,9 +54,7 @@ def _sample_pose(rng: np.random.Generator, spec, cells: np.ndarray, collider) ->
 def make_house_queries(house_file: Path, house_index: int, queries: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE) -> dict:
     """One house's exploration start and `queries` (goal pose, start pose, true geodesic l) entries."""
     from explorenav.houses.geometry import collision_boxes
-    from explorenav.houses.raster import house_raster
     from explorenav.sim.collision import Collider
-    from explorenav.tasks.spl import shortest_path_m, true_traversable
 
     house = load_house(house_file)
     traversable, spec = true_traversable(house, door_mode)

@@ -1,6 +1,6 @@
-"""Point-goal navigation with and without an exploration map, scored by SPL (paper §4.4, App. A).
+"""A navigator to a known goal position: the frontier agent's parts driven to the goal (the SPL task's, paper §4.4).
 
-Both navigators are the same `GoalNavigator`: FrontierAgent's mapping (its own
+`GoalNavigator` uses FrontierAgent's mapping (its own
 OccupancyMap from depth, max-pooled to 0.1 m for planning), bump marks,
 obstacle-on-path check and path following (the parts of explorenav.navigation,
 which FrontierAgent composes too), with the frontier target replaced by the
@@ -15,93 +15,33 @@ a mapped obstacle (a graze) gets a sidestep instead of a bump mark, until it
 recurs; and three refused moves in a row get one random primitive. When the
 goal is unreachable on its map it goes to the nearest reachable cell and looks
 around there (FrontierAgent's fallback), replanning every 8 steps. No pose noise.
-
-- with exploration: its map starts as the map built during the exploration
-  phase (the env's true-pose map of that episode);
-- without exploration: its map starts empty and is built on the fly.
-
-An episode ends when the agent is within `stop_radius_m` of the goal (it
-stops: success) or after `max_steps` primitives (failure). The agent's
-behaviour does not depend on the radius until it stops, so one run gives the
-exact result for every success radius >= stop_radius_m: an agent with a
-larger radius would have stopped at the first step it was that near. Path
-length p counts executed translations (0.25 m each; refused moves and turns
-count 0). The shortest-path distance l is the geodesic from start to goal on
-the TRUE layout: house_raster(...).free with obstacles inflated by the agent's
-radius, measured by the shared planner at 0.05 m.
-
-SPL = (1/N) sum_i S_i * l_i / max(p_i, l_i)   (Anderson et al. 2018).
-Defaults: success within STOP_RADIUS_M = 0.2 m of the goal, measured from the
-agent's centre (Habitat's PointNav convention), also reported at 0.35 m (0.2 m
-from the body's edge), 0.5 m and 1.0 m; the navigator is given the goal's true
-position (the localisation task is separate); MAX_NAV_STEPS
-= 500 primitives (Habitat's PointNav limit; the longest test-house geodesic,
-~34 m, takes ~140 forward steps plus turns). The path ratio is p/l averaged
-over successes (below 1 when stopping short of the goal counts).
+It starts from a prior map (the exploration map) or none (`OccupancyMap.paste`).
 """
 
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from explorenav.constants import AGENT_RADIUS_M, TURN_RAD
-from explorenav.houses.raster import house_raster
-from explorenav.houses.schema import House
 from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import OCCUPIED
-from explorenav.navigation import INFLATE_M, PLAN_FACTOR, REPLAN_EVERY, LookAround, PathFollower, PlanningMap, lift_inflation
-from explorenav.planning.geodesic import distance_field, geodesic_distance_m, inflate, path_from_field
+from explorenav.navigation.follower import REPLAN_EVERY, LookAround, PathFollower
+from explorenav.navigation.planning_map import PLAN_FACTOR, PlanningMap
+from explorenav.navigation.traversable import INFLATE_M, lift_inflation, traversable_cells
+from explorenav.planning.geodesic import distance_field, path_from_field
 from explorenav.sim.actions import NUM_ACTIONS, Action
-from explorenav.sim.pose import Pose2
-from explorenav.sim.simulator import Simulator
 
-STOP_RADIUS_M = 0.2  # Habitat's success distance, between the agent's centre and the goal
-REPORT_RADII_M = (STOP_RADIUS_M, STOP_RADIUS_M + AGENT_RADIUS_M, 0.5, 1.0)  # 0.35: 0.2 m from the body's edge
 BUMP_INFLATE_M = AGENT_RADIUS_M  # a bump mark (0.2 m ahead of the refused move) grown by the body radius
 PLAN_INFLATIONS_M = (INFLATE_M, AGENT_RADIUS_M)  # see GoalNavigator._plan_to_goal
 GRAZE_M = AGENT_RADIUS_M + 0.1  # a bump this near a mapped obstacle is a graze, see GoalNavigator._on_bump
 MAX_GRAZES = 3
 SHAKE_AFTER_BUMPS = 3  # this many refused moves in a row: take one random primitive
-MAX_NAV_STEPS = 500  # Habitat's PointNav episode limit; the longest test-house geodesics need ~250
 FORWARD_TOL_RAD = TURN_RAD / 2 + 1e-9  # step forward only at the best heading 9 deg turns allow
 GOAL_BAND_FACTOR, GOAL_BAND_M, GOAL_BAND_SAFETY_M = 1.5, 2.0, 0.5  # see GoalNavigator._goal_field
 
 
-# -- the metric -----------------------------------------------------------------------------------
-def episode_spl(success: bool, shortest_m: float, path_m: float) -> float:
-    """S * l / max(p, l) of one episode."""
-    if not success:
-        return 0.0
-    if not shortest_m > 0:
-        raise ValueError(f"shortest-path distance must be positive, got {shortest_m}")
-    return float(shortest_m / max(path_m, shortest_m))
-
-
-def spl(successes, shortest_m, path_m) -> float:
-    """SPL over N episodes: (1/N) sum S_i l_i / max(p_i, l_i)."""
-    terms = [episode_spl(bool(s), float(l), float(p)) for s, l, p in zip(successes, shortest_m, path_m, strict=True)]
-    if not terms:
-        raise ValueError("SPL of no episodes")
-    return float(np.mean(terms))
-
-
-# -- the true shortest path -----------------------------------------------------------------------
-def true_traversable(house: House, door_mode: str = "open", radius_m: float = AGENT_RADIUS_M) -> tuple[np.ndarray, GridSpec]:
-    """(traversable, spec): the house's free floor with obstacles grown by the agent's radius, 0.05 m cells."""
-    raster = house_raster(house, door_mode)
-    return ~inflate(raster.occupied, raster.spec, radius_m), raster.spec
-
-
-def shortest_path_m(traversable: np.ndarray, spec: GridSpec, start_xy, goal_xy) -> float:
-    """l: the shared planner's geodesic distance (np.inf if unreachable)."""
-    return geodesic_distance_m(traversable, spec, tuple(start_xy), tuple(goal_xy))
-
-
-# -- the navigator --------------------------------------------------------------------------------
 class GoalNavigator:
     """The frontier agent's parts driven to a known goal position (see the module docstring).
 
@@ -137,22 +77,12 @@ class GoalNavigator:
             self._paste_prior()
 
     def _paste_prior(self) -> None:
-        """Copy the prior map into this episode's map (grids share the 0.05 m lattice) and refresh the pooled copy."""
-        occupancy = self.map.occupancy
-        src, dst = self.prior_spec, occupancy.spec
-        if not math.isclose(src.res_m, dst.res_m):
-            raise ValueError(f"prior map resolution {src.res_m} m differs from the navigator's {dst.res_m} m")
-        dr = int(round((src.origin_y_m - dst.origin_y_m) / dst.res_m))
-        dc = int(round((src.origin_x_m - dst.origin_x_m) / dst.res_m))
-        rows, cols = self.prior_labels.shape
-        r0, c0 = max(dr, 0), max(dc, 0)
-        r1, c1 = min(dr + rows, dst.rows), min(dc + cols, dst.cols)
-        if r1 <= r0 or c1 <= c0:
-            return
-        occupancy.labels[r0:r1, c0:c1] = self.prior_labels[r0 - dr : r1 - dr, c0 - dc : c1 - dc]
-        occupancy.known_cells = int(np.count_nonzero(occupancy.labels))
-        f = PLAN_FACTOR
-        self.map.refresh(r0 // f, c0 // f, -(-r1 // f), -(-c1 // f))
+        """Start from the prior map (grids share the 0.05 m lattice) and refresh the pooled copy there."""
+        written = self.map.occupancy.paste(self.prior_labels, self.prior_spec)
+        if written is not None:
+            r0, c0, r1, c1 = written
+            f = PLAN_FACTOR
+            self.map.refresh(r0 // f, c0 // f, -(-r1 // f), -(-c1 // f))
 
     def distance_to_goal(self, x_m: float, y_m: float) -> float:
         return math.dist((x_m, y_m), self.goal)
@@ -215,8 +145,7 @@ class GoalNavigator:
         return math.dist((x_m, y_m), tuple(self.follower.path[-1])) <= self.map.spec.res_m
 
     def _traversable(self, occupied, bumps, window: GridSpec, x_m: float, y_m: float, inflate_m: float) -> np.ndarray:
-        traversable = ~(inflate(occupied, window, inflate_m) | inflate(bumps, window, min(inflate_m, BUMP_INFLATE_M)))
-        lift_inflation(traversable, occupied, bumps, window, x_m, y_m)
+        traversable = traversable_cells(occupied, bumps, window, x_m, y_m, inflate_m, min(inflate_m, BUMP_INFLATE_M))
         lift_inflation(traversable, occupied, bumps, window, *self.goal)  # goals may lie near a wall
         r, c = (int(v) for v in window.world_to_cell(*self.goal))
         traversable[r, c] = not occupied[r, c]
@@ -275,112 +204,3 @@ class GoalNavigator:
         xs, ys = window.cell_centers()
         k = int(np.argmin(np.hypot(xs[cc] - self.goal[0], ys[rr] - self.goal[1])))
         return float(xs[cc[k]]), float(ys[rr[k]])
-
-
-@dataclass(frozen=True)
-class NavResult:
-    steps: int
-    path_m: float
-    final_distance_m: float
-    collisions: int
-    replans: int
-    arrivals: dict[str, dict | None]  # radius -> {"step", "path_m"} at the first step within it, or None
-    seconds: float
-
-    def to_json(self) -> dict:
-        return {
-            "steps": self.steps,
-            "path_m": round(self.path_m, 4),
-            "final_distance_m": round(self.final_distance_m, 4),
-            "collisions": self.collisions,
-            "replans": self.replans,
-            "arrivals": self.arrivals,
-            "seconds": round(self.seconds, 3),
-        }
-
-
-def radius_key(r: float) -> str:
-    return f"{r:.2f}"
-
-
-def navigate(
-    sim: Simulator,
-    navigator: GoalNavigator,
-    start_pose,
-    radii_m=REPORT_RADII_M,
-    max_steps: int = MAX_NAV_STEPS,
-) -> NavResult:
-    """Run one episode from `start_pose` until within min(radii_m) of the goal or `max_steps`."""
-    t0 = time.perf_counter()
-    radii = sorted(float(r) for r in radii_m)
-    stop_m = radii[0]
-    sim.reset(Pose2(*start_pose))
-    bump, path_m, collisions = False, 0.0, 0
-    arrivals: dict[str, dict | None] = {radius_key(r): None for r in radii}
-
-    def observe():
-        _, depth = sim.render()
-        return {"pose_estimate": np.array(tuple(sim.pose), np.float32), "depth": depth[..., None], "bump": np.array([float(bump)], np.float32)}
-
-    obs = observe()
-    navigator.reset(obs, {})
-    steps = 0
-    while True:
-        d = navigator.distance_to_goal(sim.pose.x_m, sim.pose.y_m)
-        for r in radii:
-            if arrivals[radius_key(r)] is None and d <= r:
-                arrivals[radius_key(r)] = {"step": steps, "path_m": round(path_m, 4)}
-        if d <= stop_m or steps >= max_steps:
-            break
-        action = navigator.act(obs)
-        bump, motion = sim.step(action)
-        steps += 1
-        collisions += int(bump)
-        path_m += math.hypot(motion[0], motion[1])
-        obs = observe()
-    return NavResult(steps, path_m, d, collisions, navigator.replans, arrivals, time.perf_counter() - t0)
-
-
-def summarise_episodes(episodes: list[dict], radii_m=REPORT_RADII_M) -> dict:
-    """Per success radius: SPL, success rate, mean path ratio p/l over successes; plus step statistics.
-
-    `episodes`: dicts with "geodesic_m" and NavResult.to_json() fields.
-    """
-    out = {}
-    for r in radii_m:
-        key = radius_key(r)
-        arr = [e["arrivals"].get(key) for e in episodes]
-        succ = [a is not None for a in arr]
-        ell = [e["geodesic_m"] for e in episodes]
-        path = [a["path_m"] if a is not None else e["path_m"] for a, e in zip(arr, episodes)]
-        ratios = [p / l for s, p, l in zip(succ, path, ell) if s]
-        out[key] = {
-            "spl": round(spl(succ, ell, path), 4),
-            "success_rate": round(float(np.mean(succ)), 4),
-            "path_ratio_mean": round(float(np.mean(ratios)), 4) if ratios else None,
-            "successes": int(sum(succ)),
-        }
-    return {
-        "episodes": len(episodes),
-        "by_radius": out,
-        "steps_mean": round(float(np.mean([e["steps"] for e in episodes])), 2),
-        "collisions_mean": round(float(np.mean([e["collisions"] for e in episodes])), 2),
-        "geodesic_m_mean": round(float(np.mean([e["geodesic_m"] for e in episodes])), 3),
-        "seconds_per_episode": round(float(np.mean([e["seconds"] for e in episodes])), 3),
-    }
-
-
-__all__ = [
-    "GoalNavigator",
-    "MAX_NAV_STEPS",
-    "NavResult",
-    "REPORT_RADII_M",
-    "STOP_RADIUS_M",
-    "episode_spl",
-    "navigate",
-    "radius_key",
-    "shortest_path_m",
-    "spl",
-    "summarise_episodes",
-    "true_traversable",
-]
