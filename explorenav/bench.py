@@ -144,6 +144,17 @@ def _bench_header(recipe_path: str | Path, recipe: Recipe) -> dict:
     return {"recipe": str(recipe_path), "device": recipe.device, "encoder": recipe.model.encoder, "variant": recipe.model.variant}
 
 
+def _ppo_bench_recipe(recipe_path: str | Path, sets, steps: int, device: str | None) -> tuple[Recipe, object]:
+    """The recipe and its ppo stage, checked (preflight) for a benchmark of `steps` env steps."""
+    if steps < 1:
+        raise ExploreNavError(f"bench train: steps must be at least 1, got {steps}")
+    recipe = resolve_recipe(recipe_path, sets, device)
+    if recipe.stage("ppo") is None:
+        raise ExploreNavError(f"recipe {recipe_path}: has no ppo stage to benchmark")
+    preflight(recipe, need_demos=False)
+    return recipe, recipe.stage("ppo")
+
+
 def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), steps: int = 4000, device: str | None = None) -> dict:
     """End-to-end PPO env-steps/s of a recipe's ppo stage (rollout + reward + update), with a time breakdown.
 
@@ -158,13 +169,7 @@ def bench_train(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (),
     """
     from explorenav.learn.ppo import PPOTrainer
 
-    if steps < 1:
-        raise ExploreNavError(f"bench train: steps must be at least 1, got {steps}")
-    recipe = resolve_recipe(recipe_path, sets, device)
-    if recipe.stage("ppo") is None:
-        raise ExploreNavError(f"recipe {recipe_path}: has no ppo stage to benchmark")
-    preflight(recipe, need_demos=False)
-    cfg = recipe.stage("ppo")
+    recipe, cfg = _ppo_bench_recipe(recipe_path, sets, steps, device)
     env_alone = _env_steps_per_s(recipe)
     iter_steps = recipe.env.max_steps * cfg.n_envs * cfg.rollouts_per_env
     iters = max(1, math.ceil(steps / iter_steps))
@@ -225,6 +230,28 @@ def _train_breakdown(timers: dict[str, float], cpu: dict[str, float], worker_cpu
     }
 
 
+def _timed_bc_updates(tr, batch_windows: int, updates: int) -> tuple[float, float, int, float]:
+    """(data_s, train_s, samples, wall_s) of `updates` BC optimiser steps on the first epoch's windows."""
+    data_s = train_s = 0.0
+    samples = 0
+    stream = tr.train_windows(0)
+    windows = iter(stream)
+    t_start = time.perf_counter()
+    try:
+        while tr.updates < updates:
+            t0 = time.perf_counter()
+            batch = [w for _, w in zip(range(batch_windows), windows)]
+            t1 = time.perf_counter()
+            if not batch:
+                break
+            _, n, _ = tr.train_batch(batch)
+            data_s, train_s = data_s + t1 - t0, train_s + time.perf_counter() - t1
+            samples += n
+    finally:
+        stream.close()
+    return data_s, train_s, samples, time.perf_counter() - t_start
+
+
 def bench_bc(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), updates: int = 40, val_windows: int = 32, device: str | None = None) -> dict:
     """Behavioural-cloning samples/s of a recipe's bc stage, with a time breakdown.
 
@@ -247,24 +274,7 @@ def bench_bc(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), up
     with tempfile.TemporaryDirectory(prefix="explorenav-bench-") as tmp:
         tr = BCTrainer(recipe, Path(tmp) / "bc", StageRun(device=recipe.device))
         tr.cfg = cfg.model_copy(update={"max_updates": updates, "max_val_windows": val_windows})
-        data_s = train_s = 0.0
-        samples = 0
-        stream = tr.train_windows(0)
-        windows = iter(stream)
-        t_start = time.perf_counter()
-        try:
-            while tr.updates < updates:
-                t0 = time.perf_counter()
-                batch = [w for _, w in zip(range(cfg.batch_windows), windows)]
-                t1 = time.perf_counter()
-                if not batch:
-                    break
-                _, n, _ = tr.train_batch(batch)
-                data_s, train_s = data_s + t1 - t0, train_s + time.perf_counter() - t1
-                samples += n
-        finally:
-            stream.close()
-        wall = time.perf_counter() - t_start
+        data_s, train_s, samples, wall = _timed_bc_updates(tr, cfg.batch_windows, updates)
         t0 = time.perf_counter()
         _, val_n = tr.evaluate()
         val_s = time.perf_counter() - t0

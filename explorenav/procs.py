@@ -75,6 +75,23 @@ def run_each(work: Callable[[Any], Any], jobs: Sequence, workers: int, on_done: 
             on_done(futures[f], f.result())
 
 
+def gather(work: Callable[[Any], Any], jobs: Sequence, workers: int, size: Callable[[Any], int], progress: Callable[[int, int], None] | None = None,
+           done: int = 0, total: int = 0) -> dict:  # fmt: skip
+    """`run_each`, each job's result (a dict, or (key, value) pairs) merged into one dict, returned. After each
+    job, `progress(done, total)`, `done` grown by `size(job)` (the items the job stands for)."""
+    results: dict = {}
+
+    def finished(job, result) -> None:
+        nonlocal done
+        results.update(result)
+        done += size(job)
+        if progress:
+            progress(done, total)
+
+    run_each(work, jobs, workers, finished)
+    return results
+
+
 def end_processes(processes: list, timeout_s: float = 5.0) -> None:
     """Wait until each of `processes` (already sent SIGTERM) is reaped, SIGKILL those left at `timeout_s`.
 

@@ -9,8 +9,9 @@ import pytest
 
 from explorenav.agents import BASELINES
 from explorenav.tasks.agents import make_agent
-from explorenav.agents.frontier import FrontierAgent, OracleAgent
-from explorenav.agents.frontier_paper import REACH_M, PaperFrontierAgent
+from explorenav.agents.frontier import REACH_M, PaperFrontierAgent
+from explorenav.agents.frontier_tuned import FrontierAgent
+from explorenav.agents.oracle import OracleAgent
 from explorenav.agents.straight import MAX_TURNS, StraightAgent
 from explorenav.env.explore_env import ExploreNavEnv
 from explorenav.houses.geometry import rotated_house, rotated_pose

@@ -69,7 +69,7 @@ def test_straight_line_episode_spl_matches_hand_computation():
 
 def test_navigator_plan_layer_is_the_pooled_map():
     """The incremental 0.1 m planning layer (fused frames and a pasted prior) equals max-pooling the whole map."""
-    from explorenav.agents.frontier import FrontierAgent
+    from explorenav.agents.frontier_tuned import FrontierAgent
     from explorenav.navigation import PLAN_FACTOR
     from explorenav.navigation.planning_map import block_max
     from explorenav.camera import CameraModel

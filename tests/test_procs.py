@@ -96,3 +96,25 @@ def test_end_processes_reaps_each_process_and_kills_one_that_ignores_sigterm():
     assert time.monotonic() - t0 < 4
     assert stubborn.exitcode == -signal.SIGKILL and plain.exitcode == -signal.SIGTERM
     assert not multiprocessing.active_children()
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_run_each_reports_every_job_serially_and_in_a_pool():
+    from explorenav.procs import run_each
+
+    for workers in (1, 2):
+        seen: dict[int, int] = {}
+        run_each(_square, [1, 2, 3], workers, seen.__setitem__)
+        assert seen == {1: 1, 2: 4, 3: 9}
+
+
+def test_gather_merges_results_and_counts_progress_by_job_size():
+    from explorenav.procs import gather
+
+    calls = []
+    merged = gather(lambda job: {job: len(job)}, ["ab", "cde"], 1, len, lambda done, total: calls.append((done, total)), done=1, total=6)
+    assert merged == {"ab": 2, "cde": 3}
+    assert calls == [(3, 6), (6, 6)]

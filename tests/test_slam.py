@@ -320,7 +320,7 @@ def test_aligned_ate_ignores_a_common_rigid_motion():
 
 
 def test_posegraph_agent_without_noise_is_the_frontier_agent(tmp_path):
-    from explorenav.agents.frontier import FrontierAgent
+    from explorenav.agents.frontier_tuned import FrontierAgent
     from explorenav.slam.agent import PoseGraphFrontierAgent
 
     path = save(two_rooms(), tmp_path)

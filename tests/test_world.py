@@ -171,3 +171,18 @@ def test_intrinsic_matrix_projects_backprojected_pixels_to_their_indices():
     uv = uvw[:, :2] / uvw[:, 2:]
     rows, cols = np.mgrid[0:8, 0:8]
     assert np.allclose(uv, np.stack([cols, rows], -1).reshape(-1, 2))
+
+
+def test_paste_writes_the_overlap_of_another_map_on_the_same_lattice():
+    occ = OccupancyMap(GridSpec(0.0, 0.0, 0.05, 20, 20), CameraModel())
+    prior = np.full((4, 6), FREE, dtype=np.uint8)
+    prior[0, 0] = OCCUPIED
+    # origin one cell left of and two rows below the map's: the prior's row 0 col 1 lands on the map's cell (2, 0)
+    box = occ.paste(prior, GridSpec(-0.05, 0.1, 0.05, 4, 6))
+    assert box == (2, 0, 6, 5)
+    assert (occ.labels[2:6, 0:5] == FREE).all() and occ.labels[:2].max() == UNKNOWN
+    assert occ.known_cells == 20
+    assert occ.coarse_rgb[0, 0, 1] < 255  # the 0.5 m colour block is refreshed too
+    assert occ.paste(prior, GridSpec(5.0, 5.0, 0.05, 4, 6)) is None  # no overlap: nothing written
+    with pytest.raises(ValueError):
+        occ.paste(prior, GridSpec(0.0, 0.0, 0.1, 4, 6))

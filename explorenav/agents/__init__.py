@@ -8,8 +8,9 @@ them from a command-line spec.
 from __future__ import annotations
 
 from explorenav.agents.base import Agent
-from explorenav.agents.frontier import FrontierAgent, OracleAgent
-from explorenav.agents.frontier_paper import PaperFrontierAgent
+from explorenav.agents.frontier import PaperFrontierAgent
+from explorenav.agents.frontier_tuned import FrontierAgent
+from explorenav.agents.oracle import OracleAgent
 from explorenav.agents.random_agent import RandomAgent
 from explorenav.agents.straight import StraightAgent
 from explorenav.agents.spec import ACTION_MODES, agent_label, checkpoint_spec, is_checkpoint_spec

@@ -1,51 +1,39 @@
-"""Frontier-based exploration (Yamauchi 1997) on the agent's own map, and its true-layout oracle.
+"""The paper's frontier-based baseline (Chen, Gupta & Gupta 2019, §4.1), built from its text alone.
 
-FrontierAgent (`frontier_tuned`) is ExploreNav's stronger variant of frontier
-exploration, with rules and constants of the project's own (nearest frontier
-by geodesic distance plus a turn cost, a blacklist of reached targets,
-lookahead). The paper's baseline, as its text describes it, is
-explorenav.agents.frontier_paper (`frontier`). Every step FrontierAgent:
-1. fuses the depth frame into its OWN OccupancyMap at obs["pose_estimate"]
-   (never the true pose), in its own frame: the first estimate is the origin,
-   facing +x (explorenav.navigation.PlanningMap), on an 80 m x 80 m, 0.05 m grid centred
-   there, so nothing about the house is assumed, not even which way its walls
-   run; a copy max-pooled to 0.1 m cells (PLAN_FACTOR) is kept up to date for
-   planning;
-2. replans every REPLAN_EVERY steps, after a bump (which also marks the
-   cell ahead as blocked in its planning layer), when a newly mapped
-   obstacle lies on the path ahead, and when its target is settled: no
-   longer a frontier, or reached (within REACH_M). A plan works on the
-   bounding box of the cells seen so far plus WINDOW_MARGIN_M, so its cost
-   follows the explored area, not the 80 m grid:
-   - frontier: FREE cells 4-adjacent to UNKNOWN ones, in 8-connected
-     clusters of at least MIN_FRONTIER_CELLS (smaller ones are mapping
-     noise), minus cells within BLACKLIST_M of targets already reached;
-   - traversable: all but OCCUPIED cells and bump marks, grown by INFLATE_M
-     (body radius + margin); unknown counts as free;
-   - target: the current one while it stays a reachable frontier cell;
-     otherwise the reachable frontier cell at least MIN_TARGET_M away with
-     the lowest geodesic distance + TURN_COST_M_PER_RAD * |bearing|, from one
-     fast-marching field grown from the agent; the path descends that field;
-3. follows the path: aims at the farthest waypoint up to LOOKAHEAD_M further
-   along it that a straight line reaches over traversable cells, turns 9 deg
-   toward it while the heading error exceeds HEADING_TOL_RAD, else steps forward;
-4. with no reachable frontier, turns in place for one revolution, then takes
-   uniformly random primitives, until a replan finds a frontier.
+"Every iteration, it samples a point in currently unexplored space, and plans
+a path towards it from the current location (unobserved space is assumed to be
+free). As the plan is executed, both the map and the plan are updated. Once the
+chosen point is reached, this process is repeated."
 
-The camera only sees the floor from BLIND_M = 1.73 m ahead, which shapes the
-target rules: a frontier is resolved by looking at it from a distance, not by
-standing on it. So new targets lie beyond BLIND_M, and walking toward one
-looks at it; a target counts as reached at REACH_M < BLIND_M, as walking on
-would reveal nothing more, and if it is still a frontier then, it is dropped
-for good (BLACKLIST_M): what lies behind it is hidden from where we came.
+PaperFrontierAgent uses only depth and pose estimates, the shared map builder
+(explorenav.navigation's PlanningMap: an OccupancyMap max-pooled to 0.1 m
+planning cells), path follower and the shared planner (fast marching, explorenav.planning.geodesic). Where the text
+leaves a choice open, it takes the plainest reading:
 
-OracleAgent runs the same loop on its own coverage map but plans on the true
-house layout: an upper reference for map-based exploration.
+- "a point in currently unexplored space": an UNKNOWN planning cell drawn
+  uniformly from those within SAMPLE_MARGIN_M of the cells seen so far. The
+  map itself spans 80 m, nearly all of it beyond the house's walls; a sample
+  from all of it would almost never fall inside the house, and no reader of
+  "currently unexplored" would walk 40 m into the void. The margin is one
+  depth-sensor reach: what the next view could reveal.
+- "unobserved space is assumed to be free": planning treats UNKNOWN cells as
+  traversable; OCCUPIED cells, grown by the body radius plus a margin
+  (explorenav.navigation's INFLATE_M), are not.
+- an unreachable sample (inside an obstacle's inflation, or cut off by mapped
+  walls) is dropped and another drawn, up to MAX_SAMPLES a round; with none
+  reachable the agent turns in place, then moves at random
+  (explorenav.navigation's LookAround), and samples again the next step.
+- "both the map and the plan are updated": the map every step; the path is
+  replanned to the SAME point every REPLAN_EVERY steps, after a bump, and
+  when a newly mapped obstacle lies on it. When the point itself turns out to
+  be unreachable on the updated map, a new one is sampled.
+- "once the chosen point is reached": the agent's estimated position is
+  within REACH_M of it (a move is 0.25 m, so one step short at most). The
+  point is not dropped when the camera sees it: the text asks to reach it.
 
-Steps 1, 3 and 4 (mapping, bump marks, plan windows, traversable cells, path
-following, looking around) are the parts of explorenav.navigation, which
-FrontierAgent composes as the paper's frontier, the pose-graph frontier and
-the SPL task's GoalNavigator (explorenav.navigation.goal) do.
+The agent keeps no blacklist, no turn cost and no minimum target distance:
+those are the project's additions in `frontier_tuned` (explorenav.agents.frontier_tuned).
+Its random draws come from its own generator, seeded at construction.
 """
 
 from __future__ import annotations
@@ -53,184 +41,79 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
-from explorenav.constants import CAMERA_FOV_DEG, CAMERA_HEIGHT_M, MAP_RES_M, STEP_M, TURN_RAD
-from explorenav.houses.geometry import DoorMode
-from explorenav.houses.raster import house_raster
-from explorenav.houses.schema import House
-from explorenav.mapping.grid import GridSpec
-from explorenav.mapping.occupancy import FREE, UNKNOWN
-from explorenav.navigation import PLAN_FACTOR, REPLAN_EVERY, LookAround, PathFollower, PlanningMap, Point, traversable_cells
-from explorenav.navigation.planning_map import disk_offsets
-from explorenav.planning.geodesic import distance_field, max_pool, path_from_field
+from explorenav.constants import DEPTH_CLIP_M
+from explorenav.mapping.occupancy import UNKNOWN
+from explorenav.navigation import REPLAN_EVERY, LookAround, PathFollower, PlanningMap, Point, traversable_cells
+from explorenav.planning.geodesic import distance_field, path_from_field
 from explorenav.sim.actions import Action
 
-MIN_FRONTIER_CELLS = 5  # 0.5 m of frontier at 0.1 m cells
-NEAR_BAND_M = 5.0  # the first fast-marching pass of a plan stops this far out
-# The lowest camera ray, 30 deg down from 1 m up, meets the floor 1.73 m ahead.
-BLIND_M = CAMERA_HEIGHT_M / math.tan(math.radians(CAMERA_FOV_DEG / 2))
-MIN_TARGET_M = BLIND_M + 0.1  # straight-line distance: nearer frontiers cannot be looked at
-REACH_M = 1.3  # a target this near is reached: below BLIND_M, walking on would reveal nothing more
-BLACKLIST_M = 0.5  # frontier cells this near a reached target are never targeted again
-TURN_COST_M_PER_RAD = STEP_M / TURN_RAD  # a 9 deg turn costs one step, as a 0.25 m move does
+SAMPLE_MARGIN_M = DEPTH_CLIP_M  # sample unknown cells up to one sensor reach beyond the seen cells
+MAX_SAMPLES = 20  # draws per round before giving up until the next step
+REACH_M = 0.3  # a point this near the estimated position is reached
 
 
-class FrontierAgent:
-    """ExploreNav's tuned frontier exploration on the agent's own occupancy map (see the module docstring).
+class PaperFrontierAgent:
+    """Sample an unexplored point, walk to it on a plan that treats unknown as free, repeat.
 
-    Parts, rebuilt each episode: `map` (PlanningMap), `follower` (PathFollower),
-    `look_around` (LookAround), and `blacklist` ((rows, cols) bool planning cells).
+    Parts, rebuilt each episode: `map` (PlanningMap), `follower` (PathFollower), `look_around` (LookAround).
     """
 
-    name = "frontier_tuned"
-    world_aligned = False  # map in the agent's own start frame (PlanningMap)
+    name = "frontier"
 
     def __init__(self, seed: int = 0):
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(seed)  # samples and the random moves of looking around
         self.look_around = LookAround(self.rng)
-        self._blacklist_offsets = disk_offsets(BLACKLIST_M, MAP_RES_M * PLAN_FACTOR)
 
     def reset(self, obs, info) -> None:
         """New map from the first pose estimate on; `info` (which holds the true pose) is not read."""
-        self.map = PlanningMap(obs["pose_estimate"], obs["depth"].shape[0], self.world_aligned)
+        self.map = PlanningMap(obs["pose_estimate"], obs["depth"].shape[0])  # in its own start frame
         self.follower = PathFollower()
         self.look_around.stop()
-        self.blacklist = np.zeros(self.map.spec.shape, dtype=bool)
-        self.steps_since_plan = REPLAN_EVERY  # plan on the first step
+        self.steps_since_plan = REPLAN_EVERY
         self.last_action = Action.FORWARD
+        self.samples_drawn = 0  # diagnostics: draws, and points reached, this episode
+        self.points_reached = 0
 
     def act(self, obs) -> int:
         x_m, y_m, yaw_rad, bumped = self.map.observe(obs, self.last_action)
         follower = self.follower
-        need_plan = bumped or self.steps_since_plan >= REPLAN_EVERY
-        if follower.target is not None:
-            if not self._is_frontier(*follower.target):
-                need_plan = True
-            elif math.dist((x_m, y_m), follower.target) < REACH_M:
-                self._blacklist(*follower.target)
-                need_plan = True
-            elif follower.blocked(self.map, x_m, y_m):
-                need_plan = True
-        if need_plan:
-            self._replan(x_m, y_m, yaw_rad)
+        if follower.target is not None and math.dist((x_m, y_m), follower.target) < REACH_M:
+            self.points_reached += 1
+            follower.drop()  # reached: the next iteration samples a new point
+        if follower.target is None:
+            self._sample_and_plan(x_m, y_m)
+        elif bumped or self.steps_since_plan >= REPLAN_EVERY or follower.blocked(self.map, x_m, y_m):
+            if not self._plan_to(follower.target, x_m, y_m):
+                self._sample_and_plan(x_m, y_m)
         self.steps_since_plan += 1
         self.last_action = self.look_around.next_action() if follower.path is None else follower.next_action(x_m, y_m, yaw_rad)
         return int(self.last_action)
 
-    def _blacklist(self, x_m: float, y_m: float) -> None:
-        """Never target the frontier cells within BLACKLIST_M of the point again."""
-        spec = self.map.spec
-        r, c = spec.world_to_cell(x_m, y_m)
-        dr, dc = self._blacklist_offsets
-        rr, cc = r + dr, c + dc
-        ok = spec.contains(rr, cc)
-        self.blacklist[rr[ok], cc[ok]] = True
-
-    # -- planning --------------------------------------------------------------------------------
-    def _replan(self, x_m: float, y_m: float, yaw_rad: float) -> None:
-        self.steps_since_plan = 0
-        rows, cols, window = self.map.plan_area(x_m, y_m)
-        traversable = traversable_cells(self.map.occupied(rows, cols), self.map.bump_marks[rows, cols], window, x_m, y_m)
-        frontier = self._frontier_cells(rows, cols)
-        # March only out to NEAR_BAND_M first (~4x cheaper); the whole window only if the band cannot decide.
-        for band_m in (NEAR_BAND_M, math.inf):
-            dist_m = distance_field(traversable, window, (x_m, y_m), max_dist_m=band_m)
-            target = self._choose_target(frontier, dist_m, window, x_m, y_m, yaw_rad, band_m)
-            if target is not None:
-                break
-        path = None if target is None else path_from_field(dist_m, window, target)
-        if path is None:
-            self.follower.drop()
+    # -- one iteration: sample, plan --------------------------------------------------------------
+    def _sample_and_plan(self, x_m: float, y_m: float) -> None:
+        self.follower.drop()
+        rows, cols, window = self.map.plan_area(x_m, y_m, margin_m=SAMPLE_MARGIN_M)
+        unknown_r, unknown_c = np.nonzero(self.map.pooled[rows, cols] == UNKNOWN)
+        if unknown_r.size == 0:
             return
-        self.follower.adopt(target, path, window, traversable)
-        self.look_around.stop()
-
-    def _frontier_cells(self, rows: slice, cols: slice) -> np.ndarray:
-        """(h, w) bool of a plan window: FREE cells 4-adjacent to UNKNOWN ones, in 8-connected
-        clusters of at least MIN_FRONTIER_CELLS, not blacklisted."""
-        pooled = self.map.pooled[rows, cols]
-        unknown = pooled == UNKNOWN
-        near_unknown = np.zeros_like(unknown)
-        near_unknown[1:] |= unknown[:-1]
-        near_unknown[:-1] |= unknown[1:]
-        near_unknown[:, 1:] |= unknown[:, :-1]
-        near_unknown[:, :-1] |= unknown[:, 1:]
-        frontier = (pooled == FREE) & near_unknown & ~self.blacklist[rows, cols]
-        clusters, _ = ndimage.label(frontier, structure=np.ones((3, 3), dtype=bool))
-        big = np.bincount(clusters.ravel()) >= MIN_FRONTIER_CELLS
-        big[0] = False
-        return big[clusters]
-
-    def _choose_target(
-        self,
-        frontier: np.ndarray,
-        dist_m: np.ndarray,
-        window: GridSpec,
-        x_m: float,
-        y_m: float,
-        yaw_rad: float,
-        band_m: float,
-    ) -> Point | None:
-        """The target's world centre, or None when `dist_m` (exact up to band_m, inf beyond) cannot tell.
-
-        The current target is kept while it is still a reachable frontier cell;
-        otherwise the new one is the reachable frontier cell at least
-        MIN_TARGET_M away with the lowest geodesic distance +
-        TURN_COST_M_PER_RAD * |bearing|, since turning to a target costs steps
-        as walking does.
-        """
-        current = self.follower.target
-        if current is not None:
-            r, c = (int(v) for v in window.world_to_cell(*current))
-            if window.contains(r, c) and frontier[r, c]:
-                if np.isfinite(dist_m[r, c]):
-                    return current
-                if np.isfinite(band_m):
-                    return None  # maybe just beyond the band
-        rr, cc = np.nonzero(frontier & np.isfinite(dist_m))
         xs, ys = window.cell_centers()
-        tx, ty = xs[cc], ys[rr]
-        far = np.hypot(tx - x_m, ty - y_m) >= MIN_TARGET_M
-        rr, cc, tx, ty = rr[far], cc[far], tx[far], ty[far]
-        if rr.size == 0:
-            return None
-        bearing_rad = np.abs(np.remainder(np.arctan2(ty - y_m, tx - x_m) - yaw_rad + math.pi, 2 * math.pi) - math.pi)
-        cost_m = dist_m[rr, cc] + TURN_COST_M_PER_RAD * bearing_rad
-        best = int(np.argmin(cost_m))
-        if cost_m[best] > band_m:
-            return None  # a cell beyond the band could cost less
-        return float(tx[best]), float(ty[best])
+        for _ in range(MAX_SAMPLES):
+            k = int(self.rng.integers(unknown_r.size))
+            self.samples_drawn += 1
+            point = (float(xs[unknown_c[k]]), float(ys[unknown_r[k]]))
+            if self._plan_to(point, x_m, y_m):
+                self.look_around.stop()
+                return
 
-    def _is_frontier(self, x_m: float, y_m: float) -> bool:
-        """Whether the plan cell holding the point is still FREE and 4-adjacent to an UNKNOWN one."""
-        spec = self.map.spec
-        r, c = (int(v) for v in spec.world_to_cell(x_m, y_m))
-        if not (1 <= r < spec.rows - 1 and 1 <= c < spec.cols - 1):
+    def _plan_to(self, point: Point, x_m: float, y_m: float) -> bool:
+        """Plan a path to `point` on the current map (unknown = free); False if it is unreachable."""
+        self.steps_since_plan = 0
+        rows, cols, window = self.map.plan_area(x_m, y_m, point)
+        traversable = traversable_cells(self.map.occupied(rows, cols), self.map.bump_marks[rows, cols], window, x_m, y_m)
+        dist_m = distance_field(traversable, window, (x_m, y_m))
+        path = path_from_field(dist_m, window, point)
+        if path is None:
             return False
-        p = self.map.pooled
-        return bool(p[r, c] == FREE and UNKNOWN in (p[r - 1, c], p[r + 1, c], p[r, c - 1], p[r, c + 1]))
-
-
-class OracleAgent(FrontierAgent):
-    """FrontierAgent planning on the true house layout (inflated) instead of its map: an upper reference.
-
-    Targets still come from its own coverage map, built from pose estimates as
-    FrontierAgent's is. The true layout is in world coordinates, so the two
-    agree only while the estimate is exact (noise_eta = 0), the setting it is
-    meant for. `door_mode` must match the env's.
-    """
-
-    name = "oracle"
-    world_aligned = True  # it plans on the true layout, in the house's frame
-
-    def __init__(self, house: House, seed: int = 0, door_mode: DoorMode = "open"):
-        super().__init__(seed)
-        self.house = house
-        self.door_mode = door_mode
-
-    def reset(self, obs, info) -> None:
-        super().reset(obs, info)
-        spec = self.map.occupancy.spec
-        raster = house_raster(self.house, self.door_mode, spec)
-        self.map.layout_occupied, _ = max_pool(raster.occupied, spec, PLAN_FACTOR)
+        self.follower.adopt(point, path, window, traversable)
+        return True

@@ -1,7 +1,7 @@
 """The oracle demonstrator: human-like exploration demonstrations from the true house layout.
 
 Its demos are the "oracle" source of the demo files; it is not the `oracle` evaluation agent
-(explorenav.agents.frontier.OracleAgent, frontier exploration planned on the true layout).
+(explorenav.agents.oracle.OracleAgent, frontier exploration planned on the true layout).
 Many demos over a house folder, in worker processes: explorenav.demos.generate.
 
 The paper bootstraps its policy on 693 EmbodiedQA human exploration

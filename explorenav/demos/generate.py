@@ -13,7 +13,7 @@ from explorenav.demos.schema import MIN_DEMO_STEPS, Demo
 from explorenav.errors import ExploreNavError
 from explorenav.houses.geometry import DoorMode
 from explorenav.houses.schema import house_files
-from explorenav.procs import run_each
+from explorenav.procs import gather
 
 DEFAULT_COUNT = 693  # the paper's number of human trajectories
 JOB_DEMOS = 8  # demos per worker job
@@ -71,15 +71,5 @@ def generate_demos(
         indices = list(range(h, count, len(files)))
         for k in range(0, len(indices), JOB_DEMOS):
             jobs.append((str(path), door_mode, seed, indices[k : k + JOB_DEMOS], max_steps, min_steps, (lo, hi)))
-    results: dict[int, dict] = {}
-    done = 0
-
-    def finished(job: tuple, demos: list[tuple[int, dict]]) -> None:
-        nonlocal done
-        results.update(demos)
-        done += len(job[3])
-        if progress:
-            progress(done, count)
-
-    run_each(_job_of, jobs, workers if len(jobs) > 1 else 1, finished)
+    results = gather(_job_of, jobs, workers if len(jobs) > 1 else 1, lambda job: len(job[3]), progress, 0, count)
     return [Demo.model_validate(results[i]) for i in range(count)]

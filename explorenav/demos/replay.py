@@ -33,7 +33,7 @@ from explorenav.demos.dataset import DATASET_SCHEMA, DATASET_VERSION, INDEX_FILE
 from explorenav.demos.schema import house_index, pose_error, read_demo_lines
 from explorenav.errors import ExploreNavError
 from explorenav.io import remove_dead_partials, write_json_atomic
-from explorenav.procs import run_each
+from explorenav.procs import gather
 from explorenav.sim.actions import NUM_ACTIONS, action_from_name
 
 CHUNK_STEPS = 100
@@ -150,6 +150,80 @@ def _dir_size(path: Path) -> int:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
 
 
+def _check_replay_options(out_dir: Path, tolerance_m: float, tolerance_rad: float, val_fraction: float, chunk_steps: int, door_mode: str | None,
+                          overwrite: bool) -> None:  # fmt: skip
+    if tolerance_m < 0 or tolerance_rad < 0:
+        raise ExploreNavError(f"tolerances must be >= 0, got {tolerance_m} m / {tolerance_rad} rad")
+    if not 0.0 <= val_fraction < 1.0:
+        raise ExploreNavError(f"val_fraction must be in [0, 1), got {val_fraction}")
+    if chunk_steps < 1:
+        raise ExploreNavError(f"chunk_steps must be at least 1, got {chunk_steps}")
+    if door_mode not in (None, "open", "passable", "closed"):
+        raise ExploreNavError(f"door_mode must be open, passable or closed, got {door_mode!r}")
+    if out_dir.exists() and not overwrite:
+        raise ExploreNavError(f"{out_dir}: already exists; delete it or choose another output folder")
+    if out_dir.exists() and not (out_dir / INDEX_FILE).is_file() and any(out_dir.iterdir()):
+        raise ExploreNavError(f"{out_dir}: exists and is not a demo dataset; refusing to replace it")
+
+
+def _sort_demos(lines: list, house_dir: str | Path) -> tuple[list[dict], dict[str, list[tuple[str, dict]]], dict[str, dict]]:
+    """(dropped, by_house, meta_of): the demos whose house is unknown or changed since (SHA-256), the rest as
+    (demo id, demo) by house file, and every demo's index entry fields by its id (d00000, ...)."""
+    from explorenav.io import file_sha256
+
+    houses = house_index(house_dir)
+    sha = {hid: file_sha256(p) for hid, p in houses.items()}
+    dropped: list[dict] = []
+    by_house: dict[str, list[tuple[str, dict]]] = {}
+    meta_of: dict[str, dict] = {}
+    for i, (lineno, demo) in enumerate(lines):
+        demo_id = f"d{i:05d}"
+        meta_of[demo_id] = {"id": demo_id, "index": i, "line": lineno, "key": demo.key(), "house_id": demo.house_id, "source": demo.source}
+        if demo.house_id not in houses:
+            dropped.append({"index": i, "line": lineno, "house_id": demo.house_id, "reason": f"unknown house {demo.house_id!r} (not in {house_dir})"})
+        elif sha[demo.house_id] != demo.house_sha256:
+            dropped.append({"index": i, "line": lineno, "house_id": demo.house_id, "reason": f"house {demo.house_id!r} changed since the demo was made (SHA-256 differs)"})
+        else:
+            by_house.setdefault(str(houses[demo.house_id]), []).append((demo_id, demo.to_json_dict()))
+    return dropped, by_house, meta_of
+
+
+def _dataset_stats(entries: list[dict], folder: Path) -> dict:
+    """The index's "stats": demos, steps, per split, the folder's size and bytes per step, the mean final coverage."""
+    size = _dir_size(folder)
+    steps = sum(e["length"] for e in entries)
+    splits = Counter(e["split"] for e in entries)
+    return {
+        "demos": len(entries),
+        "steps": steps,
+        "splits": {s: {"demos": splits.get(s, 0), "steps": sum(e["length"] for e in entries if e["split"] == s)} for s in ("train", "val")},
+        "size_bytes": size,
+        "bytes_per_step": round(size / steps, 1),
+        "mean_true_coverage_m2_final": round(float(np.mean([e["true_coverage_m2"]["final"] for e in entries])), 3),
+    }
+
+
+def _swap_in(tmp: Path, out_dir: Path) -> None:
+    """Rename the finished folder to `out_dir`; over an old dataset: swap the old one out, the new one in, then delete the old."""
+    if out_dir.exists():
+        old = out_dir.parent / f".{out_dir.name}.old-{uuid.uuid4().hex[:8]}"
+        os.rename(out_dir, old)
+        os.rename(tmp, out_dir)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(tmp, out_dir)
+
+
+def _replay_by_house(by_house: dict[str, list[tuple[str, dict]]], args: tuple, workers: int, progress: ProgressFn | None, done: int,
+                     total: int) -> dict[str, dict]:  # fmt: skip
+    """Every demo of `by_house` replayed (`_job`, its other arguments `args`), up to JOB_DEMOS a job: {demo id: its
+    index entry, or {"dropped": why}}. `progress(done, total)` as jobs finish, `done` counting from the demos dropped before."""
+    jobs = [(items[k : k + JOB_DEMOS], house, *args) for house, items in by_house.items() for k in range(0, len(items), JOB_DEMOS)]
+    if progress:
+        progress(done, total)
+    return gather(_job_of, jobs, workers if len(jobs) > 1 else 1, lambda job: len(job[0]), progress, done, total)
+
+
 def replay_demos(
     demo_file: str | Path,
     house_dir: str | Path,
@@ -176,57 +250,17 @@ def replay_demos(
 
     t0 = time.perf_counter()
     demo_file, out_dir = Path(demo_file), Path(out_dir)
-    if tolerance_m < 0 or tolerance_rad < 0:
-        raise ExploreNavError(f"tolerances must be >= 0, got {tolerance_m} m / {tolerance_rad} rad")
-    if not 0.0 <= val_fraction < 1.0:
-        raise ExploreNavError(f"val_fraction must be in [0, 1), got {val_fraction}")
-    if chunk_steps < 1:
-        raise ExploreNavError(f"chunk_steps must be at least 1, got {chunk_steps}")
-    if door_mode not in (None, "open", "passable", "closed"):
-        raise ExploreNavError(f"door_mode must be open, passable or closed, got {door_mode!r}")
-    if out_dir.exists() and not overwrite:
-        raise ExploreNavError(f"{out_dir}: already exists; delete it or choose another output folder")
-    if out_dir.exists() and not (out_dir / INDEX_FILE).is_file() and any(out_dir.iterdir()):
-        raise ExploreNavError(f"{out_dir}: exists and is not a demo dataset; refusing to replace it")
+    _check_replay_options(out_dir, tolerance_m, tolerance_rad, val_fraction, chunk_steps, door_mode, overwrite)
     lines = read_demo_lines(demo_file)
     if limit is not None:
         lines = lines[:limit]
-    houses = house_index(house_dir)
-    sha = {hid: file_sha256(p) for hid, p in houses.items()}
-
-    dropped: list[dict] = []
-    by_house: dict[str, list[tuple[str, dict]]] = {}
-    meta_of: dict[str, dict] = {}
-    for i, (lineno, demo) in enumerate(lines):
-        demo_id = f"d{i:05d}"
-        meta_of[demo_id] = {"id": demo_id, "index": i, "line": lineno, "key": demo.key(), "house_id": demo.house_id, "source": demo.source}
-        if demo.house_id not in houses:
-            dropped.append({"index": i, "line": lineno, "house_id": demo.house_id, "reason": f"unknown house {demo.house_id!r} (not in {house_dir})"})
-        elif sha[demo.house_id] != demo.house_sha256:
-            dropped.append({"index": i, "line": lineno, "house_id": demo.house_id, "reason": f"house {demo.house_id!r} changed since the demo was made (SHA-256 differs)"})
-        else:
-            by_house.setdefault(str(houses[demo.house_id]), []).append((demo_id, demo.to_json_dict()))
-
+    dropped, by_house, meta_of = _sort_demos(lines, house_dir)
     remove_dead_partials(out_dir.parent, out_dir.name)  # a killed replay's half-written folder
     tmp = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
     try:
-        jobs = [(items[k : k + JOB_DEMOS], house) for house, items in by_house.items() for k in range(0, len(items), JOB_DEMOS)]
-        results: dict[str, dict] = {}
-        done, total = len(dropped), len(lines)
-        if progress:
-            progress(done, total)
         args = (str(tmp), tolerance_m, tolerance_rad, chunk_steps, door_mode)
-
-        def finished(job: tuple, replayed: dict[str, dict]) -> None:
-            nonlocal done
-            results.update(replayed)
-            done += len(job[0])
-            if progress:
-                progress(done, total)
-
-        run_each(_job_of, [(items, house, *args) for items, house in jobs], workers if len(jobs) > 1 else 1, finished)
-
+        results = _replay_by_house(by_house, args, workers, progress, len(dropped), len(lines))
         entries = []
         for demo_id in sorted(results):
             r, m = results[demo_id], meta_of[demo_id]
@@ -237,17 +271,8 @@ def replay_demos(
         dropped.sort(key=lambda d: d["index"])
         if not entries:
             raise ExploreNavError(f"{demo_file}: no demo could be replayed ({len(dropped)} dropped; first: {dropped[0]['reason'] if dropped else 'none'})")
-        size = _dir_size(tmp)
-        steps = sum(e["length"] for e in entries)
-        splits = Counter(e["split"] for e in entries)
-        stats = {
-            "demos": len(entries),
-            "steps": steps,
-            "splits": {s: {"demos": splits.get(s, 0), "steps": sum(e["length"] for e in entries if e["split"] == s)} for s in ("train", "val")},
-            "size_bytes": size,
-            "bytes_per_step": round(size / steps, 1),
-            "mean_true_coverage_m2_final": round(float(np.mean([e["true_coverage_m2"]["final"] for e in entries])), 3),
-        }
+        stats = _dataset_stats(entries, tmp)
+        size, steps = stats["size_bytes"], stats["steps"]
         index = {
             "schema": DATASET_SCHEMA,
             "version": DATASET_VERSION,
@@ -266,13 +291,7 @@ def replay_demos(
             "stats": stats,
         }
         write_json_atomic(tmp / INDEX_FILE, index)
-        if out_dir.exists():  # overwrite: swap the old dataset out, the new one in, then delete the old
-            old = out_dir.parent / f".{out_dir.name}.old-{uuid.uuid4().hex[:8]}"
-            os.rename(out_dir, old)
-            os.rename(tmp, out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out_dir)
+        _swap_in(tmp, out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

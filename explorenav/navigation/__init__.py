@@ -10,7 +10,7 @@
 - `GoalNavigator` (goal.py): these parts driven to a known goal position, the
   navigator of the SPL task (explorenav.tasks.downstream.navigate).
 
-FrontierAgent, OracleAgent, PaperFrontierAgent (explorenav.agents), the
+PaperFrontierAgent, FrontierAgent, OracleAgent (explorenav.agents: frontier, frontier_tuned, oracle), the
 pose-graph frontier (explorenav.slam.agent) and GoalNavigator each choose their
 own targets and build on these.
 """

@@ -45,7 +45,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from explorenav.agents.frontier import FrontierAgent
+from explorenav.agents.frontier_tuned import FrontierAgent
 from explorenav.navigation import REPLAN_EVERY
 from explorenav.slam.frames import depth_from_mm, depth_to_mm
 from explorenav.slam.posegraph import PoseGraph, PoseGraphParams, keyframe_cloud

@@ -227,6 +227,25 @@ def run_group(jobs: tuple[EvalJob, ...]) -> list[str]:
 TIMING_FILE = "timing.jsonl"  # OUT/timing.jsonl: one line per run that ran episodes (not a result: estimates only)
 
 
+def _unfinished(jobs: list[EvalJob], by_pass: dict, write_parts: bool) -> tuple[dict[str, int], list[EvalJob], dict[tuple[float, int], int]]:
+    """(reasons, todo, pending): why jobs must run ({"missing": n, ...}), those jobs, and how many each pass
+    (eta, run) has left. A pass with none left and no part file gets its part now (when `write_parts`)."""
+    reasons: dict[str, int] = {}
+    todo = []
+    candidates = jobs_to_run(jobs, {})  # passes with a current part file are done, episode files or not
+    for j in candidates:
+        status = j.status()
+        if status != "done":
+            reasons[status] = reasons.get(status, 0) + 1
+            todo.append(j)
+    pending: dict[tuple[float, int], int] = {}
+    for j in todo:
+        pending[(j.noise_eta, j.run)] = pending.get((j.noise_eta, j.run), 0) + 1
+    for key in {(j.noise_eta, j.run) for j in candidates} - set(pending) if write_parts else ():  # finished before, no part yet
+        write_json_atomic(part_path(by_pass[key][0]), part_from_episodes(by_pass[key]))
+    return reasons, todo, pending
+
+
 def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, timing: Path | None = None,
              write_parts: bool = True) -> dict[str, int]:  # fmt: skip
     """Run the jobs whose episode files are not theirs (EvalJob.status) in `workers` processes.
@@ -241,20 +260,8 @@ def run_jobs(jobs: list[EvalJob], workers: int, progress_label: str, console, ti
     if not jobs:
         return {}
     check_results_owner(Path(jobs[0].path).parents[2], json.loads(jobs[0].fingerprint)["agent"])
-    reasons: dict[str, int] = {}
-    todo = []
     by_pass = passes(jobs)
-    candidates = jobs_to_run(jobs, {})  # passes with a current part file are done, episode files or not
-    for j in candidates:
-        status = j.status()
-        if status != "done":
-            reasons[status] = reasons.get(status, 0) + 1
-            todo.append(j)
-    pending: dict[tuple[float, int], int] = {}
-    for j in todo:
-        pending[(j.noise_eta, j.run)] = pending.get((j.noise_eta, j.run), 0) + 1
-    for key in {(j.noise_eta, j.run) for j in candidates} - set(pending) if write_parts else ():  # finished before, no part yet
-        write_json_atomic(part_path(by_pass[key][0]), part_from_episodes(by_pass[key]))
+    reasons, todo, pending = _unfinished(jobs, by_pass, write_parts)
 
     def finished_group(group: tuple[EvalJob, ...]) -> None:
         """Count a group's episodes off their pass; write the pass's part once it has none left."""

@@ -1,6 +1,6 @@
 """The downstream task (paper §4.4, App. A): explore, then localise goal images and navigate to goals.
 
-Modules: queries (the query set), exploration (the cached exploration phase), jobs (per-house
+Modules: queries (the query set), exploration (the cached exploration phase), house_jobs (per-house
 jobs and their runner), localize and navigate (the two tasks: plan, run, summarise).
 
 Protocol:
@@ -36,7 +36,7 @@ from those summaries.
 """
 
 from explorenav.tasks.downstream.exploration import Exploration, explore, explore_cache_dir, explore_key, load_exploration
-from explorenav.tasks.downstream.jobs import NO_EXPLORATION, DownstreamSetup, HouseJob, job_done, no_exploration_folder, result_folder, run_house_jobs
+from explorenav.tasks.downstream.house_jobs import NO_EXPLORATION, DownstreamSetup, HouseJob, job_done, no_exploration_folder, result_folder, run_house_jobs
 from explorenav.tasks.downstream.localize import plan_localization, run_localization, summarise_localization
 from explorenav.tasks.downstream.navigate import plan_spl, run_spl, summarise_spl
 from explorenav.tasks.downstream.queries import DEFAULT_QUERIES_FILE, ensure_query_set, load_query_set, make_query_set, queries_digest, select_queries

@@ -43,7 +43,7 @@ from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import explore
-from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, check_job_paths, result_folder, run_and_summarise, threads_per_worker
+from explorenav.tasks.downstream.house_jobs import DownstreamSetup, HouseJob, check_job_paths, result_folder, run_and_summarise, threads_per_worker
 
 
 TOP_K = 5

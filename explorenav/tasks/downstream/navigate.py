@@ -45,7 +45,7 @@ from explorenav.navigation import GoalNavigator
 from explorenav.sim.pose import Pose2
 from explorenav.sim.simulator import Simulator
 from explorenav.tasks.downstream.exploration import Exploration, explore
-from explorenav.tasks.downstream.jobs import DownstreamSetup, HouseJob, check_job_paths, no_exploration_folder, result_matches, run_and_summarise
+from explorenav.tasks.downstream.house_jobs import DownstreamSetup, HouseJob, check_job_paths, no_exploration_folder, result_matches, run_and_summarise
 
 
 STOP_RADIUS_M = 0.2  # Habitat's success distance, between the agent's centre and the goal
