@@ -58,6 +58,23 @@ def _training_panel(run_dir: Path, curve: str | None) -> str:
     return TRAINING_PANELS[0] if imitated else TRAINING_PANELS[1]
 
 
+def _training_lines(files: list[tuple[Path, Path, Path]]) -> dict[str, list]:
+    """The PPO logs (metrics file, run name, run folder) as lines, grouped by curve: a curve's seeds, or one
+    run: {group: [(run, run_dir, label, steps, per-iteration coverage m², its running mean)]}."""
+    lines: dict[str, list] = {}
+    for f, run, run_dir in files:
+        with open(f) as fh:
+            data = [(int(r["iteration"]), int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
+        if not data:
+            continue
+        iterations, steps, episodes, cov = (np.array(col) for col in zip(*data))
+        smooth = running_mean(cov, _episodes_per_iteration(iterations, episodes), TRAINING_CURVE_WINDOW_EPISODES)
+        label = f"{run.name}-ppo-last"
+        seeded = seed_of(label)
+        lines.setdefault(f"{seeded[0]} seeds" if seeded else str(run), []).append((run, run_dir, label, steps, cov, smooth))
+    return lines
+
+
 def training_curves(runs: Path | list[Path], out: Path, results: Path | None = None) -> list[Path] | str:
     """Mean episode true coverage against env steps, one line per finished PPO stage under `runs` (one root
     or several; a run still training is left out until its stage is done), in panels by paradigm.
@@ -71,17 +88,7 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
     files = sorted({(f, f.parent.parent.relative_to(root), f.parent.parent) for root in roots for f in finished_stage_logs(root, "ppo")})
     if not files:
         return f"no finished PPO stage under {', '.join(map(str, roots))} (run `explorenav train --recipe ...`)"
-    lines: dict[str, list] = {}  # a curve's seeds, or one run: [(run, label, steps, raw, smooth)]
-    for f, run, run_dir in files:
-        with open(f) as fh:
-            data = [(int(r["iteration"]), int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
-        if not data:
-            continue
-        iterations, steps, episodes, cov = (np.array(col) for col in zip(*data))
-        smooth = running_mean(cov, _episodes_per_iteration(iterations, episodes), TRAINING_CURVE_WINDOW_EPISODES)
-        label = f"{run.name}-ppo-last"
-        seeded = seed_of(label)
-        lines.setdefault(f"{seeded[0]} seeds" if seeded else str(run), []).append((run, run_dir, label, steps, cov, smooth))
+    lines = _training_lines(files)
     if not lines:
         return f"PPO metrics under {', '.join(map(str, roots))} are empty"
     labels = {line[2] for group in lines.values() for line in group}

@@ -89,6 +89,44 @@ def add_door(walls: list[WallDraft], wall_index: int, along_m: float, door_id: i
     walls[wall_index].openings.append((door_id, along_m - width_m / 2, along_m + width_m / 2))
 
 
+def _mm(v: float) -> float:
+    """Metres rounded to the millimetre."""
+    return round(float(v), 3)
+
+
+def _mm2(p) -> tuple[float, float]:
+    return (_mm(p[0]), _mm(p[1]))
+
+
+def _mm3(c) -> tuple[float, float, float]:
+    return tuple(round(float(x), 3) for x in c)
+
+
+def _walls_and_doors(walls: list[WallDraft], door_rgb: tuple[float, float, float]) -> tuple[list[Wall], list[Door]]:
+    """The house's walls, with their openings, and a door in each opening (by door id), to the millimetre."""
+    wall_objs, door_objs = [], []
+    for wid, w in enumerate(walls):
+        d = ((w.end[0] - w.start[0]) / w.length_m, (w.end[1] - w.start[1]) / w.length_m)
+        ops = []
+        for door_id, a, b in sorted(w.openings, key=lambda o: o[1]):
+            ops.append(Opening(door=door_id, from_m=_mm(a), to_m=_mm(b)))
+            s = (a + b) / 2
+            door_objs.append(
+                Door(
+                    id=door_id,
+                    wall=wid,
+                    rooms=w.rooms,
+                    center=_mm2((w.start[0] + d[0] * s, w.start[1] + d[1] * s)),
+                    width_m=_mm(b - a),
+                    yaw_rad=_mm(math.atan2(d[1], d[0])),
+                    rgb=_mm3(door_rgb),
+                )
+            )
+        wall_objs.append(Wall(id=wid, start=_mm2(w.start), end=_mm2(w.end), rooms=w.rooms, openings=ops))
+    door_objs.sort(key=lambda d: d.id)
+    return wall_objs, door_objs
+
+
 def assemble_house(
     house_id: str,
     seed: int,
@@ -102,38 +140,9 @@ def assemble_house(
     door_rgb: tuple[float, float, float] = DEFAULT_DOOR_RGB,
 ) -> House:
     """Build and validate a House; coordinates are rounded to the millimetre so files are stable."""
-
-    def q(v: float) -> float:
-        return round(float(v), 3)
-
-    def q2(p) -> tuple[float, float]:
-        return (q(p[0]), q(p[1]))
-
-    def qc(c) -> tuple[float, float, float]:
-        return tuple(round(float(x), 3) for x in c)
-
-    wall_objs, door_objs = [], []
-    for wid, w in enumerate(walls):
-        d = ((w.end[0] - w.start[0]) / w.length_m, (w.end[1] - w.start[1]) / w.length_m)
-        ops = []
-        for door_id, a, b in sorted(w.openings, key=lambda o: o[1]):
-            ops.append(Opening(door=door_id, from_m=q(a), to_m=q(b)))
-            s = (a + b) / 2
-            door_objs.append(
-                Door(
-                    id=door_id,
-                    wall=wid,
-                    rooms=w.rooms,
-                    center=q2((w.start[0] + d[0] * s, w.start[1] + d[1] * s)),
-                    width_m=q(b - a),
-                    yaw_rad=q(math.atan2(d[1], d[0])),
-                    rgb=qc(door_rgb),
-                )
-            )
-        wall_objs.append(Wall(id=wid, start=q2(w.start), end=q2(w.end), rooms=w.rooms, openings=ops))
-    door_objs.sort(key=lambda d: d.id)
+    wall_objs, door_objs = _walls_and_doors(walls, door_rgb)
     room_objs = [
-        Room(id=r.id, type=r.type, polygon=[q2(p) for p in r.polygon()], floor_rgb=qc(r.floor_rgb), wall_rgb=qc(r.wall_rgb))
+        Room(id=r.id, type=r.type, polygon=[_mm2(p) for p in r.polygon()], floor_rgb=_mm3(r.floor_rgb), wall_rgb=_mm3(r.wall_rgb))
         for r in rooms
     ]
 
@@ -142,16 +151,16 @@ def assemble_house(
             id=i,
             room=f["room"],
             category=f["category"],
-            center=q2(f["center"]),
-            size_m=qc(f["size_m"]),
-            yaw_rad=q(f["yaw_rad"]),
-            rgb=qc(f["rgb"]),
+            center=_mm2(f["center"]),
+            size_m=_mm3(f["size_m"]),
+            yaw_rad=_mm(f["yaw_rad"]),
+            rgb=_mm3(f["rgb"]),
         )
         for i, f in enumerate(furniture)
     ]
     xs = [p[0] for r in rooms for p in r.polygon()]
     ys = [p[1] for r in rooms for p in r.polygon()]
-    bounds = (q(min(xs)), q(min(ys)), q(max(xs)), q(max(ys)))
+    bounds = (_mm(min(xs)), _mm(min(ys)), _mm(max(xs)), _mm(max(ys)))
 
     def build(area: float) -> House:
         return House(

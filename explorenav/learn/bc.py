@@ -163,6 +163,27 @@ class BCTrainer(StageTrainer):
         return (correct / counted if counted else float("nan")), counted
 
     # -- the loop ------------------------------------------------------------------------------------
+    def _train_epoch(self) -> tuple[int, int, float, int]:
+        """One pass over this epoch's training windows, in batches of batch_windows (stopping early at
+        max_windows_per_epoch or the update budget): (correct, counted steps, summed loss, windows seen)."""
+        cfg = self.cfg
+        correct = counted = 0
+        loss_sum = 0.0
+        batch: list[dict] = []
+        seen = 0
+        for w in self.train_windows(self.epoch):
+            batch.append(w)
+            seen += 1
+            if len(batch) == cfg.batch_windows:
+                c, n, ls = self.train_batch(batch)
+                correct, counted, loss_sum, batch = correct + c, counted + n, loss_sum + ls, []
+            if (cfg.max_windows_per_epoch is not None and seen >= cfg.max_windows_per_epoch) or self.done_updates():
+                break
+        if batch and not self.done_updates():
+            c, n, ls = self.train_batch(batch)
+            correct, counted, loss_sum = correct + c, counted + n, loss_sum + ls
+        return correct, counted, loss_sum, seen
+
     def run(self) -> dict:
         cfg = self.cfg
         progress = LiveProgress("bc", cfg.epochs, self.epoch, self.progress_enabled, unit="epochs") if self.progress_enabled else None
@@ -172,21 +193,7 @@ class BCTrainer(StageTrainer):
                 save_checkpoint(self.last_path, self._payload(True))
             while not self.done():
                 t0 = time.perf_counter()
-                correct = counted = 0
-                loss_sum = 0.0
-                batch: list[dict] = []
-                seen = 0
-                for w in self.train_windows(self.epoch):
-                    batch.append(w)
-                    seen += 1
-                    if len(batch) == cfg.batch_windows:
-                        c, n, ls = self.train_batch(batch)
-                        correct, counted, loss_sum, batch = correct + c, counted + n, loss_sum + ls, []
-                    if (cfg.max_windows_per_epoch is not None and seen >= cfg.max_windows_per_epoch) or self.done_updates():
-                        break
-                if batch and not self.done_updates():
-                    c, n, ls = self.train_batch(batch)
-                    correct, counted, loss_sum = correct + c, counted + n, loss_sum + ls
+                correct, counted, loss_sum, seen = self._train_epoch()
                 if seen == 0:
                     raise ExploreNavError(f"bc: demo dataset {cfg.demos} has no training windows")
                 val_acc, val_n = self.evaluate()

@@ -237,6 +237,33 @@ def write_ply(path: Path, geometry) -> None:
 
 
 # -- the command --------------------------------------------------------------------------------
+def _write_mesh(frames: Frames, chosen: np.ndarray, voxel_m: float, out: Path, poses: str, files: dict, seconds: dict) -> dict:
+    """The TSDF mesh, written as mesh_POSES.ply when it has vertices (added to `files`, its time to `seconds`); its report."""
+    t0 = time.perf_counter()
+    mesh, backend = tsdf_mesh(frames, chosen, voxel_m)
+    seconds["tsdf"] = time.perf_counter() - t0
+    if len(mesh.vertices):
+        files["mesh"] = f"mesh_{poses}.ply"
+        write_ply(out / files["mesh"], mesh)
+    return {"vertices": len(mesh.vertices), "triangles": len(mesh.triangles), "backend": backend}
+
+
+def _maps(frames: Frames, the_house, cloud, chosen: np.ndarray, poses: str, voxel_m: float, png: Path) -> dict:
+    """The cloud's top-down map, written to `png`, and {"cloud", "occupancy"}: each map's scores against the
+    house's true free space (None without the house), over the cells the same kind of map knows from true poses."""
+    spec = map_spec(frames, the_house)
+    labels = cloud_labels(np.asarray(cloud.points), spec)
+    occ_labels = occupancy_labels(frames, chosen, spec)
+    write_png(png, topdown_rgb(labels))
+    maps: dict = {"cloud": None, "occupancy": None}
+    if the_house is not None:
+        truth_free = house_raster(the_house, frames.door_mode, spec).free
+        ref_cloud, ref_occ = (labels, occ_labels) if poses == "true" else true_pose_labels(frames, spec, voxel_m)
+        maps["cloud"] = map_scores(labels, truth_free, ref_cloud != UNKNOWN, spec.res_m**2)
+        maps["occupancy"] = map_scores(occ_labels, truth_free, ref_occ != UNKNOWN, spec.res_m**2)
+    return maps
+
+
 def reconstruct(
     frames_path: str | Path | Frames,
     poses: str = "true",
@@ -264,29 +291,12 @@ def reconstruct(
     files = {"cloud": f"cloud_{poses}.ply"}
     write_ply(out / files["cloud"], cloud)
 
-    mesh_report = None
-    if tsdf:
-        t0 = time.perf_counter()
-        mesh, backend = tsdf_mesh(frames, chosen, voxel_m)
-        seconds["tsdf"] = time.perf_counter() - t0
-        mesh_report = {"vertices": len(mesh.vertices), "triangles": len(mesh.triangles), "backend": backend}
-        if len(mesh.vertices):
-            files["mesh"] = f"mesh_{poses}.ply"
-            write_ply(out / files["mesh"], mesh)
+    mesh_report = _write_mesh(frames, chosen, voxel_m, out, poses, files, seconds) if tsdf else None
 
     t0 = time.perf_counter()
     the_house = find_house(frames, house)
-    spec = map_spec(frames, the_house)
-    labels = cloud_labels(np.asarray(cloud.points), spec)
-    occ_labels = occupancy_labels(frames, chosen, spec)
     files["map"] = f"map_{poses}.png"
-    write_png(out / files["map"], topdown_rgb(labels))
-    maps: dict = {"cloud": None, "occupancy": None}
-    if the_house is not None:
-        truth_free = house_raster(the_house, frames.door_mode, spec).free
-        ref_cloud, ref_occ = (labels, occ_labels) if poses == "true" else true_pose_labels(frames, spec, voxel_m)
-        maps["cloud"] = map_scores(labels, truth_free, ref_cloud != UNKNOWN, spec.res_m**2)
-        maps["occupancy"] = map_scores(occ_labels, truth_free, ref_occ != UNKNOWN, spec.res_m**2)
+    maps = _maps(frames, the_house, cloud, chosen, poses, voxel_m, out / files["map"])
     seconds["maps"] = time.perf_counter() - t0
 
     report = {
