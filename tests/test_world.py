@@ -182,7 +182,7 @@ def test_paste_writes_the_overlap_of_another_map_on_the_same_lattice():
     assert box == (2, 0, 6, 5)
     assert (occ.labels[2:6, 0:5] == FREE).all() and occ.labels[:2].max() == UNKNOWN
     assert occ.known_cells == 20
-    assert occ.coarse_rgb[0, 0, 1] < 255  # the 0.5 m colour block is refreshed too
+    assert occ.coarse_rgb[0, 0, 0] < 255  # the 0.5 m colour block is refreshed too (less white: some cells known)
     assert occ.paste(prior, GridSpec(5.0, 5.0, 0.05, 4, 6)) is None  # no overlap: nothing written
     with pytest.raises(ValueError):
         occ.paste(prior, GridSpec(0.0, 0.0, 0.1, 4, 6))
