@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -13,7 +12,7 @@ from typing import Callable
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.io import check_inside
-from explorenav.procs import sigterm_interrupts, worker_pool
+from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.tasks import task_folder
 from explorenav.progress import LiveProgress
 from explorenav.constants import DOWNSTREAM_EXPLORE_STEPS
@@ -52,7 +51,7 @@ class HouseJob:
     none_path: str | None = None  # spl: the shared no-exploration result file
     max_steps: int = 0
     radii_m: tuple[float, ...] = ()
-    identity: dict = field(default_factory=dict, hash=False)  # evaluate.agent_identity(agent)
+    identity: dict = field(default_factory=dict, hash=False)  # results.agent_identity(agent)
 
     @property
     def digest(self) -> str:
@@ -67,7 +66,7 @@ class HouseJob:
     @property
     def made_by(self) -> dict:
         """What a house result of this job records: the results format and the agent's identity."""
-        from explorenav.tasks.evaluate import RESULTS_FORMAT
+        from explorenav.tasks.results import RESULTS_FORMAT
 
         return {"format": RESULTS_FORMAT, "agent": self.identity}
 
@@ -108,17 +107,16 @@ def run_house_jobs(jobs: list[HouseJob], work: Callable[[HouseJob], None], worke
     if not todo:
         return 0
     progress = LiveProgress(label, len(jobs), len(jobs) - len(todo), unit="houses", console=console, enabled=console is not None)
+    finished = len(jobs) - len(todo)
+
+    def done(job: HouseJob, result: None) -> None:
+        nonlocal finished
+        finished += 1
+        progress.update(finished)
+
     try:
         with sigterm_interrupts():
-            if workers <= 1 or len(todo) == 1:
-                for k, job in enumerate(todo, 1):
-                    work(job)
-                    progress.update(len(jobs) - len(todo) + k)
-            else:
-                with worker_pool(min(workers, len(todo))) as pool:
-                    for k, f in enumerate(as_completed([pool.submit(work, j) for j in todo]), 1):
-                        f.result()
-                        progress.update(len(jobs) - len(todo) + k)
+            run_each(work, todo, workers if len(todo) > 1 else 1, done)
     finally:
         progress.close()
     return len(todo)
@@ -137,7 +135,7 @@ def run_and_summarise(
     """Run the jobs not yet done (`run_house_jobs`), then return `summarise(out, jobs, meta)`, where meta holds
     the agent, its label, and how many houses the last run that ran any ran, in how many wall seconds (a
     re-run that runs nothing keeps the summary's, so it rewrites the same file and the study keeps its rate)."""
-    from explorenav.tasks.evaluate import results_folder_lock
+    from explorenav.tasks.results import results_folder_lock
 
     with results_folder_lock(out):  # as the coverage tasks: one run at a time writes `out`
         t0 = time.perf_counter()
