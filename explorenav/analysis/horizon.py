@@ -24,7 +24,7 @@ never entered, and per house (for pairing agents house by house) means over that
 A point in no room polygon (the polygons follow the walls' centre lines, so only a point on a wall line)
 keeps the room of the point before it; `outside_rooms_share` says how many there were. An episode's
 house file is HOUSE_DIR/ID.json or HOUSE_DIR/*/ID.json whose SHA-256 makes the episode's fingerprint
-(explorenav.tasks.evaluate.episode_digest): the very house it was played in; an episode without a
+(explorenav.tasks.results.episode_digest): the very house it was played in; an episode without a
 fingerprint takes the first such file.
 """
 
@@ -129,7 +129,7 @@ def house_candidates(house_dir: Path, house_id: str) -> list[Path]:
 def find_house_file(house_dir: Path, house_id: str, record: dict, where: str) -> Path:
     """The house file episode `record` was played in (the fingerprint's episode digest), else a one-line error."""
     from explorenav.io import file_sha256
-    from explorenav.tasks.evaluate import episode_digest
+    from explorenav.tasks.results import episode_digest
 
     found = house_candidates(house_dir, house_id)
     if not found:

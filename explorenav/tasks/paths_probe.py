@@ -93,7 +93,7 @@ def play_evaluation(checkpoint: str | Path, env_kwargs: dict, seeds: list[int], 
             batch = seeds[start : start + group]
             agent = PolicyBatch(checkpoint, [agent_seed(s) for s in batch], deterministic=False)
             records = run_episodes(envs[: len(batch)], agent, steps, batch, [None] * len(batch), [None] * len(batch))
-            out += [{"house_id": r.house_id, "true_coverage_m2": float(r.final["true_coverage_m2"]), "collisions": int(sum(row[8] for row in r.rows[1:]))}
+            out += [{"house_id": r.house_id, "true_coverage_m2": float(r.final["true_coverage_m2"]), "collisions": r.collisions()}
                     for r in records]  # fmt: skip
     finally:
         for env in envs:
