@@ -39,6 +39,8 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
                         "0.10": {"final": {"mean": 15.5, "min": 14.0, "max": 17.0}}}}  # fmt: skip
     (results / "noise" / label).mkdir(parents=True)
     (results / "noise" / label / "summary.json").write_text(json.dumps(noise))
+    (results / "decisions" / label).mkdir(parents=True)  # a decision run's `eval --split train`
+    (results / "decisions" / label / "summary.json").write_text(json.dumps({**summary, "by_eta": {"0.00": {"at": {"1000": {"mean": 31.0, "min": 31.0, "max": 31.0}}}}}))
     (results / "affordance" / label).mkdir(parents=True)
     (results / "affordance" / label / "summary.json").write_text(json.dumps({**summary, "task": "affordance", "by_eta": {"0.00": {"at": {"1000": {"mean": 9.5, "min": 9.0, "max": 10.0}}}}}))
     at = {"1.0": {"top1": 0.25, "top5": 0.5}, "2.0": {"top1": 0.5, "top5": 0.75}}
@@ -57,6 +59,7 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     assert f"best {best:.3f}" in text and "ppo: 160 of 160 env steps" in text
     assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
     assert "η=0.00: 21.0 (20.0–22.5), η=0.10: 15.5 (14.0–17.0)" in text
+    assert "TRAINING houses, noise-free (the settings decision's evaluation), 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 31.0" in text
     assert "doors drawn but passable, 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 9.5 (9.0–10.0)" in text
     assert "within 1 m 0.250 / 0.500, within 2 m 0.500 / 0.750; top-1 within 1 m per house 0.00–0.50" in text
     assert "success within 0.20 m (2 test houses, 4 queries): 0.700 (per house 0.500–0.900; without exploration 0.600)" in text

@@ -130,6 +130,8 @@ def _eval_lines(results: Path, label: str) -> list[str]:
         lines.append(_at_line("coverage, noise-free", s))
     if s := _summary(results, "affordance", label):
         lines.append(_at_line("coverage with doors drawn but passable", s))
+    if s := _summary(results, "decisions", label):  # `eval --split train` of a decision run (docs/learning.md)
+        lines.append(_at_line("coverage on the TRAINING houses, noise-free (the settings decision's evaluation)", s))
     if s := _summary(results, "noise", label):
         spread = (lambda f: f" ({f['min']:.1f}–{f['max']:.1f})") if s["runs"] > 1 else (lambda f: "")
         parts = [f"η={eta}: {v['final']['mean']:.1f}{spread(v['final'])}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
