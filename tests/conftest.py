@@ -47,16 +47,21 @@ def two_rooms_path(tmp_path) -> Path:
     return save(two_rooms(), tmp_path)
 
 
+def two_house_split(root: Path, split: str) -> Path:
+    """root/houses/SPLIT holding two tiny houses (two_rooms, box); returns that folder."""
+    houses = root / "houses" / split
+    houses.mkdir(parents=True)
+    save(two_rooms(), houses)
+    save(box_room(), houses)
+    return houses
+
+
 @pytest.fixture
 def bench_set(tmp_path):
     """A two-house test split (two_rooms, box) under tmp_path/houses/test and its episode set: (tmp_path, episodes)."""
     from explorenav.tasks.episodes import ensure_episode_set
 
-    houses = tmp_path / "houses" / "test"
-    houses.mkdir(parents=True)
-    save(two_rooms(), houses)
-    save(box_room(), houses)
-    return tmp_path, ensure_episode_set(tmp_path / "episodes.json", houses)
+    return tmp_path, ensure_episode_set(tmp_path / "episodes.json", two_house_split(tmp_path, "test"))
 
 
 def cli_error(args: list) -> str:

@@ -8,7 +8,7 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from conftest import box_room, cli_error, save, two_rooms
+from conftest import cli_error, two_house_split
 from explorenav.cli import app
 from explorenav.learn.checkpoint import save_checkpoint
 from explorenav.learn.policy import PolicyNet
@@ -22,10 +22,7 @@ PAIRED_KEYS = {"mean", "higher", "lower", "sign_test_p", "per_episode"}
 @pytest.fixture
 def setting(tmp_path):
     """A two-house train split (two_rooms, box) under tmp_path/houses and a random map_rgb policy checkpoint."""
-    houses = tmp_path / "houses" / "train"
-    houses.mkdir(parents=True)
-    save(two_rooms(), houses)
-    save(box_room(), houses)
+    two_house_split(tmp_path, "train")
     torch.manual_seed(0)
     cfg = ModelConfig(variant="map_rgb", encoder="small")
     net = PolicyNet(cfg, load_pretrained=False)

@@ -22,6 +22,21 @@ console = _console(stderr=False)
 progress_console = _console(stderr=True)  # progress and status lines: stdout stays data under --json
 
 
+def report_out(report: dict, out: Path | None, json_only: bool, indent: int = 2) -> bool:
+    """A probe's report: written atomically to `out` when given, printed alone on stdout under --json.
+    Returns whether it was printed (the command then prints nothing else)."""
+    import json
+
+    from explorenav.io import write_text_atomic
+
+    text = json.dumps(report, indent=indent)
+    if out is not None:
+        write_text_atomic(out, text + "\n")
+    if json_only:
+        print(text)
+    return json_only
+
+
 def fail(msg: str) -> None:
     """Stop the command with a one-line error (exit code 2, see explorenav.cli.main)."""
     raise ExploreNavError(msg)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Optional
 
 import typer
 
-from explorenav.cli.common import console, fail
+from explorenav.cli.common import console, fail, report_out
 
 probe_app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None, help="Diagnostic measurements.")
 
@@ -33,7 +32,6 @@ def curiosity_cmd(
 ) -> None:
     """Forward-model error (the curiosity reward) by action and by bump on a policy's rollouts."""
     from explorenav.config import validated
-    from explorenav.io import write_text_atomic
     from explorenav.learn.curiosity_probe import load_rollouts, play, probe, save_rollouts
     from explorenav.learn.recipe import CuriosityConfig
 
@@ -53,11 +51,7 @@ def curiosity_cmd(
     report = {"agent": str(agent), "split": split, "episodes": episodes, "steps": steps, "batch_size": batch_size,
               "batch_episodes": batch_episodes, "holdout": holdout, "passes": passes,
               "probes": [{"epochs": c.epochs, **probe(data, c, batch_episodes, holdout, passes, seed)} for c in cfgs]}  # fmt: skip
-    text = json.dumps(report, indent=2)
-    if out is not None:
-        write_text_atomic(out, text + "\n")
-    if json_:
-        print(text)
+    if report_out(report, out, json_):
         return
     for p in report["probes"]:
         console.print(f"{p['features']} features ({p['feature_ms_per_frame']} ms a frame), {p['epochs']} epochs: "
@@ -83,7 +77,6 @@ def paths_cmd(
     """The same episodes through PPO's training rollout and through the evaluation loop: coverage and collisions of each."""
     from explorenav.cli.common import check_out, progress_console
     from explorenav.houses.schema import house_files
-    from explorenav.io import write_text_atomic
     from explorenav.learn.checkpoint import load_checkpoint
     from explorenav.tasks.paths_probe import probe_paths
 
@@ -99,11 +92,7 @@ def paths_cmd(
                                    f"collisions {p['mean_collisions']:.1f} over {episodes} episodes, {p['wall_s']:.0f} s", highlight=False)  # fmt: skip
 
     report = probe_paths(agent, house_dir, split, episodes, steps, group, seed, on_path=said)
-    text = json.dumps(report, indent=2)
-    if out is not None:
-        write_text_atomic(out, text + "\n")
-    if json_:
-        print(text)
+    if report_out(report, out, json_):
         return
     d = report["difference_evaluation_minus_training"]
     console.print(f"batched equals single: {report['batched_equals_single']}, same houses: {report['same_houses']}", highlight=False)

@@ -3,14 +3,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Optional
 
 import typer
 from rich.table import Table
 
-from explorenav.cli.common import check_out, console, fail
+from explorenav.cli.common import check_out, console, fail, report_out
 from explorenav.cli.probe import probe_app
 
 
@@ -79,7 +78,6 @@ def horizon_cmd(
 ) -> None:
     """Coverage, distance, bumps, rooms entered, start-room share and revisits per window of steps, from rollouts' episode files."""
     from explorenav.analysis.horizon import horizon_report
-    from explorenav.io import write_text_atomic
 
     if window < 1:
         fail(f"--window must be at least 1 step, got {window}")
@@ -87,10 +85,6 @@ def horizon_cmd(
         fail(f"--cell-m must be positive, got {cell_m}")
     check_out(out, "file")
     report = horizon_report(results, house_dir, window, cell_m, eta)  # bad input fails here, before anything is written
-    text = json.dumps(report, indent=1)
-    if out is not None:
-        write_text_atomic(out, text + "\n")
-    if json_:
-        print(text)
+    if report_out(report, out, json_, indent=1):
         return
     print_report(report)
