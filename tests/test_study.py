@@ -411,3 +411,15 @@ def test_ray_missing_is_a_one_line_error_naming_the_extra(monkeypatch):
     monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
     with pytest.raises(ExploreNavError, match=r"needs the ray package: pip install 'explorenav\[study\]'"):
         connect_ray("local")
+
+
+def test_a_training_listed_before_the_one_it_starts_from_is_planned_after_it(tmp_path, monkeypatch):
+    """Jobs run in dependency order whatever order the study file lists them in (it used to be a KeyError)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "from_tiny.yaml").write_text(RECIPE.replace("init: scratch", "init: runs/tiny/ppo/last.pt"))
+    text = STUDY.replace("  - {name: tiny, recipe: tiny.yaml, out: runs/tiny}",
+                         "  - {name: later, recipe: from_tiny.yaml, out: runs/later}\n  - {name: tiny, recipe: tiny.yaml, out: runs/tiny}")
+    ids = [j.id for j in expand(load_study(_write_study(tmp_path, text)))]
+    assert ids.index("train/tiny/ppo") < ids.index("train/later/ppo")
+    states = {p.job.id: p.state.name for p in plan(load_study(tmp_path / "study.yaml"))}
+    assert states["train/later/ppo"] == "waiting" and states["houses/train"] == "ready"

@@ -452,7 +452,8 @@ def _inside(path: str, folder: str) -> bool:
 
 def _link(jobs: list[Job]) -> None:
     """deps from paths: readers after writers, writers of one path in listed order, and the jobs filling a
-    path after the first one that fills it."""
+    path after the first one that fills it. Reorders `jobs` so each comes after its deps (a training listed
+    before the training whose checkpoint it starts from is fine)."""
     first_filler: dict[str, str] = {}
     for job in jobs:
         for f in job.fills:
@@ -472,6 +473,8 @@ def _link(jobs: list[Job]) -> None:
     state = dict.fromkeys(order, 0)  # 0 unvisited, 1 on the stack, 2 finished
     by_id = {j.id: j for j in jobs}
 
+    ordered: list[Job] = []
+
     def visit(jid: str, path: list[str]) -> None:
         if state[jid] == 1:
             raise ExploreNavError(f"study: jobs depend on each other in a cycle: {' -> '.join([*path, jid])}")
@@ -480,6 +483,8 @@ def _link(jobs: list[Job]) -> None:
             for d in by_id[jid].deps:
                 visit(d, [*path, jid])
             state[jid] = 2
+            ordered.append(by_id[jid])
 
     for jid in order:
         visit(jid, [])
+    jobs[:] = ordered  # each job after what it needs; the listed order where the file already is one

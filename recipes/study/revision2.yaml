@@ -4,16 +4,29 @@
 #   explorenav study run recipes/study/revision2.yaml
 # The BC stage has no revision-2 change, so IL Map+RGB's seed 0 is the shipped
 # il_rl_map_rgb/bc (seed 0); seeds 1 and 2 are trained here with recipes/cpu/il_map_rgb.yaml.
-# The PPO stages join once the decision runs (recipes/study/decisions.yaml) have chosen the learning
-# rates, under the names the claims table reads (explorenav/analysis/curves.py, SEEDED and CURVES):
-# il_rl_map_rgb_r2_s{0,1,2} (PPO from the IL seed's bc/best.pt), rl_map_rgb_r2_s{0,1,2}, the door agent
-# il_rl_map_rgb_doors_r2 (PPO with env.door_mode passable from il_map_rgb_doors/bc) and the revised
-# curiosity agent il_rl_curiosity_r2.
+# The PPO stages use the learning rate the decision runs chose for IL+RL (3e-5; recipes/study/decisions.yaml,
+# docs/learning.md), under the names the claims table reads (explorenav/analysis/curves.py, SEEDED and CURVES):
+# il_rl_map_rgb_r2_s{0,1,2} (PPO from the IL seed's bc/best.pt), the door agent il_rl_map_rgb_doors_r2 (PPO
+# with env.door_mode passable from il_map_rgb_doors/bc) and the revised curiosity agent il_rl_curiosity_r2.
+# RL only (rl_map_rgb_r2_s{0,1,2}) joins when its decision runs (1e-4, 1e-3) have chosen its rate.
 name: revision2
 setup:
   houses: {seed: 0, train: 20, test: 20}
   demos: {count: 693, seed: 0, passable_dataset: data/demos/dataset_passable}
 trainings:
+  # Revision 2's PPO stages (recipes/cpu/il_rl_map_rgb_r2.yaml: the paper's batch, IL+RL's learning rate from the
+  # decision runs, docs/learning.md). Seed 0 first: it starts from the shipped BC stage and needs no new data.
+  - {name: il_rl_map_rgb_r2_s0, recipe: recipes/cpu/il_rl_map_rgb_r2.yaml, out: checkpoints/cpu/il_rl_map_rgb_r2_s0}
+  - {name: il_rl_map_rgb_r2_s1, recipe: recipes/cpu/il_rl_map_rgb_r2.yaml, out: checkpoints/cpu/il_rl_map_rgb_r2_s1,
+     set: [seed=1, ppo.init=checkpoints/cpu/il_map_rgb_s1/bc/best.pt]}
+  - {name: il_rl_map_rgb_r2_s2, recipe: recipes/cpu/il_rl_map_rgb_r2.yaml, out: checkpoints/cpu/il_rl_map_rgb_r2_s2,
+     set: [seed=2, ppo.init=checkpoints/cpu/il_map_rgb_s2/bc/best.pt]}
+  # the door agent: PPO in passable-door training houses from the BC stage trained on passable-door replays
+  - {name: il_rl_map_rgb_doors_r2, recipe: recipes/cpu/il_rl_map_rgb_r2.yaml, out: checkpoints/cpu/il_rl_map_rgb_doors_r2,
+     set: [env.door_mode=passable, ppo.init=checkpoints/cpu/il_map_rgb_doors/bc/best.pt]}
+  - {name: il_rl_curiosity_r2, recipe: recipes/cpu/il_rl_curiosity_r2.yaml, out: checkpoints/cpu/il_rl_curiosity_r2}
+  # beyond the paper (issue 41): the same IL+RL trained on 1000-step episodes
+  - {name: il_rl_map_rgb_h1000_r2, recipe: recipes/cpu/il_rl_map_rgb_h1000_r2.yaml, out: checkpoints/cpu/il_rl_map_rgb_h1000_r2}
   - {name: il_map_rgb_s1, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_s1, set: [seed=1]}
   - {name: il_map_rgb_s2, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_s2, set: [seed=2]}
   # the door agent's IL stage: the same demos replayed with door panels drawn but passable
@@ -30,5 +43,17 @@ evaluations:
     runs: 3
   - task: affordance
     agents: [il_map_rgb_doors/bc]
+    runs: 3
+  - task: coverage
+    agents: [il_rl_map_rgb_r2_s0/ppo, il_rl_map_rgb_r2_s1/ppo, il_rl_map_rgb_r2_s2/ppo, il_rl_map_rgb_doors_r2/ppo,
+             il_rl_curiosity_r2/ppo, il_rl_map_rgb_h1000_r2/ppo]
+    steps: 1000
+    runs: 3
+  - task: noise
+    agents: [il_rl_map_rgb_r2_s0/ppo, il_rl_map_rgb_r2_s1/ppo, il_rl_map_rgb_r2_s2/ppo, il_rl_map_rgb_h1000_r2/ppo]
+    noise: [0, 0.02, 0.04, 0.06, 0.08, 0.10]
+    runs: 3
+  - task: affordance
+    agents: [il_rl_map_rgb_doors_r2/ppo, il_rl_map_rgb_r2_s0/ppo]
     runs: 3
 figures: null
