@@ -56,7 +56,7 @@ def test_recipe_validates_and_matches_its_name(path):
     else:
         assert r.device == "cpu" and r.model.encoder == "small"
         assert ppo is None or ppo.n_envs == 2
-    assert r.env.max_steps == 500
+    assert r.env.max_steps == (1000 if "_h1000" in name else 500)  # _h1000: trained on the test horizon (beyond the paper, issue 41)
     load_recipe(path, []).model_dump()  # round-trips
     assert "stages" in recipe_yaml(r)
 
