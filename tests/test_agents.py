@@ -17,6 +17,7 @@ from explorenav.env.explore_env import ExploreNavEnv
 from explorenav.houses.geometry import rotated_house, rotated_pose
 from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import load_house
+from explorenav.houses.world import World
 from explorenav.mapping.occupancy import OCCUPIED
 from explorenav.sim.actions import Action
 
@@ -52,7 +53,7 @@ def _run(path, agent, steps, start=ROOM0_START, noise_eta=0.0, seed=0):
 
 @pytest.mark.parametrize(
     "make",
-    [lambda path: PaperFrontierAgent(seed=0), lambda path: FrontierAgent(seed=0), lambda path: OracleAgent(load_house(path), seed=0)],
+    [lambda path: PaperFrontierAgent(seed=0), lambda path: FrontierAgent(seed=0), lambda path: OracleAgent(World(load_house(path)), seed=0)],
     ids=["frontier", "frontier_tuned", "oracle"],
 )
 def test_frontier_explores_both_rooms(two_rooms_path, make):

@@ -13,6 +13,7 @@ from conftest import box_room, save, two_rooms
 
 from explorenav.errors import ExploreNavError
 from explorenav.figures.downstream import draw_downstream_figures
+from explorenav.houses.world import World
 from explorenav.planning.geodesic import geodesic_distance_m, plan_path
 from explorenav.tasks.downstream import DownstreamSetup, load_query_set, make_query_set, run_localization, run_spl
 from explorenav.navigation import GoalNavigator
@@ -43,10 +44,10 @@ def test_straight_line_episode_spl_matches_hand_computation():
 
     house = box_room()
     start, goal = (0.8, 2.0, 0.0), (3.0, 2.0)
-    trav, spec = true_traversable(house)
+    trav, spec = true_traversable(World(house))
     ell = shortest_path_m(trav, spec, start[:2], goal)
     assert ell == pytest.approx(2.2, abs=0.03)  # straight line between the two cells' centres
-    sim = Simulator(house, "open", CameraModel())
+    sim = Simulator(World(house, "open"), CameraModel())
     try:
         r = navigate(sim, GoalNavigator(goal), start, radii_m=(0.35, 0.5, 1.0), max_steps=50)
         # facing the goal: forward steps of 0.25 m until within 0.35 m: 2.2 - 0.25 k <= 0.35 -> k = 8
@@ -81,7 +82,7 @@ def test_navigator_plan_layer_is_the_pooled_map():
     assert np.array_equal(block_max(fine, 3), fine.reshape(8, 3, 12, 3).max(axis=(1, 3)))
     assert not isinstance(GoalNavigator((1.0, 1.0)), FrontierAgent)  # it composes the navigation parts only
     house = corner_door_house()
-    sim = Simulator(house, "open", CameraModel())
+    sim = Simulator(World(house, "open"), CameraModel())
     try:
         first = GoalNavigator((6.0, 0.6))
         r = navigate(sim, first, (2.0, 0.6, 0.0), max_steps=60)
@@ -101,7 +102,7 @@ def test_navigator_plan_layer_is_the_pooled_map():
 def test_banded_goal_field_gives_the_full_fields_path():
     from explorenav.planning.geodesic import distance_field, path_from_field
 
-    trav, spec = true_traversable(corner_door_house())
+    trav, spec = true_traversable(World(corner_door_house()))
     # through the door, well inside the band; just behind the wall, ~3.4 m round it: beyond the band
     for start, goal, banded_expected in (((2.0, 0.6), (6.0, 0.6), True), ((3.7, 0.3), (4.3, 0.3), False)):
         nav = GoalNavigator(goal)
@@ -114,7 +115,7 @@ def test_banded_goal_field_gives_the_full_fields_path():
 
 def test_geodesic_around_a_wall_matches_planner():
     house = corner_door_house()
-    trav, spec = true_traversable(house)
+    trav, spec = true_traversable(World(house))
     start, goal = (2.0, 0.6), (6.0, 0.6)
     ell = shortest_path_m(trav, spec, start, goal)
     assert ell == geodesic_distance_m(trav, spec, start, goal)

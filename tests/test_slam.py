@@ -12,6 +12,7 @@ from conftest import box_room, save, two_rooms
 from explorenav.camera import CameraModel
 from explorenav.env.explore_env import ExploreNavEnv
 from explorenav.errors import ExploreNavError
+from explorenav.houses.world import World
 from explorenav.sim.actions import Action
 from explorenav.sim.odometry import standard_truncated_normal
 from explorenav.sim.simulator import Simulator
@@ -158,7 +159,7 @@ def test_icp_recovers_the_offset_between_two_views_of_a_house():
     """Two keyframe clouds rendered from poses 0.2 m and 6 deg apart; ICP from identity finds the offset."""
     house = box_room(furniture=[OFFICE_CHAIR])
     cam = CameraModel(80)
-    sim = Simulator(house, "open", cam)
+    sim = Simulator(World(house, "open"), cam)
 
     def keyframe(pose):
         poses = [compose(pose, (0.0, 0.0, -math.radians(9) * k)) for k in (4, 3, 2, 1, 0)]

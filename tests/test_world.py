@@ -10,7 +10,7 @@ from conftest import box_room, save, two_rooms
 
 from explorenav.camera import CameraModel
 from explorenav.env.explore_env import ExploreNavEnv
-from explorenav.houses.raster import house_raster
+from explorenav.houses.world import World
 from explorenav.mapping.egocentric import fine_crop, label_crop
 from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyMap
@@ -22,7 +22,7 @@ STEP = 0.25
 
 
 def test_render_depth_of_wall_ahead():
-    sim = Simulator(box_room())
+    sim = Simulator(World(box_room()))
     sim.reset(Pose2(2.0, 2.0, 0.0))  # inner face of the east wall is at x = 3.95
     rgb, depth = sim.render()
     assert rgb.shape == (80, 80, 3) and rgb.dtype == np.uint8
@@ -33,7 +33,7 @@ def test_render_depth_of_wall_ahead():
 
 def test_wall_two_metres_ahead_lands_in_expected_cells():
     house = box_room(6.0, 6.0)
-    sim = Simulator(house)
+    sim = Simulator(World(house))
     sim.reset(Pose2(3.95, 3.0, 0.0))  # east wall's inner face at x = 5.95, 2 m ahead
     _, depth = sim.render()
     occ = OccupancyMap(GridSpec.covering(house.meta.bounds, 0.05, 1.0), sim.camera)
@@ -72,7 +72,7 @@ def test_fine_crop_places_obstacle_and_follows_turns():
     pillar = {"room": 0, "category": "pillar", "center": (4.0, 3.0), "size_m": (0.4, 0.4, 1.5), "yaw_rad": 0.0, "rgb": (0.2, 0.2, 0.8)}
     house = box_room(7.0, 6.0, [pillar])
     occ = OccupancyMap(GridSpec.covering(house.meta.bounds, 0.05, 1.0), CameraModel())
-    sim = Simulator(house)
+    sim = Simulator(World(house))
     sim.reset(Pose2(2.3, 3.0, 0.0))  # pillar's near face 1.5 m ahead
     occ.update(sim.render()[1], *sim.pose)
     labels = label_crop(occ, *sim.pose)  # 4 m crop: agent at centre (39.5, 39.5), 0.05 m/px
@@ -94,7 +94,7 @@ def test_fine_crop_places_obstacle_and_follows_turns():
 
 
 def test_walking_into_wall_bumps_and_keeps_pose():
-    sim = Simulator(box_room())
+    sim = Simulator(World(box_room()))
     sim.reset(Pose2(3.7, 2.0, 0.0))  # 0.25 m from the wall face; radius 0.15 -> forward must fail
     bump, motion = sim.step(Action.FORWARD)
     assert bump and motion == (0.0, 0.0, 0.0)
@@ -108,7 +108,7 @@ def test_walking_into_wall_bumps_and_keeps_pose():
     [(Action.FORWARD, STEP, 0), (Action.BACKWARD, -STEP, 0), (Action.STRAFE_LEFT, 0, STEP), (Action.STRAFE_RIGHT, 0, -STEP)],
 )
 def test_translations_move_in_the_robot_frame(action, dx, dy):
-    sim = Simulator(box_room())
+    sim = Simulator(World(box_room()))
     yaw = math.pi / 2  # facing +y: forward is +y, left is -x
     sim.reset(Pose2(2.0, 2.0, yaw))
     bump, _ = sim.step(action)
@@ -121,7 +121,7 @@ def test_translations_move_in_the_robot_frame(action, dx, dy):
 
 
 def test_agent_passes_door_but_not_wall():
-    sim = Simulator(two_rooms())
+    sim = Simulator(World(two_rooms()))
     sim.reset(Pose2(3.5, 1.5, 0.0))
     for _ in range(4):
         bump, _ = sim.step(Action.FORWARD)
@@ -135,19 +135,19 @@ def test_agent_passes_door_but_not_wall():
 
 def test_door_modes_change_collision_not_layout(tmp_path):
     house = two_rooms()
-    closed = Simulator(house, "closed")
+    closed = Simulator(World(house, "closed"))
     closed.reset(Pose2(3.5, 1.5, 0.0))
     assert closed.step(Action.FORWARD)[0] is False  # 3.75: still 0.2 m from the panel plane
     assert closed.step(Action.FORWARD)[0] is True
-    passable = Simulator(house, "passable")
+    passable = Simulator(World(house, "passable"))
     passable.reset(Pose2(3.5, 1.5, 0.0))
     assert not any(passable.step(Action.FORWARD)[0] for _ in range(4))
     # a passable door is drawn: depth through the doorway stops at the panel
     _, depth = passable.scene.render(3.0, 1.5, 0.0)
-    _, depth_open = Simulator(house, "open").scene.render(3.0, 1.5, 0.0)
+    _, depth_open = Simulator(World(house, "open")).scene.render(3.0, 1.5, 0.0)
     assert depth[40, 40] == pytest.approx(0.98, abs=0.03)
     assert depth_open[40, 40] > 2.5
-    assert house_raster(house, "closed").free.sum() < house_raster(house, "open").free.sum()
+    assert World(house, "closed").raster().free.sum() < World(house, "open").raster().free.sum()
 
 
 def test_reward_is_alpha_coverage_minus_beta_bump(box_path):
@@ -186,3 +186,12 @@ def test_paste_writes_the_overlap_of_another_map_on_the_same_lattice():
     assert occ.paste(prior, GridSpec(5.0, 5.0, 0.05, 4, 6)) is None  # no overlap: nothing written
     with pytest.raises(ValueError):
         occ.paste(prior, GridSpec(0.0, 0.0, 0.1, 4, 6))
+
+
+def test_world_carries_the_door_mode_to_its_boxes_and_raster():
+    house = two_rooms()
+    opened, passable, closed = World(house), World(house, "passable"), World(house, "closed")
+    assert len(closed.collision_boxes()) == len(opened.collision_boxes()) + len(house.doors)  # closed panels block
+    assert len(passable.collision_boxes()) == len(opened.collision_boxes())
+    assert len(passable.object_boxes()) == len(opened.object_boxes()) + len(house.doors)  # passable panels are drawn
+    assert opened.raster().spec == closed.raster().spec

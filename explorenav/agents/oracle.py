@@ -4,9 +4,7 @@ reference for map-based exploration. Not the oracle demonstrator of explorenav.d
 from __future__ import annotations
 
 from explorenav.agents.frontier_tuned import FrontierAgent
-from explorenav.houses.geometry import DoorMode
-from explorenav.houses.raster import house_raster
-from explorenav.houses.schema import House
+from explorenav.houses.world import World
 from explorenav.navigation import PLAN_FACTOR
 from explorenav.planning.geodesic import max_pool
 
@@ -17,19 +15,18 @@ class OracleAgent(FrontierAgent):
     Targets still come from its own coverage map, built from pose estimates as
     FrontierAgent's is. The true layout is in world coordinates, so the two
     agree only while the estimate is exact (noise_eta = 0), the setting it is
-    meant for. `door_mode` must match the env's.
+    meant for. `world`'s door mode must match the env's.
     """
 
     name = "oracle"
     world_aligned = True  # it plans on the true layout, in the house's frame
 
-    def __init__(self, house: House, seed: int = 0, door_mode: DoorMode = "open"):
+    def __init__(self, world: World, seed: int = 0):
         super().__init__(seed)
-        self.house = house
-        self.door_mode = door_mode
+        self.world = world
 
     def reset(self, obs, info) -> None:
         super().reset(obs, info)
         spec = self.map.occupancy.spec
-        raster = house_raster(self.house, self.door_mode, spec)
+        raster = self.world.raster(spec)
         self.map.layout_occupied, _ = max_pool(raster.occupied, spec, PLAN_FACTOR)

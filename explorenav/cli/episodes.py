@@ -35,6 +35,7 @@ def rollout(
     from explorenav.config import EnvConfig, validated
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
+    from explorenav.houses.world import World
     from explorenav.seeding import agent_seed
     from explorenav.tasks.rollout import RecorderGroup, rollout_summary, run_episode, write_rollout
 
@@ -50,7 +51,7 @@ def rollout(
         check_out(video, "file", "--video")
     layout = load_house(house)  # a bad file fails here, before anything is written
     cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
-    the_agent = make_agent(agent, agent_seed(seed), house=layout, door_mode=door_mode, noise_eta=noise)
+    the_agent = make_agent(agent, agent_seed(seed), world=World(layout, cfg.door_mode), noise_eta=noise)
     env = ExploreNavEnv(**cfg.model_dump())
     recorder = None
     if save_frames:

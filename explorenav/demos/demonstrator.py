@@ -69,9 +69,9 @@ from scipy import ndimage
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.demos.schema import MIN_DEMO_STEPS, Demo, make_demo
 from explorenav.errors import ExploreNavError
-from explorenav.houses.geometry import DoorMode, collision_boxes
-from explorenav.houses.raster import house_raster, room_mask
-from explorenav.houses.schema import House, load_house
+from explorenav.houses.geometry import DoorMode
+from explorenav.houses.raster import room_mask
+from explorenav.houses.world import World
 from explorenav.mapping.grid import GridSpec
 from explorenav.planning.geodesic import distance_field, inflate, max_pool, path_from_field
 from explorenav.sim.actions import ACTION_NAMES, Action
@@ -109,9 +109,8 @@ class HousePlan:
     """What the oracle knows about a house: free space, rooms, room goals and the distance fields to them."""
 
     path: Path
-    house: House
+    world: World  # the house and the door mode it is planned with
     sha256: str
-    door_mode: str
     collider: Collider
     spec: GridSpec  # the planning grid (0.1 m)
     traversable: np.ndarray  # (rows, cols) bool: inflated free space, main region only
@@ -126,8 +125,9 @@ class HousePlan:
 def plan_house(path: Path, door_mode: DoorMode = "open") -> HousePlan:
     from explorenav.io import file_sha256
 
-    house = load_house(path)
-    raster = house_raster(house, door_mode)
+    world = World.load(path, door_mode)
+    house = world.house
+    raster = world.raster()
     occupied, spec = max_pool(~raster.free, raster.spec, PLAN_POOL)
     trav = ~inflate(occupied, spec, PLAN_INFLATE_M)
     walkable = ~inflate(occupied, spec, AGENT_RADIUS_M + 0.02)
@@ -151,8 +151,8 @@ def plan_house(path: Path, door_mode: DoorMode = "open") -> HousePlan:
         fields[room.id] = distance_field(trav, spec, goals[room.id])
     _, idx = ndimage.distance_transform_edt(~trav, return_indices=True)
     free_cells = np.argwhere(trav).astype(np.int32)
-    collider = Collider(collision_boxes(house, door_mode), AGENT_RADIUS_M)
-    return HousePlan(path, house, file_sha256(path), door_mode, collider, spec, trav, walkable, room_of, goals, fields, (idx[0], idx[1]), free_cells)
+    collider = Collider(world.collision_boxes(), AGENT_RADIUS_M)
+    return HousePlan(path, world, file_sha256(path), collider, spec, trav, walkable, room_of, goals, fields, (idx[0], idx[1]), free_cells)
 
 
 def _segment_clear(a: np.ndarray, b: np.ndarray, traversable: np.ndarray, spec) -> bool:
@@ -457,11 +457,11 @@ def explore(plan: HousePlan, seed: int, index: int, max_steps: int = MAX_DEMO_ST
         "generator": GENERATOR,
         "seed": seed,
         "index": index,
-        "door_mode": plan.door_mode,
-        "rooms_in_house": len(plan.house.rooms),
+        "door_mode": plan.world.door_mode,
+        "rooms_in_house": len(plan.world.house.rooms),
         "rooms_toured": len(ex.toured),
         "rooms_visited": len(ex.visited),
         "bumps": ex.bumps,
         "style": {k: round(v, 4) for k, v in asdict(ex.style).items()},
     }
-    return make_demo(plan.house.id, plan.sha256, ex.poses, ex.actions, "oracle", meta)
+    return make_demo(plan.world.house.id, plan.sha256, ex.poses, ex.actions, "oracle", meta)

@@ -39,8 +39,8 @@ from gymnasium import spaces
 from explorenav.camera import CameraModel
 from explorenav.config import EnvConfig, validated
 from explorenav.constants import CROP_SIZE_PX, DEPTH_CLIP_M, MAP_RES_M
-from explorenav.houses.raster import house_raster
 from explorenav.houses.schema import House, house_files, load_house
+from explorenav.houses.world import World
 from explorenav.mapping.egocentric import coarse_crop, fine_crop
 from explorenav.mapping.grid import GridSpec
 from explorenav.mapping.occupancy import OccupancyMap
@@ -55,9 +55,9 @@ MAP_MARGIN_M = 5.0  # room for dead-reckoning drift beyond the walls
 POSE_LIMIT_M = 1000.0
 
 
-def start_cells(house: House, door_mode: str) -> tuple[GridSpec, np.ndarray]:
+def start_cells(world: World) -> tuple[GridSpec, np.ndarray]:
     """Grid and (N, 2) (row, col) cells of the largest region the agent's centre fits in."""
-    raster = house_raster(house, door_mode)
+    raster = world.raster()
     rows, cols = np.nonzero(raster.reachable())
     return raster.spec, np.stack([rows, cols], axis=1).astype(np.int32)
 
@@ -96,7 +96,7 @@ class ExploreNavEnv(gym.Env):
         self.camera = CameraModel(cfg.image_size)
         self.observation_space = observation_space(cfg.image_size)
         self.action_space = spaces.Discrete(NUM_ACTIONS)
-        self._house_cache: dict[Path, tuple[House, GridSpec, np.ndarray]] = {}
+        self._world_cache: dict[Path, tuple[World, GridSpec, np.ndarray]] = {}
         # A missing or malformed house fails here, at construction, not at the first reset.
         self._houses = {p: load_house(p) for p in self.house_paths}
         self.sim: Simulator | None = None
@@ -104,11 +104,12 @@ class ExploreNavEnv(gym.Env):
         self._last: dict[str, Any] = {}
 
     # -- world set-up -------------------------------------------------------------------------
-    def _house(self, path: Path) -> tuple[House, GridSpec, np.ndarray]:
-        if path not in self._house_cache:
-            house = self._houses[path] if path in self._houses else load_house(path)
-            self._house_cache[path] = (house, *start_cells(house, self.config.door_mode))
-        return self._house_cache[path]
+    def _world(self, path: Path) -> tuple[World, GridSpec, np.ndarray]:
+        """The house at `path` with this env's door mode, and its start cells (start_cells)."""
+        if path not in self._world_cache:
+            world = World(self._houses[path] if path in self._houses else load_house(path), self.config.door_mode)
+            self._world_cache[path] = (world, *start_cells(world))
+        return self._world_cache[path]
 
     def _select_house(self, choice: Any) -> Path:
         if choice is None:
@@ -133,12 +134,12 @@ class ExploreNavEnv(gym.Env):
         self.start_rng, self.reward_rng = streams["start"], streams["reward"]
         options = options or {}
         path = self._select_house(options.get("house"))
-        house, spec, cells = self._house(path)
+        world, spec, cells = self._world(path)
         if self.sim is None or path != self.house_path:
             if self.sim is not None:
                 self.sim.close()
-            self.sim = Simulator(house, self.config.door_mode, self.camera)
-            map_spec = GridSpec.covering(house.meta.bounds, MAP_RES_M, MAP_MARGIN_M)
+            self.sim = Simulator(world, self.camera)
+            map_spec = GridSpec.covering(world.house.meta.bounds, MAP_RES_M, MAP_MARGIN_M)
             self.true_map = OccupancyMap(map_spec, self.camera)
             self.agent_map = OccupancyMap(map_spec, self.camera) if self.config.noise_eta > 0 else self.true_map
             self.house_path = path
@@ -194,13 +195,23 @@ class ExploreNavEnv(gym.Env):
 
     # -- what tasks may read --------------------------------------------------------------------
     def house_layout(self, path: str | Path) -> House:
-        """The house at `path` as this env loaded it (for agents that are given the true layout)."""
-        return self._house(Path(path))[0]
+        """The house at `path` as this env loaded it."""
+        return self.world_at(path).house
+
+    def world_at(self, path: str | Path) -> World:
+        """The house at `path` as this env loaded it, with this env's door mode (for agents that are given the
+        true layout)."""
+        return self._world(Path(path))[0]
 
     @property
     def house(self) -> House:
         """The current episode's house (after a reset)."""
         return self.sim.house
+
+    @property
+    def world(self) -> World:
+        """The current episode's house and door mode (after a reset)."""
+        return self.sim.world
 
     def view_from(self, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and depth (H, W) float32 metres seen from `pose` (x_m, y_m, yaw_rad) in the

@@ -20,7 +20,6 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from explorenav.houses.raster import house_raster
 
 
 def reward_locations(free: np.ndarray, spec, density_per_m2: float, offset01: tuple[float, float]) -> np.ndarray:
@@ -56,11 +55,11 @@ class ExtrinsicReward(gym.Wrapper):
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         base = self.env.unwrapped
-        house = base.house
-        if house.id not in self._free:
-            raster = house_raster(house, base.config.door_mode)
-            self._free[house.id] = (raster.free, raster.spec)
-        free, spec = self._free[house.id]
+        world = base.world
+        if world.house.id not in self._free:
+            raster = world.raster()
+            self._free[world.house.id] = (raster.free, raster.spec)
+        free, spec = self._free[world.house.id]
         offset = tuple(base.reward_rng.uniform(0.0, 1.0, size=2))  # the episode's reward stream
         self.points = reward_locations(free, spec, self.density, offset)
         self.remaining = np.ones(len(self.points), dtype=bool)

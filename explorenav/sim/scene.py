@@ -15,8 +15,9 @@ from explorenav.sim.quiet_pybullet import pb
 
 from explorenav.camera import CameraModel
 from explorenav.constants import DEPTH_CLIP_M
-from explorenav.houses.geometry import Boxes, DoorMode, object_boxes, wall_frame, wall_pieces
+from explorenav.houses.geometry import Boxes, wall_frame, wall_pieces
 from explorenav.houses.schema import House
+from explorenav.houses.world import World
 
 NEAR_M = 0.02
 FAR_M = 30.0  # RGB shows the whole room; depth is clipped separately
@@ -83,13 +84,13 @@ def _quad_indices(n_quads: int) -> list[int]:
 
 
 class Scene:
-    """Owns one pybullet DIRECT client holding one house."""
+    """Owns one pybullet DIRECT client holding one world (a house, its doors drawn as its door mode says)."""
 
-    def __init__(self, house: House, door_mode: DoorMode, camera: CameraModel):
+    def __init__(self, world: World, camera: CameraModel):
         self.camera = camera
         self.client = pb.connect(pb.DIRECT)
         self._proj = pb.computeProjectionMatrixFOV(camera.fov_deg, 1.0, NEAR_M, FAR_M, physicsClientId=self.client)
-        self._build(house, door_mode)
+        self._build(world)
 
     def _add_mesh(self, verts, normals, rgb) -> None:
         idx = _quad_indices(len(verts) // 4)
@@ -103,7 +104,8 @@ class Scene:
         )
         pb.createMultiBody(0, -1, vs, physicsClientId=self.client)
 
-    def _build(self, house: House, door_mode: DoorMode) -> None:
+    def _build(self, world: World) -> None:
+        house = world.house
         groups: dict[tuple, tuple[list, list]] = {}
 
         def add(rgb, verts, normals):
@@ -113,7 +115,7 @@ class Scene:
 
         for rgb, verts, normals in _wall_faces(house):
             add(rgb, verts, normals)
-        objects: Boxes = object_boxes(house, door_mode)
+        objects: Boxes = world.object_boxes()
         for i in range(len(objects)):
             v, n = _box_faces(*objects.center_xy[i], *objects.half_xy[i], objects.yaw_rad[i], objects.z_min_m[i], objects.z_max_m[i])
             add(objects.rgb[i], v, n)

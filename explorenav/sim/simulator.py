@@ -7,8 +7,8 @@ import numpy as np
 from explorenav.camera import CameraModel
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
-from explorenav.houses.geometry import DoorMode, collision_boxes
 from explorenav.houses.schema import House
+from explorenav.houses.world import World
 from explorenav.sim.actions import MOTION, Action
 from explorenav.sim.collision import Collider
 from explorenav.sim.pose import Pose2
@@ -26,15 +26,20 @@ def move(collider: Collider, pose: Pose2, action: Action) -> tuple[Pose2, bool, 
 
 
 class Simulator:
-    """One house, one agent. `step` applies a primitive; a blocked translation leaves the pose unchanged."""
+    """One world (a house and its door mode), one agent. `step` applies a primitive; a blocked translation leaves
+    the pose unchanged."""
 
-    def __init__(self, house: House, door_mode: DoorMode = "open", camera: CameraModel | None = None, radius_m: float = AGENT_RADIUS_M):
-        self.house = house
-        self.door_mode = door_mode
+    def __init__(self, world: World, camera: CameraModel | None = None, radius_m: float = AGENT_RADIUS_M):
+        self.world = world
         self.camera = camera or CameraModel()
-        self.collider = Collider(collision_boxes(house, door_mode), radius_m)
-        self.scene = Scene(house, door_mode, self.camera)
+        self.collider = Collider(world.collision_boxes(), radius_m)
+        self.scene = Scene(world, self.camera)
         self.pose = Pose2(0.0, 0.0, 0.0)
+
+    @property
+    def house(self) -> House:
+        """The world's house."""
+        return self.world.house
 
     def reset(self, pose: Pose2) -> None:
         if not self.collider.is_free(pose.x_m, pose.y_m):

@@ -45,8 +45,8 @@ from explorenav.camera import CameraModel
 from explorenav.constants import MAP_RES_M, OBSTACLE_MAX_HEIGHT_M, OBSTACLE_MIN_HEIGHT_M
 from explorenav.errors import ExploreNavError
 from explorenav.houses.draw import write_png
-from explorenav.houses.raster import house_raster
-from explorenav.houses.schema import House, load_house
+from explorenav.houses.schema import House
+from explorenav.houses.world import World
 from explorenav.io import atomic_path, write_json_atomic, write_text_atomic
 from explorenav.mapping.egocentric import topdown_rgb
 from explorenav.mapping.grid import GridSpec
@@ -63,16 +63,14 @@ _KERNEL_OCC = np.ones((5, 5), np.uint8)
 
 
 # -- inputs -------------------------------------------------------------------------------------
-def find_house(frames: Frames, house: str | Path | None = None) -> House | None:
-    """The episode's house: `house` if given, else the recorded house file, else data/houses/*/ID.json; None if none."""
-    if house is not None:
-        return load_house(house)
-    candidates = [Path(frames.house_file)] if frames.house_file else []
-    candidates += sorted(HOUSE_ROOT.glob(f"*/{frames.house_id}.json"))
-    for path in candidates:
-        if path.is_file():
-            return load_house(path)
-    return None
+def find_world(frames: Frames, house: str | Path | None = None) -> World | None:
+    """The episode's house with its recorded door mode: `house` if given, else the recorded house file, else
+    data/houses/*/ID.json; None if none."""
+    if house is None:
+        candidates = [Path(frames.house_file)] if frames.house_file else []
+        candidates += sorted(HOUSE_ROOT.glob(f"*/{frames.house_id}.json"))
+        house = next((path for path in candidates if path.is_file()), None)
+    return None if house is None else World.load(house, frames.door_mode)
 
 
 def map_spec(frames: Frames, house: House | None) -> GridSpec:
@@ -248,16 +246,16 @@ def _write_mesh(frames: Frames, chosen: np.ndarray, voxel_m: float, out: Path, p
     return {"vertices": len(mesh.vertices), "triangles": len(mesh.triangles), "backend": backend}
 
 
-def _maps(frames: Frames, the_house, cloud, chosen: np.ndarray, poses: str, voxel_m: float, png: Path) -> dict:
+def _maps(frames: Frames, world: World | None, cloud, chosen: np.ndarray, poses: str, voxel_m: float, png: Path) -> dict:
     """The cloud's top-down map, written to `png`, and {"cloud", "occupancy"}: each map's scores against the
-    house's true free space (None without the house), over the cells the same kind of map knows from true poses."""
-    spec = map_spec(frames, the_house)
+    world's true free space (None without the house), over the cells the same kind of map knows from true poses."""
+    spec = map_spec(frames, None if world is None else world.house)
     labels = cloud_labels(np.asarray(cloud.points), spec)
     occ_labels = occupancy_labels(frames, chosen, spec)
     write_png(png, topdown_rgb(labels))
     maps: dict = {"cloud": None, "occupancy": None}
-    if the_house is not None:
-        truth_free = house_raster(the_house, frames.door_mode, spec).free
+    if world is not None:
+        truth_free = world.raster(spec).free
         ref_cloud, ref_occ = (labels, occ_labels) if poses == "true" else true_pose_labels(frames, spec, voxel_m)
         maps["cloud"] = map_scores(labels, truth_free, ref_cloud != UNKNOWN, spec.res_m**2)
         maps["occupancy"] = map_scores(occ_labels, truth_free, ref_occ != UNKNOWN, spec.res_m**2)
@@ -294,9 +292,9 @@ def reconstruct(
     mesh_report = _write_mesh(frames, chosen, voxel_m, out, poses, files, seconds) if tsdf else None
 
     t0 = time.perf_counter()
-    the_house = find_house(frames, house)
+    world = find_world(frames, house)
     files["map"] = f"map_{poses}.png"
-    maps = _maps(frames, the_house, cloud, chosen, poses, voxel_m, out / files["map"])
+    maps = _maps(frames, world, cloud, chosen, poses, voxel_m, out / files["map"])
     seconds["maps"] = time.perf_counter() - t0
 
     report = {
@@ -313,7 +311,7 @@ def reconstruct(
         "files": files,
         "seconds": {k: round(v, 3) for k, v in seconds.items()},
     }
-    if the_house is None:
+    if world is None:
         report["note"] = f"house {frames.house_id!r} not found: no IoU (pass house=...)"
     if pg_report is not None:
         report["posegraph"] = pg_report

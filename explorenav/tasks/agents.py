@@ -10,7 +10,7 @@ from __future__ import annotations
 from explorenav.agents import BASELINES, Agent
 from explorenav.agents.spec import checkpoint_spec, is_checkpoint_spec, outside_spec
 from explorenav.errors import ExploreNavError
-from explorenav.houses.schema import House
+from explorenav.houses.world import World
 
 POSEGRAPH_FRONTIER = "frontier_pg"  # frontier_tuned on its own pose-graph estimate (explorenav.slam.agent)
 HOUSE_AWARE = {"oracle"}  # baselines that are given the true house layout
@@ -50,8 +50,8 @@ def check_agent_spec(spec: str) -> None:
                               "package.module:factory, path/file.py:factory, sb3:PATH.zip)")  # fmt: skip
 
 
-def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: str = "open", noise_eta: float | None = None) -> Agent:
-    """An agent by baseline name or checkpoint path; `house` (with the env's door mode) reaches only
+def make_agent(name: str, seed: int = 0, world: World | None = None, noise_eta: float | None = None) -> Agent:
+    """An agent by baseline name or checkpoint path; `world` (the house with the env's door mode) reaches only
     agents allowed the true layout, `noise_eta` (the env's odometry noise) only NOISE_AWARE ones
     (None: their own default)."""
     if outside_spec(name) is not None:
@@ -66,9 +66,9 @@ def make_agent(name: str, seed: int = 0, house: House | None = None, door_mode: 
         return PolicyAgent(path, seed=seed, deterministic=mode == "argmax")
     cls = _baseline_class(name)
     if name in HOUSE_AWARE:
-        if house is None:
+        if world is None:
             raise ExploreNavError(f"agent {name!r} needs the house")
-        return cls(house=house, seed=seed, door_mode=door_mode)
+        return cls(world=world, seed=seed)
     if name in NOISE_AWARE and noise_eta is not None:
         return cls(seed=seed, noise_eta=noise_eta)
     return cls(seed=seed)

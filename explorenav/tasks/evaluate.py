@@ -209,8 +209,8 @@ def run_group(jobs: tuple[EvalJob, ...]) -> list[str]:
         path, mode = checkpoint_spec(first.agent)
         agent = PolicyBatch(path, [agent_seed(j.seed) for j in jobs], deterministic=mode == "argmax")
     else:
-        house = envs[0].house_layout(first.house_file)
-        agent = OneEpisode(make_agent(first.agent, seed=agent_seed(first.seed), house=house, door_mode=first.door_mode, noise_eta=first.noise_eta))
+        world = envs[0].world_at(first.house_file)
+        agent = OneEpisode(make_agent(first.agent, seed=agent_seed(first.seed), world=world, noise_eta=first.noise_eta))
     recorders = [None] * len(jobs)
     if first.save_frames:
         from explorenav.slam.frames import FrameRecorder

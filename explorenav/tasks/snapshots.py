@@ -61,6 +61,7 @@ def snapshot_episode(houses: Path, agent: str | None = None, steps: int | None =
     """
     from explorenav.env.explore_env import ExploreNavEnv
     from explorenav.houses.schema import load_house
+    from explorenav.houses.world import World
     from explorenav.seeding import agent_seed
     from explorenav.tasks.agents import make_agent
     from explorenav.tasks.rollout import run_episode
@@ -75,7 +76,7 @@ def snapshot_episode(houses: Path, agent: str | None = None, steps: int | None =
     env = ExploreNavEnv(houses=(str(path),), max_steps=steps)
     recorder = _Recorder(env, {steps // 10, steps // 4, steps // 2, steps}, {steps // 10, steps // 10 + 10})
     try:
-        record = run_episode(env, make_agent(spec, seed=agent_seed(0), house=house), steps, seed=0, recorder=recorder)
+        record = run_episode(env, make_agent(spec, seed=agent_seed(0), world=World(house)), steps, seed=0, recorder=recorder)
         grid = env.map_view("true")[1]
     finally:
         env.close()

@@ -65,8 +65,7 @@ def explore(agent: str, entry: dict, steps: int, cache: Path, door_mode: str = D
     t0 = time.perf_counter()
     env = ExploreNavEnv(houses=(entry["house_file"],), door_mode=door_mode, noise_eta=0.0, max_steps=steps)
     try:
-        house = env.house_layout(entry["house_file"])
-        the_agent = make_agent(agent, seed=agent_seed(entry["explore_seed"]), house=house, door_mode=door_mode)
+        the_agent = make_agent(agent, seed=agent_seed(entry["explore_seed"]), world=env.world_at(entry["house_file"]))
         record = run_episode(env, the_agent, steps, entry["explore_seed"], options={"start_pose": tuple(entry["explore_start"])})
         poses = record.poses()
         labels, spec = env.map_view("true")

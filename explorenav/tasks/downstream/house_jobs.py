@@ -11,6 +11,7 @@ from typing import Callable
 
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
+from explorenav.houses.world import World
 from explorenav.io import check_inside
 from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.tasks import task_folder
@@ -56,6 +57,10 @@ class HouseJob:
     @property
     def digest(self) -> str:
         return queries_digest(self.entry)
+
+    def world(self) -> World:
+        """The entry's house, loaded from its file, with the job's door mode."""
+        return World.load(self.entry["house_file"], self.door_mode)
 
     @property
     def queries_match(self) -> dict:

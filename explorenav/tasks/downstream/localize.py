@@ -41,6 +41,7 @@ import numpy as np
 
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
+from explorenav.houses.world import World
 from explorenav.io import write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import explore
 from explorenav.tasks.downstream.house_jobs import DownstreamSetup, HouseJob, check_job_paths, result_folder, run_and_summarise, threads_per_worker
@@ -170,12 +171,12 @@ def success_curve(errors_m, thresholds_m=THRESHOLDS_M) -> list[float]:
     return [float(np.mean(e <= t + 1e-9)) for t in thresholds_m]
 
 
-def render_views(house, door_mode: str, size: int, poses) -> np.ndarray:
-    """(N, size, size, 3) uint8 RGB views at (x, y, yaw) poses."""
+def render_views(world: World, size: int, poses) -> np.ndarray:
+    """(N, size, size, 3) uint8 RGB views of `world` at (x, y, yaw) poses."""
     from explorenav.camera import CameraModel
     from explorenav.sim.scene import Scene
 
-    scene = Scene(house, door_mode, CameraModel(size))
+    scene = Scene(world, CameraModel(size))
     try:
         return np.stack([scene.render(*map(float, p))[0] for p in poses]) if len(poses) else np.zeros((0, size, size, 3), np.uint8)
     finally:
@@ -194,16 +195,14 @@ LOC_REPORT_M = ("0.5", "1.0", "2.0", "3.0", "5.0")
 
 
 def localize_house(job: HouseJob) -> None:
-    from explorenav.houses.schema import load_house
-
     t0 = time.perf_counter()
     exp = explore(job.agent, job.entry, job.explore_steps, Path(job.explore_path), job.door_mode)
     t1 = time.perf_counter()
     extractor = make_extractor(job.features, job.weights, job.threads)
-    house = load_house(job.entry["house_file"])
+    world = job.world()
     goals = np.array([q["goal_pose"] for q in job.entry["queries"]], dtype=np.float64)
-    exp_images = render_views(house, job.door_mode, extractor.image_size, exp.poses)
-    goal_images = render_views(house, job.door_mode, extractor.image_size, goals)
+    exp_images = render_views(world, extractor.image_size, exp.poses)
+    goal_images = render_views(world, extractor.image_size, goals)
     t2 = time.perf_counter()
     res = localize(extractor, exp_images, exp.poses[:, :2], goal_images, goals[:, :2], TOP_K)
     t3 = time.perf_counter()

@@ -41,6 +41,7 @@ from explorenav.agents import agent_label
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.houses.world import World
 from explorenav.navigation import GoalNavigator
 from explorenav.sim.pose import Pose2
 from explorenav.sim.simulator import Simulator
@@ -165,10 +166,10 @@ def summarise_episodes(episodes: list[dict], radii_m=REPORT_RADII_M) -> dict:
 
 
 # -- the task -------------------------------------------------------------------------------------
-def nav_episodes(entry: dict, house, door_mode: str, prior: Exploration | None, max_steps: int, radii_m) -> list[dict]:
+def nav_episodes(entry: dict, world: World, prior: Exploration | None, max_steps: int, radii_m) -> list[dict]:
     from explorenav.camera import CameraModel
 
-    sim = Simulator(house, door_mode, CameraModel())
+    sim = Simulator(world, CameraModel())
     episodes = []
     try:
         for q in entry["queries"]:
@@ -186,9 +187,7 @@ def nav_episodes(entry: dict, house, door_mode: str, prior: Exploration | None, 
 
 
 def navigate_house(job: HouseJob) -> None:
-    from explorenav.houses.schema import load_house
-
-    house = load_house(job.entry["house_file"])
+    world = job.world()
     common = {
         "task": "spl",
         "house_id": job.entry["house_id"],
@@ -203,7 +202,7 @@ def navigate_house(job: HouseJob) -> None:
         t0 = time.perf_counter()
         exp = explore(job.agent, job.entry, job.explore_steps, Path(job.explore_path), job.door_mode)
         t1 = time.perf_counter()
-        eps = nav_episodes(job.entry, house, job.door_mode, exp, job.max_steps, job.radii_m)
+        eps = nav_episodes(job.entry, world, exp, job.max_steps, job.radii_m)
         write_json_atomic(
             job.path,
             {
@@ -218,7 +217,7 @@ def navigate_house(job: HouseJob) -> None:
         )
     if not result_matches(job.none_path, **nav):
         t1 = time.perf_counter()
-        eps = nav_episodes(job.entry, house, job.door_mode, None, job.max_steps, job.radii_m)
+        eps = nav_episodes(job.entry, world, None, job.max_steps, job.radii_m)
         write_json_atomic(
             job.none_path,
             {**common, "agent": None, "condition": "no_exploration", "episodes": eps, "seconds": {"navigate": round(time.perf_counter() - t1, 2)}},

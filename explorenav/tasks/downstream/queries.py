@@ -11,8 +11,8 @@ import numpy as np
 from explorenav.config import DEFAULT_HOUSE_ROOT
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
-from explorenav.houses.raster import house_raster
-from explorenav.houses.schema import House, house_files, load_house
+from explorenav.houses.schema import house_files, load_house
+from explorenav.houses.world import World
 from explorenav.io import canonical_json, file_sha256, write_json_atomic
 from explorenav.mapping.grid import GridSpec
 from explorenav.planning.geodesic import geodesic_distance_m, inflate
@@ -32,9 +32,9 @@ DOOR_MODE = "open"
 
 
 # -- the true shortest path -----------------------------------------------------------------------
-def true_traversable(house: House, door_mode: str = "open", radius_m: float = AGENT_RADIUS_M) -> tuple[np.ndarray, GridSpec]:
-    """(traversable, spec): the house's free floor with obstacles grown by the agent's radius, 0.05 m cells."""
-    raster = house_raster(house, door_mode)
+def true_traversable(world: World, radius_m: float = AGENT_RADIUS_M) -> tuple[np.ndarray, GridSpec]:
+    """(traversable, spec): the world's free floor with obstacles grown by the agent's radius, 0.05 m cells."""
+    raster = world.raster()
     return ~inflate(raster.occupied, raster.spec, radius_m), raster.spec
 
 
@@ -53,17 +53,17 @@ def _sample_pose(rng: np.random.Generator, spec, cells: np.ndarray, collider) ->
 
 def make_house_queries(house_file: Path, house_index: int, queries: int = QUERIES_PER_HOUSE, seed: int = 0, door_mode: str = DOOR_MODE) -> dict:
     """One house's exploration start and `queries` (goal pose, start pose, true geodesic l) entries."""
-    from explorenav.houses.geometry import collision_boxes
     from explorenav.sim.collision import Collider
 
-    house = load_house(house_file)
-    traversable, spec = true_traversable(house, door_mode)
+    world = World.load(house_file, door_mode)
+    house = world.house
+    traversable, spec = true_traversable(world)
     # Where the body fits (largest region) and the inflated planning grid agrees, so every l is defined.
-    rows, cols = np.nonzero(house_raster(house, door_mode, spec).reachable() & traversable)
+    rows, cols = np.nonzero(world.raster(spec).reachable() & traversable)
     if rows.size == 0:
         raise ExploreNavError(f"{house_file}: no reachable floor")
     cells = np.stack([rows, cols], axis=1)
-    collider = Collider(collision_boxes(house, door_mode), AGENT_RADIUS_M)
+    collider = Collider(world.collision_boxes(), AGENT_RADIUS_M)
     rng = np.random.default_rng([seed, house_index])
     explore_start = _sample_pose(rng, spec, cells, collider)
     out = []
