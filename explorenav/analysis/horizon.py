@@ -214,8 +214,9 @@ def _r(x, nd: int = 4) -> float:
     return round(float(x), nd)
 
 
-def analyse(eps: Episodes, rooms_of: dict[str, Rooms], window: int = WINDOW_STEPS, cell_m: float = CELL_M) -> dict:
-    """The report of one results folder (the module docstring says what each number is)."""
+def _step_arrays(eps: Episodes, rooms_of: dict[str, Rooms], cell_m: float) -> dict[str, np.ndarray]:
+    """Per-step (E, T + 1) arrays of the episodes: the room and 0.5 m cell of each step, whether it is new,
+    seen before or a return after leaving, the start room, and the distance of each step (m)."""
     E, T = eps.coverage.shape[0], eps.steps
     raw = np.full((E, T + 1), -1, dtype=np.int64)
     for hid in sorted(set(eps.house_ids)):
@@ -226,44 +227,55 @@ def analyse(eps: Episodes, rooms_of: dict[str, Rooms], window: int = WINDOW_STEP
         i = int(never_in[0])
         raise ExploreNavError(f"{eps.paths[i]}: the trajectory lies in no room of {rooms_of[eps.house_ids[i]].file} (the wrong house file?)")
     room = fill_rooms(raw)
-    n_rooms = np.array([len(rooms_of[h].polygons) for h in eps.house_ids])
     steps_t = np.arange(T + 1)[None, :]
-
     room_first = first_seen(room)  # step each step's room was first entered
-    room_run = runs(room)
-    room_return = room_run != np.take_along_axis(room_run, room_first, axis=1)
-    start_room = room == room[:, :1]
     cell = cells(eps.xy, cell_m)
     cell_first = first_seen(cell)
-    cell_run = runs(cell)
-    cell_seen = cell_first < steps_t
-    cell_return = cell_run != np.take_along_axis(cell_run, cell_first, axis=1)
-    new_cell = cell_first == steps_t
-    new_room_step = room_first == steps_t  # the step a room is first entered
-    seg = np.concatenate([np.zeros((E, 1)), np.linalg.norm(np.diff(eps.xy, axis=1), axis=2)], axis=1)
+    return {
+        "raw": raw, "room": room, "room_first": room_first,
+        "room_return": runs(room) != np.take_along_axis(runs(room), room_first, axis=1),
+        "start_room": room == room[:, :1],
+        "cell_seen": cell_first < steps_t,
+        "cell_return": runs(cell) != np.take_along_axis(runs(cell), cell_first, axis=1),
+        "new_cell": cell_first == steps_t,
+        "new_room_step": room_first == steps_t,  # the step a room is first entered
+        "seg_m": np.concatenate([np.zeros((E, 1)), np.linalg.norm(np.diff(eps.xy, axis=1), axis=2)], axis=1),
+    }  # fmt: skip
+
+
+def _window_rows(eps: Episodes, a: dict[str, np.ndarray], window: int) -> list[dict]:
+    """One row per window of `window` steps: means over episodes of what happened in it."""
     final = eps.coverage[:, -1]
-
-    windows = []
-    for a, b in window_edges(T, window):
-        s = slice(a + 1, b + 1)
-        windows.append({
-            "start": a, "end": b,
-            "coverage_gain_m2": _r(np.mean(eps.coverage[:, b] - eps.coverage[:, a]), 3),
-            "coverage_m2": _r(np.mean(eps.coverage[:, b]), 3),
-            "coverage_share_of_final": _r(np.mean(eps.coverage[:, b] / np.maximum(final, 1e-9))),
-            "distance_m": _r(np.mean(seg[:, s].sum(axis=1)), 3),
-            "collisions": _r(np.mean(eps.collisions[:, b] - eps.collisions[:, a]), 3),
-            "rooms_entered": _r(np.mean(new_room_step[:, : b + 1].sum(axis=1)), 3),
-            "start_room_share": _r(np.mean(start_room[:, s])),
-            "seen_room_share": _r(np.mean(room_first[:, s] <= a)),
-            "new_room_share": _r(np.mean(room_first[:, s] > a)),
-            "room_return_share": _r(np.mean(room_return[:, s])),
-            "cell_seen_share": _r(np.mean(cell_seen[:, s])),
-            "cell_return_share": _r(np.mean(cell_return[:, s])),
-            "new_cells": _r(np.mean(new_cell[:, s].sum(axis=1)), 2),
+    rows = []
+    for lo, hi in window_edges(eps.steps, window):
+        s = slice(lo + 1, hi + 1)
+        rows.append({
+            "start": lo, "end": hi,
+            "coverage_gain_m2": _r(np.mean(eps.coverage[:, hi] - eps.coverage[:, lo]), 3),
+            "coverage_m2": _r(np.mean(eps.coverage[:, hi]), 3),
+            "coverage_share_of_final": _r(np.mean(eps.coverage[:, hi] / np.maximum(final, 1e-9))),
+            "distance_m": _r(np.mean(a["seg_m"][:, s].sum(axis=1)), 3),
+            "collisions": _r(np.mean(eps.collisions[:, hi] - eps.collisions[:, lo]), 3),
+            "rooms_entered": _r(np.mean(a["new_room_step"][:, : hi + 1].sum(axis=1)), 3),
+            "start_room_share": _r(np.mean(a["start_room"][:, s])),
+            "seen_room_share": _r(np.mean(a["room_first"][:, s] <= lo)),
+            "new_room_share": _r(np.mean(a["room_first"][:, s] > lo)),
+            "room_return_share": _r(np.mean(a["room_return"][:, s])),
+            "cell_seen_share": _r(np.mean(a["cell_seen"][:, s])),
+            "cell_return_share": _r(np.mean(a["cell_return"][:, s])),
+            "new_cells": _r(np.mean(a["new_cell"][:, s].sum(axis=1)), 2),
         })  # fmt: skip
+    return rows
 
-    entered = new_room_step.sum(axis=1)
+
+def analyse(eps: Episodes, rooms_of: dict[str, Rooms], window: int = WINDOW_STEPS, cell_m: float = CELL_M) -> dict:
+    """The report of one results folder (the module docstring says what each number is)."""
+    E, T = eps.coverage.shape[0], eps.steps
+    a = _step_arrays(eps, rooms_of, cell_m)
+    room, start_room = a["room"], a["start_room"]
+    n_rooms = np.array([len(rooms_of[h].polygons) for h in eps.house_ids])
+    final = eps.coverage[:, -1]
+    entered = a["new_room_step"].sum(axis=1)
     entered_mask = np.zeros((E, n_rooms.max()), dtype=bool)
     entered_mask[np.repeat(np.arange(E), T + 1), room.ravel()] = True
     area = np.zeros_like(entered_mask, dtype=np.float64)
@@ -301,8 +313,8 @@ def analyse(eps: Episodes, rooms_of: dict[str, Rooms], window: int = WINDOW_STEP
         "rooms_never_entered_area_share": {"mean": _r(never_area.mean()), **quartiles(never_area)},
         "episodes_every_room_entered": int((entered == n_rooms).sum()),
         "start_room_share": _r(start_room[:, 1:].mean()),
-        "outside_rooms_share": _r((raw[:, 1:] < 0).mean()),
-        "windows": windows,
+        "outside_rooms_share": _r((a["raw"][:, 1:] < 0).mean()),
+        "windows": _window_rows(eps, a, window),
         "per_house": per_house,
     }
 
