@@ -40,9 +40,9 @@ import torch
 from explorenav.learn.acting import LocalGroup, action_seeds, play_rollout
 from explorenav.learn.checkpoint import build_policy, load_checkpoint
 from explorenav.learn.envpool import EnvSlice
-from explorenav.stats import sign_test_p
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.speed import small_batch_kernels
+from explorenav.stats import sign_test_p
 from explorenav.tasks.rollout import run_episodes
 
 EPISODE_SEED_STRIDE = 100_000  # episode i of probe seed s resets with seed s * EPISODE_SEED_STRIDE + i
