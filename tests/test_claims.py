@@ -85,8 +85,9 @@ def test_seeded_curves_are_judged_on_the_mean_over_seeds_and_say_so(tmp_path):
     _summary(tmp_path, "coverage", "rl_map_rgb-ppo-last", {"0.00": 60.0})
     row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;")
     assert "compares" not in row.verdict and "IL+RL Map+RGB 100.0 (98.0–102.0, 3 runs)" in row.ours
-    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [110.0, 120.0])  # two of three seeds: the single run still stands
-    assert "IL+RL Map+RGB 100.0" in _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;").ours
+    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [110.0, 120.0])  # two of three seeds: revision 2's seed 0 stands alone
+    row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;")
+    assert "IL+RL Map+RGB 110.0 (108.0–112.0, 3 runs)" in row.ours and "IL+RL Map+RGB (revision 2, 1 seed)" in row.verdict
     _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [110.0, 120.0, 130.0])
     row = _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;")
     assert "IL+RL Map+RGB 120.0 (3 seeds: 110.0, 120.0, 130.0; 3 runs each)" in row.ours
@@ -238,3 +239,28 @@ def test_legends_use_the_papers_names():
     assert legend_name("frontier") == "Frontier (paper)" and legend_name("frontier_tuned").startswith("Frontier (tuned")
     assert legend_name("my_run-ppo-last") == "my_run-ppo-last"  # an unknown run keeps its label
     assert _counts(100, 1) == "100 ep. × 1 run" and _counts(None, 3) == "3 runs"
+
+
+def test_horizon_rows_pair_the_1000_step_agent_with_il_rl_and_frontier(tmp_path):
+    for label, m in (("il_rl_map_rgb-ppo-last", 120.0), ("frontier", 200.0)):
+        _summary(tmp_path, "coverage", label, {"0.00": m})
+    row = _row(claims(tmp_path), "Beyond the paper: training on 1000-step episodes")
+    assert row.verdict == "not measured yet: IL+RL Map+RGB, 1000-step training (coverage)"
+    _summary(tmp_path, "coverage", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.00": 140.0})  # 20 of the gap of 80: 25%
+    row = _row(claims(tmp_path), "Beyond the paper: training on 1000-step episodes")
+    assert row.verdict.startswith("holds (paired by house") and "compares IL+RL Map+RGB, 1000-step training (revision 2, 1 seed)" in row.verdict
+    assert row.ours.endswith("closes 25% of the gap to Frontier at 1000 steps (median over houses 25%)")
+    # a lead of 2 m² on the mean from 12 houses of 20 is not shown
+    _summary(tmp_path, "coverage", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.00": 122.0}, houses=[5.0] * 12 + [-4.5] * 8)
+    assert _row(claims(tmp_path), "Beyond the paper: training on 1000-step").verdict.startswith("not shown: IL+RL Map+RGB, 1000-step training / IL+RL Map+RGB: higher in 12, lower in 8")
+
+
+def test_a_row_reads_one_set_of_agents_across_its_tasks(tmp_path):
+    """The doors row's learned agent: revision 2's seed in both tasks only once it has both, else revision 1 in both."""
+    for task, values in (("coverage", (200.0, 110.0)), ("affordance", (30.0, 30.0))):
+        for label, v in zip(("frontier", "il_rl_map_rgb-ppo-last"), values):
+            _summary(tmp_path, task, label, {"0.00": v})
+    _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [150.0, 150.0, 150.0])  # coverage only: no affordance for the seeds
+    never = _row(claims(tmp_path), "The same, with the learned policy that never saw")
+    assert "IL+RL Map+RGB 110.0 → 30.0 m²" in never.ours and "compares" not in never.verdict
+    assert "IL+RL Map+RGB 150.0" in _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;").ours

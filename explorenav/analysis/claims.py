@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import io
+import statistics
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -95,14 +96,19 @@ def judge(tests: list[Paired], missing: list[str] = ()) -> str:
 
 
 # -- claims -------------------------------------------------------------------------------------------
-def _missing(results: Results, needs: list[tuple[str, str, str]]) -> list[str]:
+Also = dict[str, tuple[tuple[str, str], ...]]  # curve -> the (task, eta) pairs a row reads it at, all from one set of agents
+
+
+def _missing(results: Results, needs: list[tuple[str, str, str]], also: Also | None = None) -> list[str]:
     """needs: (curve, task, eta) triples; those with no results, as 'curve (task, η)' strings."""
-    return [f"{c} ({t}{', η=' + e if e != '0.00' else ''})" for c, t, e in needs if results.coverage(c, t, e) is None]
+    also = also or {}
+    return [f"{c} ({t}{', η=' + e if e != '0.00' else ''})" for c, t, e in needs if results.coverage(c, t, e, also=also.get(c, ())) is None]
 
 
-def _provenance(results: Results, needs: list[tuple[str, str, str]]) -> str:
+def _provenance(results: Results, needs: list[tuple[str, str, str]], also: Also | None = None) -> str:
     """A note when the measured curves of a row differ in recipe revision or number of training seeds."""
-    found = {m.curve: m for m in (results.members(c, t, e) for c, t, e in needs) if m is not None}
+    also = also or {}
+    found = {m.curve: m for m in (results.members(c, t, e, also=also.get(c, ())) for c, t, e in needs) if m is not None}
     if len({(m.revision, m.seeds) for m in found.values()}) <= 1:
         return ""
     return "; compares " + ", ".join(m.describe() for m in found.values())
@@ -160,30 +166,67 @@ def claims(results_root: Path) -> list[Claim]:
     ]  # fmt: skip
     rows.append(_spl_claim(r))
     rows.append(_localization_claim(r))
+    # beyond the paper: is the gap to Frontier at 1000 steps the 500-step training horizon?
+    rows += [
+        _horizon_claim(r),
+        _overtake_claim(r, "Frontier", "Beyond the paper: the 1000-step agent overtakes Frontier once odometry noise reaches 4%", HORIZON_AGENT),
+        _noise_cost_claim(r, "Beyond the paper: noise hurts Frontier more than the 1000-step agent (η = 0 → 10%)", HORIZON_AGENT),
+    ]
     return rows
+
+
+HORIZON_AGENT = "IL+RL Map+RGB, 1000-step training"
+
+
+def _horizon_claim(results: Results) -> Claim:
+    """The agent trained on 1000-step episodes covers more at 1000 steps than IL+RL Map+RGB (500-step
+    training), paired by house; beside it, the share of the gap to Frontier at 1000 steps that it closes."""
+    base = "IL+RL Map+RGB"
+    claim = "Beyond the paper: training on 1000-step episodes raises coverage at 1000 steps"
+    paper = "— (the paper trains on 500-step episodes and tests on 1000)"
+    rule = f"per house, final coverage (1000 steps): {HORIZON_AGENT} > {base}"
+    curves = (HORIZON_AGENT, base, "Frontier")
+    needs = [(c, "coverage", "0.00") for c in curves]
+    at = {c: (results.coverage(c, step="500"), results.coverage(c)) for c in curves}
+    ours = "; ".join(f"{c} {a.mean:.1f} at 500, {b.mean:.1f} at 1000 steps" if a else f"{c} {b.mean:.1f} at 1000 steps"
+                     for c, (a, b) in at.items() if b is not None) or "—"
+    missing = _missing(results, needs)
+    if missing:
+        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
+    h, b, f = (results.house_means(c) for c in curves)
+    closed = [(h[k] - b[k]) / (f[k] - b[k]) for k in sorted(b) if f[k] > b[k]] if h and b and f and set(h) == set(b) == set(f) else []
+    gap = at["Frontier"][1].mean - at[base][1].mean
+    if gap > 0:
+        ours += f"; closes {100 * (at[HORIZON_AGENT][1].mean - at[base][1].mean) / gap:.0f}% of the gap to Frontier at 1000 steps"
+        if closed:
+            ours += f" (median over houses {100 * statistics.median(closed):.0f}%)"
+    test = paired(results, HORIZON_AGENT, base)
+    return Claim(claim, paper, ours, judge([test]) + _provenance(results, needs), rule)
 
 
 NOISE_CLAIM_ETAS = ("0.04", "0.06", "0.08", "0.10")  # "once odometry noise reaches 4%": every level from 4% on
 
 
-def _overtake_claim(results: Results, frontier: str, claim: str) -> Claim:
-    """At every eta of NOISE_CLAIM_ETAS, IL+RL Map+RGB covers more than `frontier`."""
-    paper, learned = "learned > frontier from η = 4%", "IL+RL Map+RGB"
+def _overtake_claim(results: Results, frontier: str, claim: str, learned: str = "IL+RL Map+RGB") -> Claim:
+    """At every eta of NOISE_CLAIM_ETAS, `learned` covers more than `frontier` (the learned curve read from
+    one set of agents at every eta)."""
+    paper = "learned > frontier from η = 4%"
     needs = [(c, "noise", e) for c in (learned, frontier) for e in NOISE_CLAIM_ETAS]
-    stats = {e: (results.coverage(learned, "noise", e), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
+    also: Also = {learned: tuple(("noise", e) for e in NOISE_CLAIM_ETAS)}
+    stats = {e: (results.coverage(learned, "noise", e, also=also[learned]), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
     ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in stats.items() if a and b) or "—"
     tests = []
     for e, (a, b) in stats.items():
         if a and b:
-            t = paired(results, learned, frontier, "noise", e)
+            t = paired_houses("learned", results.house_means(learned, "noise", e, also[learned]), frontier, results.house_means(frontier, "noise", e))
             tests.append(Paired(f"η={e}: learned", t.b, t.up, t.down, t.p))
-    rule = f"per house, final coverage at each η of {', '.join(NOISE_CLAIM_ETAS)}: learned > {frontier}"
-    return Claim(claim, paper, ours, judge(tests, _missing(results, needs)) + _provenance(results, needs), rule)
+    rule = f"per house, final coverage at each η of {', '.join(NOISE_CLAIM_ETAS)}: {'learned' if learned == 'IL+RL Map+RGB' else learned} > {frontier}"
+    return Claim(claim, paper, ours, judge(tests, _missing(results, needs, also)) + _provenance(results, needs, also), rule)
 
 
 def _loss_by_house(results: Results, curve: str, clean: tuple[str, str], hurt: tuple[str, str]) -> dict[int, float] | None:
     """Per house, the share of `curve`'s coverage lost from (task, eta) `clean` to `hurt`: 1 - hurt / clean."""
-    a, b = results.house_means(curve, *clean), results.house_means(curve, *hurt)
+    a, b = results.house_means(curve, *clean, also=(clean, hurt)), results.house_means(curve, *hurt, also=(clean, hurt))
     if a is None or b is None or set(a) != set(b):
         return None
     return {h: 1.0 - b[h] / a[h] for h in a if a[h] > 0}
@@ -194,27 +237,29 @@ def _loss_claim(results: Results, claim: str, paper: str, learned: str, clean: t
     """Frontier loses a share of its coverage from `clean` to `hurt` more than `factor` times `learned`'s, paired by house."""
     agents = ("Frontier", learned)
     needs = [(c, t, e) for c in agents for t, e in (clean, hurt)]
-    missing = _missing(results, needs)
+    also: Also = {c: (clean, hurt) for c in agents}  # each agent's before and after from the same agents
+    missing = _missing(results, needs, also)
     times = f"{factor:g} × " if factor != 1 else ""
     rule = f"per house, the share of coverage lost {what} (1 − after / before): Frontier's > {times}{learned}'s"
-    if missing and not all(results.coverage(c, *s) for c in agents for s in (clean, hurt)):
-        measured = [c for c in agents if results.coverage(c, *clean) and results.coverage(c, *hurt)]
-        ours = "; ".join(f"{c} {results.coverage(c, *clean).mean:.1f} → {results.coverage(c, *hurt).mean:.1f}" for c in measured) or "—"
+    cov = lambda c, s: results.coverage(c, *s, also=also[c])  # noqa: E731
+    if missing:
+        measured = [c for c in agents if cov(c, clean) and cov(c, hurt)]
+        ours = "; ".join(f"{c} {cov(c, clean).mean:.1f} → {cov(c, hurt).mean:.1f}" for c in measured) or "—"
         return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
     parts = []
     for c in agents:
-        before, after = results.coverage(c, *clean), results.coverage(c, *hurt)
+        before, after = cov(c, clean), cov(c, hurt)
         parts.append(f"{c} {before.mean:.1f} → {after.mean:.1f} m² ({-100 * (1 - after.mean / before.mean):+.0f}%)")
     learned_loss = _loss_by_house(results, learned, clean, hurt)
     scaled = {h: factor * v for h, v in learned_loss.items()} if learned_loss else None
     test = paired_houses("Frontier's loss", _loss_by_house(results, "Frontier", clean, hurt), f"{times}{learned}'s", scaled)
-    return Claim(claim, paper, "; ".join(parts), judge([test]) + _provenance(results, needs), rule)
+    return Claim(claim, paper, "; ".join(parts), judge([test]) + _provenance(results, needs, also), rule)
 
 
-def _noise_cost_claim(results: Results, eta: str = "0.10") -> Claim:
-    claim = f"Noise hurts Frontier more than the learned policy (η = 0 → {float(eta):.0%})"
+def _noise_cost_claim(results: Results, claim: str | None = None, learned: str = "IL+RL Map+RGB", eta: str = "0.10") -> Claim:
+    claim = claim or f"Noise hurts Frontier more than the learned policy (η = 0 → {float(eta):.0%})"
     paper = "frontier falls steeply with noise; the learned policy stays flat (117.4 m² at 10%)"
-    return _loss_claim(results, claim, paper, "IL+RL Map+RGB", ("noise", "0.00"), ("noise", eta), f"from η = 0 to η = {eta}")
+    return _loss_claim(results, claim, paper, learned, ("noise", "0.00"), ("noise", eta), f"from η = 0 to η = {eta}")
 
 
 def _doors_claim(results: Results, learned: str, claim: str) -> Claim:

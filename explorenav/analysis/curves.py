@@ -22,14 +22,14 @@ CURVES: dict[str, tuple[str, ...]] = {
     "Straight": ("straight",),
     "Frontier": ("frontier",),
     "Frontier (tuned)": ("frontier_tuned",),
-    "IL+RL Map+RGB": ("il_rl_map_rgb-ppo-last",),
+    "IL+RL Map+RGB": ("il_rl_map_rgb_r2_s0-ppo-last", "il_rl_map_rgb-ppo-last"),  # revision 2's seed 0 first
     "IL+RL RGB": ("il_rl_rgb-ppo-last",),
     "IL+RL Map": ("il_rl_map-ppo-last",),
     "IL+RL Curiosity": ("il_rl_curiosity_r2-ppo-last", "il_rl_curiosity-ppo-last"),
     "IL Map+RGB": ("il_map_rgb-bc-best", "il_rl_map_rgb-bc-best"),
     "IL RGB": ("il_rgb-bc-best", "il_rl_rgb-bc-best"),
     "IL Map": ("il_map-bc-best", "il_rl_map-bc-best"),
-    "RL Map+RGB": ("rl_map_rgb-ppo-last",),
+    "RL Map+RGB": ("rl_map_rgb_r2_s0-ppo-last", "rl_map_rgb-ppo-last"),
     "RL RGB": ("rl_rgb-ppo-last",),
     "RL Map": ("rl_map-ppo-last",),
     "IL+RL extrinsic 1/m²": ("il_rl_extrinsic_1-ppo-last",),
@@ -37,6 +37,8 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
     "IL+RL Map+RGB, 3.2M PPO steps": ("il_rl_map_rgb_3m2-ppo-last",),
     "IL+RL Map+RGB, trained with doors": ("il_rl_map_rgb_doors_r2-ppo-last",),
+    # beyond the paper: the same learner trained on 1000-step episodes (recipes/cpu/il_rl_map_rgb_h1000_r2.yaml)
+    "IL+RL Map+RGB, 1000-step training": ("il_rl_map_rgb_h1000_r2-ppo-last",),
 }
 # The ablation grid (paper §4.3): each training paradigm with each input; "PARADIGM INPUT" names a curve.
 PARADIGMS = ("RL", "IL", "IL+RL")
@@ -51,7 +53,8 @@ def seed_labels(run: str, stage: str) -> tuple[str, ...]:
 
 
 # Curves trained with several seeds (recipes/study/revision2.yaml), with their recipe revision: judged on
-# every seed once all have results, else on the single run of CURVES. BC has no revision-2 change, so
+# every seed once all have results, else on the first single run of CURVES that has (revision 2's seed 0
+# before revision 1). BC has no revision-2 change, so
 # IL Map+RGB's seed 0 is the shipped BC stage.
 SEEDED: dict[str, tuple[tuple[str, ...], int]] = {
     "IL+RL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "ppo-last"), 2),
@@ -59,7 +62,9 @@ SEEDED: dict[str, tuple[tuple[str, ...], int]] = {
     "RL Map+RGB": (seed_labels("rl_map_rgb_r2", "ppo-last"), 2),
 }
 # The recipe revision of the single-run labels that are not revision 1.
-REVISIONS: dict[str, int] = {"il_rl_curiosity_r2-ppo-last": 2, "il_rl_map_rgb_doors_r2-ppo-last": 2}
+REVISIONS: dict[str, int] = {"il_rl_curiosity_r2-ppo-last": 2, "il_rl_map_rgb_doors_r2-ppo-last": 2,
+                             "il_rl_map_rgb_h1000_r2-ppo-last": 2, "il_rl_map_rgb_r2_s0-ppo-last": 2,
+                             "rl_map_rgb_r2_s0-ppo-last": 2}
 
 
 @dataclass(frozen=True)
@@ -110,21 +115,31 @@ class Results:
         s = self.summary(task, label)
         return s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]
 
-    def members(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Members | None:
+    def members(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000",
+                also: tuple[tuple[str, str], ...] = ()) -> Members | None:
         """The labels that stand for `curve` in `task` at `eta` up to `step`: its seeds when every one has
-        results, else the first label of CURVES that has; None when none has."""
-        if curve in SEEDED:
-            labels, revision = SEEDED[curve]
-            if all(self.has_results(task, label, eta, step) for label in labels):
+        results, else the first label of CURVES that has; None when none has. `also`: more (task, eta)
+        pairs the same labels must have results in, so that a row comparing a curve across tasks or noise
+        levels reads one set of agents throughout."""
+        needs = ((task, eta), *also)
+        for labels, revision in self._candidates(curve):
+            if all(self.has_results(t, label, e, step) for label in labels for t, e in needs):
                 return Members(curve, labels, revision)
-        for label in CURVES.get(curve, (curve,)):
-            if self.has_results(task, label, eta, step):
-                return Members(curve, (label,), REVISIONS.get(label, 1))
         return None
 
-    def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> Stat | None:
-        """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated."""
-        m = self.members(curve, task, eta, step)
+    @staticmethod
+    def _candidates(curve: str):
+        """The label sets that may stand for `curve`, preferred first: its seeds, then each label of CURVES."""
+        if curve in SEEDED:
+            yield SEEDED[curve]
+        for label in CURVES.get(curve, (curve,)):
+            yield (label,), REVISIONS.get(label, 1)
+
+    def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000",
+                 also: tuple[tuple[str, str], ...] = ()) -> Stat | None:
+        """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated
+        (`also`: as for `members`)."""
+        m = self.members(curve, task, eta, step, also)
         if m is None:
             return None
         stats = [(s["by_eta"][eta]["at"][step], s["runs"]) for s in (self.summary(task, label) for label in m.labels)]
@@ -134,11 +149,12 @@ class Results:
         means = tuple(v["mean"] for v, _ in stats)
         return Stat(sum(means) / len(means), min(means), max(means), stats[0][1], means)
 
-    def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00") -> dict[int, float] | None:
+    def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00",
+                    also: tuple[tuple[str, str], ...] = ()) -> dict[int, float] | None:
         """A curve's final coverage (m²) per benchmark house (episode index // STARTS_PER_HOUSE, as the
         episode set is laid out): the mean over the house's starts and runs, then over seeds; None when
-        not evaluated or when a summary has no per-episode finals."""
-        m = self.members(curve, task, eta)
+        not evaluated or when a summary has no per-episode finals (`also`: as for `members`)."""
+        m = self.members(curve, task, eta, also=also)
         if m is None:
             return None
         per_seed = [_house_means(self.summary(task, label), eta) for label in m.labels]
