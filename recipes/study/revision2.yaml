@@ -56,4 +56,12 @@ evaluations:
   - task: affordance
     agents: [il_rl_map_rgb_doors_r2/ppo, il_rl_map_rgb_r2_s0/ppo]
     runs: 3
+  # beyond the paper (issue 41): the diagnostics' rollouts, on the training houses only
+  # (explorenav probe horizon results/coverage_train/il_rl_map_rgb_h1000_r2-ppo-last results/coverage_train/il_rl_map_rgb_r2_s0-ppo-last)
+  - task: coverage
+    split: train
+    agents: [il_rl_map_rgb_h1000_r2/ppo, il_rl_map_rgb_r2_s0/ppo]
+    steps: 1000
+    runs: 1
+    results: coverage_train
 figures: null
