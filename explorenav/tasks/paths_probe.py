@@ -106,8 +106,8 @@ def path_summary(episodes: list[dict], group: int, wall_s: float) -> dict:
     col = [e["collisions"] for e in episodes]
     return {
         "group": group,
-        "mean_coverage_m2": float(np.mean(cov)),
-        "mean_collisions": float(np.mean(col)),
+        "mean_coverage_m2": round(float(np.mean(cov)), 3),
+        "mean_collisions": round(float(np.mean(col)), 3),
         "coverage_m2": cov,
         "collisions": col,
         "house_ids": [e["house_id"] for e in episodes],
@@ -118,7 +118,8 @@ def path_summary(episodes: list[dict], group: int, wall_s: float) -> dict:
 def paired(a: list[float], b: list[float]) -> dict:
     """a - b per episode: mean, how many higher / lower, two-sided exact sign test."""
     d = [float(x) - float(y) for x, y in zip(a, b)]
-    return {"mean": float(np.mean(d)), "higher": sum(x > 0 for x in d), "lower": sum(x < 0 for x in d), "sign_test_p": sign_test_p(d), "per_episode": d}
+    return {"mean": round(float(np.mean(d)), 3), "higher": sum(x > 0 for x in d), "lower": sum(x < 0 for x in d),
+            "sign_test_p": sign_test_p(d), "per_episode": [round(x, 4) for x in d]}
 
 
 def probe_paths(checkpoint: str | Path, house_dir: str | Path, split: str, episodes: int, steps: int, group: int, seed: int,
