@@ -285,3 +285,18 @@ def test_maps_tell_unexplored_inside_from_outside_and_name_the_rooms():
     assert fig.axes[0].get_title().startswith("two_rooms: frontier")
     fig = house_figure(house)
     assert {room.type.replace("_", " ") for room in house.rooms} <= {t.get_text() for t in fig.axes[0].texts}
+
+
+def test_a_revision_2_run_standing_for_a_paper_curve_says_so(fixture_results, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    results = fixture_results / "results"
+    _write(results, "coverage", "il_rl_map_rgb_r2_s0-ppo-last", _coverage(70.0, agent="il_rl_map_rgb_r2_s0-ppo-last"))
+    panels = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: panels.setdefault(
+        Path(path).stem, [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]))
+    paper.coverage_vs_time(results, fixture_results / "figs")
+    paper_panel, other_panel = panels["coverage_vs_time"]
+    assert any(t.startswith("IL+RL Map+RGB (revision 2) (") for t in paper_panel), paper_panel
+    assert any(t.startswith("IL+RL Map+RGB (revision 1) (") for t in other_panel), other_panel  # the older run beside it
+    plt.close("all")
