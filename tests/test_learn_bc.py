@@ -117,3 +117,21 @@ def test_windows_decode_only_the_images_a_model_reads(dataset):
     for workers in (0, 2):
         got = [w["rgb"].sum() for w in WindowStream(DemoDataset(path), str(path), "train", 2, 20, seed=3, workers=workers, image_keys=("rgb",))]
         assert got == [w["rgb"].sum() for w in DemoDataset(path).windows("train", 2, 20, rng=np.random.default_rng(3))]
+
+
+def test_bc_refuses_demos_replayed_with_other_doors_before_writing(dataset, tmp_path):
+    """Passable-door replays train only a recipe whose env draws passable doors, and open ones only an open-door recipe."""
+    from explorenav.errors import ExploreNavError
+
+    path, house = dataset
+    passable = tmp_path / "passable"
+    replay_demos(path.parent / "demos.jsonl", house.parent, passable, workers=1, val_fraction=0.4, door_mode="passable")
+    assert DemoDataset(passable).door_modes() == {"passable"} and DemoDataset(path).door_modes() == {"open"}
+    recipe = tmp_path / "r.yaml"
+    recipe.write_text(RECIPE)
+    for demos, mode in ((passable, "open"), (path, "passable")):
+        with pytest.raises(ExploreNavError, match=f"bc.demos: demo dataset {demos} was replayed with door_mode .*, but env.door_mode is {mode}"):
+            train(recipe, [f"env.houses=[{house}]", f"bc.demos={demos}", f"env.door_mode={mode}"], tmp_path / "run", progress=False)
+        assert not (tmp_path / "run").exists()
+    train(recipe, [f"env.houses=[{house}]", f"bc.demos={passable}", "env.door_mode=passable", "bc.epochs=1"], tmp_path / "ok", progress=False)
+    assert (tmp_path / "ok" / "bc" / "best.pt").is_file()

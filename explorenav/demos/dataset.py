@@ -94,6 +94,10 @@ class DemoDataset:
                     raise ExploreNavError(f"{self.path}: chunk {f} of demo {e['id']} is missing; replay the demos again")
         self._cache: OrderedDict[str, dict[str, np.ndarray]] = OrderedDict()
 
+    def door_modes(self) -> set[str]:
+        """The door modes the demos were replayed with (an entry's own; older indexes: the index's, else open)."""
+        return {e.get("door_mode") or self.index.get("door_mode") or "open" for e in self.entries}
+
     # -- sizes ---------------------------------------------------------------------------------
     def __len__(self) -> int:
         return len(self.entries)

@@ -128,6 +128,7 @@ def replay_one(demo: dict, house_file: str, root: Path, demo_id: str, tolerance_
         "max_divergence_m": worst_m,
         "max_divergence_rad": worst_rad,
         "action_counts": counts.tolist(),
+        "door_mode": door_mode,
     }
 
 

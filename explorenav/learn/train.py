@@ -92,6 +92,13 @@ def preflight(recipe: Recipe, need_demos: bool = True, ppo_started: bool = False
             f"bc.demos: demo dataset {bc.demos} not found; build it with `explorenav demos generate` (about 1.5 min on 2 cores) "
             f"then `explorenav demos replay data/demos/oracle_train.jsonl` (about 21 min, 736 MB)"
         )
+    if bc is not None and need_demos:
+        from explorenav.demos.dataset import DemoDataset
+
+        modes = DemoDataset(bc.demos).door_modes()
+        if modes != {cfg.door_mode}:  # the frames must show doors as the env the policy will act in draws them
+            raise ExploreNavError(f"bc.demos: demo dataset {bc.demos} was replayed with door_mode {', '.join(sorted(modes))}, but env.door_mode "
+                                  f"is {cfg.door_mode}: set env.door_mode to match, or replay the demos with --door-mode {cfg.door_mode}")
     if ppo is None or ppo_started:
         return
     if ppo.init not in ("previous", "scratch") and not Path(ppo.init).is_file():
