@@ -203,6 +203,31 @@ def test_an_evaluation_is_estimated_at_its_own_agent_s_speed_where_measured(tmp_
     assert job_hours(jobs[3], 3_600_000, rates) == pytest.approx((20.0, 40.0))  # an agent never measured: its class
 
 
+def test_a_class_no_record_of_this_study_measured_takes_its_siblings_speed_on_this_host(tmp_path):
+    import socket
+
+    from explorenav.study.estimate import job_hours, measured_rates, sibling_records
+    from explorenav.study.jobs import Job, State
+
+    def job(jid: str, rate_class: str) -> Job:
+        return Job(jid, "eval", (), (), (str(tmp_path / jid),), 2, "episode steps", rate_class, lambda: State("ready"))
+
+    root = tmp_path / "results" / "study"
+    for name, host, wall in (("paper", socket.gethostname(), 10), ("elsewhere", "another-host", 1000)):
+        (root / name).mkdir(parents=True)
+        (root / name / "records.jsonl").write_text(json.dumps(
+            {"job": "coverage/x", "rate_class": "episodes:frontier", "units": 1000, "wall_s": wall, "cpus": 2, "host": host}) + "\n")
+    own = root / "new" / "records.jsonl"
+    siblings = sibling_records(own)
+    assert [r["wall_s"] for r in siblings] == [10]  # another machine's speed is left out
+    jobs = [job("coverage/f", "episodes:frontier"), job("coverage/p", "episodes:policy")]
+    rates = measured_rates(jobs, [], siblings)
+    assert job_hours(jobs[0], 3_600_000, rates) == pytest.approx((10.0, 20.0))
+    assert job_hours(jobs[1], 1000, rates) is None  # no study measured it: no guess
+    ours = [{"job": "coverage/f", "rate_class": "episodes:frontier", "units": 1000, "wall_s": 30, "cpus": 2}]
+    assert job_hours(jobs[0], 3_600_000, measured_rates(jobs, ours, siblings)) == pytest.approx((30.0, 60.0))  # its own records first
+
+
 def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):
 
     assert selected("noise/frontier", ("noise/frontier",)) and not selected("noise/frontier_pg", ("noise/frontier",))

@@ -9,6 +9,9 @@ in CPU seconds per unit of work, comes from:
 2. else what the jobs' own commands measured, however they were started: the
    training logs (time_s of ppo/metrics.csv, bc/metrics.csv), the evaluations'
    timing.jsonl, the downstream summaries' wall time.
+3. else the records of the other studies beside it (RESULTS/study/*/records.jsonl)
+   finished on this host: a new study's evaluations and BC stages take the
+   speed its sibling studies measured for the same class of work.
 
 An evaluation whose agent was itself measured in its rate class (a noise sweep
 after the same agent's coverage run) takes that agent's speed instead: agents
@@ -87,9 +90,18 @@ def _agent_key(rate_class: str, agent: str) -> str:
     return f"{rate_class}@{agent}"
 
 
-def measured_rates(jobs: list[Job], records: list[dict]) -> dict[str, float]:
+def sibling_records(records_path: Path) -> list[dict]:
+    """The records of the other studies in `records_path`'s results root (RESULTS/study/*/records.jsonl),
+    those finished on this host only (another machine's speed says nothing of this one's)."""
+    here, host = Path(records_path), socket.gethostname()
+    others = sorted(p for p in here.parent.parent.glob("*/records.jsonl") if p.resolve() != here.resolve())
+    return [r for p in others for r in read_records(p) if r.get("host") == host]
+
+
+def measured_rates(jobs: list[Job], records: list[dict], siblings: list[dict] = ()) -> dict[str, float]:
     """CPU seconds per unit of work of each rate class that has a measurement (and of each evaluated agent
-    within its class, keyed CLASS@AGENT): the study's records, else what the jobs' own commands measured."""
+    within its class, keyed CLASS@AGENT): the study's records, else what the jobs' own commands measured,
+    else the classes' speed in `siblings` (other studies' records; by class only)."""
     agent_of = {j.id: j.agent for j in jobs if j.agent}
 
     def add(totals: dict[str, list[float]], key: str, units: float, cpu_s: float) -> None:
@@ -114,6 +126,11 @@ def measured_rates(jobs: list[Job], records: list[dict]) -> dict[str, float]:
             for key in keys:
                 add(own, key, units, cpu_s)
     rates.update({key: s / u for key, (u, s) in own.items() if u > 0})
+    beside: dict[str, list[float]] = {}
+    for r in siblings:
+        if r.get("units", 0) > 0 and r.get("rate_class") and r["rate_class"] not in rates:
+            add(beside, r["rate_class"], r["units"], r["wall_s"] * r.get("cpus", 1))
+    rates.update({key: s / u for key, (u, s) in beside.items() if u > 0})
     return rates
 
 

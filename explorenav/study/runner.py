@@ -36,7 +36,7 @@ from pathlib import Path
 
 from explorenav import locks
 from explorenav.errors import ExploreNavError
-from explorenav.study.estimate import append_record, job_hours, measured_rates, read_records
+from explorenav.study.estimate import append_record, job_hours, measured_rates, read_records, sibling_records
 from explorenav.study.jobs import NOT_NEEDED, Job, State, expand
 from explorenav.study.spec import Study
 
@@ -102,7 +102,7 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
         users = needed_by.get(job.id, [])
         if users and states[job.id].name not in ("done", "running") and all(states[u].name in ("done", NOT_NEEDED) for u in users):
             states[job.id] = State(NOT_NEEDED, "every job that needs it is done", 0, runnable=False)  # e.g. the demos of finished BC stages
-    rates = measured_rates(jobs, read_records(study.records_path))
+    rates = measured_rates(jobs, read_records(study.records_path), sibling_records(study.records_path))
     return [Planned(j, states[j.id], job_hours(j, states[j.id].units, rates) if states[j.id].units else (0.0, 0.0)) for j in jobs]
 
 
