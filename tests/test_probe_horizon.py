@@ -98,3 +98,23 @@ def test_bad_input_is_one_line_and_writes_nothing(fixture):
     house_path.write_text(house_path.read_text().replace("bedroom", "office"))  # not the house the episode was played in
     assert "edited or regenerated" in cli_error(["probe", "horizon", a, "--house-dir", houses, "--out", out])
     assert not out.exists()
+
+
+def test_plot_draws_each_agents_path_of_the_episode_and_refuses_a_missing_one(fixture):
+    import csv
+
+    tmp, houses, a, b, _ = fixture
+    plot = tmp / "plot"
+    r = runner.invoke(app, ["probe", "horizon", str(a), str(b), "--house-dir", str(houses), "--window", "4", "--json",
+                            "--plot", str(plot), "--plot-episode", "0", "--mark-step", "4"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    json.loads(r.stdout)  # the figure's line goes nowhere near stdout with --json
+    assert {p.name for p in plot.iterdir()} == {"horizon_trajectories.png", "horizon_trajectories.pdf", "horizon_trajectories.csv"}
+    rows = list(csv.DictReader((plot / "horizon_trajectories.csv").open()))
+    by_agent = {name: [float(row["x_m"]) for row in rows if row["agent"] == name] for name in ("agent_a", "agent_b")}
+    assert by_agent == {"agent_a": X_A, "agent_b": X_B}  # every point of each path, in step order
+    assert [float(row["true_coverage_m2"]) for row in rows if row["agent"] == "agent_a"] == COV_A
+    other = tmp / "plot2"
+    assert "no episode 3 in run 0" in cli_error(["probe", "horizon", a, "--house-dir", houses, "--plot", other, "--plot-episode", "3"])
+    assert "--plot-episode needs --plot" in cli_error(["probe", "horizon", a, "--house-dir", houses, "--plot-episode", "0"])
+    assert not other.exists()

@@ -74,17 +74,35 @@ def horizon_cmd(
     cell_m: float = typer.Option(0.5, help="grid cell of the fine revisit measure, m"),
     eta: float = typer.Option(0.0, help="noise level whose episodes are read (the folder's eta_ETA/)"),
     out: Optional[Path] = typer.Option(None, help="also write the report to this JSON file"),
+    plot: Optional[Path] = typer.Option(None, help="also draw the paths and coverage curves of --plot-episode into this folder "
+                                                   "(horizon_trajectories.png, .pdf, .csv)"),
+    plot_episode: Optional[list[int]] = typer.Option(None, help="benchmark episode index to draw (run 0), repeatable [default: 0, 5, 10: "
+                                                                "the first start of three houses]"),
+    mark_step: int = typer.Option(500, help="step marked on the paths and curves (the paper's training horizon); 0: none"),
     json_: bool = typer.Option(False, "--json", help="print only the JSON report on stdout"),
 ) -> None:
     """Coverage, distance, bumps, rooms entered, start-room share and revisits per window of steps, from rollouts' episode files."""
-    from explorenav.analysis.horizon import horizon_report
+    from explorenav.analysis.horizon import horizon_report, load_episodes
 
     if window < 1:
         fail(f"--window must be at least 1 step, got {window}")
     if not cell_m > 0:
         fail(f"--cell-m must be positive, got {cell_m}")
+    if mark_step < 0:
+        fail(f"--mark-step must be 0 (none) or a step, got {mark_step}")
+    if plot_episode and plot is None:
+        fail("--plot-episode needs --plot DIR")
     check_out(out, "file")
+    check_out(plot, "folder", "--plot")
     report = horizon_report(results, house_dir, window, cell_m, eta)  # bad input fails here, before anything is written
+    if plot is not None:
+        from explorenav.figures.trajectories import trajectories_figure
+
+        all_eps = [load_episodes(f, eta) for f in results]
+        written = trajectories_figure(all_eps, [Path(f).name for f in results], house_dir, list(plot_episode or (0, 5, 10)), plot,
+                                      mark_step or None)  # fmt: skip
+        if not json_:
+            console.print(f"wrote {', '.join(map(str, written))}", highlight=False)
     if report_out(report, out, json_, indent=1):
         return
     print_report(report)
