@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from explorenav.analysis.horizon import Episodes, find_house_file  # noqa: E402
+from explorenav.analysis.horizon import CELL_M, Episodes, cells, find_house_file, first_seen  # noqa: E402
 from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.figures.output import save_figure_files  # noqa: E402
 from explorenav.houses.topdown import draw_house, layout_rgb, scale_bar  # noqa: E402
@@ -46,7 +46,8 @@ def _draw_path(ax, xy: np.ndarray, steps: int, mark_step: int | None):
 def trajectories_figure(all_eps: list[Episodes], names: list[str], house_dir: Path, indices: list[int], out: Path,
                         mark_step: int | None = 500, name: str = "horizon_trajectories") -> list[Path]:  # fmt: skip
     """OUT/NAME.{png,pdf,csv}: per episode of `indices`, each agent's path on the layout, then the coverage curves.
-    The CSV holds every drawn point: episode index, agent, step, x_m, y_m, true coverage."""
+    The CSV holds every drawn point: episode index, agent, step, x_m, y_m, true coverage, and the step at which the
+    point's CELL_M grid cell was first visited (the revisits: a point whose cell was first visited before it)."""
     from explorenav.houses.raster import house_raster
     from explorenav.houses.schema import load_house
 
@@ -67,11 +68,17 @@ def trajectories_figure(all_eps: list[Episodes], names: list[str], house_dir: Pa
             ax = axes[r][c]
             draw_house(ax, house, img, spec)
             xy, cov = eps.xy[k], eps.coverage[k]
+            seen = first_seen(cells(xy[None], CELL_M))[0]  # the step each point's cell was first visited
             lines = _draw_path(ax, xy, eps.steps, mark_step)
-            at_mark = f"{cov[mark_step]:.0f} m² at {mark_step}, " if mark_step is not None and mark_step < len(cov) else ""
-            ax.set_title(f"{label}\n{at_mark}{cov[-1]:.0f} m² at {eps.steps}", fontsize=8)
+            title = f"{label}\n{cov[-1]:.0f} m² at {eps.steps}"
+            if mark_step is not None and mark_step < eps.steps:
+                back = float(np.mean(seen[mark_step + 1:] <= mark_step))
+                title = (f"{label}\n{cov[mark_step]:.0f} m² at step {mark_step}, {cov[-1]:.0f} at {eps.steps}\n"
+                         f"after {mark_step}: {100 * back:.0f}% of steps in cells seen by then")
+            ax.set_title(title, fontsize=7)
             curve_ax.plot(np.arange(len(cov)), cov, label=label, linewidth=1.2)
-            rows += [(index, label, t, round(float(x), 3), round(float(y), 3), round(float(v), 3)) for t, ((x, y), v) in enumerate(zip(xy, cov))]
+            rows += [(index, label, t, round(float(x), 3), round(float(y), 3), round(float(v), 3), int(f))
+                     for t, ((x, y), v, f) in enumerate(zip(xy, cov, seen))]  # fmt: skip
         axes[r][0].set_ylabel(f"episode {index}: {house.id}", fontsize=8)
         scale_bar(axes[r][0], house.meta.bounds[2] - house.meta.bounds[0])
         if mark_step is not None:
@@ -84,5 +91,5 @@ def trajectories_figure(all_eps: list[Episodes], names: list[str], house_dir: Pa
     bar = fig.colorbar(lines, ax=axes[:, :-1].ravel().tolist(), orientation="horizontal", fraction=0.04, pad=0.02, aspect=50)
     bar.set_label("time step" + (f" (✕: step {mark_step}, the paper's training horizon)" if mark_step is not None else ""), fontsize=8)
     bar.ax.tick_params(labelsize=7)
-    header = ("episode", "agent", "step", "x_m", "y_m", "true_coverage_m2")
+    header = ("episode", "agent", "step", "x_m", "y_m", "true_coverage_m2", f"cell_first_step_{CELL_M:g}m")
     return save_figure_files(fig, out, name, header, rows)
