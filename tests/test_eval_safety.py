@@ -130,11 +130,14 @@ def test_an_interrupted_evaluation_ends_at_once_and_keeps_its_finished_episodes(
 
     threading.Thread(target=interrupt_after_the_first_episode, daemon=True).start()
     text, before = io.StringIO(), signal.signal(signal.SIGTERM, unhandled)
+    # Python's own SIGINT handler, even where the suite was started in the background (a shell's `&` ignores SIGINT)
+    before_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         with pytest.raises(KeyboardInterrupt):
             run_jobs(jobs, 2, "x", Console(file=text, width=200))
     finally:
         signal.signal(signal.SIGTERM, before)
+        signal.signal(signal.SIGINT, before_int)
     assert time.perf_counter() - sent[0] < 5
     assert not multiprocessing.active_children()  # the workers are gone
     kept = sum(os.path.exists(j.path) for j in jobs)
