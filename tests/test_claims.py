@@ -250,6 +250,16 @@ def test_horizon_rows_pair_the_1000_step_agent_with_il_rl_and_frontier(tmp_path)
     row = _row(claims(tmp_path), "Beyond the paper: training on 1000-step episodes")
     assert row.verdict.startswith("holds (paired by house") and "compares IL+RL Map+RGB, 1000-step training (revision 2, 1 seed)" in row.verdict
     assert row.ours.endswith("closes 25% of the gap to Frontier at 1000 steps (median over houses 25%)")
+    assert "at 500 steps" not in row.ours  # summaries without per-episode values at 500 are not paired there
+    for label, m500 in (("il_rl_map_rgb-ppo-last", 90.0), ("il_rl_map_rgb_h1000_r2-ppo-last", 85.0)):
+        path = tmp_path / "coverage" / label / "summary.json"
+        s = json.loads(path.read_text())
+        s["by_eta"]["0.00"]["at_by_episode"] = {"500": [[m500] * 100] * 3}
+        s["by_eta"]["0.00"]["at"]["500"] = {"mean": m500, "min": m500, "max": m500}
+        path.write_text(json.dumps(s))
+    row = _row(claims(tmp_path), "Beyond the paper: training on 1000-step episodes")
+    assert "; at 500 steps, IL+RL Map+RGB, 1000-step training / IL+RL Map+RGB: higher in 0, lower in 20 houses" in row.ours
+    assert row.verdict.startswith("holds")  # the verdict is the lead at 1000 steps
     # a lead of 2 m² on the mean from 12 houses of 20 is not shown
     _summary(tmp_path, "coverage", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.00": 122.0}, houses=[5.0] * 12 + [-4.5] * 8)
     assert _row(claims(tmp_path), "Beyond the paper: training on 1000-step").verdict.startswith("not shown: IL+RL Map+RGB, 1000-step training / IL+RL Map+RGB: higher in 12, lower in 8")

@@ -221,3 +221,21 @@ def test_a_finished_pass_carries_over_without_its_episode_files(bench_set, monke
     run_jobs(stale[:3], 1, "x", console)
     longer = plan_jobs("random", episodes[:3], root / "c", runs=1, steps=14, etas=(0.0,), door_mode="open")
     assert run_jobs(longer, 1, "x", console) == {"stale": 3}  # a part of other jobs is not theirs
+
+
+def test_summary_keeps_each_episodes_coverage_at_the_checkpoint_steps_before_the_last(bench_set):
+    """For pairing agents by house at step 500 of 1000-step episodes, as at the end."""
+    from rich.console import Console
+
+    root, episodes = bench_set
+    out = root / "at500"
+    jobs = plan_jobs("random", episodes[:2], out, runs=2, steps=501, etas=(0.0,), door_mode="open")
+    run_jobs(jobs, 1, "x", Console(quiet=True))
+    row = summarise(out, jobs, {})["by_eta"]["0.00"]
+    files = {(j.run, j.index): json.loads(Path(j.path).read_text())["true_coverage_m2"] for j in jobs}
+    index = row["final_by_episode"]["index"]
+    assert row["at_by_episode"]["500"] == [[round(files[run, i][500], 3) for i in index] for run in (0, 1)]
+    assert row["final_by_episode"]["runs"] == [[round(files[run, i][501], 3) for i in index] for run in (0, 1)]
+    short = plan_jobs("random", episodes[:2], root / "short", runs=1, steps=20, etas=(0.0,), door_mode="open")
+    run_jobs(short, 1, "x", Console(quiet=True))
+    assert "at_by_episode" not in summarise(root / "short", short, {})["by_eta"]["0.00"]  # no checkpoint step before its last

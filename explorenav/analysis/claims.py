@@ -200,6 +200,9 @@ def _horizon_claim(results: Results) -> Claim:
         ours += f"; closes {100 * (at[HORIZON_AGENT][1].mean - at[base][1].mean) / gap:.0f}% of the gap to Frontier at 1000 steps"
         if closed:
             ours += f" (median over houses {100 * statistics.median(closed):.0f}%)"
+    at_500 = paired_houses(HORIZON_AGENT, results.house_means(HORIZON_AGENT, step="500"), base, results.house_means(base, step="500"))
+    if at_500.p is not None:  # beside the verdict: what the longer training costs or gains within the paper's horizon
+        ours += f"; at 500 steps, {at_500}"
     test = paired(results, HORIZON_AGENT, base)
     return Claim(claim, paper, ours, judge([test]) + _provenance(results, needs), rule)
 

@@ -150,23 +150,32 @@ class Results:
         return Stat(sum(means) / len(means), min(means), max(means), stats[0][1], means)
 
     def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00",
-                    also: tuple[tuple[str, str], ...] = ()) -> dict[int, float] | None:
-        """A curve's final coverage (m²) per benchmark house (episode index // STARTS_PER_HOUSE, as the
-        episode set is laid out): the mean over the house's starts and runs, then over seeds; None when
-        not evaluated or when a summary has no per-episode finals (`also`: as for `members`)."""
-        m = self.members(curve, task, eta, also=also)
+                    also: tuple[tuple[str, str], ...] = (), step: str | None = None) -> dict[int, float] | None:
+        """A curve's final coverage (m²), or its coverage at `step`, per benchmark house (episode index //
+        STARTS_PER_HOUSE, as the episode set is laid out): the mean over the house's starts and runs, then
+        over seeds; None when not evaluated or when a summary has no per-episode values there (`also`: as
+        for `members`)."""
+        m = self.members(curve, task, eta, step or "1000", also)
         if m is None:
             return None
-        per_seed = [_house_means(self.summary(task, label), eta) for label in m.labels]
+        per_seed = [_house_means(self.summary(task, label), eta, step) for label in m.labels]
         if any(h is None for h in per_seed) or any(set(h) != set(per_seed[0]) for h in per_seed):
             return None
         return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
 
 
-def _house_means(summary: dict, eta: str) -> dict[int, float] | None:
-    per = summary["by_eta"][eta].get("final_by_episode")
+def _house_means(summary: dict, eta: str, step: str | None = None) -> dict[int, float] | None:
+    """Per house, the mean final coverage, or at `step` (a checkpoint step before the last: at_by_episode)."""
+    row = summary["by_eta"][eta]
+    per = row.get("final_by_episode")
     if per is None:
         return None
+    if step is not None:
+        at = row.get("at_by_episode", {}).get(step)  # a checkpoint step before the last
+        if at is not None:
+            per = {"index": per["index"], "runs": at}
+        elif step != str(summary.get("steps")):
+            return None
     values: dict[int, list[float]] = {}
     for k, index in enumerate(per["index"]):
         values.setdefault(index // STARTS_PER_HOUSE, []).extend(run[k] for run in per["runs"])

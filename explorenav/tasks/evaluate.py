@@ -49,10 +49,8 @@ from explorenav.constants import NOISE_SWEEP_ETAS
 from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
 from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.progress import LiveProgress
-from explorenav.tasks.results import (PARTS_DIR, RESULTS_FORMAT, EvalJob, agent_identity, check_results_owner, current_part, episode_digest,
-                                      job_fingerprint, jobs_digest, jobs_to_run, part_from_episodes, part_path, passes)  # fmt: skip
-
-CHECKPOINT_STEPS = (500, 1000)
+from explorenav.tasks.results import (CHECKPOINT_STEPS, PARTS_DIR, RESULTS_FORMAT, EvalJob, agent_identity, check_results_owner, current_part,
+                                      episode_digest, job_fingerprint, jobs_digest, jobs_to_run, part_from_episodes, part_path, passes)  # fmt: skip
 
 
 def episode_seed(run: int, index: int) -> int:
@@ -352,6 +350,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
             continue
         parts = [current_part(by_pass[(eta, run)]) or part_from_episodes(by_pass[(eta, run)]) for run in runs]
         finals = [p["finals"] for p in parts]  # per run, each episode's final true coverage (for paired comparisons)
+        at_runs = [p.get("at_by_episode") for p in parts]  # the same at the earlier checkpoint steps (a part of older code has none)
         costs = [c for p in parts for c in p["posegraph_costs"]]
         collisions = [p["collisions_mean"] for p in parts]
         per_run = np.array([p["curve"] for p in parts])  # (runs, steps+1): mean over episodes
@@ -366,6 +365,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
             "at": {str(s): at(s) for s in checkpoint_steps(steps)},
             "collisions_mean": round(float(np.mean(collisions)), 2),
             "final_by_episode": {"index": [j.index for j in jobs if j.noise_eta == eta and j.run == runs[0]], "runs": finals},
+            **({"at_by_episode": {t: [r[t] for r in at_runs] for t in at_runs[0]}} if all(at_runs) and at_runs[0] else {}),
             "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},
         }
         if costs:

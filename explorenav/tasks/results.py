@@ -33,6 +33,7 @@ from typing import Iterator
 import numpy as np
 
 RESULTS_FORMAT = 2  # 2: episode files carry their job's fingerprint
+CHECKPOINT_STEPS = (500, 1000)  # the steps a summary reports coverage at (the paper's), where episodes reach them
 
 
 @dataclass(frozen=True)
@@ -240,6 +241,8 @@ def part_from_episodes(jobs: list[EvalJob]) -> dict:
         "run": jobs[0].run,
         "index": [j.index for j in jobs],
         "finals": [round(e["true_coverage_m2"][-1], 3) for e in episodes],
+        # each episode's true coverage at the checkpoint steps before its last (the paper's 500 of 1000), for pairing there
+        "at_by_episode": {str(t): [round(e["true_coverage_m2"][t], 3) for e in episodes] for t in CHECKPOINT_STEPS if t < jobs[0].steps},
         "curve": np.mean([e["true_coverage_m2"] for e in episodes], axis=0).tolist(),  # mean over episodes, full precision
         "collisions_mean": float(np.mean([e["collisions"][-1] for e in episodes])),
         "posegraph_costs": [e["posegraph_cost"] for e in episodes if "posegraph_cost" in e],
