@@ -225,6 +225,20 @@ def _replay_by_house(by_house: dict[str, list[tuple[str, dict]]], args: tuple, w
     return gather(_job_of, jobs, workers if len(jobs) > 1 else 1, lambda job: len(job[0]), progress, done, total)
 
 
+def _kept_entries(results: dict[str, dict], meta_of: dict[str, dict], dropped: list[dict], split_seed: int, val_fraction: float) -> list[dict]:
+    """The index entries of the replayed demos, in id order, each with its split; the others are added to
+    `dropped` (which ends sorted by line index)."""
+    entries = []
+    for demo_id in sorted(results):
+        r, m = results[demo_id], meta_of[demo_id]
+        if "dropped" in r:
+            dropped.append({"index": m["index"], "line": m["line"], "house_id": m["house_id"], "reason": r["dropped"]})
+            continue
+        entries.append({**m, **r, "split": split_of(m["key"], split_seed, val_fraction)})
+    dropped.sort(key=lambda d: d["index"])
+    return entries
+
+
 def replay_demos(
     demo_file: str | Path,
     house_dir: str | Path,
@@ -262,14 +276,7 @@ def replay_demos(
     try:
         args = (str(tmp), tolerance_m, tolerance_rad, chunk_steps, door_mode)
         results = _replay_by_house(by_house, args, workers, progress, len(dropped), len(lines))
-        entries = []
-        for demo_id in sorted(results):
-            r, m = results[demo_id], meta_of[demo_id]
-            if "dropped" in r:
-                dropped.append({"index": m["index"], "line": m["line"], "house_id": m["house_id"], "reason": r["dropped"]})
-                continue
-            entries.append({**m, **r, "split": split_of(m["key"], split_seed, val_fraction)})
-        dropped.sort(key=lambda d: d["index"])
+        entries = _kept_entries(results, meta_of, dropped, split_seed, val_fraction)
         if not entries:
             raise ExploreNavError(f"{demo_file}: no demo could be replayed ({len(dropped)} dropped; first: {dropped[0]['reason'] if dropped else 'none'})")
         stats = _dataset_stats(entries, tmp)
