@@ -300,3 +300,17 @@ def test_a_revision_2_run_standing_for_a_paper_curve_says_so(fixture_results, mo
     assert any(t.startswith("IL+RL Map+RGB (revision 2) (") for t in paper_panel), paper_panel
     assert any(t.startswith("IL+RL Map+RGB (revision 1) (") for t in other_panel), other_panel  # the older run beside it
     plt.close("all")
+
+
+def test_a_noise_line_is_one_set_of_agents_from_end_to_end(fixture_results):
+    """Revision 2's sweep to 10% stands for the learned agent; revision 1's sweep with its levels past 10% is
+    drawn on its own, never joined onto revision 2's line."""
+    results = fixture_results / "results"
+    _write(results, "noise", "il_rl_map_rgb_r2_s0-ppo-last", _coverage(150.0, ("0.00", "0.10"), agent="il_rl_map_rgb_r2_s0-ppo-last"))
+    _write(results, "noise", "il_rl_map_rgb-ppo-last", _coverage(120.0, ("0.00", "0.10"), agent="il_rl_map_rgb-ppo-last"))
+    _write(results, "noise_high", "il_rl_map_rgb-ppo-last", _coverage(120.0, ("0.20",), agent="il_rl_map_rgb-ppo-last"))
+    paper.coverage_vs_noise(results, fixture_results / "figs")
+    rows = _rows(fixture_results / "figs" / "coverage_vs_noise.csv")
+    points = lambda agent: sorted(r["eta"] for r in rows if r["agent"] == agent)  # noqa: E731
+    assert points("il_rl_map_rgb_r2_s0-ppo-last") == ["0.00", "0.10"]
+    assert points("il_rl_map_rgb-ppo-last") == ["0.00", "0.10", "0.20"]  # its own line, whole

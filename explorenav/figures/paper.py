@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.analysis.claims import write_claims  # noqa: E402
-from explorenav.analysis.curves import AGENT_ORDER, CURVES, PARADIGMS  # noqa: E402
+from explorenav.analysis.curves import AGENT_ORDER, CURVES, PARADIGMS, Members  # noqa: E402
 from explorenav.figures.houses import house_layouts, map_snapshots  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files  # noqa: E402
 from explorenav.figures.training import training_curves  # noqa: E402
@@ -86,11 +86,19 @@ def _labels(results: DrawnResults, task: str) -> list[str]:
     return sorted(p.parent.name for p in (results.root / task).glob("*/summary.json"))
 
 
+def _line_members(results: DrawnResults, key: str, levels: list[tuple[str, str]]) -> list[tuple[tuple[str, str], Members]]:
+    """The (level, members) that `key`'s line is drawn from: one set of agents along the whole line, the set
+    at the last level of `levels` that has results (a noise figure lists the levels beyond the paper's
+    sweep first); a level where another set stands (an older revision's sweep beyond 10%) is left out."""
+    found = [((task, eta), m) for task, eta in levels if (m := results.members(key, task, eta)) is not None]
+    return [(level, m) for level, m in found if m.labels == found[-1][1].labels] if found else []
+
+
 def _agents(results: DrawnResults, levels: list[tuple[str, str]], first: tuple[str, ...] = ()) -> tuple[list[str], list[str]]:
     """Keys (curve names or results labels) with results at some (task, eta) of `levels`: those of `first`,
-    in its order, and every other: the baselines, the other curves, then each label that no key's members
-    hold (outside agents, older revisions, a seed before all seeds have results), sorted."""
-    held = lambda key: [m for task, eta in levels if (m := results.members(key, task, eta)) is not None]  # noqa: E731
+    in its order, and every other: the baselines, the other curves, then each label that no key's line
+    holds (outside agents, older revisions, a seed before all seeds have results), sorted."""
+    held = lambda key: [m for _, m in _line_members(results, key, levels)]  # noqa: E731
     known = [*(c for c in CURVES if CURVES[c][0] in AGENT_ORDER), *(label for ls in EXTRA_CURVES.values() for label in ls), *CURVES]
     found = {key: ms for key in dict.fromkeys([*first, *known]) if (ms := held(key))}
     used = {label for ms in found.values() for m in ms for label in m.labels}
@@ -300,7 +308,7 @@ def coverage_vs_noise(results: Path, out: Path, with_agents: tuple[str, ...] = (
     rows = []
     for ax, (title, keys) in zip(axes[0], panels):
         for key in keys:
-            at = {e: (task, s) for task, e in levels if (s := _series(r, pal, key, task, e)) is not None}  # eta -> where it is measured
+            at = {e: (task, _series(r, pal, key, task, e)) for (task, e), _ in _line_members(r, key, levels)}  # eta -> where it is measured
             main_task, main = next(((t, s) for t, s in at.values() if t == "noise"), next(iter(at.values())))
             ends = {e: _final(r, task, s, e) for e, (task, s) in at.items()}
             mean = np.array([ends[e][0] if e in ends else np.nan for e in x_levels])  # NaN: the line breaks instead of bridging a gap
