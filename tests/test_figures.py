@@ -314,3 +314,15 @@ def test_a_noise_line_is_one_set_of_agents_from_end_to_end(fixture_results):
     points = lambda agent: sorted(r["eta"] for r in rows if r["agent"] == agent)  # noqa: E731
     assert points("il_rl_map_rgb_r2_s0-ppo-last") == ["0.00", "0.10"]
     assert points("il_rl_map_rgb-ppo-last") == ["0.00", "0.10", "0.20"]  # its own line, whole
+
+
+def test_the_doors_figure_takes_open_and_passable_from_one_set_of_agents(fixture_results):
+    """Revision 2's seed with open-door results only does not replace revision 1 in the doors figure, whose
+    share lost would otherwise divide revision 1's passable coverage by revision 2's open one."""
+    results = fixture_results / "results"
+    _write(results, "affordance", "il_rl_map_rgb-ppo-last", _coverage(20.0, agent="il_rl_map_rgb-ppo-last"))
+    _write(results, "coverage", "il_rl_map_rgb_r2_s0-ppo-last", _coverage(150.0, agent="il_rl_map_rgb_r2_s0-ppo-last"))
+    paper.affordance(results, fixture_results / "figs")
+    rows = [r for r in _rows(fixture_results / "figs" / "affordance_mismatch.csv") if r["panel"] != "curves" or r["step"] == str(STEPS)]
+    learned = {(r["panel"], r["doors"]): r["agent"] for r in rows if r["agent"].startswith("il_rl_map_rgb")}
+    assert learned == {(panel, doors): "il_rl_map_rgb-ppo-last" for panel in ("curves", "coverage lost") for doors in ("open", "passable")}

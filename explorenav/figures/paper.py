@@ -63,9 +63,10 @@ class Series:
         return len(self.labels)
 
 
-def _series(results: DrawnResults, pal: Palette, key: str, task: str, eta: str = "0.00") -> Series | None:
-    """The series of `key` (a curve name of CURVES, or a results label) in `task` at `eta`; None without results."""
-    m = results.members(key, task, eta)
+def _series(results: DrawnResults, pal: Palette, key: str, task: str, eta: str = "0.00", m: Members | None = None) -> Series | None:
+    """The series of `key` (a curve name of CURVES, or a results label) in `task` at `eta`, drawn from `m` where
+    given (_line_members), else from what stands for it there; None without results."""
+    m = m or results.members(key, task, eta)
     if m is None:
         return None
     first = m.labels[0]
@@ -88,10 +89,13 @@ def _labels(results: DrawnResults, task: str) -> list[str]:
 
 def _line_members(results: DrawnResults, key: str, levels: list[tuple[str, str]]) -> list[tuple[tuple[str, str], Members]]:
     """The (level, members) that `key`'s line is drawn from: one set of agents along the whole line, the set
-    at the last level of `levels` that has results (a noise figure lists the levels beyond the paper's
-    sweep first); a level where another set stands (an older revision's sweep beyond 10%) is left out."""
-    found = [((task, eta), m) for task, eta in levels if (m := results.members(key, task, eta)) is not None]
-    return [(level, m) for level, m in found if m.labels == found[-1][1].labels] if found else []
+    that stands for it at the last level of `levels` with results (a noise figure lists the levels beyond
+    the paper's sweep first; the doors figure, passable last), at every level where that set has results
+    (an older revision's sweep beyond 10% is not joined on)."""
+    last = next((m for task, eta in reversed(levels) if (m := results.members(key, task, eta)) is not None), None)
+    if last is None:
+        return []
+    return [((task, eta), last) for task, eta in levels if all(results.has_results(task, label, eta, "1000") for label in last.labels)]
 
 
 def _agents(results: DrawnResults, levels: list[tuple[str, str]], first: tuple[str, ...] = ()) -> tuple[list[str], list[str]]:
@@ -225,13 +229,14 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
 # The paper's doors figure: Frontier and the learned agent with doors open and drawn but passable.
 AFFORDANCE_CURVES = ("Frontier", "IL+RL Map+RGB", "IL+RL Map+RGB, trained with doors")
 DOOR_TASKS = {"open": "coverage", "passable": "affordance"}
+DOOR_LEVELS = [("coverage", "0.00"), ("affordance", "0.00")]  # passable last: the agents with passable-door results decide
 
 
 def affordance(results: Path, out: Path) -> list[Path] | str:
     """Left and centre: AFFORDANCE_CURVES against time, doors open and passable; right: every agent with
     passable-door results, its coverage at episode end with doors open and passable, and the share lost."""
     r, pal = DrawnResults(results), palette(results)
-    first, others = _agents(r, [("affordance", "0.00")], AFFORDANCE_CURVES)
+    first, others = _agents(r, [("affordance", "0.00")], AFFORDANCE_CURVES)  # the agents with passable-door results
     if not first and not others:
         return f"no results in {Path(results) / 'affordance'} (run `explorenav eval --task affordance --agent NAME`)"
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.2), gridspec_kw={"width_ratios": (1, 1, 1.2)}, layout="constrained")
@@ -239,7 +244,7 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
     for ax, (doors, task) in zip(axes, DOOR_TASKS.items()):
         missing = []
         for key in AFFORDANCE_CURVES:
-            s = _series(r, pal, key, task)
+            s = _door_series(r, pal, key).get(doors)
             if s is None:
                 missing.append(key)
                 continue
@@ -256,11 +261,17 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
     return save_figure_files(fig, out, "affordance_mismatch", ("panel", "agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
+def _door_series(r: DrawnResults, pal: Palette, key: str) -> dict[str, Series]:
+    """doors ("open", "passable") -> `key`'s series, both from one set of agents (_line_members; passable decides)."""
+    doors_of = {task: doors for doors, task in DOOR_TASKS.items()}
+    return {doors_of[task]: _series(r, pal, key, task, eta, m) for (task, eta), m in _line_members(r, key, DOOR_LEVELS)}
+
+
 def _coverage_lost(ax, r: DrawnResults, pal: Palette, keys: list[str]) -> list[tuple]:
     """Each agent a row: coverage at episode end with doors open (filled) and passable (hollow), and the share lost."""
     rows, ticks = [], []
     for y, key in enumerate(keys):
-        found = {doors: s for doors, task in DOOR_TASKS.items() if (s := _series(r, pal, key, task))}
+        found = _door_series(r, pal, key)
         ends = {doors: _final(r, DOOR_TASKS[doors], s, "0.00") for doors, s in found.items()}
         s = found["passable"]
         ticks.append(s.name)
@@ -308,7 +319,7 @@ def coverage_vs_noise(results: Path, out: Path, with_agents: tuple[str, ...] = (
     rows = []
     for ax, (title, keys) in zip(axes[0], panels):
         for key in keys:
-            at = {e: (task, _series(r, pal, key, task, e)) for (task, e), _ in _line_members(r, key, levels)}  # eta -> where it is measured
+            at = {e: (task, _series(r, pal, key, task, e, m)) for (task, e), m in _line_members(r, key, levels)}  # eta -> where it is measured
             main_task, main = next(((t, s) for t, s in at.values() if t == "noise"), next(iter(at.values())))
             ends = {e: _final(r, task, s, e) for e, (task, s) in at.items()}
             mean = np.array([ends[e][0] if e in ends else np.nan for e in x_levels])  # NaN: the line breaks instead of bridging a gap
