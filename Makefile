@@ -6,7 +6,7 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 EXPLORENAV := $(VENV)/bin/explorenav
-CHECKPOINT ?= checkpoints/cpu/il_rl_map_rgb/ppo/last.pt
+CHECKPOINT ?= checkpoints/cpu/il_rl_map_rgb_r2_s0/ppo/last.pt
 # The Python .venv is made with: the first of these that is 3.11 or newer. 3.11 first: the README names it first, CI
 # runs it, and every dependency has a wheel for it.
 PYTHON ?= $(firstword $(foreach p,python3.11 python3 python3.13 python3.12,$(shell $(p) -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null && echo $(p))))
