@@ -71,7 +71,7 @@ def play_training(net: PolicyNet, env_kwargs: dict, seeds: list[int], rng_seeds:
         try:
             with small_batch_kernels():
                 columns, _ = play_rollout(net, [LocalGroup(envs)], [list(seeds[cols])], steps, list(rng_seeds[cols]), net.obs_keys)
-            houses = [env.sim.house.id for env in envs.envs]
+            houses = [env.unwrapped.house.id for env in envs.envs]  # the env's public view of its episode
         finally:
             envs.close()
         out += [{"house_id": h, "true_coverage_m2": float(s["true_coverage_m2"]), "collisions": int(round(s["collisions"]))}
