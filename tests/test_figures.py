@@ -326,3 +326,30 @@ def test_the_doors_figure_takes_open_and_passable_from_one_set_of_agents(fixture
     rows = [r for r in _rows(fixture_results / "figs" / "affordance_mismatch.csv") if r["panel"] != "curves" or r["step"] == str(STEPS)]
     learned = {(r["panel"], r["doors"]): r["agent"] for r in rows if r["agent"].startswith("il_rl_map_rgb")}
     assert learned == {(panel, doors): "il_rl_map_rgb-ppo-last" for panel in ("curves", "coverage lost") for doors in ("open", "passable")}
+
+
+def test_training_curve_panels_decision_runs_apart_and_rl_from_scratch_as_rl_only(tmp_path, monkeypatch):
+    panels = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: panels.update(
+        {ax.get_title(): [t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()}))
+    for run, init in (("cpu/decisions/rl_lr1e-3", "scratch"), ("cpu/my_rl", "scratch"), ("cpu/my_il_rl", "some/bc/best.pt")):
+        d = tmp_path / "runs" / run
+        (d / "ppo").mkdir(parents=True)
+        (d / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
+        (d / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+        (d / "recipe.resolved.yaml").write_text(f"stages:\n  - {{kind: ppo, init: {init}, reward: {{kind: coverage}}}}\n")
+    training.training_curves(tmp_path / "runs", tmp_path / "figs")
+    assert panels == {"IL+RL (coverage reward)": ["my_il_rl"], "RL only (coverage reward)": ["my_rl"], "decision runs (training houses)": ["rl_lr1e-3"]}
+
+
+def test_training_curve_names_the_revision_where_a_curve_has_runs_of_two(tmp_path, monkeypatch):
+    legends = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: legends.update(
+        {t.get_text(): line.get_linestyle() for ax in fig.axes if ax.get_legend() for t, line in zip(ax.get_legend().get_texts(), ax.get_legend().get_lines())}))
+    for run in ("cpu/il_rl_map_rgb", "cpu/il_rl_map_rgb_r2_s0"):
+        d = tmp_path / "runs" / run
+        (d / "ppo").mkdir(parents=True)
+        (d / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
+        (d / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+    training.training_curves(tmp_path / "runs", tmp_path / "figs")
+    assert legends == {"IL+RL Map+RGB (revision 1)": "-.", "IL+RL Map+RGB (revision 2, seed 0)": "-"}

@@ -14,12 +14,13 @@ import numpy as np  # noqa: E402
 
 from explorenav.figures.inputs import finished_stage_logs  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files  # noqa: E402
-from explorenav.figures.style import Palette, curve_of, legend_name, palette, seed_of  # noqa: E402
+from explorenav.figures.style import Palette, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
 
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
 # The panels of the training curve, by paradigm as the ablation figure splits them.
 OTHER_REWARDS = ("IL+RL Curiosity", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")
-TRAINING_PANELS = ("IL+RL (coverage reward)", "RL only (coverage reward)", "IL+RL, other rewards", "other runs")
+TRAINING_PANELS = ("IL+RL (coverage reward)", "RL only (coverage reward)", "IL+RL, other rewards", "decision runs (training houses)", "other runs")
+DECISIONS_DIR = "decisions"  # runs in a decisions/ folder (checkpoints/cpu/decisions/): the short runs that chose revision 2's settings
 
 
 def running_mean(values: np.ndarray, counts: np.ndarray, window: int) -> np.ndarray:
@@ -39,8 +40,11 @@ def _episodes_per_iteration(iterations: np.ndarray, episodes: np.ndarray) -> np.
     return np.diff(episodes, prepend=episodes[0] - first)
 
 
-def _training_panel(run_dir: Path, curve: str | None) -> str:
-    """The TRAINING_PANELS entry of a run: by its curve, else by its recipe (reward kind, a BC start)."""
+def _training_panel(run: Path, run_dir: Path, curve: str | None) -> str:
+    """The TRAINING_PANELS entry of a run (`run`: its folder under the runs root): the decision runs apart, then
+    by its curve, else by its recipe (reward kind, a BC or checkpoint start)."""
+    if DECISIONS_DIR in run.parts[:-1]:
+        return TRAINING_PANELS[3]
     if curve is not None:
         if curve in OTHER_REWARDS:
             return TRAINING_PANELS[2]
@@ -51,10 +55,10 @@ def _training_panel(run_dir: Path, curve: str | None) -> str:
         stages = yaml.safe_load((run_dir / "recipe.resolved.yaml").read_text())["stages"]
         ppo = next(s for s in stages if s["kind"] == "ppo")
     except (OSError, ValueError, KeyError, TypeError, StopIteration, AttributeError):
-        return TRAINING_PANELS[3]
+        return TRAINING_PANELS[4]
     if (ppo.get("reward") or {}).get("kind", "coverage") != "coverage":
         return TRAINING_PANELS[2]
-    imitated = any(s["kind"] == "bc" for s in stages) or ppo.get("init") not in (None, "previous")
+    imitated = any(s["kind"] == "bc" for s in stages) or ppo.get("init") not in (None, "previous", "scratch")
     return TRAINING_PANELS[0] if imitated else TRAINING_PANELS[1]
 
 
@@ -94,16 +98,21 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
     labels = {line[2] for group in lines.values() for line in group}
     known = list(palette(results).outside) if results is not None else []
     pal = Palette([*known, *sorted(labels - set(known))])  # the results' agents first: their colours stay theirs
+    revised = {curve_of(label) for label in labels if revision_of(label) > 1 and curve_of(label) is not None}
     panels: dict[str, list] = {}
     for group in lines.values():
-        panels.setdefault(_training_panel(group[0][1], curve_of(group[0][2])), []).append(group)
+        panels.setdefault(_training_panel(group[0][0], group[0][1], curve_of(group[0][2])), []).append(group)
     panels = {p: panels[p] for p in TRAINING_PANELS if p in panels}
     fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.2), sharey=True, squeeze=False)
     rows = []
     for ax, (title, groups) in zip(axes[0], panels.items()):
         for group in groups:
             run, _, label, steps, cov, smooth = group[0]
-            style, name = pal.style(label), legend_name(label)
+            style, name = pal.style(label), legend_name(label) if curve_of(label) is not None else run.name
+            if curve_of(label) in revised:  # a curve with runs of two revisions: each says which, the older one dash-dotted
+                seed = seed_of(label)
+                name += f" (revision {revision_of(label)}" + (f", seed {seed[1]})" if seed and len(group) == 1 else ")")
+                style = pal.style(label, stands_in=revision_of(label) > 1)
             if len(steps) > 1 and steps[0] > steps[1] - steps[0]:  # the log starts mid-training: a run continuing another
                 name += f" (continued from {(steps[0] - (steps[1] - steps[0])) / 1e6:g}M steps)"
             same_steps = all(np.array_equal(g[3], steps) for g in group)
