@@ -240,6 +240,16 @@ def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, m
     assert not (tmp_path / "data").exists()  # refused before any work
 
 
+def test_only_runs_the_chosen_job_and_with_deps_also_what_it_needs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    study = load_study(_write_study(tmp_path))
+    outcome = run(study, only=("coverage/tiny-ppo-last",), say=lambda _line: None)
+    assert outcome["ran"] == [] and "coverage/tiny-ppo-last" in outcome["skipped"]  # its training is not done: not run, and said
+    outcome = run(study, only=("coverage/tiny-ppo-last",), with_deps=True, say=lambda _line: None)
+    assert sorted(outcome["ran"]) == ["coverage/tiny-ppo-last", "houses/test", "houses/train", "train/tiny/ppo"] and not outcome["skipped"]
+    assert not (tmp_path / "results/coverage/random").exists()  # what it does not need stays unrun
+
+
 def test_study_runs_here_and_on_ray_killed_and_resumed_byte_identical(tmp_path):
     ray = pytest.importorskip("ray")
     from ray.cluster_utils import Cluster

@@ -9,6 +9,7 @@ from typing import Optional
 import typer
 
 from explorenav.cli.common import console, progress_console
+from explorenav.errors import ExploreNavError
 
 study_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The whole reproduction as one resumable plan of jobs: see what it costs, then run it here or on Ray.")
 
@@ -73,15 +74,18 @@ def study_run(
     jobs: Optional[int] = typer.Option(None, help="jobs at once [default: 1 here; on Ray, what the cluster's CPUs allow]"),
     ray: Optional[str] = typer.Option(None, help="run each job as a Ray task: local (start Ray on this machine, bound to 127.0.0.1) or a cluster ADDRESS (host:port)"),
     only: list[str] = typer.Option([], help="run only this job, folder of jobs or pattern (noise/frontier, train/il_rl_rgb, coverage/il_rl_*); repeatable"),
+    with_deps: bool = typer.Option(False, "--with-deps", help="with --only: also run the jobs the chosen ones need that are not done"),
     as_json: bool = typer.Option(False, "--json", help="print the outcome as JSON"),
 ) -> None:
     """Run what is not done, in dependency order; resumes after a kill; a failed job stops only the jobs that need it."""
     from explorenav.study.runner import run
     from explorenav.study.spec import load_study
 
+    if with_deps and not only:
+        raise ExploreNavError("--with-deps needs --only: without it every job not done runs already")
     spec = load_study(study)
     say = lambda line: progress_console.print(line, highlight=False, markup=False, soft_wrap=True)  # noqa: E731
-    outcome = run(spec, jobs, ray, say=say, only=tuple(only))
+    outcome = run(spec, jobs, ray, say=say, only=tuple(only), with_deps=with_deps)
     if as_json:
         print(json.dumps(outcome, indent=1))
     else:

@@ -283,9 +283,21 @@ def depth_first(ready: list[Job], finished: dict[str, int]) -> list[Job]:
     return sorted(ready, key=lambda j: -max((finished.get(d, -1) for d in j.deps), default=-1))
 
 
-def _to_run(study: Study, jobs: list[Job], only: tuple[str, ...]) -> tuple[set[str], dict[str, str], list[Job]]:
-    """(done, skipped, pending) at the start of a run: the jobs done, those chosen (`only`) that cannot run
-    (their state and why), and those chosen to run; neither the jobs that are not needed."""
+def with_needs(chosen: set[str], jobs: list[Job]) -> set[str]:
+    """`chosen` and every job that one of them needs, directly or through another."""
+    by_id, out, todo = {j.id: j for j in jobs}, set(), list(chosen)
+    while todo:
+        jid = todo.pop()
+        if jid not in out:
+            out.add(jid)
+            todo += by_id[jid].deps
+    return out
+
+
+def _to_run(study: Study, jobs: list[Job], only: tuple[str, ...], with_deps: bool = False) -> tuple[set[str], dict[str, str], list[Job]]:
+    """(done, skipped, pending) at the start of a run: the jobs done, those chosen (`only`, with what they
+    need where `with_deps`) that cannot run (their state and why), and those chosen to run; neither the jobs
+    that are not needed."""
     planned = {p.job.id: p for p in plan(study, jobs)}
     done = {jid for jid, p in planned.items() if p.state.name == "done"}
     unneeded = {jid for jid, p in planned.items() if p.state.name == NOT_NEEDED}
@@ -293,23 +305,27 @@ def _to_run(study: Study, jobs: list[Job], only: tuple[str, ...]) -> tuple[set[s
     if unmatched:
         raise ExploreNavError(f"--only {unmatched[0]} selects no job of study {study.name} (`explorenav study plan` lists them)")
     chosen = {j.id for j in jobs if selected(j.id, only)}
+    if with_deps:
+        chosen = with_needs(chosen, jobs)
     skipped: dict[str, str] = {jid: f"{p.state.name}: {p.state.detail}" for jid, p in planned.items() if jid in chosen
                                and jid not in unneeded and p.state.name != "running" and not p.state.runnable}  # fmt: skip
     pending = [j for j in jobs if j.id in chosen and j.id not in done | unneeded and j.id not in skipped]
     return done, skipped, pending
 
 
-def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: tuple[str, ...] = ()) -> dict:
+def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: tuple[str, ...] = (),
+        with_deps: bool = False) -> dict:  # fmt: skip
     """Run every job that is not done, in dependency order; returns what ran, failed and was skipped.
 
     `slots`: jobs at once (default: 1 on this machine; on Ray, as many as the cluster's CPUs allow).
-    `only`: run just the jobs these select (`selected`), and none of the jobs they need.
+    `only`: run just the jobs these select (`selected`); `with_deps`: and every job they need that is not done
+    (without it, a chosen job whose inputs are missing is not run, and the outcome says why).
     `say`: where progress lines go (one line per start, finish and failure).
     """
     jobs = expand(study)
     if slots is not None and slots < 1:
         raise ExploreNavError(f"--jobs must be at least 1, got {slots}")
-    done, skipped, pending = _to_run(study, jobs, only)
+    done, skipped, pending = _to_run(study, jobs, only, with_deps)
     # One scheduling loop, on purpose: the moves of a job between pending, held, running, done, failed
     # and skipped read best in one place.
     held: dict[str, float] = {}  # job id -> until when it is waited for, while another process runs it
