@@ -85,3 +85,21 @@ def test_model_card_training_curve_is_window_means_of_the_metrics():
     short = "\n".join(_ppo_lines(rows[:24], None))  # too short for one window: first and last 10 iterations instead
     assert "iterations |" not in short and "first 5.5 m², last 19.5 m²" in short
     assert "first 5.5" not in text  # the table says it when there is one
+
+
+def test_card_lists_where_a_recipe_departs_from_the_papers_settings():
+    from explorenav.learn.card import departure_lines
+    from explorenav.learn.recipe import load_recipe
+
+    def lines(path: str) -> list[str]:
+        return departure_lines(load_recipe(ROOT / path).model_dump())
+
+    h1000 = lines("recipes/cpu/il_rl_map_rgb_h1000_r2.yaml")
+    assert any(line.startswith("- training episode length, steps") and "1,000 (paper: 500)" in line for line in h1000)
+    assert "- PPO learning rate: 3e-05 (paper: 1e-05)" in h1000
+    assert not any("episodes an iteration" in line for line in h1000)  # revision 2 has the paper's 16
+    r1 = lines("recipes/cpu/il_rl_map_rgb.yaml")
+    assert "- PPO episodes an iteration (n_envs × rollouts_per_env): 4 (exp4nav: 16)" in r1
+    assert not any("training episode length" in line for line in r1)  # 500-step training, as the paper
+    paper = lines("recipes/paper/il_rl_map_rgb.yaml")
+    assert paper == [paper[0]] and paper[0].startswith("- none of env.max_steps")

@@ -2,7 +2,8 @@
 
 Everything on the card is read from files the run and the evaluations wrote:
 
-  RUN/recipe.resolved.yaml, RUN/meta.json      recipe, seed, code version, stage status
+  RUN/recipe.resolved.yaml, RUN/meta.json      recipe, seed, code version, stage status, and where the recipe
+                                               departs from the paper's settings (PAPER_SETTINGS)
   RUN/bc/metrics.csv                           per-epoch BC accuracy and time
   RUN/ppo/metrics.csv                          per-iteration PPO steps, time, training coverage
   INIT/metrics.csv, INIT's evaluations         a ppo stage that continues checkpoint INIT (init_mode continue):
@@ -39,6 +40,53 @@ CURVE_ROWS = (  # (ppo/metrics.csv column, row label, decimals); a column the ru
     ("entropy", "policy entropy", 2),
     ("explained_variance", "value explained variance", 2),
 )
+
+
+# Settings whose recipe-schema default is the paper's value, or exp4nav's where the paper is silent
+# (explorenav.learn.recipe, explorenav.config): (section, key, what it is, whose value). A card lists where
+# its run departs from them.
+PAPER_SETTINGS = (
+    ("env", "max_steps", "training episode length, steps (the paper trains on 500 and tests on 1000)", "paper"),
+    ("model", "encoder", "image encoder", "paper"),
+    ("bc", "lr", "BC learning rate", "exp4nav"),
+    ("ppo", "total_steps", "PPO env steps", "paper"),
+    ("ppo", "episodes", "PPO episodes an iteration (n_envs × rollouts_per_env)", "exp4nav"),
+    ("ppo", "lr", "PPO learning rate", "paper"),
+    ("ppo", "epochs", "PPO epochs an iteration", "exp4nav"),
+    ("ppo", "clip", "PPO clip range", "exp4nav"),
+    ("ppo", "entropy_coef", "entropy coefficient", "paper"),
+    ("ppo", "gamma", "discount", "exp4nav"),
+)
+
+
+def _paper_values() -> dict[tuple[str, str], object]:
+    """(section, key) -> the paper's (or exp4nav's) value, read from the recipe schema's defaults."""
+    from explorenav.config import EnvConfig
+    from explorenav.learn.recipe import BCStage, ModelConfig, PPOStage
+
+    defaults = {sec: {k: f.default for k, f in cls.model_fields.items()} for sec, cls in
+                (("env", EnvConfig), ("model", ModelConfig), ("bc", BCStage), ("ppo", PPOStage))}  # fmt: skip
+    defaults["ppo"]["episodes"] = defaults["ppo"]["n_envs"] * defaults["ppo"]["rollouts_per_env"]
+    return {(sec, key): defaults[sec][key] for sec, key, _, _ in PAPER_SETTINGS}
+
+
+def _number(value: object) -> str:
+    return f"{value:,}" if isinstance(value, int) and not isinstance(value, bool) else str(value)
+
+
+def departure_lines(recipe: dict) -> list[str]:
+    """The card's list of the settings (PAPER_SETTINGS) where a resolved recipe departs from the paper."""
+    sections = {"env": recipe.get("env", {}), "model": recipe.get("model", {})}
+    for stage in recipe.get("stages", []):
+        sections[stage["kind"]] = {**stage, "episodes": stage.get("n_envs", 0) * stage.get("rollouts_per_env", 0)}
+    paper, lines = _paper_values(), []
+    for sec, key, what, whose in PAPER_SETTINGS:
+        if sec not in sections:  # no such stage
+            continue
+        value = sections[sec].get(key, paper[(sec, key)])
+        if value != paper[(sec, key)]:
+            lines.append(f"- {what}: {_number(value)} ({whose}: {_number(paper[(sec, key)])})")
+    return lines or ["- none of " + ", ".join(f"{sec}.{key}" for sec, key, _, _ in PAPER_SETTINGS)]
 
 
 def _rows(path: Path) -> list[dict]:
@@ -185,6 +233,9 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
         f"- model: variant {model['variant']}, encoder {model['encoder']}; stages: "
         + ", ".join(f"{k} ({meta['stages'].get(k, {}).get('status', '?')})" for k in stages),
         f"- code version: {meta.get('code_version')}; created {meta.get('created')}, updated {meta.get('updated')}",
+        "",
+        "## Where its settings depart from the paper's (or exp4nav's, where the paper is silent)",
+        *departure_lines(recipe),
         "",
         "## Training (measured, from the run's metrics files)",
     ]
