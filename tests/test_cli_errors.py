@@ -169,3 +169,7 @@ def test_json_commands_print_only_json(tmp_path):
 def test_downstream_tasks_reject_coverage_options(tmp_path):
     assert "--episodes apply to the coverage tasks" in _error(["eval", "--task", "spl", "--agent", "random", "--episodes", "3", "--out", tmp_path / "s"])
     assert not (tmp_path / "s").exists()
+
+
+def test_study_run_with_deps_needs_only():
+    assert "--with-deps needs --only" in _error(["study", "run", ROOT / "recipes/study/paper.yaml", "--with-deps"])

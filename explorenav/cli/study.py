@@ -8,8 +8,7 @@ from typing import Optional
 
 import typer
 
-from explorenav.cli.common import console, progress_console
-from explorenav.errors import ExploreNavError
+from explorenav.cli.common import console, fail, progress_console
 
 study_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The whole reproduction as one resumable plan of jobs: see what it costs, then run it here or on Ray.")
 
@@ -82,7 +81,7 @@ def study_run(
     from explorenav.study.spec import load_study
 
     if with_deps and not only:
-        raise ExploreNavError("--with-deps needs --only: without it every job not done runs already")
+        fail("--with-deps needs --only: without it every job not done runs already")
     spec = load_study(study)
     say = lambda line: progress_console.print(line, highlight=False, markup=False, soft_wrap=True)  # noqa: E731
     outcome = run(spec, jobs, ray, say=say, only=tuple(only), with_deps=with_deps)
