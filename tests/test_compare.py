@@ -44,6 +44,18 @@ def test_runs_compare_at_equal_env_steps_whatever_their_batch(tmp_path):
         compare_runs([tmp_path / "nothing"], 0, 1, results)
 
 
+def test_last_n_compares_runs_of_other_lengths_each_at_its_own_end(tmp_path):
+    short = _run(tmp_path, "short", 1e-4, 8000, [10.0, 20.0, 30.0])  # ends at 24k
+    long = _run(tmp_path, "long", 1e-5, 8000, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])  # ends at 48k
+    report = compare_runs([short, long], None, None, tmp_path / "results", last=16000)
+    ts, tl = (r["train"] for r in report["runs"])
+    assert (ts["lo"], ts["hi"], ts["true_coverage_m2"]) == (8000, 24000, 25.0)  # 16k and 24k
+    assert (tl["lo"], tl["hi"], tl["true_coverage_m2"]) == (32000, 48000, 5.5)  # 40k and 48k
+    assert report["window"] == {"last": 16000}
+    table = markdown(report)
+    assert "window, M env steps" in table and "| short | 0.0001 | 0.008–0.024 | 25.0 |" in table
+
+
 def _summary(final_by_house: list[float], at_1000: float, collisions: float) -> dict:
     from explorenav.analysis.curves import STARTS_PER_HOUSE
 

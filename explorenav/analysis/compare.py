@@ -10,7 +10,8 @@ For each run folder, from its own files only:
     test of the best evaluated run (most coverage at 1000 steps) against it: per-house final coverage,
     the claims' two-sided sign test (explorenav.analysis.claims.paired_houses), so "best" is shown or not
     by the same rule as every verdict.
-The window is the same for every run, so runs with other batch sizes compare at equal env steps.
+The window is the same for every run, so runs with other batch sizes compare at equal env steps;
+or (`last`) each run's own last N env steps, so runs of other lengths compare at their ends.
 """
 
 from __future__ import annotations
@@ -38,17 +39,23 @@ def _flat(d, prefix: str = "") -> dict[str, object]:
     return {prefix[:-1]: d}
 
 
-def window_means(metrics_csv: Path, lo: int, hi: int) -> dict[str, float]:
-    """Mean of METRIC_COLUMNS over the rows with lo < steps <= hi; a one-line error when none."""
+def window_means(metrics_csv: Path, lo: int | None, hi: int | None, last: int | None = None) -> dict[str, float]:
+    """Mean of METRIC_COLUMNS over the rows with lo < steps <= hi, or (`last`) over the run's last `last`
+    env steps; with the window's bounds ("lo", "hi"). A one-line error when no row falls in it."""
     with metrics_csv.open() as f:
-        rows = [r for r in csv.DictReader(f) if lo < int(r["steps"]) <= hi]
+        every = list(csv.DictReader(f))
+    if last is not None:
+        hi = max((int(r["steps"]) for r in every), default=0)
+        lo = hi - last
+    rows = [r for r in every if lo < int(r["steps"]) <= hi]
     if not rows:
         raise ExploreNavError(f"{metrics_csv}: no iteration between {lo:,} and {hi:,} env steps")
-    return {c: sum(float(r[c]) for r in rows) / len(rows) for c in METRIC_COLUMNS} | {"iterations": len(rows)}
+    return {c: sum(float(r[c]) for r in rows) / len(rows) for c in METRIC_COLUMNS} | {"iterations": len(rows), "lo": lo, "hi": hi}
 
 
-def compare_runs(runs: list[Path], lo: int, hi: int, results: Path) -> dict:
-    """{"window": [lo, hi], "settings": keys that differ, "runs": [{run, settings, train, eval}]}."""
+def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path, last: int | None = None) -> dict:
+    """{"window": [lo, hi] or {"last": N}, "settings": keys that differ, "runs": [{run, settings, train, eval}]};
+    each run's "train" holds its own window's bounds (lo, hi)."""
     recipes = {}
     for run in runs:
         path = run / "recipe.resolved.yaml"
@@ -70,9 +77,9 @@ def compare_runs(runs: list[Path], lo: int, hi: int, results: Path) -> dict:
             if "collisions_mean" in clean:
                 evaluation["collisions"] = clean["collisions_mean"]
         rows.append({"run": str(run), "label": label, "settings": {k: recipes[run].get(k) for k in differ},
-                     "train": window_means(run / "ppo" / "metrics.csv", lo, hi), "eval": evaluation})  # fmt: skip
+                     "train": window_means(run / "ppo" / "metrics.csv", lo, hi, last), "eval": evaluation})  # fmt: skip
     _pair_with_best(rows, Results(results.parent), results.name)
-    return {"window": [lo, hi], "settings": differ, "runs": rows}
+    return {"window": {"last": last} if last is not None else [lo, hi], "settings": differ, "runs": rows}
 
 
 def _pair_with_best(rows: list[dict], results: Results, task: str) -> None:
@@ -92,8 +99,10 @@ def _pair_with_best(rows: list[dict], results: Results, task: str) -> None:
 
 def markdown(report: dict) -> str:
     """The comparison as a Markdown table."""
-    lo, hi = report["window"]
-    head = ["run", *report["settings"], f"train coverage m² ({lo / 1e6:g}–{hi / 1e6:g}M)", "collisions", "approx KL", "clip frac",
+    mm = lambda steps: f"{steps / 1e6:g}"  # noqa: E731
+    own = isinstance(report["window"], dict)  # each run's own last N steps: a window column
+    window = f"last {mm(report['window']['last'])}M" if own else f"{mm(report['window'][0])}–{mm(report['window'][1])}M"
+    head = ["run", *report["settings"], *(["window, M env steps"] if own else []), f"train coverage m² ({window})", "collisions", "approx KL", "clip frac",
             "expl. var.", "eval 500 / 1000 steps m²", "eval collisions", "best's lead (houses up / down, p)"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in report["runs"]:
@@ -104,7 +113,8 @@ def markdown(report: dict) -> str:
         lead = "best" if e and v is None and any(x.get("vs_best") for x in report["runs"]) else "—"
         if v is not None:
             lead = f"{v['up']} / {v['down']}, p = {v['p']:.2g}" if v["p"] is not None else "not paired"
-        cells = [Path(r["run"]).name, *(str(r["settings"][k]) for k in report["settings"]), f"{t['true_coverage_m2']:.1f}",
+        cells = [Path(r["run"]).name, *(str(r["settings"][k]) for k in report["settings"]), *([f"{mm(t['lo'])}–{mm(t['hi'])}"] if own else []),
+                 f"{t['true_coverage_m2']:.1f}",
                  f"{t['collisions']:.1f}", f"{t['approx_kl']:.2g}", f"{t['clip_frac']:.3f}", f"{t['explained_variance']:.2f}", ev,
                  coll, lead]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")

@@ -55,7 +55,7 @@ def card_cmd(
 
 def compare_cmd(
     runs: list[Path] = typer.Argument(..., metavar="RUN...", help="training run folders (explorenav train --out)"),
-    steps: str = typer.Option("300000:400000", help="env-step window LO:HI of the training statistics, the same for every run"),
+    steps: str = typer.Option("300000:400000", help="env-step window LO:HI of the training statistics, the same for every run; or last:N, each run's own last N env steps (runs of other lengths)"),
     results: Path = typer.Option(Path("results/decisions"), help="evaluation results root whose LABEL folders (RUN-ppo-last) are shown"),
     json_: bool = typer.Option(False, "--json", help="print only JSON on stdout"),
 ) -> None:
@@ -65,9 +65,12 @@ def compare_cmd(
     from explorenav.analysis.compare import compare_runs, markdown
 
     lo, sep, hi = steps.partition(":")
-    if not sep or not lo.isdigit() or not hi.isdigit() or int(lo) >= int(hi):
-        fail(f"--steps must be LO:HI env steps with LO < HI, got {steps!r}")
-    report = compare_runs(runs, int(lo), int(hi), results)
+    if lo == "last" and hi.isdigit() and int(hi) > 0:
+        report = compare_runs(runs, None, None, results, last=int(hi))
+    elif not sep or not lo.isdigit() or not hi.isdigit() or int(lo) >= int(hi):
+        fail(f"--steps must be LO:HI env steps with LO < HI, or last:N with N > 0, got {steps!r}")
+    else:
+        report = compare_runs(runs, int(lo), int(hi), results)
     if json_:
         print(json.dumps(report, indent=1))
     else:
