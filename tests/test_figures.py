@@ -353,3 +353,31 @@ def test_training_curve_names_the_revision_where_a_curve_has_runs_of_two(tmp_pat
         (d / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
     training.training_curves(tmp_path / "runs", tmp_path / "figs")
     assert legends == {"IL+RL Map+RGB (revision 1)": "-.", "IL+RL Map+RGB (revision 2, seed 0)": "-"}
+
+
+def test_every_curve_has_a_style_of_its_own():
+    from explorenav.analysis.curves import CURVES
+    from explorenav.figures.style import AGENT_STYLES, EXTRA_CURVES
+
+    names = [*CURVES, *EXTRA_CURVES]
+    assert [n for n in names if n not in AGENT_STYLES] == []
+    styles = [AGENT_STYLES[n] for n in names]
+    assert len(set(styles)) == len(styles), "two curves share a style"
+
+
+def test_the_1000_step_agent_is_drawn_among_the_other_agents(fixture_results, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    results = fixture_results / "results"
+    _write(results, "coverage", "il_rl_map_rgb_h1000_r2-ppo-last", _coverage(80.0, agent="il_rl_map_rgb_h1000_r2-ppo-last"))
+    _write(results, "noise", "il_rl_map_rgb_h1000_r2-ppo-last", _coverage(80.0, ("0.00", "0.10"), "il_rl_map_rgb_h1000_r2-ppo-last"))
+    panels = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: panels.setdefault(
+        Path(path).stem, [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]))
+    paper.coverage_vs_time(results, fixture_results / "figs")
+    paper.coverage_vs_noise(results, fixture_results / "figs")
+    paper_panel, other_panel = panels["coverage_vs_time"]
+    assert not any("1000-step training" in t for t in paper_panel)
+    assert any(t.startswith("IL+RL Map+RGB, 1000-step training (") for t in other_panel), other_panel
+    assert any("1000-step training" in t for panel in panels["coverage_vs_noise"] for t in panel), panels["coverage_vs_noise"]
+    plt.close("all")

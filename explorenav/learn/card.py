@@ -46,7 +46,7 @@ CURVE_ROWS = (  # (ppo/metrics.csv column, row label, decimals); a column the ru
 # (explorenav.learn.recipe, explorenav.config): (section, key, what it is, whose value). A card lists where
 # its run departs from them.
 PAPER_SETTINGS = (
-    ("env", "max_steps", "training episode length, steps (the paper trains on 500 and tests on 1000)", "paper"),
+    ("env", "max_steps", "training episode length, steps (tests run 1,000 either way)", "paper"),
     ("model", "encoder", "image encoder", "paper"),
     ("bc", "lr", "BC learning rate", "exp4nav"),
     ("ppo", "total_steps", "PPO env steps", "paper"),
@@ -78,7 +78,10 @@ def departure_lines(recipe: dict) -> list[str]:
     """The card's list of the settings (PAPER_SETTINGS) where a resolved recipe departs from the paper."""
     sections = {"env": recipe.get("env", {}), "model": recipe.get("model", {})}
     for stage in recipe.get("stages", []):
-        sections[stage["kind"]] = {**stage, "episodes": stage.get("n_envs", 0) * stage.get("rollouts_per_env", 0)}
+        sections[stage["kind"]] = dict(stage)
+    if "ppo" in sections:  # the PPO batch, in episodes, is what the paper names
+        ppo = sections["ppo"]
+        ppo["episodes"] = ppo.get("n_envs", 0) * ppo.get("rollouts_per_env", 0)
     paper, lines = _paper_values(), []
     for sec, key, what, whose in PAPER_SETTINGS:
         if sec not in sections:  # no such stage

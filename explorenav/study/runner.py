@@ -313,6 +313,88 @@ def _to_run(study: Study, jobs: list[Job], only: tuple[str, ...], with_deps: boo
     return done, skipped, pending
 
 
+class _Schedule:
+    """One run's jobs as they move between pending, held (another process runs them), running, done,
+    failed and skipped; each method is one kind of move, `run` loops over them."""
+
+    def __init__(self, study: Study, jobs: list[Job], executor, done: set[str], skipped: dict[str, str], pending: list[Job], say):
+        self.study, self.by_id, self.executor, self.say = study, {j.id: j for j in jobs}, executor, say
+        self.done, self.skipped, self.pending = done, skipped, pending
+        self.held: dict[str, float] = {}  # job id -> until when it is waited for, while another process runs it
+        self.ran: list[str] = []
+        self.failed: dict[str, str] = {}
+        self.started: dict[str, float] = {}  # job id -> its units of work left when it started
+        self.finished: dict[str, int] = {}  # job id -> its place in this run's order of completion
+        self.cwd = os.getcwd()
+
+    def _log(self, jid: str) -> Path:
+        return self.study.state_path / "logs" / (jid.replace("/", "__") + ".log")
+
+    def _mark_done(self, jid: str) -> None:
+        self.done.add(jid)
+        self.finished[jid] = len(self.finished)
+
+    def poll_held(self) -> None:
+        """A held job whose holder let go is done, or pending again to resume here; one held too long is skipped."""
+        for jid in list(self.held):
+            job = self.by_id[jid]
+            if lock_holder(self.study, job) is None:
+                del self.held[jid]
+                if job.check().name == "done":
+                    self._mark_done(jid)
+                    self.say(f"done   {jid} by another process")
+                else:
+                    self.pending.append(job)
+            elif time.perf_counter() >= self.held[jid]:
+                del self.held[jid]
+                self.skipped[jid] = "another process is running it"
+
+    def drop_blocked(self) -> None:
+        """A pending job that needs a failed or skipped job is skipped."""
+        for job in list(self.pending):
+            bad = [d for d in job.deps if d in self.failed or d in self.skipped]
+            if bad:
+                self.pending.remove(job)
+                self.skipped[job.id] = f"needs {bad[0]}, which {'failed' if bad[0] in self.failed else 'did not run'}"
+
+    def start_ready(self) -> None:
+        """Start the jobs whose inputs are done while the executor has room (depth first); one that another
+        process holds is waited for instead."""
+        for job in depth_first([j for j in self.pending if all(d in self.done for d in j.deps)], self.finished):
+            if not self.executor.free():
+                break
+            self.pending.remove(job)
+            if (holder := lock_holder(self.study, job)) is not None or not locks.acquire(_lock_path(self.study, job)):
+                self.held[job.id] = time.perf_counter() + HELD_WAIT_S
+                self.say(f"wait   {job.id}: another process runs it ({locks.describe(holder) if holder else 'its lock was just taken'})")
+                continue
+            self.started[job.id] = job.check().units  # the work left now that its inputs exist
+            self.say(f"start  {job.id}: {job.command}  (log {self._log(job.id)})")
+            self.executor.submit(job, self.cwd, str(self._log(job.id)))
+
+    def collect(self) -> None:
+        """Wait for running jobs to end (at most POLL_S while a held job is watched); each is done or failed."""
+        for jid, result in self.executor.wait(POLL_S if self.held else None):
+            job = self.by_id[jid]
+            locks.release(_lock_path(self.study, job))
+            after = job.check() if result["rc"] == 0 else None
+            if after is not None and after.name == "done":
+                self._mark_done(jid)
+                self.ran.append(jid)
+                append_record(self.study.records_path, job, self.started[jid], result["wall_s"], result["node"])
+                self.say(f"done   {jid} in {result['wall_s']:.0f} s on {result['node']}")
+            else:
+                why = result.get("error") or (f"exit {result['rc']}" if result["rc"] != 0 else f"exit 0, but {after.name}: {after.detail}")
+                self.failed[jid] = why
+                self.say(f"FAILED {jid} ({why}); log {self._log(jid)}:\n{_log_tail(self._log(jid))}")
+
+    def release_unfinished(self) -> None:
+        """The locks of jobs this run started and that neither finished nor failed (the run was stopped)."""
+        for jid in self.started:
+            if jid not in self.done and jid not in self.failed:
+                locks.release(_lock_path(self.study, self.by_id[jid]))
+
+
 def run(study: Study, slots: int | None = None, ray_address: str | None = None, say=print, only: tuple[str, ...] = (),
         with_deps: bool = False) -> dict:  # fmt: skip
     """Run every job that is not done, in dependency order; returns what ran, failed and was skipped.
@@ -326,74 +408,22 @@ def run(study: Study, slots: int | None = None, ray_address: str | None = None, 
     if slots is not None and slots < 1:
         raise ExploreNavError(f"--jobs must be at least 1, got {slots}")
     done, skipped, pending = _to_run(study, jobs, only, with_deps)
-    # One scheduling loop, on purpose: the moves of a job between pending, held, running, done, failed
-    # and skipped read best in one place.
-    held: dict[str, float] = {}  # job id -> until when it is waited for, while another process runs it
-    by_id = {j.id: j for j in jobs}
     executor = RayExecutor(ray_address, slots) if ray_address else LocalExecutor(slots or 1)
-    cwd = os.getcwd()
-    ran, failed = [], {}
-    started: dict[str, float] = {}
-    finished: dict[str, int] = {}  # job id -> its place in this run's order of completion
     say(f"study {study.name}: {len(done)} of {len(jobs)} jobs done, {len(pending)} to run" + (f" on Ray ({ray_address})" if ray_address else f", {slots or 1} at a time"))
+    schedule = _Schedule(study, jobs, executor, done, skipped, pending, say)
     try:
         while True:
-            for jid in list(held):
-                job = by_id[jid]
-                if lock_holder(study, job) is None:  # its holder let go: finished, or to resume here
-                    del held[jid]
-                    if job.check().name == "done":
-                        done.add(jid)
-                        finished[jid] = len(finished)
-                        say(f"done   {jid} by another process")
-                    else:
-                        pending.append(job)
-                elif time.perf_counter() >= held[jid]:
-                    del held[jid]
-                    skipped[jid] = "another process is running it"
-            for job in list(pending):
-                bad = [d for d in job.deps if d in failed or d in skipped]
-                if bad:
-                    pending.remove(job)
-                    skipped[job.id] = f"needs {bad[0]}, which {'failed' if bad[0] in failed else 'did not run'}"
-            ready = depth_first([j for j in pending if all(d in done for d in j.deps)], finished)
-            for job in ready:
-                if not executor.free():
-                    break
-                pending.remove(job)
-                if (holder := lock_holder(study, job)) is not None or not locks.acquire(_lock_path(study, job)):
-                    held[job.id] = time.perf_counter() + HELD_WAIT_S
-                    say(f"wait   {job.id}: another process runs it ({locks.describe(holder) if holder else 'its lock was just taken'})")
-                    continue
-                units = job.check().units  # the work left now that its inputs exist
-                log = study.state_path / "logs" / (job.id.replace("/", "__") + ".log")
-                started[job.id] = units
-                say(f"start  {job.id}: {job.command}  (log {log})")
-                executor.submit(job, cwd, str(log))
-            if not executor.running and not held:
+            schedule.poll_held()
+            schedule.drop_blocked()
+            schedule.start_ready()
+            if not executor.running and not schedule.held:
                 break
-            if not executor.running:
+            if executor.running:
+                schedule.collect()
+            else:
                 time.sleep(POLL_S)
-                continue
-            for jid, result in executor.wait(POLL_S if held else None):
-                job = by_id[jid]
-                locks.release(_lock_path(study, job))
-                log = study.state_path / "logs" / (jid.replace("/", "__") + ".log")
-                after = job.check() if result["rc"] == 0 else None
-                if after is not None and after.name == "done":
-                    done.add(jid)
-                    finished[jid] = len(finished)
-                    ran.append(jid)
-                    append_record(study.records_path, job, started[jid], result["wall_s"], result["node"])
-                    say(f"done   {jid} in {result['wall_s']:.0f} s on {result['node']}")
-                else:
-                    why = result.get("error") or (f"exit {result['rc']}" if result["rc"] != 0 else f"exit 0, but {after.name}: {after.detail}")
-                    failed[jid] = why
-                    say(f"FAILED {jid} ({why}); log {log}:\n{_log_tail(log)}")
     finally:
-        for job in jobs:
-            if job.id in started and job.id not in done and job.id not in failed:
-                locks.release(_lock_path(study, job))
+        schedule.release_unfinished()
         executor.close()
-    skipped.update({j.id: "needs a job that did not finish" for j in pending})
-    return {"ran": ran, "failed": failed, "skipped": skipped, "done": len(done), "jobs": len(jobs)}
+    skipped.update({j.id: "needs a job that did not finish" for j in schedule.pending})
+    return {"ran": schedule.ran, "failed": schedule.failed, "skipped": skipped, "done": len(done), "jobs": len(jobs)}
