@@ -17,6 +17,40 @@ from explorenav.tasks.evaluation import DEFAULT_NOISE, DEFAULT_RUNS, DEFAULT_STE
 
 
 # -- rollout ---------------------------------------------------------------------------------------
+def _check_rollout_args(steps: int, seed: int, out: Path, video: Path | None) -> None:
+    """One-line errors for impossible arguments, before anything is built or written."""
+    if steps < 1:
+        fail(f"--steps must be at least 1, got {steps}")
+    if seed < 0:
+        fail(f"--seed must be non-negative, got {seed}")
+    check_out(out, "folder")
+    if video is not None:
+        if video.suffix != ".mp4":
+            fail(f"--video {video}: write an .mp4 file")
+        check_out(video, "file", "--video")
+
+
+def _play_recorded(env, agent, steps: int, seed: int, recorder, video: Path | None, name: str):
+    """One episode through `recorder` (frames, or None) and, with `video`, an .mp4 of it; a failed episode
+    leaves no partial video behind."""
+    from explorenav.tasks.rollout import RecorderGroup, run_episode
+
+    clip = None
+    if video is not None:
+        from explorenav.tasks.video import VideoRecorder
+
+        clip = VideoRecorder(env, video, name)
+    try:
+        record = run_episode(env, agent, steps, seed, recorder=RecorderGroup(recorder, clip))
+    except BaseException:
+        if clip is not None:
+            clip.discard()
+        raise
+    if clip is not None:
+        clip.close()
+    return record
+
+
 def rollout(
     house: Path = typer.Option(..., help="house file"),
     agent: str = typer.Option("random", help="baseline name, a checkpoint PATH.pt[#argmax], or an outside agent (package.module:factory, path/file.py:factory, sb3:PATH.zip[#argmax])"),
@@ -37,18 +71,10 @@ def rollout(
     from explorenav.houses.schema import load_house
     from explorenav.houses.world import World
     from explorenav.seeding import agent_seed
-    from explorenav.tasks.rollout import RecorderGroup, rollout_summary, run_episode, write_rollout
+    from explorenav.tasks.rollout import rollout_summary, write_rollout
 
     agent = agent_spec(agent, agent_arg, label)
-    if steps < 1:
-        fail(f"--steps must be at least 1, got {steps}")
-    if seed < 0:
-        fail(f"--seed must be non-negative, got {seed}")
-    check_out(out, "folder")
-    if video is not None:
-        if video.suffix != ".mp4":
-            fail(f"--video {video}: write an .mp4 file")
-        check_out(video, "file", "--video")
+    _check_rollout_args(steps, seed, out, video)
     layout = load_house(house)  # a bad file fails here, before anything is written
     cfg = validated(EnvConfig, {"houses": (str(house),), "noise_eta": noise, "door_mode": door_mode, "max_steps": steps}, "rollout settings")
     the_agent = make_agent(agent, agent_seed(seed), world=World(layout, cfg.door_mode), noise_eta=noise)
@@ -58,19 +84,7 @@ def rollout(
         from explorenav.slam.frames import FrameRecorder
 
         recorder = FrameRecorder(noise_eta=noise, house_file=house, door_mode=door_mode)
-    clip = None
-    if video is not None:
-        from explorenav.tasks.video import VideoRecorder
-
-        clip = VideoRecorder(env, video, agent_label(agent))
-    try:
-        record = run_episode(env, the_agent, steps, seed, recorder=RecorderGroup(recorder, clip))
-    except BaseException:
-        if clip is not None:
-            clip.discard()
-        raise
-    if clip is not None:
-        clip.close()
+    record = _play_recorded(env, the_agent, steps, seed, recorder, video, agent_label(agent))
     summary = rollout_summary(record, house, agent, steps, seed, noise, door_mode)
     if recorder is not None:
         recorder.save(out)  # before summary.json, so a finished rollout always has its frames
