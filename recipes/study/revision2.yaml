@@ -61,6 +61,13 @@ evaluations:
   - task: affordance
     agents: [il_rl_map_rgb_doors_r2/ppo, il_rl_map_rgb_r2_s0/ppo]
     runs: 3
+  # beyond the paper (issue 41): where, if anywhere, the 1000-step agent passes Frontier; 15-30% as the paper
+  # study's noise_high (Frontier's are there), 1 run
+  - task: noise
+    agents: [il_rl_map_rgb_h1000_r2/ppo]
+    noise: [0.15, 0.20, 0.30]
+    runs: 1
+    results: noise_high
   # beyond the paper (issue 41): the diagnostics' rollouts, on the training houses only
   # (explorenav probe horizon results/coverage_train/il_rl_map_rgb_h1000_r2-ppo-last results/coverage_train/il_rl_map_rgb_r2_s0-ppo-last)
   - task: coverage
