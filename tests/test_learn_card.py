@@ -41,6 +41,10 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     (results / "noise" / label / "summary.json").write_text(json.dumps(noise))
     (results / "decisions" / label).mkdir(parents=True)  # a decision run's `eval --split train`
     (results / "decisions" / label / "summary.json").write_text(json.dumps({**summary, "by_eta": {"0.00": {"at": {"1000": {"mean": 31.0, "min": 31.0, "max": 31.0}}}}}))
+    (results / "coverage_train" / label).mkdir(parents=True)  # the study's training-house rollouts
+    (results / "coverage_train" / label / "summary.json").write_text(json.dumps({**summary, "runs": 1, "by_eta": {"0.00": {"at": {"1000": {"mean": 33.0, "min": 33.0, "max": 33.0}}}}}))
+    (results / "noise_high" / label).mkdir(parents=True)
+    (results / "noise_high" / label / "summary.json").write_text(json.dumps({**noise, "runs": 1, "by_eta": {"0.30": {"final": {"mean": 12.5, "min": 12.5, "max": 12.5}}}}))
     (results / "affordance" / label).mkdir(parents=True)
     (results / "affordance" / label / "summary.json").write_text(json.dumps({**summary, "task": "affordance", "by_eta": {"0.00": {"at": {"1000": {"mean": 9.5, "min": 9.0, "max": 10.0}}}}}))
     at = {"1.0": {"top1": 0.25, "top5": 0.5}, "2.0": {"top1": 0.5, "top5": 0.75}}
@@ -60,6 +64,8 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
     assert "η=0.00: 21.0 (20.0–22.5), η=0.10: 15.5 (14.0–17.0)" in text
     assert "TRAINING houses, noise-free (the settings decision's evaluation), 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 31.0" in text
+    assert "TRAINING houses, noise-free (the study's training-house rollouts), 2 episodes × 1 run (m²): 1000 steps 33.0" in text
+    assert "episodes beyond the paper's noise sweep (2 episodes × 1 run, m²): η=0.30: 12.5" in text
     assert "doors drawn but passable, 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 9.5 (9.0–10.0)" in text
     assert "within 1 m 0.250 / 0.500, within 2 m 0.500 / 0.750; top-1 within 1 m per house 0.00–0.50" in text
     assert "success within 0.20 m (2 test houses, 4 queries): 0.700 (per house 0.500–0.900; without exploration 0.600)" in text

@@ -167,11 +167,29 @@ def _summary(results: Path, task: str, label: str) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def _runs(runs: int) -> tuple[str, str]:
+    """The run count and what a number over them is: ('3 runs', 'm², mean and min–max over runs'), ('1 run', 'm²')."""
+    return (f"{runs} runs", "m², mean and min–max over runs") if runs > 1 else ("1 run", "m²")
+
+
 def _at_line(what: str, s: dict) -> str:
     """A coverage-style summary's noise-free coverage at each reported step, with its run spread."""
     at = s["by_eta"]["0.00"]["at"]
     parts = [f"{k} steps {v['mean']:.1f} ({v['min']:.1f}–{v['max']:.1f})" for k, v in sorted(at.items(), key=lambda kv: int(kv[0]))]
-    return f"- {what}, {s['episodes']} episodes × {s['runs']} runs (m², mean and min–max over runs): " + "; ".join(parts)
+    runs, unit = _runs(s["runs"])
+    return f"- {what}, {s['episodes']} episodes × {runs} ({unit}): " + "; ".join(parts)
+
+
+# Results roots of `eval --split train` a card reports, with what each was run for.
+TRAIN_SPLIT_RESULTS = (("decisions", "the settings decision's evaluation"), ("coverage_train", "the study's training-house rollouts"))
+
+
+def _noise_line(s: dict, what: str) -> str:
+    """A noise summary's coverage at the end of its episodes at each eta (with the run spread where runs > 1)."""
+    spread = (lambda f: f" ({f['min']:.1f}–{f['max']:.1f})") if s["runs"] > 1 else (lambda f: "")
+    parts = [f"η={eta}: {v['final']['mean']:.1f}{spread(v['final'])}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
+    runs, unit = _runs(s["runs"])
+    return f"- coverage at the end of {s['steps']}-step episodes {what} ({s['episodes']} episodes × {runs}, {unit}): " + ", ".join(parts)
 
 
 def _eval_lines(results: Path, label: str) -> list[str]:
@@ -181,14 +199,12 @@ def _eval_lines(results: Path, label: str) -> list[str]:
         lines.append(_at_line("coverage, noise-free", s))
     if s := _summary(results, "affordance", label):
         lines.append(_at_line("coverage with doors drawn but passable", s))
-    if s := _summary(results, "decisions", label):  # `eval --split train` of a decision run (docs/learning.md)
-        lines.append(_at_line("coverage on the TRAINING houses, noise-free (the settings decision's evaluation)", s))
-    if s := _summary(results, "noise", label):
-        spread = (lambda f: f" ({f['min']:.1f}–{f['max']:.1f})") if s["runs"] > 1 else (lambda f: "")
-        parts = [f"η={eta}: {v['final']['mean']:.1f}{spread(v['final'])}" for eta, v in sorted(s["by_eta"].items(), key=lambda kv: float(kv[0]))]
-        lines.append(
-            f"- coverage at the end of {s['steps']}-step episodes vs noise ({s['episodes']} episodes × {s['runs']} runs, m², mean and min–max over runs): " + ", ".join(parts)
-        )
+    for task, why in TRAIN_SPLIT_RESULTS:  # `eval --split train`
+        if s := _summary(results, task, label):
+            lines.append(_at_line(f"coverage on the TRAINING houses, noise-free ({why})", s))
+    for task, what in (("noise", "vs noise"), ("noise_high", "beyond the paper's noise sweep")):
+        if s := _summary(results, task, label):
+            lines.append(_noise_line(s, what))
     if s := _summary(results, "localization", label):
         for features, f in s["by_features"].items():
             top1 = [h["top1_1m"] for h in f["per_house"].values()]
