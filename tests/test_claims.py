@@ -265,6 +265,22 @@ def test_horizon_rows_pair_the_1000_step_agent_with_il_rl_and_frontier(tmp_path)
     assert _row(claims(tmp_path), "Beyond the paper: training on 1000-step").verdict.startswith("not shown: IL+RL Map+RGB, 1000-step training / IL+RL Map+RGB: higher in 12, lower in 8")
 
 
+def test_crossing_row_holds_at_the_first_level_shown_after_the_correction_for_three_levels(tmp_path):
+    start = "Beyond the paper: past the paper's sweep"
+    _summary(tmp_path, "noise_high", "frontier", {"0.15": 160.0, "0.20": 150.0, "0.30": 120.0}, runs=1)
+    assert _row(claims(tmp_path), start).verdict.startswith("not measured yet: IL+RL Map+RGB, 1000-step training (noise_high, η=0.15)")
+    # behind by the same test at every level: does not hold
+    _summary(tmp_path, "noise_high", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.15": 140.0, "0.20": 135.0, "0.30": 110.0}, runs=1)
+    assert _row(claims(tmp_path), start).verdict.startswith("does not hold: η=0.15: IL+RL Map+RGB, 1000-step training / Frontier: higher in 0, lower in 20")
+    # ahead at 30% in 15 houses of 20: p = 0.041, shown at 0.05 but not at 0.05 / 3
+    _summary(tmp_path, "noise_high", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.15": 140.0, "0.20": 135.0, "0.30": 120.0}, runs=1, houses=[1.0] * 15 + [-3.0] * 5)
+    row = _row(claims(tmp_path), start)
+    assert row.verdict.startswith("not shown: ") and "η=0.30: IL+RL Map+RGB, 1000-step training / Frontier: higher in 15, lower in 5 houses (sign test p = 0.041)" in row.verdict
+    # ahead at 20% and 30% in 16 of 20 (p = 0.012 < 0.0167): holds from 20%
+    _summary(tmp_path, "noise_high", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.15": 140.0, "0.20": 150.0, "0.30": 120.0}, runs=1, houses=[1.0] * 16 + [-3.0] * 4)
+    assert _row(claims(tmp_path), start).verdict.startswith("holds from η = 0.20 (paired by house, sign test p = 0.012 < 0.0167)")
+
+
 def test_a_row_reads_one_set_of_agents_across_its_tasks(tmp_path):
     """The doors row's learned agent: revision 2's seed in both tasks only once it has both, else revision 1 in both."""
     for task, values in (("coverage", (200.0, 110.0)), ("affordance", (30.0, 30.0))):

@@ -332,14 +332,18 @@ def test_training_curve_panels_decision_runs_apart_and_rl_from_scratch_as_rl_onl
     panels = {}
     monkeypatch.setattr(output, "save_figure", lambda fig, path: panels.update(
         {ax.get_title(): [t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()}))
-    for run, init in (("cpu/decisions/rl_lr1e-3", "scratch"), ("cpu/my_rl", "scratch"), ("cpu/my_il_rl", "some/bc/best.pt")):
+    runs = (("cpu/decisions/rl_lr1e-3", "scratch", 500), ("cpu/my_rl", "scratch", 500), ("cpu/my_il_rl", "some/bc/best.pt", 500),
+            ("cpu/my_il_rl_long", "some/bc/best.pt", 1000))  # fmt: skip
+    for run, init, max_steps in runs:
         d = tmp_path / "runs" / run
         (d / "ppo").mkdir(parents=True)
         (d / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
         (d / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
-        (d / "recipe.resolved.yaml").write_text(f"stages:\n  - {{kind: ppo, init: {init}, reward: {{kind: coverage}}}}\n")
+        (d / "recipe.resolved.yaml").write_text(f"env: {{max_steps: {max_steps}}}\nstages:\n  - {{kind: ppo, init: {init}, reward: {{kind: coverage}}}}\n")
     training.training_curves(tmp_path / "runs", tmp_path / "figs")
-    assert panels == {"IL+RL (coverage reward)": ["my_il_rl"], "RL only (coverage reward)": ["my_rl"], "decision runs (training houses)": ["rl_lr1e-3"]}
+    # coverage over 1000-step episodes is not drawn beside coverage over the paper's 500
+    assert panels == {"IL+RL (coverage reward)": ["my_il_rl"], "RL only (coverage reward)": ["my_rl"], "decision runs (training houses)": ["rl_lr1e-3"],
+                      "beyond the paper: longer training episodes": ["my_il_rl_long"]}  # fmt: skip
 
 
 def test_training_curve_names_the_revision_where_a_curve_has_runs_of_two(tmp_path, monkeypatch):

@@ -64,7 +64,7 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     assert "1000 steps 21.0 (20.0–22.5)" in text and "2 episodes × 3 runs" in text
     assert "η=0.00: 21.0 (20.0–22.5), η=0.10: 15.5 (14.0–17.0)" in text
     assert "TRAINING houses, noise-free (the settings decision's evaluation), 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 31.0" in text
-    assert "TRAINING houses, noise-free (the study's training-house rollouts), 2 episodes × 1 run (m²): 1000 steps 33.0" in text
+    assert "TRAINING houses, noise-free (results/coverage_train: the studies' training-house rollouts), 2 episodes × 1 run (m²): 1000 steps 33.0" in text
     assert "episodes beyond the paper's noise sweep (2 episodes × 1 run, m²): η=0.30: 12.5" in text
     assert "doors drawn but passable, 2 episodes × 3 runs (m², mean and min–max over runs): 1000 steps 9.5 (9.0–10.0)" in text
     assert "within 1 m 0.250 / 0.500, within 2 m 0.500 / 0.750; top-1 within 1 m per house 0.00–0.50" in text

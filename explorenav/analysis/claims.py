@@ -171,6 +171,7 @@ def claims(results_root: Path) -> list[Claim]:
         _horizon_claim(r),
         _overtake_claim(r, "Frontier", "Beyond the paper: the 1000-step agent overtakes Frontier once odometry noise reaches 4%", HORIZON_AGENT),
         _noise_cost_claim(r, "Beyond the paper: noise hurts Frontier more than the 1000-step agent (η = 0 → 10%)", HORIZON_AGENT),
+        _crossing_claim(r, "Frontier", "Beyond the paper: past the paper's sweep (η = 15–30%), the 1000-step agent passes Frontier", HORIZON_AGENT),
     ]
     return rows
 
@@ -225,6 +226,36 @@ def _overtake_claim(results: Results, frontier: str, claim: str, learned: str = 
             tests.append(Paired(f"η={e}: learned", t.b, t.up, t.down, t.p))
     rule = f"per house, final coverage at each η of {', '.join(NOISE_CLAIM_ETAS)}: {'learned' if learned == 'IL+RL Map+RGB' else learned} > {frontier}"
     return Claim(claim, paper, ours, judge(tests, _missing(results, needs, also)) + _provenance(results, needs, also), rule)
+
+
+HIGH_NOISE_TASK, HIGH_NOISE_ETAS = "noise_high", ("0.15", "0.20", "0.30")  # the study's sweep past the paper's 10%
+
+
+def _crossing_claim(results: Results, frontier: str, claim: str, learned: str) -> Claim:
+    """Somewhere in HIGH_NOISE_ETAS, `learned` covers more than `frontier`. One sign test a level, each at
+    SIGN_TEST_P / (number of levels) (Bonferroni: the row looks at every level): holds at the lowest level whose
+    lead is shown, does not hold when `frontier`'s lead is shown at every level, not shown otherwise."""
+    task, etas = HIGH_NOISE_TASK, HIGH_NOISE_ETAS
+    paper = "— (the paper's sweep ends at 10%)"
+    alpha = SIGN_TEST_P / len(etas)
+    rule = (f"per house, final coverage at each η of {', '.join(etas)} ({task}): {learned} > {frontier}; holds at the lowest η whose lead "
+            f"is shown at p < {alpha:.3g} (0.05 / {len(etas)} levels), does not hold when {frontier}'s is shown at every η")
+    needs = [(c, task, e) for c in (learned, frontier) for e in etas]
+    stats = {e: (results.coverage(learned, task, e), results.coverage(frontier, task, e)) for e in etas}
+    ours = "; ".join(f"η={e}: learned {a} vs frontier {b}" for e, (a, b) in stats.items() if a and b) or "—"
+    missing = _missing(results, needs)
+    if missing:
+        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
+    tests = {e: paired(results, learned, frontier, task, e) for e in etas}
+    said = "; ".join(f"η={e}: {t}" for e, t in tests.items())
+    first = next((e for e, t in tests.items() if t.up > t.down and t.p is not None and t.p < alpha), None)
+    if first is not None:
+        verdict = f"holds from η = {first} (paired by house, sign test p = {tests[first].p:.2g} < {alpha:.3g}): {said}"
+    elif all(t.down > t.up and t.p is not None and t.p < alpha for t in tests.values()):
+        verdict = f"does not hold: {said}"
+    else:
+        verdict = f"not shown: {said}"
+    return Claim(claim, paper, ours, verdict + _provenance(results, needs), rule)
 
 
 def _loss_by_house(results: Results, curve: str, clean: tuple[str, str], hurt: tuple[str, str]) -> dict[int, float] | None:

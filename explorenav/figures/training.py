@@ -19,7 +19,8 @@ from explorenav.figures.style import Palette, curve_of, legend_name, palette, re
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
 # The panels of the training curve, by paradigm as the ablation figure splits them.
 OTHER_REWARDS = ("IL+RL Curiosity", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")
-TRAINING_PANELS = ("IL+RL (coverage reward)", "RL only (coverage reward)", "IL+RL, other rewards", "decision runs (training houses)", "other runs")
+TRAINING_PANELS = ("IL+RL (coverage reward)", "RL only (coverage reward)", "IL+RL, other rewards", "decision runs (training houses)",
+                   "beyond the paper: longer training episodes", "other runs")  # fmt: skip
 DECISIONS_DIR = "decisions"  # runs in a decisions/ folder (checkpoints/cpu/decisions/): the short runs that chose revision 2's settings
 
 
@@ -40,22 +41,38 @@ def _episodes_per_iteration(iterations: np.ndarray, episodes: np.ndarray) -> np.
     return np.diff(episodes, prepend=episodes[0] - first)
 
 
+def _resolved_recipe(run_dir: Path) -> dict | None:
+    """A run's recipe.resolved.yaml, or None where it cannot be read."""
+    import yaml
+
+    try:
+        recipe = yaml.safe_load((run_dir / "recipe.resolved.yaml").read_text())
+    except (OSError, ValueError):
+        return None
+    return recipe if isinstance(recipe, dict) else None
+
+
 def _training_panel(run: Path, run_dir: Path, curve: str | None) -> str:
-    """The TRAINING_PANELS entry of a run (`run`: its folder under the runs root): the decision runs apart, then
+    """The TRAINING_PANELS entry of a run (`run`: its folder under the runs root): the decision runs apart, and
+    runs trained on episodes of another length than the paper's (their coverage is over other episodes), then
     by its curve, else by its recipe (reward kind, a BC or checkpoint start)."""
+    from explorenav.config import EnvConfig
+
     if DECISIONS_DIR in run.parts[:-1]:
         return TRAINING_PANELS[3]
+    recipe = _resolved_recipe(run_dir)
+    paper_steps = EnvConfig.model_fields["max_steps"].default
+    if recipe is not None and (recipe.get("env") or {}).get("max_steps", paper_steps) != paper_steps:
+        return TRAINING_PANELS[4]
     if curve is not None:
         if curve in OTHER_REWARDS:
             return TRAINING_PANELS[2]
         return TRAINING_PANELS[1] if curve.startswith("RL ") else TRAINING_PANELS[0]
     try:
-        import yaml
-
-        stages = yaml.safe_load((run_dir / "recipe.resolved.yaml").read_text())["stages"]
+        stages = recipe["stages"]
         ppo = next(s for s in stages if s["kind"] == "ppo")
-    except (OSError, ValueError, KeyError, TypeError, StopIteration, AttributeError):
-        return TRAINING_PANELS[4]
+    except (KeyError, TypeError, StopIteration):
+        return TRAINING_PANELS[5]
     if (ppo.get("reward") or {}).get("kind", "coverage") != "coverage":
         return TRAINING_PANELS[2]
     imitated = any(s["kind"] == "bc" for s in stages) or ppo.get("init") not in (None, "previous", "scratch")
@@ -132,7 +149,7 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
         ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
         legend_below(ax)
-    axes[0][0].set_ylabel("mean episode coverage (m², 500 steps)")
+    axes[0][0].set_ylabel("mean coverage at training-episode end (m²)")
     fig.suptitle(f"Training curves on the training houses: running mean of the last {TRAINING_CURVE_WINDOW_EPISODES} episodes "
                  "(faint: each iteration's mean; seeds: their mean and min–max)", fontsize=10)  # fmt: skip
     return save_figure_files(fig, out, "training_curve", ("run", "steps", "true_coverage_m2", "smoothed_m2"), rows)

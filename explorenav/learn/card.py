@@ -181,7 +181,7 @@ def _at_line(what: str, s: dict) -> str:
 
 
 # Results roots of `eval --split train` a card reports, with what each was run for.
-TRAIN_SPLIT_RESULTS = (("decisions", "the settings decision's evaluation"), ("coverage_train", "the study's training-house rollouts"))
+TRAIN_SPLIT_RESULTS = (("decisions", "the settings decision's evaluation"), ("coverage_train", "results/coverage_train: the studies' training-house rollouts"))
 
 
 def _noise_line(s: dict, what: str) -> str:
