@@ -249,6 +249,11 @@ def test_horizon_rows_pair_the_1000_step_agent_with_il_rl_and_frontier(tmp_path)
     _summary(tmp_path, "coverage", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.00": 140.0})  # 20 of the gap of 80: 25%
     row = _row(claims(tmp_path), "Beyond the paper: training on 1000-step episodes")
     assert row.verdict.startswith("holds (paired by house") and "compares IL+RL Map+RGB, 1000-step training (revision 2, 1 seed)" in row.verdict
+    assert row.verdict.endswith("IL+RL Map+RGB (revision 1, 1 seed), Frontier (baseline)")  # nothing trained: no revision
+    _summary(tmp_path, "noise", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.00": 140.0, "0.10": 138.0})
+    _summary(tmp_path, "noise", "frontier", {"0.00": 200.0, "0.10": 180.0})
+    noise_cost = _row(claims(tmp_path), "Beyond the paper: noise hurts Frontier more")
+    assert noise_cost.verdict.endswith("compares Frontier (baseline), IL+RL Map+RGB, 1000-step training (revision 2, 1 seed)")
     assert row.ours.endswith("closes 25% of the gap to Frontier at 1000 steps (median over houses 25%)")
     assert "at 500 steps" not in row.ours  # summaries without per-episode values at 500 are not paired there
     for label, m500 in (("il_rl_map_rgb-ppo-last", 90.0), ("il_rl_map_rgb_h1000_r2-ppo-last", 85.0)):

@@ -106,7 +106,8 @@ def _missing(results: Results, needs: list[tuple[str, str, str]], also: Also | N
 
 
 def _provenance(results: Results, needs: list[tuple[str, str, str]], also: Also | None = None) -> str:
-    """A note when the measured curves of a row differ in recipe revision or number of training seeds."""
+    """A note when the measured curves of a row differ in recipe revision or number of training seeds (a baseline
+    counts as revision 1 with one seed; the note names it a baseline)."""
     also = also or {}
     found = {m.curve: m for m in (results.members(c, t, e, also=also.get(c, ())) for c, t, e in needs) if m is not None}
     if len({(m.revision, m.seeds) for m in found.values()}) <= 1:

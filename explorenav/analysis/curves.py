@@ -79,7 +79,14 @@ class Members:
     def seeds(self) -> int:
         return len(self.labels)
 
+    @property
+    def baseline(self) -> bool:
+        """A baseline of AGENT_ORDER: nothing trained, so no recipe revision and no training seeds."""
+        return all(label in AGENT_ORDER for label in self.labels)
+
     def describe(self) -> str:
+        if self.baseline:
+            return f"{self.curve} (baseline)"
         return f"{self.curve} (revision {self.revision}, {self.seeds} seed{'s' if self.seeds > 1 else ''})"
 
 
