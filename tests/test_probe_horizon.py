@@ -94,6 +94,11 @@ def test_bad_input_is_one_line_and_writes_nothing(fixture):
     empty = tmp / "empty"
     empty.mkdir()
     assert "no episode files" in cli_error(["probe", "horizon", empty, "--house-dir", houses, "--out", out])
+    shipped = tmp / "coverage_train" / "agent-ppo-last"  # a shipped result: its summary, not its episodes
+    shipped.mkdir(parents=True)
+    (shipped / "summary.json").write_text(json.dumps({"task": "coverage", "agent": "runs/x/ppo/last.pt", "steps": 1000, "runs": 1, "episodes": 100}))
+    assert ("play them again with `explorenav eval --task coverage --agent runs/x/ppo/last.pt --steps 1000 --runs 1 --episodes 100 --split train"
+            " --out runs/probe_inputs/coverage_train/agent-ppo-last`") in cli_error(["probe", "horizon", shipped, "--house-dir", houses, "--out", out])
     assert "no house file" in cli_error(["probe", "horizon", a, "--house-dir", tmp / "nowhere", "--out", out])
     house_path.write_text(house_path.read_text().replace("bedroom", "office"))  # not the house the episode was played in
     assert "edited or regenerated" in cli_error(["probe", "horizon", a, "--house-dir", houses, "--out", out])

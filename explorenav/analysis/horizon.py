@@ -76,6 +76,21 @@ def episode_paths(folder: Path, eta: float = 0.0) -> list[Path]:
     return sorted(Path(folder).glob(f"eta_{eta:.2f}/run*/ep*.json"))
 
 
+def _replay_hint(folder: Path, eta: float) -> str:
+    """For a results folder that has its summary but not its episodes (they are not shipped): the `explorenav
+    eval` command that plays them again, into a folder of their own (eval counts the summary's folder done)."""
+    try:
+        s = json.loads((folder / "summary.json").read_text())
+        task, agent, steps, runs, episodes = s["task"], s["agent"], int(s["steps"]), int(s["runs"]), int(s["episodes"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return ""
+    split = " --split train" if folder.parent.name.endswith("_train") else ""  # results/TASK_train/: eval --split train
+    noise = f" --noise {eta:g}" if task == "noise" else ""
+    out = Path("runs/probe_inputs") / folder.parent.name / folder.name
+    return (f"; its summary is here but episode files are not shipped: play them again with `explorenav eval --task {task}"
+            f" --agent {agent} --steps {steps} --runs {runs} --episodes {episodes}{noise}{split} --out {out}` (the same seeds give the same episodes)")
+
+
 def load_episodes(folder: str | Path, eta: float = 0.0) -> Episodes:
     """Every episode file of `folder` at noise `eta` (all runs); a one-line error on anything unreadable."""
     folder = Path(folder)
@@ -83,7 +98,7 @@ def load_episodes(folder: str | Path, eta: float = 0.0) -> Episodes:
         raise ExploreNavError(f"{folder}: no such results folder")
     paths = episode_paths(folder, eta)
     if not paths:
-        raise ExploreNavError(f"{folder}: no episode files (eta_{eta:.2f}/run*/ep*.json; an `explorenav eval` results folder)")
+        raise ExploreNavError(f"{folder}: no episode files (eta_{eta:.2f}/run*/ep*.json; an `explorenav eval` results folder)" + _replay_hint(folder, eta))
     cov, coll, xy, houses, records, agents = [], [], [], [], [], set()
     for p in paths:
         try:
