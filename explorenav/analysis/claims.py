@@ -51,15 +51,21 @@ class Paired:
     down: int
     p: float | None  # None: nothing to pair (a summary without per-episode finals, or other houses)
 
+    def shown_at(self, alpha: float) -> bool:
+        """a's lead over b is shown at significance `alpha`."""
+        return self.p is not None and self.up > self.down and self.p < alpha
+
+    def reversed_at(self, alpha: float) -> bool:
+        """b's lead over a is shown at significance `alpha`, by the same test."""
+        return self.p is not None and self.down > self.up and self.p < alpha
+
     @property
     def shown(self) -> bool:
-        """a's lead over b is shown."""
-        return self.p is not None and self.up > self.down and self.p < SIGN_TEST_P
+        return self.shown_at(SIGN_TEST_P)
 
     @property
     def reversed(self) -> bool:
-        """b's lead over a is shown, by the same test."""
-        return self.p is not None and self.down > self.up and self.p < SIGN_TEST_P
+        return self.reversed_at(SIGN_TEST_P)
 
     def __str__(self) -> str:
         if self.p is None:
@@ -249,10 +255,10 @@ def _crossing_claim(results: Results, frontier: str, claim: str, learned: str) -
         return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
     tests = {e: paired(results, learned, frontier, task, e) for e in etas}
     said = "; ".join(f"η={e}: {t}" for e, t in tests.items())
-    first = next((e for e, t in tests.items() if t.up > t.down and t.p is not None and t.p < alpha), None)
+    first = next((e for e, t in tests.items() if t.shown_at(alpha)), None)
     if first is not None:
         verdict = f"holds from η = {first} (paired by house, sign test p = {tests[first].p:.2g} < {alpha:.3g}): {said}"
-    elif all(t.down > t.up and t.p is not None and t.p < alpha for t in tests.values()):
+    elif all(t.reversed_at(alpha) for t in tests.values()):
         verdict = f"does not hold: {said}"
     else:
         verdict = f"not shown: {said}"
