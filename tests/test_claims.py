@@ -276,11 +276,11 @@ def test_crossing_row_holds_at_the_first_level_shown_after_the_correction_for_th
     assert _row(claims(tmp_path), start).verdict.startswith("not measured yet: IL+RL Map+RGB, 1000-step training (noise_high, η=0.15)")
     # behind by the same test at every level: does not hold
     _summary(tmp_path, "noise_high", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.15": 140.0, "0.20": 135.0, "0.30": 110.0}, runs=1)
-    assert _row(claims(tmp_path), start).verdict.startswith("does not hold: η=0.15: IL+RL Map+RGB, 1000-step training / Frontier: higher in 0, lower in 20")
+    assert _row(claims(tmp_path), start).verdict.startswith("does not hold: η=0.15: learned / Frontier: higher in 0, lower in 20")
     # ahead at 30% in 15 houses of 20: p = 0.041, shown at 0.05 but not at 0.05 / 3
     _summary(tmp_path, "noise_high", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.15": 140.0, "0.20": 135.0, "0.30": 120.0}, runs=1, houses=[1.0] * 15 + [-3.0] * 5)
     row = _row(claims(tmp_path), start)
-    assert row.verdict.startswith("not shown: ") and "η=0.30: IL+RL Map+RGB, 1000-step training / Frontier: higher in 15, lower in 5 houses (sign test p = 0.041)" in row.verdict
+    assert row.verdict.startswith("not shown: ") and "η=0.30: learned / Frontier: higher in 15, lower in 5 houses (sign test p = 0.041)" in row.verdict
     # ahead at 20% and 30% in 16 of 20 (p = 0.012 < 0.0167): holds from 20%
     _summary(tmp_path, "noise_high", "il_rl_map_rgb_h1000_r2-ppo-last", {"0.15": 140.0, "0.20": 150.0, "0.30": 120.0}, runs=1, houses=[1.0] * 16 + [-3.0] * 4)
     assert _row(claims(tmp_path), start).verdict.startswith("holds from η = 0.20 (paired by house, sign test p = 0.012 < 0.0167)")

@@ -218,21 +218,36 @@ def _horizon_claim(results: Results) -> Claim:
 NOISE_CLAIM_ETAS = ("0.04", "0.06", "0.08", "0.10")  # "once odometry noise reaches 4%": every level from 4% on
 
 
-def _overtake_claim(results: Results, frontier: str, claim: str, learned: str = "IL+RL Map+RGB") -> Claim:
-    """At every eta of NOISE_CLAIM_ETAS, `learned` covers more than `frontier` (the learned curve read from
-    one set of agents at every eta)."""
-    paper = "learned > frontier from η = 4%"
-    needs = [(c, "noise", e) for c in (learned, frontier) for e in NOISE_CLAIM_ETAS]
-    also: Also = {learned: tuple(("noise", e) for e in NOISE_CLAIM_ETAS)}
-    stats = {e: (results.coverage(learned, "noise", e, also=also[learned]), results.coverage(frontier, "noise", e)) for e in NOISE_CLAIM_ETAS}
-    ours = "; ".join(f"η={e}: learned {a.mean:.1f} vs frontier {b.mean:.1f}" for e, (a, b) in stats.items() if a and b) or "—"
-    tests = []
+@dataclass(frozen=True)
+class _PerEta:
+    """`learned` against `frontier` at each eta of a sweep, the learned curve read from one set of agents at every eta."""
+
+    needs: list[tuple[str, str, str]]
+    also: Also
+    ours: str
+    tests: dict[str, Paired]  # eta -> learned's lead, for the etas where both have results
+
+
+def _per_eta(results: Results, learned: str, frontier: str, task: str, etas: tuple[str, ...]) -> _PerEta:
+    needs = [(c, task, e) for c in (learned, frontier) for e in etas]
+    also: Also = {learned: tuple((task, e) for e in etas)}
+    stats = {e: (results.coverage(learned, task, e, also=also[learned]), results.coverage(frontier, task, e)) for e in etas}
+    ours = "; ".join(f"η={e}: learned {a} vs frontier {b}" for e, (a, b) in stats.items() if a and b) or "—"
+    tests = {}
     for e, (a, b) in stats.items():
         if a and b:
-            t = paired_houses("learned", results.house_means(learned, "noise", e, also[learned]), frontier, results.house_means(frontier, "noise", e))
-            tests.append(Paired(f"η={e}: learned", t.b, t.up, t.down, t.p))
+            t = paired_houses("learned", results.house_means(learned, task, e, also[learned]), frontier, results.house_means(frontier, task, e))
+            tests[e] = Paired(f"η={e}: learned", t.b, t.up, t.down, t.p)
+    return _PerEta(needs, also, ours, tests)
+
+
+def _overtake_claim(results: Results, frontier: str, claim: str, learned: str = "IL+RL Map+RGB") -> Claim:
+    """At every eta of NOISE_CLAIM_ETAS, `learned` covers more than `frontier`."""
+    paper = "learned > frontier from η = 4%"
+    sweep = _per_eta(results, learned, frontier, "noise", NOISE_CLAIM_ETAS)
     rule = f"per house, final coverage at each η of {', '.join(NOISE_CLAIM_ETAS)}: {'learned' if learned == 'IL+RL Map+RGB' else learned} > {frontier}"
-    return Claim(claim, paper, ours, judge(tests, _missing(results, needs, also)) + _provenance(results, needs, also), rule)
+    verdict = judge(list(sweep.tests.values()), _missing(results, sweep.needs, sweep.also))
+    return Claim(claim, paper, sweep.ours, verdict + _provenance(results, sweep.needs, sweep.also), rule)
 
 
 HIGH_NOISE_TASK, HIGH_NOISE_ETAS = "noise_high", ("0.15", "0.20", "0.30")  # the study's sweep past the paper's 10%
@@ -247,22 +262,19 @@ def _crossing_claim(results: Results, frontier: str, claim: str, learned: str) -
     alpha = SIGN_TEST_P / len(etas)
     rule = (f"per house, final coverage at each η of {', '.join(etas)} ({task}): {learned} > {frontier}; holds at the lowest η whose lead "
             f"is shown at p < {alpha:.3g} (0.05 / {len(etas)} levels), does not hold when {frontier}'s is shown at every η")
-    needs = [(c, task, e) for c in (learned, frontier) for e in etas]
-    stats = {e: (results.coverage(learned, task, e), results.coverage(frontier, task, e)) for e in etas}
-    ours = "; ".join(f"η={e}: learned {a} vs frontier {b}" for e, (a, b) in stats.items() if a and b) or "—"
-    missing = _missing(results, needs)
+    sweep = _per_eta(results, learned, frontier, task, etas)
+    missing = _missing(results, sweep.needs, sweep.also)
     if missing:
-        return Claim(claim, paper, ours, "not measured yet: " + ", ".join(missing), rule)
-    tests = {e: paired(results, learned, frontier, task, e) for e in etas}
-    said = "; ".join(f"η={e}: {t}" for e, t in tests.items())
-    first = next((e for e, t in tests.items() if t.shown_at(alpha)), None)
+        return Claim(claim, paper, sweep.ours, "not measured yet: " + ", ".join(missing), rule)
+    said = "; ".join(map(str, sweep.tests.values()))
+    first = next((e for e, t in sweep.tests.items() if t.shown_at(alpha)), None)
     if first is not None:
-        verdict = f"holds from η = {first} (paired by house, sign test p = {tests[first].p:.2g} < {alpha:.3g}): {said}"
-    elif all(t.reversed_at(alpha) for t in tests.values()):
+        verdict = f"holds from η = {first} (paired by house, sign test p = {sweep.tests[first].p:.2g} < {alpha:.3g}): {said}"
+    elif all(t.reversed_at(alpha) for t in sweep.tests.values()):
         verdict = f"does not hold: {said}"
     else:
         verdict = f"not shown: {said}"
-    return Claim(claim, paper, ours, verdict + _provenance(results, needs), rule)
+    return Claim(claim, paper, sweep.ours, verdict + _provenance(results, sweep.needs, sweep.also), rule)
 
 
 def _loss_by_house(results: Results, curve: str, clean: tuple[str, str], hurt: tuple[str, str]) -> dict[int, float] | None:
