@@ -228,6 +228,27 @@ def test_a_class_no_record_of_this_study_measured_takes_its_siblings_speed_on_th
     assert job_hours(jobs[0], 3_600_000, measured_rates(jobs, ours, siblings)) == pytest.approx((30.0, 60.0))  # its own records first
 
 
+def test_a_new_seed_s_training_stage_takes_the_speed_of_the_finished_stage_of_its_class_beside_it(tmp_path):
+    from explorenav.learn.recipe import recipe_yaml
+    from explorenav.learn.train import resolve_recipe
+    from explorenav.study.estimate import job_hours, measured_rates
+    from explorenav.study.jobs import Job, State, stage_rate_class
+
+    recipe = resolve_recipe(Path(__file__).parent.parent / "recipes/cpu/il_map_rgb.yaml")
+    bc_class = stage_rate_class(recipe, recipe.stage("bc"))
+    for run, status, time_s in (("shipped", "done", 7200), ("killed", "running", 60)):  # an unfinished log says nothing
+        (tmp_path / run / "bc").mkdir(parents=True)
+        (tmp_path / run / "recipe.resolved.yaml").write_text(recipe_yaml(recipe))
+        (tmp_path / run / "meta.json").write_text(json.dumps({"stages": {"bc": {"status": status}}}))
+        (tmp_path / run / "bc" / "metrics.csv").write_text(f"epoch,time_s\n1,{time_s / 10}\n10,{time_s}\n")
+    seed = Job("train/s1/bc", "bc", (), (), (str(tmp_path / "s1" / "bc" / "best.pt"),), 2, "epochs", bc_class, lambda: State("ready"))
+    other = Job("train/s1/ppo", "ppo", (), (), (str(tmp_path / "s1" / "ppo" / "last.pt"),), 2, "env steps", "ppo:map_rgb:small:cpu:coverage",
+                lambda: State("ready"))
+    rates = measured_rates([seed, other], [])
+    assert job_hours(seed, 10, rates) == pytest.approx((2.0, 4.0))  # 10 epochs in 7200 s on 2 CPUs
+    assert job_hours(other, 1000, rates) is None  # no finished PPO log of its class beside it
+
+
 def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):
 
     assert selected("noise/frontier", ("noise/frontier",)) and not selected("noise/frontier_pg", ("noise/frontier",))

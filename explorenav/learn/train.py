@@ -35,6 +35,8 @@ from explorenav.learn.stage import StageRun
 
 DEFAULT_RUNS_ROOT = "runs"
 TRAIN_LOCK = ".train.lock"  # OUT/.train.lock: held while a process trains in OUT (explorenav.locks)
+RUN_META_FILE = "meta.json"  # OUT/meta.json: the run's stages, counters and resumes
+RUN_RECIPE_FILE = "recipe.resolved.yaml"  # OUT/recipe.resolved.yaml: the recipe OUT trains, overrides applied
 
 
 def resolve_recipe(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), device: str | None = None) -> Recipe:
@@ -256,8 +258,8 @@ def train(
     out = Path(out_dir) if out_dir is not None else Path(DEFAULT_RUNS_ROOT) / Path(recipe_path).stem
     if progress is None:
         progress = True  # a bar on a terminal, plain lines on stderr otherwise (LiveProgress)
-    meta_path = out / "meta.json"
-    saved_recipe = out / "recipe.resolved.yaml"
+    meta_path = out / RUN_META_FILE
+    saved_recipe = out / RUN_RECIPE_FILE
     version = code_version()
     if meta_path.is_file() and not resume:
         raise ExploreNavError(f"{out} already holds a run (meta.json); pass --resume to continue it, or choose another --out")
@@ -278,7 +280,7 @@ def train(
 def _reopen_run(recipe: Recipe, out: Path, version: str, need_demos: bool) -> "RunMeta":
     """The run in `out` to resume with `recipe`: its meta.json, with this resumption (and any allowed
     recipe change, rewritten into recipe.resolved.yaml) logged under "resumed"."""
-    meta_path, saved_recipe = out / "meta.json", out / "recipe.resolved.yaml"
+    meta_path, saved_recipe = out / RUN_META_FILE, out / RUN_RECIPE_FILE
     try:
         old = yaml.safe_load(saved_recipe.read_text())
         import json

@@ -8,7 +8,9 @@ in CPU seconds per unit of work, comes from:
    study runner finished, with its units of work, wall time and CPUs;
 2. else what the jobs' own commands measured, however they were started: the
    training logs (time_s of ppo/metrics.csv, bc/metrics.csv), the evaluations'
-   timing.jsonl, the downstream summaries' wall time.
+   timing.jsonl, the downstream summaries' wall time; for a training stage, also
+   the finished logs of the same class of stage in the run folders beside its own
+   (a new seed's BC stage takes the shipped BC stage's speed);
 3. else the records of the other studies beside it (RESULTS/study/*/records.jsonl)
    finished on this host: a new study's evaluations and BC stages take the
    speed its sibling studies measured for the same class of work.
@@ -29,7 +31,7 @@ import time
 from pathlib import Path
 
 from explorenav.io import append_jsonl
-from explorenav.study.jobs import Job
+from explorenav.study.jobs import Job, stage_rate_class
 
 
 def read_records(path: Path) -> list[dict]:
@@ -86,6 +88,32 @@ def _own_measurements(job: Job) -> list[tuple[float, float]]:
     return []
 
 
+def _stage_logs_beside(job: Job) -> list[tuple[float, float]]:
+    """(units, CPU seconds) of the finished training logs of `job`'s rate class in the run folders beside
+    its own (RUNS/*/KIND/metrics.csv, each run's class read from its recipe.resolved.yaml)."""
+    if job.kind not in ("bc", "ppo"):
+        return []
+    from explorenav.errors import ExploreNavError
+    from explorenav.learn.train import RUN_META_FILE, RUN_RECIPE_FILE, resolve_recipe
+
+    stage_dir = Path(job.writes[0]).parent
+    out = []
+    for log in sorted(stage_dir.parent.parent.glob(f"*/{job.kind}/metrics.csv")):
+        run = log.parent.parent
+        if run == stage_dir.parent:
+            continue
+        try:
+            done = json.loads((run / RUN_META_FILE).read_text())["stages"][job.kind]["status"] == "done"
+            recipe = resolve_recipe(run / RUN_RECIPE_FILE)
+        except (OSError, ValueError, KeyError, TypeError, ExploreNavError):
+            continue
+        stage = recipe.stage(job.kind)
+        found = _metrics_rate(log, "steps" if job.kind == "ppo" else "epoch")
+        if done and stage is not None and stage_rate_class(recipe, stage) == job.rate_class and found and found[0] > 0:
+            out.append((found[0], found[1] * job.cpus))
+    return out
+
+
 def _agent_key(rate_class: str, agent: str) -> str:
     return f"{rate_class}@{agent}"
 
@@ -126,6 +154,12 @@ def measured_rates(jobs: list[Job], records: list[dict], siblings: list[dict] = 
             for key in keys:
                 add(own, key, units, cpu_s)
     rates.update({key: s / u for key, (u, s) in own.items() if u > 0})
+    logs: dict[str, list[float]] = {}
+    for job in jobs:
+        if job.rate_class not in rates:
+            for units, cpu_s in _stage_logs_beside(job):
+                add(logs, job.rate_class, units, cpu_s)
+    rates.update({key: s / u for key, (u, s) in logs.items() if u > 0})
     beside: dict[str, list[float]] = {}
     for r in siblings:
         if r.get("units", 0) > 0 and r.get("rate_class") and r["rate_class"] not in rates:

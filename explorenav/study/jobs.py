@@ -128,6 +128,12 @@ def _demo_jobs(study: Study) -> list[Job]:
 STAGE_CHECKPOINT = {"bc": "bc/best.pt", "ppo": "ppo/last.pt"}  # what an evaluation of NAME/STAGE loads
 
 
+def stage_rate_class(recipe, stage) -> str:
+    """What decides a training stage's speed: its kind, the policy's inputs and encoder, the device, and a PPO stage's reward."""
+    cls = f"{stage.kind}:{recipe.model.variant}:{recipe.model.encoder}:{recipe.device}"
+    return cls + (f":{stage.reward.kind}" if stage.kind == "ppo" else "")
+
+
 def _training_jobs(t: Training) -> list[Job]:
     from explorenav.learn.train import resolve_recipe
 
@@ -149,9 +155,7 @@ def _training_jobs(t: Training) -> list[Job]:
         argv = ["train", "--recipe", t.recipe, "--out", t.out, "--resume", "--until", kind]
         for s in t.set:
             argv += ["--set", s]
-        cls = f"{kind}:{recipe.model.variant}:{recipe.model.encoder}:{recipe.device}"
-        if kind == "ppo":
-            cls += f":{stage.reward.kind}"
+        cls = stage_rate_class(recipe, stage)
         cpus = 2 if kind == "bc" else max(2, stage.n_envs if stage.workers is None else stage.workers)
         jobs.append(
             Job(f"train/{t.name}/{kind}", kind, tuple(argv), tuple(reads), (_norm(Path(t.out) / STAGE_CHECKPOINT[kind]),), cpus, unit, cls,
@@ -165,16 +169,16 @@ def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
     import yaml
 
     from explorenav.learn.recipe import recipe_dict
-    from explorenav.learn.train import resume_changes
+    from explorenav.learn.train import RUN_META_FILE, RUN_RECIPE_FILE, resume_changes
 
     out = Path(t.out)
-    meta_path = out / "meta.json"
+    meta_path = out / RUN_META_FILE
     if not meta_path.is_file():
         start = _continued_steps(recipe) if kind == "ppo" else 0
         return State("ready", f"not started; continues from {start:,} steps" if start else "not started", units - start)
     try:
         meta = json.loads(meta_path.read_text())
-        saved = yaml.safe_load((out / "recipe.resolved.yaml").read_text())
+        saved = yaml.safe_load((out / RUN_RECIPE_FILE).read_text())
         stages = meta["stages"]
     except (OSError, ValueError, KeyError, yaml.YAMLError) as err:
         return State("stale", f"{out}: run files unreadable ({type(err).__name__})", units, runnable=False)
