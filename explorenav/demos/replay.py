@@ -239,6 +239,30 @@ def _kept_entries(results: dict[str, dict], meta_of: dict[str, dict], dropped: l
     return entries
 
 
+def _index(demo_file: Path, house_dir: str | Path, folder: Path, entries: list[dict], dropped: list[dict], stats: dict, chunk_steps: int,
+           val_fraction: float, split_seed: int, tolerance_m: float, tolerance_rad: float, door_mode: str | None) -> dict:  # fmt: skip
+    """The dataset's index.json: what was replayed from what, with which settings, each kept demo's entry and the dropped ones."""
+    from explorenav.io import file_sha256
+
+    return {
+        "schema": DATASET_SCHEMA,
+        "version": DATASET_VERSION,
+        "chunk_steps": chunk_steps,
+        "image_size": _image_size(folder / entries[0]["chunks"][0]) if entries[0]["chunks"] else None,
+        "demo_file": str(demo_file),
+        "demo_file_sha256": file_sha256(demo_file),
+        "house_dir": str(house_dir),
+        "val_fraction": val_fraction,
+        "split_seed": split_seed,
+        "tolerance_m": tolerance_m,
+        "tolerance_rad": tolerance_rad,
+        "door_mode": door_mode,
+        "demos": entries,
+        "dropped": dropped,
+        "stats": stats,
+    }
+
+
 def replay_demos(
     demo_file: str | Path,
     house_dir: str | Path,
@@ -261,8 +285,6 @@ def replay_demos(
     "bytes_per_step", "seconds", "workers", "max_divergence_m"}. `door_mode` (open, passable, closed)
     replays every demo with it instead of its own; the index records it.
     """
-    from explorenav.io import file_sha256
-
     t0 = time.perf_counter()
     demo_file, out_dir = Path(demo_file), Path(out_dir)
     _check_replay_options(out_dir, tolerance_m, tolerance_rad, val_fraction, chunk_steps, door_mode, overwrite)
@@ -280,24 +302,7 @@ def replay_demos(
         if not entries:
             raise ExploreNavError(f"{demo_file}: no demo could be replayed ({len(dropped)} dropped; first: {dropped[0]['reason'] if dropped else 'none'})")
         stats = _dataset_stats(entries, tmp)
-        size, steps = stats["size_bytes"], stats["steps"]
-        index = {
-            "schema": DATASET_SCHEMA,
-            "version": DATASET_VERSION,
-            "chunk_steps": chunk_steps,
-            "image_size": _image_size(tmp / entries[0]["chunks"][0]) if entries[0]["chunks"] else None,
-            "demo_file": str(demo_file),
-            "demo_file_sha256": file_sha256(demo_file),
-            "house_dir": str(house_dir),
-            "val_fraction": val_fraction,
-            "split_seed": split_seed,
-            "tolerance_m": tolerance_m,
-            "tolerance_rad": tolerance_rad,
-            "door_mode": door_mode,
-            "demos": entries,
-            "dropped": dropped,
-            "stats": stats,
-        }
+        index = _index(demo_file, house_dir, tmp, entries, dropped, stats, chunk_steps, val_fraction, split_seed, tolerance_m, tolerance_rad, door_mode)
         write_json_atomic(tmp / INDEX_FILE, index)
         _swap_in(tmp, out_dir)
     except BaseException:
@@ -310,8 +315,8 @@ def replay_demos(
         "kept": len(entries),
         "dropped": dropped,
         "splits": stats["splits"],
-        "steps": steps,
-        "size_bytes": size,
+        "steps": stats["steps"],
+        "size_bytes": stats["size_bytes"],
         "bytes_per_step": stats["bytes_per_step"],
         "seconds": round(time.perf_counter() - t0, 2),
         "workers": workers,
