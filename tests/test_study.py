@@ -438,6 +438,7 @@ def test_the_shipped_paper_study_expands(monkeypatch):
     assert jobs["train/il_rl_map_rgb_3m2/ppo"].deps == ["houses/train", "train/il_rl_map_rgb/ppo"]  # continues the finished run
     # a noise sweep takes its eta = 0 pass from the coverage results of the same agent: after them
     assert "coverage/frontier" in jobs["noise/frontier"].deps and "coverage/frontier" not in jobs["noise_high/frontier"].deps
+    assert jobs["noise/frontier"].size == 5 * jobs["coverage/frontier"].size  # eta = 2..10%: its own work, the plan's cost
     # the no-exploration SPL episodes are the same for every agent: made by the first SPL job, which alone the others wait for
     assert jobs["spl/straight"].deps == ["houses/test", "localization/straight", "spl/il_rl_map_rgb-ppo-last"]
     # docs/slam.md's tables: the recording, then its map study; the descriptor choice on training houses

@@ -438,7 +438,7 @@ def expand(study: Study) -> list[Job]:
 def _after_coverage(evaluations: dict[str, tuple[Evaluation, Job]]) -> None:
     """A noise sweep through eta = 0 takes that pass from the same agent's coverage results
     (explorenav.tasks.results.shared_rows): it reads them, so it runs after a coverage job of the same
-    episodes, runs and steps."""
+    episodes, runs and steps, and its own work is the other etas (what the plan costs before either ran)."""
     from explorenav.tasks.evaluate import task_etas
 
     for ev, job in evaluations.values():
@@ -448,6 +448,7 @@ def _after_coverage(evaluations: dict[str, tuple[Evaluation, Job]]) -> None:
         found = evaluations.get(f"coverage/{label}")
         if found is not None and (found[0].steps, found[0].runs, found[0].episodes, found[0].split) == (ev.steps, ev.runs, ev.episodes, ev.split):
             job.reads = (*job.reads, found[1].writes[0])
+            job.size -= found[1].size  # the coverage job's size is the eta = 0 pass
 
 
 def _inside(path: str, folder: str) -> bool:
