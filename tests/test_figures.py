@@ -129,6 +129,16 @@ def test_ablations_lay_out_the_papers_panels_and_name_what_is_missing(fixture_re
     assert "no coverage results" in paper.ablations(fixture_results / "nothing", fixture_results / "figs2")
 
 
+def test_an_ablation_curve_drawn_from_revision_2_says_so_in_its_legend(fixture_results, monkeypatch):
+    results = fixture_results / "results"
+    _write(results, "coverage", "il_rl_map_rgb_r2_s0-ppo-last", _coverage(70.0, agent="il_rl_map_rgb_r2_s0-ppo-last"))
+    legends = []
+    plot = paper._plot_curve
+    monkeypatch.setattr(paper, "_plot_curve", lambda ax, curve, label, s: legends.append(label) or plot(ax, curve, label, s))
+    paper.ablations(results, fixture_results / "figs")
+    assert legends.count("IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)") == 3  # in each panel
+
+
 def test_affordance_draws_the_papers_pair_and_every_agents_loss(fixture_results):
     results = fixture_results / "results"
     _write(results, "affordance", "frontier", _coverage(20.0, agent="frontier"))

@@ -216,7 +216,7 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
                 missing.append(name)
                 rows.append((title, name, "not measured", "", "", ""))
                 continue
-            drawn = _plot_curve(ax, _time_curve(r, "coverage", s), f"{name} ({_summary_counts(r, 'coverage', s)})", s)
+            drawn = _plot_curve(ax, _time_curve(r, "coverage", s), f"{s.name} ({_summary_counts(r, 'coverage', s)})", s)  # says its revision
             rows += [(title, name, *row) for row in drawn]
         if missing:
             ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
