@@ -96,11 +96,38 @@ def _training_lines(files: list[tuple[Path, Path, Path]]) -> dict[str, list]:
     return lines
 
 
+def _draw_run_group(ax, group: list, pal: Palette, revised: set) -> list[tuple]:
+    """One curve's training runs (`group`: its seeds, or one run) on `ax`: the seeds' mean and min–max band
+    where they log the same steps, else each run's running mean over its faint per-iteration means.
+    Returns the CSV rows (run, steps, true coverage, smoothed)."""
+    run, _, label, steps, cov, smooth = group[0]
+    style, name = pal.style(label), legend_name(label) if curve_of(label) is not None else run.name
+    if curve_of(label) in revised:  # a curve with runs of two revisions: each says which, the older one dash-dotted
+        seed = seed_of(label)
+        name += f" (revision {revision_of(label)}" + (f", seed {seed[1]})" if seed and len(group) == 1 else ")")
+        style = pal.style(label, stands_in=revision_of(label) > 1)
+    if len(steps) > 1 and steps[0] > steps[1] - steps[0]:  # the log starts mid-training: a run continuing another
+        name += f" (continued from {(steps[0] - (steps[1] - steps[0])) / 1e6:g}M steps)"
+    same_steps = all(np.array_equal(g[3], steps) for g in group)
+    if len(group) > 1 and same_steps:
+        seeds = np.array([g[5] for g in group])
+        ax.fill_between(steps, seeds.min(axis=0), seeds.max(axis=0), color=style.colour, alpha=0.18, linewidth=0)
+        ax.plot(steps, seeds.mean(axis=0), label=f"{name} ({len(group)} seeds)", gid=label, **style.kw())
+    rows = []
+    for g_run, _, g_label, g_steps, g_cov, g_smooth in group:
+        if len(group) == 1 or not same_steps:
+            ax.plot(g_steps, g_cov, color=style.colour, alpha=0.1, linewidth=0.5)
+            seed = seed_of(g_label)
+            ax.plot(g_steps, g_smooth, label=name + (f" (seed {seed[1]})" if seed and len(group) > 1 else ""), gid=g_label, **style.kw())
+        rows += [(str(g_run), int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(g_steps, g_cov, g_smooth)]
+    return rows
+
+
 def training_curves(runs: Path | list[Path], out: Path, results: Path | None = None) -> list[Path] | str:
     """Mean episode true coverage against env steps, one line per finished PPO stage under `runs` (one root
     or several; a run still training is left out until its stage is done), in panels by paradigm.
 
-    Each PPO iteration logs the mean of its few episodes (4 in the cpu recipes), so each line is the
+    Each PPO iteration logs the mean of its few episodes (4 in revision 1's cpu recipes, 16 in revision 2's), so each line is the
     running mean over the last TRAINING_CURVE_WINDOW_EPISODES episodes (running_mean), over the faint
     per-iteration means; a curve's training seeds are drawn as the mean of their lines, the band their min–max.
     Colours are the agents' (explorenav.figures.style), from the palette of `results` when given.
@@ -124,25 +151,7 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
     rows = []
     for ax, (title, groups) in zip(axes[0], panels.items()):
         for group in groups:
-            run, _, label, steps, cov, smooth = group[0]
-            style, name = pal.style(label), legend_name(label) if curve_of(label) is not None else run.name
-            if curve_of(label) in revised:  # a curve with runs of two revisions: each says which, the older one dash-dotted
-                seed = seed_of(label)
-                name += f" (revision {revision_of(label)}" + (f", seed {seed[1]})" if seed and len(group) == 1 else ")")
-                style = pal.style(label, stands_in=revision_of(label) > 1)
-            if len(steps) > 1 and steps[0] > steps[1] - steps[0]:  # the log starts mid-training: a run continuing another
-                name += f" (continued from {(steps[0] - (steps[1] - steps[0])) / 1e6:g}M steps)"
-            same_steps = all(np.array_equal(g[3], steps) for g in group)
-            if len(group) > 1 and same_steps:
-                seeds = np.array([g[5] for g in group])
-                ax.fill_between(steps, seeds.min(axis=0), seeds.max(axis=0), color=style.colour, alpha=0.18, linewidth=0)
-                ax.plot(steps, seeds.mean(axis=0), label=f"{name} ({len(group)} seeds)", gid=label, **style.kw())
-            for g_run, _, g_label, g_steps, g_cov, g_smooth in group:
-                if len(group) == 1 or not same_steps:
-                    ax.plot(g_steps, g_cov, color=style.colour, alpha=0.1, linewidth=0.5)
-                    seed = seed_of(g_label)
-                    ax.plot(g_steps, g_smooth, label=name + (f" (seed {seed[1]})" if seed and len(group) > 1 else ""), gid=g_label, **style.kw())
-                rows += [(str(g_run), int(st), round(float(cv), 3), round(float(sm), 3)) for st, cv, sm in zip(g_steps, g_cov, g_smooth)]
+            rows += _draw_run_group(ax, group, pal, revised)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("env steps (millions)")
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
