@@ -70,9 +70,11 @@ evaluations:
     results: noise_high
   # beyond the paper (issue 41): the diagnostics' rollouts, on the training houses only
   # (explorenav probe horizon results/coverage_train/il_rl_map_rgb_h1000_r2-ppo-last results/coverage_train/il_rl_map_rgb_r2_s0-ppo-last)
+  # RL only's seed 0 at full length on the training houses, beside its 0.4M decision run (results/decisions):
+  # whether 3e-4 still holds at 1.6M is judged there, never on the test houses (docs/learning.md)
   - task: coverage
     split: train
-    agents: [il_rl_map_rgb_h1000_r2/ppo, il_rl_map_rgb_r2_s0/ppo]
+    agents: [il_rl_map_rgb_h1000_r2/ppo, il_rl_map_rgb_r2_s0/ppo, rl_map_rgb_r2_s0/ppo]
     steps: 1000
     runs: 1
     results: coverage_train
