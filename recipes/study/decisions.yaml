@@ -25,11 +25,16 @@ trainings:
   # and covers less at 500 steps (docs/learning.md), so the candidates above 1e-4 are dropped for IL+RL.
   - {name: rl_map_rgb_b16_lr1e-3, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
      out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-3, set: [ppo.lr=1e-3]}
+  # RL only at full length: revision 2's 3e-4 (seed 0, recipes/study/revision2.yaml) lost coverage on the training
+  # houses between 0.4M and 1.6M steps (docs/learning.md, "RL only at full length"); 1e-4, its tie at 0.4M, run as long
+  - {name: rl_map_rgb_b16_lr1e-4_1m6, recipe: recipes/cpu/decisions/rl_map_rgb.yaml,
+     out: checkpoints/cpu/decisions/rl_map_rgb_b16_lr1e-4_1m6, set: [ppo.lr=1e-4, ppo.total_steps=1600000]}
 evaluations:
   - task: coverage
     split: train
     agents: [il_rl_map_rgb_b16_lr1e-4/ppo, rl_map_rgb_b16_lr3e-4/ppo, il_rl_map_rgb_b16_lr3e-5/ppo,
-             il_rl_map_rgb_b16_lr1e-5/ppo, rl_map_rgb_b16_lr1e-4/ppo, rl_map_rgb_b16_lr1e-3/ppo]
+             il_rl_map_rgb_b16_lr1e-5/ppo, rl_map_rgb_b16_lr1e-4/ppo, rl_map_rgb_b16_lr1e-3/ppo,
+             rl_map_rgb_b16_lr1e-4_1m6/ppo]
     steps: 1000
     runs: 1
     results: decisions
