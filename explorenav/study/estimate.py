@@ -156,7 +156,7 @@ def measured_rates(jobs: list[Job], records: list[dict], siblings: list[dict] = 
     rates.update({key: s / u for key, (u, s) in own.items() if u > 0})
     logs: dict[str, list[float]] = {}
     for job in jobs:
-        if job.rate_class not in rates:
+        if job.rate_class not in rates and job.rate_class not in logs:  # a class's logs read once, for its first job
             for units, cpu_s in _stage_logs_beside(job):
                 add(logs, job.rate_class, units, cpu_s)
     rates.update({key: s / u for key, (u, s) in logs.items() if u > 0})
