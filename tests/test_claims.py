@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import explorenav.analysis.curves as curves
 from explorenav.analysis.claims import claims, write_claims
 
 
@@ -295,3 +296,22 @@ def test_a_row_reads_one_set_of_agents_across_its_tasks(tmp_path):
     never = _row(claims(tmp_path), "The same, with the learned policy that never saw")
     assert "IL+RL Map+RGB 110.0 → 30.0 m²" in never.ours and "compares" not in never.verdict
     assert "IL+RL Map+RGB 150.0" in _row(claims(tmp_path), "IL+RL beats IL only and RL only (Map+RGB;").ours
+
+
+def test_input_rows_pair_each_paradigm_at_one_recipe_revision(tmp_path, monkeypatch):
+    """An input ablation holds the learner fixed: RL Map+RGB's revision 2 is not paired with revision 1's RL Map."""
+    _summary(tmp_path, "coverage", "rl_map_rgb-ppo-last", {"0.00": 60.0})
+    _summary(tmp_path, "coverage", "rl_map-ppo-last", {"0.00": 59.0}, houses=[1.0] * 10 + [-1.0] * 10)
+    _summary(tmp_path, "coverage", "rl_map_rgb_r2_s0-ppo-last", {"0.00": 40.0})
+    row = _row(claims(tmp_path), "The RGB input helps")
+    assert row.ours.startswith("revision 1: RL Map+RGB 60.0 (58.0–62.0, 3 runs); RL Map 59.0")
+    assert "(RL Map+RGB revision 2 not paired: RL Map has none)" in row.ours
+    assert row.verdict.startswith("not measured yet:") and "RL Map+RGB / RL Map" not in row.verdict  # 10 up, 10 down: no reverse
+    assert row.rule.startswith("per house, final coverage, each pair at one recipe revision")
+    # once RL Map has a revision 2, the pair moves to it, and its reverse is shown there
+    _summary(tmp_path, "coverage", "rl_map_r2-ppo-last", {"0.00": 70.0})
+    monkeypatch.setitem(curves.CURVES, "RL Map", ("rl_map_r2-ppo-last", "rl_map-ppo-last"))
+    monkeypatch.setitem(curves.REVISIONS, "rl_map_r2-ppo-last", 2)
+    row = _row(claims(tmp_path), "The RGB input helps")
+    assert row.ours.startswith("revision 2: RL Map+RGB 40.0") and row.verdict.startswith(
+        "does not hold: RL Map+RGB / RL Map: higher in 0, lower in 20 houses")

@@ -115,7 +115,12 @@ def _provenance(results: Results, needs: list[tuple[str, str, str]], also: Also 
     """A note when the measured curves of a row differ in recipe revision or number of training seeds (a baseline
     counts as revision 1 with one seed; the note names it a baseline)."""
     also = also or {}
-    found = {m.curve: m for m in (results.members(c, t, e, also=also.get(c, ())) for c, t, e in needs) if m is not None}
+    return _mix(m for m in (results.members(c, t, e, also=also.get(c, ())) for c, t, e in needs) if m is not None)
+
+
+def _mix(members) -> str:
+    """'; compares ...' naming each curve's revision and seeds, when `members` differ in them; else ''."""
+    found = {m.curve: m for m in members}
     if len({(m.revision, m.seeds) for m in found.values()}) <= 1:
         return ""
     return "; compares " + ", ".join(m.describe() for m in found.values())
@@ -131,6 +136,30 @@ def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str
     tests = [paired(results, a, b, task, eta) for a, b in pairs if stats[a] and stats[b]]
     rule = "per house, final coverage: " + ", ".join(f"{a} > {b}" for a, b in pairs)
     return Claim(claim, paper, ours, judge(tests, missing) + _provenance(results, needs), rule)
+
+
+def _one_learner_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]], task: str = "coverage",
+                       eta: str = "0.00") -> Claim:
+    """Every (a, b) of `pairs`: a covers more than b, the two read at one recipe revision, the newest both have
+    results at: an input ablation holds the learner fixed (docs/claims.md). A newer revision of one curve without
+    a partner at it is named, not paired."""
+    parts, tests, missing, held = [], [], [], []
+    for a, b in pairs:
+        revs = {c: results.revisions(c, task, eta) for c in (a, b)}
+        common = revs[a] & revs[b]
+        if not common:
+            missing += _missing(results, [(c, task, eta) for c in (a, b)]) or [f"{a} and {b} at one recipe revision"]
+            parts += [f"{c} {results.coverage(c, task, eta)} (unpaired)" for c in (a, b) if revs[c]]
+            continue
+        rev = max(common)
+        stat = {c: results.coverage(c, task, eta, revision=rev) for c in (a, b)}
+        unpaired = [f"{c} revision {r} not paired: {b if c == a else a} has none" for c in (a, b) for r in sorted(revs[c]) if r > rev]
+        parts.append(f"revision {rev}: {a} {stat[a]}; {b} {stat[b]}" + "".join(f" ({u})" for u in unpaired))
+        tests.append(paired_houses(a, results.house_means(a, task, eta, revision=rev), b, results.house_means(b, task, eta, revision=rev)))
+        held += [results.members(c, task, eta, revision=rev) for c in (a, b)]
+    rule = ("per house, final coverage, each pair at one recipe revision (the newest both have): "
+            + ", ".join(f"{a} > {b}" for a, b in pairs))
+    return Claim(claim, paper, "; ".join(parts) or "—", judge(tests, missing) + _mix(held), rule)
 
 
 def _order_claim(results: Results, claim: str, paper: str, order: list[str], task: str = "coverage", eta: str = "0.00") -> Claim:
@@ -165,8 +194,10 @@ def claims(results_root: Path) -> list[Claim]:
         for x in INPUTS
     ]  # fmt: skip
     rows += [
-        _pairs_claim(r, "The RGB input helps (ablation, left)", "Map+RGB > Map, for RL, IL and IL+RL", [(f"{p} Map+RGB", f"{p} Map") for p in PARADIGMS]),
-        _pairs_claim(r, "The map input helps (ablation, centre)", "Map+RGB > RGB, for RL, IL and IL+RL", [(f"{p} Map+RGB", f"{p} RGB") for p in PARADIGMS]),
+        _one_learner_claim(r, "The RGB input helps (ablation, left)", "Map+RGB > Map, for RL, IL and IL+RL",
+                           [(f"{p} Map+RGB", f"{p} Map") for p in PARADIGMS]),
+        _one_learner_claim(r, "The map input helps (ablation, centre)", "Map+RGB > RGB, for RL, IL and IL+RL",
+                           [(f"{p} Map+RGB", f"{p} RGB") for p in PARADIGMS]),
         _variance_claim(r),
         _pairs_claim(r, "The coverage reward beats extrinsic rewards (IL+RL Map+RGB; ablation, right)", "coverage > extrinsic at 1/m² and 4/m²",
                      [("IL+RL Map+RGB", "IL+RL extrinsic 1/m²"), ("IL+RL Map+RGB", "IL+RL extrinsic 4/m²")]),

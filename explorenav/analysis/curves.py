@@ -123,16 +123,23 @@ class Results:
         return s is not None and eta in s["by_eta"] and step in s["by_eta"][eta]["at"]
 
     def members(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000",
-                also: tuple[tuple[str, str], ...] = ()) -> Members | None:
+                also: tuple[tuple[str, str], ...] = (), revision: int | None = None) -> Members | None:
         """The labels that stand for `curve` in `task` at `eta` up to `step`: its seeds when every one has
         results, else the first label of CURVES that has; None when none has. `also`: more (task, eta)
         pairs the same labels must have results in, so that a row comparing a curve across tasks or noise
-        levels reads one set of agents throughout."""
+        levels reads one set of agents throughout. `revision`: only agents of that recipe revision."""
         needs = ((task, eta), *also)
-        for labels, revision in self._candidates(curve):
+        for labels, rev in self._candidates(curve):
+            if revision not in (None, rev):
+                continue
             if all(self.has_results(t, label, e, step) for label in labels for t, e in needs):
-                return Members(curve, labels, revision)
+                return Members(curve, labels, rev)
         return None
+
+    def revisions(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000") -> set[int]:
+        """The recipe revisions at which `curve` has results in `task` at `eta` up to `step`."""
+        revs = {rev for _, rev in self._candidates(curve)}
+        return {rev for rev in revs if self.members(curve, task, eta, step, revision=rev) is not None}
 
     @staticmethod
     def _candidates(curve: str):
@@ -143,10 +150,10 @@ class Results:
             yield (label,), REVISIONS.get(label, 1)
 
     def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000",
-                 also: tuple[tuple[str, str], ...] = ()) -> Stat | None:
+                 also: tuple[tuple[str, str], ...] = (), revision: int | None = None) -> Stat | None:
         """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated
-        (`also`: as for `members`)."""
-        m = self.members(curve, task, eta, step, also)
+        (`also`, `revision`: as for `members`)."""
+        m = self.members(curve, task, eta, step, also, revision)
         if m is None:
             return None
         stats = [(s["by_eta"][eta]["at"][step], s["runs"]) for s in (self.summary(task, label) for label in m.labels)]
@@ -157,12 +164,13 @@ class Results:
         return Stat(sum(means) / len(means), min(means), max(means), stats[0][1], means)
 
     def house_means(self, curve: str, task: str = "coverage", eta: str = "0.00",
-                    also: tuple[tuple[str, str], ...] = (), step: str | None = None) -> dict[int, float] | None:
+                    also: tuple[tuple[str, str], ...] = (), step: str | None = None,
+                    revision: int | None = None) -> dict[int, float] | None:
         """A curve's final coverage (m²), or its coverage at `step`, per benchmark house (episode index //
         STARTS_PER_HOUSE, as the episode set is laid out): the mean over the house's starts and runs, then
-        over seeds; None when not evaluated or when a summary has no per-episode values there (`also`: as
-        for `members`)."""
-        m = self.members(curve, task, eta, step or "1000", also)
+        over seeds; None when not evaluated or when a summary has no per-episode values there (`also`,
+        `revision`: as for `members`)."""
+        m = self.members(curve, task, eta, step or "1000", also, revision)
         if m is None:
             return None
         per_seed = [_house_means(self.summary(task, label), eta, step) for label in m.labels]
