@@ -139,6 +139,22 @@ def test_an_ablation_curve_drawn_from_revision_2_says_so_in_its_legend(fixture_r
     assert legends.count("IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)") == 3  # in each panel
 
 
+def test_an_ablation_pair_is_drawn_at_one_revision_and_no_panel_clips_its_curves(fixture_results, monkeypatch):
+    """The claims' rule: an ablation holds the learner fixed. IL+RL Map exists at revision 1 only, so the RGB
+    panel draws IL+RL Map+RGB's revision 1 beside it; the map panel (no IL+RL RGB) its revision 2."""
+    results = fixture_results / "results"
+    _write(results, "coverage", "il_rl_map_rgb_r2_s0-ppo-last", _coverage(150.0, agent="il_rl_map_rgb_r2_s0-ppo-last"))
+    _write(results, "coverage", "il_rl_map-ppo-last", _coverage(55.0, agent="il_rl_map-ppo-last"))
+    saved = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: saved.setdefault("ylim", fig.axes[0].get_ylim()))
+    paper.ablations(results, fixture_results / "figs")
+    rows = _rows(fixture_results / "figs" / "ablations.csv")
+    final = {(r["panel"], r["curve"]): float(r["mean_m2"]) for r in rows if r["step"] == str(STEPS)}
+    assert final[("RGB input: Map+RGB vs Map", "IL+RL Map+RGB")] == 60.0  # revision 1, as its partner
+    assert final[("Map input: Map+RGB vs RGB", "IL+RL Map+RGB")] == 150.0
+    assert saved["ylim"][0] == 0 and saved["ylim"][1] >= 151.0  # the map panel's 150 m² (+1 band) is inside the shared axis
+
+
 def test_affordance_draws_the_papers_pair_and_every_agents_loss(fixture_results):
     results = fixture_results / "results"
     _write(results, "affordance", "frontier", _coverage(20.0, agent="frontier"))

@@ -43,6 +43,7 @@ def test_recipe_smoke_run(recipe, two_rooms_path, tmp_path, demos):
     meta = json.loads((out / "meta.json").read_text())
     assert list(meta["stages"]) == kinds and all(s["status"] == "done" for s in meta["stages"].values())
     assert meta["seed"] == 0 and meta["code_version"]
+    assert all(s["cpus"] >= 1 and s["host"] for s in meta["stages"].values())  # what `study plan` credits its speed to
     resolved = yaml.safe_load((out / "recipe.resolved.yaml").read_text())
     assert resolved["env"]["houses"] == [str(two_rooms_path)] and resolved["model"]["encoder"] == "small"
     if "bc" in kinds:

@@ -229,6 +229,8 @@ def test_a_class_no_record_of_this_study_measured_takes_its_siblings_speed_on_th
 
 
 def test_a_new_seed_s_training_stage_takes_the_speed_of_the_finished_stage_of_its_class_beside_it(tmp_path):
+    import socket
+
     from explorenav.learn.recipe import recipe_yaml
     from explorenav.learn.train import resolve_recipe
     from explorenav.study.estimate import job_hours, measured_rates
@@ -247,6 +249,11 @@ def test_a_new_seed_s_training_stage_takes_the_speed_of_the_finished_stage_of_it
     rates = measured_rates([seed, other], [])
     assert job_hours(seed, 10, rates) == pytest.approx((2.0, 4.0))  # 10 epochs in 7200 s on 2 CPUs
     assert job_hours(other, 1000, rates) is None  # no finished PPO log of its class beside it
+    # a log that records its CPUs counts at them; one from another machine says nothing of this one
+    (tmp_path / "shipped" / "meta.json").write_text(json.dumps({"stages": {"bc": {"status": "done", "cpus": 1, "host": socket.gethostname()}}}))
+    assert job_hours(seed, 10, measured_rates([seed], [])) == pytest.approx((1.0, 2.0))  # 10 epochs in 7200 s on 1 CPU
+    (tmp_path / "shipped" / "meta.json").write_text(json.dumps({"stages": {"bc": {"status": "done", "cpus": 1, "host": "another-host"}}}))
+    assert job_hours(seed, 10, measured_rates([seed], [])) is None
 
 
 def test_only_selects_a_job_a_folder_or_a_pattern_and_refuses_a_typo(tmp_path, monkeypatch):

@@ -138,20 +138,19 @@ def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str
     return Claim(claim, paper, ours, judge(tests, missing) + _provenance(results, needs), rule)
 
 
-def _one_learner_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]], task: str = "coverage",
+def _ablation_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]], task: str = "coverage",
                        eta: str = "0.00") -> Claim:
     """Every (a, b) of `pairs`: a covers more than b, the two read at one recipe revision, the newest both have
-    results at: an input ablation holds the learner fixed (docs/claims.md). A newer revision of one curve without
+    results at: an ablation holds the learner fixed (docs/claims.md). A newer revision of one curve without
     a partner at it is named, not paired."""
     parts, tests, missing, held = [], [], [], []
     for a, b in pairs:
         revs = {c: results.revisions(c, task, eta) for c in (a, b)}
-        common = revs[a] & revs[b]
-        if not common:
+        rev = results.shared_revision(a, b, task, eta)
+        if rev is None:
             missing += _missing(results, [(c, task, eta) for c in (a, b)]) or [f"{a} and {b} at one recipe revision"]
             parts += [f"{c} {results.coverage(c, task, eta)} (unpaired)" for c in (a, b) if revs[c]]
             continue
-        rev = max(common)
         stat = {c: results.coverage(c, task, eta, revision=rev) for c in (a, b)}
         unpaired = [f"{c} revision {r} not paired: {b if c == a else a} has none" for c in (a, b) for r in sorted(revs[c]) if r > rev]
         parts.append(f"revision {rev}: {a} {stat[a]}; {b} {stat[b]}" + "".join(f" ({u})" for u in unpaired))
@@ -194,13 +193,13 @@ def claims(results_root: Path) -> list[Claim]:
         for x in INPUTS
     ]  # fmt: skip
     rows += [
-        _one_learner_claim(r, "The RGB input helps (ablation, left)", "Map+RGB > Map, for RL, IL and IL+RL",
+        _ablation_claim(r, "The RGB input helps (ablation, left)", "Map+RGB > Map, for RL, IL and IL+RL",
                            [(f"{p} Map+RGB", f"{p} Map") for p in PARADIGMS]),
-        _one_learner_claim(r, "The map input helps (ablation, centre)", "Map+RGB > RGB, for RL, IL and IL+RL",
+        _ablation_claim(r, "The map input helps (ablation, centre)", "Map+RGB > RGB, for RL, IL and IL+RL",
                            [(f"{p} Map+RGB", f"{p} RGB") for p in PARADIGMS]),
         _variance_claim(r),
-        _pairs_claim(r, "The coverage reward beats extrinsic rewards (IL+RL Map+RGB; ablation, right)", "coverage > extrinsic at 1/m² and 4/m²",
-                     [("IL+RL Map+RGB", "IL+RL extrinsic 1/m²"), ("IL+RL Map+RGB", "IL+RL extrinsic 4/m²")]),
+        _ablation_claim(r, "The coverage reward beats extrinsic rewards (IL+RL Map+RGB; ablation, right)", "coverage > extrinsic at 1/m² and 4/m²",
+                        [("IL+RL Map+RGB", "IL+RL extrinsic 1/m²"), ("IL+RL Map+RGB", "IL+RL extrinsic 4/m²")]),
     ]  # fmt: skip
     rows.append(_spl_claim(r))
     rows.append(_localization_claim(r))

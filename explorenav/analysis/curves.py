@@ -149,6 +149,11 @@ class Results:
         for label in CURVES.get(curve, (curve,)):
             yield (label,), REVISIONS.get(label, 1)
 
+    def shared_revision(self, a: str, b: str, task: str = "coverage", eta: str = "0.00") -> int | None:
+        """The newest recipe revision at which both curves have results in `task` at `eta`, or None."""
+        common = self.revisions(a, task, eta) & self.revisions(b, task, eta)
+        return max(common) if common else None
+
     def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000",
                  also: tuple[tuple[str, str], ...] = (), revision: int | None = None) -> Stat | None:
         """A curve's coverage at `step` (m²) in `task`'s results at noise `eta`, or None if not evaluated

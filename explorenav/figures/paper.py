@@ -155,6 +155,12 @@ def _coverage_axes(ax, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
+def _shared_coverage_ylim(axes) -> None:
+    """Panels sharing y, from 0 to above every panel's data: each _coverage_axes fixed the top at its own panel's
+    data, which would clip a higher curve in a later panel."""
+    axes[0].set_ylim(0, 1.05 * max(ax.dataLim.y1 for ax in axes if ax.has_data()))
+
+
 def check_with(results: Path, labels: list[str] | tuple[str, ...]) -> None:
     """`figures --with LABEL`: each label must have results for the coverage or noise figure."""
     for label in labels:
@@ -184,6 +190,7 @@ def coverage_vs_time(results: Path, out: Path, with_agents: tuple[str, ...] = ()
             rows += [(s.key, *row) for row in drawn]
         _coverage_axes(ax, title)
         legend_below(ax)
+    _shared_coverage_ylim(axes[0])
     fig.suptitle(f"Coverage on test houses (mean; {BANDS})", fontsize=10)
     return save_figure_files(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
@@ -199,6 +206,19 @@ def _input_panel(ablated: str) -> tuple[str, tuple[str, ...]]:
 ABLATION_PANELS = (_input_panel("Map"), _input_panel("RGB"), ("Reward (IL+RL Map+RGB)", ("IL+RL Map+RGB", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")))
 
 
+def _panel_revisions(r: DrawnResults, k: int, curves: tuple[str, ...]) -> dict[str, int]:
+    """The recipe revision each curve of ablation panel `k` is drawn at (the claims' rule: an ablation holds
+    the learner fixed): an input panel's pairs (Map+RGB, then the ablated input, per paradigm) each at the
+    newest revision both have; the reward panel's extrinsic curves each with the coverage reward's curve."""
+    pairs = list(zip(curves[::2], curves[1::2])) if k < 2 else [(curves[0], c) for c in curves[1:]]
+    out = {}
+    for a, b in pairs:
+        rev = r.shared_revision(a, b, "coverage")
+        if rev is not None:
+            out[a] = out[b] = rev
+    return out
+
+
 def ablations(results: Path, out: Path) -> list[Path] | str:
     """The ablation figure as the paper lays it out (ABLATION_PANELS). A curve whose agent has no coverage
     results is named in its panel as not measured."""
@@ -208,10 +228,12 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
         return f"no coverage results in {Path(results) / 'coverage'} for any ablation agent ({', '.join(wanted)})"
     fig, axes = plt.subplots(1, len(ABLATION_PANELS), figsize=(13, 4.4), sharey=True)
     rows = []
-    for ax, (title, curves) in zip(axes, ABLATION_PANELS):
+    for k, (ax, (title, curves)) in enumerate(zip(axes, ABLATION_PANELS)):
         missing = []
+        revision = _panel_revisions(r, k, curves)
         for name in curves:
-            s = _series(r, pal, name, "coverage")
+            m = r.members(name, "coverage", revision=revision[name]) if revision.get(name) else None
+            s = _series(r, pal, name, "coverage", m=m)
             if s is None:
                 missing.append(name)
                 rows.append((title, name, "not measured", "", "", ""))
@@ -222,6 +244,7 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
             ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
         _coverage_axes(ax, title)
         legend_below(ax)
+    _shared_coverage_ylim(axes)
     fig.suptitle(f"Ablations: coverage on test houses (mean; {BANDS})", fontsize=10)
     return save_figure_files(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
 

@@ -20,6 +20,8 @@ saved recipe is rewritten.
 from __future__ import annotations
 
 import math
+import os
+import socket
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable
@@ -317,7 +319,9 @@ def _run_stages(recipe: Recipe, out: Path, meta: "RunMeta", resume: bool, demo_d
             if kind == until:
                 break
             continue
-        meta.stage(kind, status="running", started=meta.data["stages"][kind].get("started") or datetime.now(timezone.utc).isoformat(timespec="seconds"))
+        # host and CPUs of this session: `study plan` reads a finished log's speed only as this machine's
+        meta.stage(kind, status="running", started=meta.data["stages"][kind].get("started") or datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                   host=socket.gethostname(), cpus=len(os.sched_getaffinity(0)))
         on_ckpt = lambda counters, kind=kind: meta.stage(kind, **counters)  # noqa: E731
         run = StageRun(recipe.device, resume, progress, hooks, version, on_ckpt)
         try:

@@ -90,7 +90,8 @@ def _own_measurements(job: Job) -> list[tuple[float, float]]:
 
 def _stage_logs_beside(job: Job) -> list[tuple[float, float]]:
     """(units, CPU seconds) of the finished training logs of `job`'s rate class in the run folders beside
-    its own (RUNS/*/KIND/metrics.csv, each run's class read from its recipe.resolved.yaml)."""
+    its own (RUNS/*/KIND/metrics.csv, each run's class read from its recipe.resolved.yaml), at the CPUs its
+    meta.json records (runs from before it did: the job's); a log from another host is skipped."""
     if job.kind not in ("bc", "ppo"):
         return []
     from explorenav.errors import ExploreNavError
@@ -103,14 +104,16 @@ def _stage_logs_beside(job: Job) -> list[tuple[float, float]]:
         if run == stage_dir.parent:
             continue
         try:
-            done = json.loads((run / RUN_META_FILE).read_text())["stages"][job.kind]["status"] == "done"
+            logged = json.loads((run / RUN_META_FILE).read_text())["stages"][job.kind]
+            done, cpus = logged["status"] == "done", int(logged.get("cpus", job.cpus))
             recipe = resolve_recipe(run / RUN_RECIPE_FILE)
         except (OSError, ValueError, KeyError, TypeError, ExploreNavError):
             continue
         stage = recipe.stage(job.kind)
         found = _metrics_rate(log, "steps" if job.kind == "ppo" else "epoch")
-        if done and stage is not None and stage_rate_class(recipe, stage) == job.rate_class and found and found[0] > 0:
-            out.append((found[0], found[1] * job.cpus))
+        elsewhere = logged.get("host", socket.gethostname()) != socket.gethostname()
+        if done and not elsewhere and stage is not None and stage_rate_class(recipe, stage) == job.rate_class and found and found[0] > 0:
+            out.append((found[0], found[1] * cpus))
     return out
 
 
