@@ -79,3 +79,23 @@ def test_the_best_evaluated_run_is_paired_by_house_against_each_other_run(tmp_pa
     assert (near["vs_best"]["up"], near["vs_best"]["down"], near["vs_best"]["shown"]) == (4, 2, False)
     table = markdown(report)
     assert "| best |" in table and "6 / 0, p = 0.031" in table and "4 / 2, p = 0.69" in table
+
+
+def test_evaluations_from_several_roots_pair_only_on_one_episode_set(tmp_path):
+    """The first root that has a run's label is read; two evaluations pair only when they ran one episode set
+    (here told apart by the step-0 coverage of the episodes' starts, as the training and test houses are)."""
+    runs = [_run(tmp_path, n, lr, 8000, [1.0, 2.0]) for n, lr in (("hi", 1e-4), ("lo", 3e-5), ("far", 1e-5))]
+    decisions, train, test = (tmp_path / "results" / t for t in ("decisions", "coverage_train", "coverage"))
+    for root, name, houses, start in ((decisions, "hi", [10] * 6, 1.2), (train, "lo", [5] * 6, 1.2), (test, "far", [5] * 6, 1.5),
+                                      (test, "hi", [1] * 6, 1.5)):  # fmt: skip
+        summary = _summary(houses, sum(houses) / 6, 3.0)
+        summary["by_eta"]["0.00"]["curve"] = {"mean": [start, start + 1]}
+        (root / f"{name}-ppo-last").mkdir(parents=True)
+        (root / f"{name}-ppo-last" / "summary.json").write_text(json.dumps(summary))
+    report = compare_runs(runs, 0, 16000, [decisions, train, test])
+    hi, lo, far = report["runs"]
+    assert hi["results"] == str(decisions) and hi["eval"]["1000"] == 10  # decisions first: not the test houses' "hi"
+    assert (lo["vs_best"]["up"], lo["vs_best"]["down"], lo["vs_best"]["shown"]) == (6, 0, True) and lo["results"] == str(train)
+    assert far["vs_best"]["p"] is None  # another episode set: not paired
+    table = markdown(report)
+    assert table.splitlines()[0].endswith("| results |") and "not paired" in table

@@ -6,10 +6,11 @@ For each run folder, from its own files only:
     iterations whose step counter falls in (lo, hi] of true coverage (m², the training episodes'
     end-of-episode coverage), collisions per episode, approx KL, clip fraction and explained variance;
   - its evaluation summary, when one exists under RESULTS/LABEL (e.g. `eval --split train` into
-    results/decisions/): mean coverage at 500 and 1000 steps, collisions an episode, and the paired
-    test of the best evaluated run (most coverage at 1000 steps) against it: per-house final coverage,
-    the claims' two-sided sign test (explorenav.analysis.claims.paired_houses), so "best" is shown or not
-    by the same rule as every verdict.
+    results/decisions/; several roots: the first that has the label): mean coverage at 500 and 1000 steps,
+    collisions an episode, and the paired test of the best evaluated run (most coverage at 1000 steps)
+    against it: per-house final coverage, the claims' two-sided sign test
+    (explorenav.analysis.claims.paired_houses), so "best" is shown or not by the same rule as every
+    verdict. Two evaluations are paired only on one episode set (same_episodes).
 The window is the same for every run, so runs with other batch sizes compare at equal env steps;
 or (`last`) each run's own last N env steps, so runs of other lengths compare at their ends.
 """
@@ -53,9 +54,11 @@ def window_means(metrics_csv: Path, lo: int | None, hi: int | None, last: int | 
     return {c: sum(float(r[c]) for r in rows) / len(rows) for c in METRIC_COLUMNS} | {"iterations": len(rows), "lo": lo, "hi": hi}
 
 
-def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path, last: int | None = None) -> dict:
-    """{"window": [lo, hi] or {"last": N}, "settings": keys that differ, "runs": [{run, settings, train, eval}]};
-    each run's "train" holds its own window's bounds (lo, hi)."""
+def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path | list[Path], last: int | None = None) -> dict:
+    """{"window": [lo, hi] or {"last": N}, "settings": keys that differ, "runs": [{run, settings, train, eval, results}]};
+    each run's "train" holds its own window's bounds (lo, hi); "results": the root its evaluation came from
+    (the first of `results` that has RUN-ppo-last)."""
+    roots = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
     recipes = {}
     for run in runs:
         path = run / "recipe.resolved.yaml"
@@ -69,31 +72,49 @@ def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path
     rows = []
     for run in runs:
         label = f"{run.name}-ppo-last"
-        summary = results / label / "summary.json"
+        root = next((r for r in roots if (r / label / "summary.json").is_file()), None)
+        summary = None if root is None else root / label / "summary.json"
         evaluation = None
-        if summary.is_file():
+        if summary is not None:
             clean = json.loads(summary.read_text())["by_eta"]["0.00"]
             evaluation = {step: clean["at"][step]["mean"] for step in ("500", "1000") if step in clean["at"]}
             if "collisions_mean" in clean:
                 evaluation["collisions"] = clean["collisions_mean"]
         rows.append({"run": str(run), "label": label, "settings": {k: recipes[run].get(k) for k in differ},
-                     "train": window_means(run / "ppo" / "metrics.csv", lo, hi, last), "eval": evaluation})  # fmt: skip
-    _pair_with_best(rows, Results(results.parent), results.name)
+                     "train": window_means(run / "ppo" / "metrics.csv", lo, hi, last), "eval": evaluation,
+                     "results": None if root is None else str(root)})  # fmt: skip
+    _pair_with_best(rows)
     return {"window": {"last": last} if last is not None else [lo, hi], "settings": differ, "runs": rows}
 
 
-def _pair_with_best(rows: list[dict], results: Results, task: str) -> None:
-    """Give each evaluated row "vs_best": the best row's lead over it, paired by house (None for the best)."""
+def same_episodes(a: dict, b: dict) -> bool:
+    """Whether two evaluation summaries ran one episode set: the same episode indices, length and doors, and the
+    same mean coverage at step 0 without noise (the first view of each episode's start, before any action: it
+    tells the training houses' episodes from the test houses')."""
+    def key(s: dict):
+        clean = s["by_eta"].get("0.00", {})
+        start = clean.get("curve", {}).get("mean", [None])[0]
+        return s.get("steps"), s.get("door_mode"), start, clean.get("final_by_episode", {}).get("index")
+    return key(a) == key(b)
+
+
+def _pair_with_best(rows: list[dict]) -> None:
+    """Give each evaluated row "vs_best": the best row's lead over it, paired by house (None for the best);
+    not paired (p None) when the two ran different episode sets."""
     evaluated = [r for r in rows if r["eval"] and "1000" in r["eval"]]
     for r in rows:
         r["vs_best"] = None
     if len(evaluated) < 2:
         return
     best = max(evaluated, key=lambda r: r["eval"]["1000"])
-    best_houses = results.house_means(best["label"], task)
+    root = lambda r: Results(Path(r["results"]).parent)  # noqa: E731
+    task = lambda r: Path(r["results"]).name  # noqa: E731
+    best_summary = root(best).summary(task(best), best["label"])
+    best_houses = root(best).house_means(best["label"], task(best))
     for r in evaluated:
         if r is not best:
-            t = paired_houses(best["label"], best_houses, r["label"], results.house_means(r["label"], task))
+            other = root(r).house_means(r["label"], task(r)) if same_episodes(best_summary, root(r).summary(task(r), r["label"])) else None
+            t = paired_houses(best["label"], best_houses, r["label"], other)
             r["vs_best"] = {"best": best["run"], "up": t.up, "down": t.down, "p": t.p, "shown": t.shown}
 
 
@@ -104,6 +125,9 @@ def markdown(report: dict) -> str:
     window = f"last {mm(report['window']['last'])}M" if own else f"{mm(report['window'][0])}–{mm(report['window'][1])}M"
     head = ["run", *report["settings"], *(["window, M env steps"] if own else []), f"train coverage m² ({window})", "collisions", "approx KL", "clip frac",
             "expl. var.", "eval 500 / 1000 steps m²", "eval collisions", "best's lead (houses up / down, p)"]  # fmt: skip
+    roots = {r["results"] for r in report["runs"] if r["results"]}
+    if len(roots) > 1:
+        head.append("results")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in report["runs"]:
         t, e = r["train"], r["eval"]
@@ -117,5 +141,7 @@ def markdown(report: dict) -> str:
                  f"{t['true_coverage_m2']:.1f}",
                  f"{t['collisions']:.1f}", f"{t['approx_kl']:.2g}", f"{t['clip_frac']:.3f}", f"{t['explained_variance']:.2f}", ev,
                  coll, lead]  # fmt: skip
+        if len(roots) > 1:
+            cells.append(r["results"] or "—")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

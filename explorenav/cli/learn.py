@@ -56,7 +56,7 @@ def card_cmd(
 def compare_cmd(
     runs: list[Path] = typer.Argument(..., metavar="RUN...", help="training run folders (explorenav train --out)"),
     steps: str = typer.Option("300000:400000", help="env-step window LO:HI of the training statistics, the same for every run; or last:N, each run's own last N env steps (runs of other lengths)"),
-    results: Path = typer.Option(Path("results/decisions"), help="evaluation results root whose LABEL folders (RUN-ppo-last) are shown"),
+    results: list[Path] = typer.Option([Path("results/decisions")], help="evaluation results root whose LABEL folders (RUN-ppo-last) are shown; repeatable, the first that has a run's label is read"),
     json_: bool = typer.Option(False, "--json", help="print only JSON on stdout"),
 ) -> None:
     """Training runs side by side: the settings that differ, training statistics over one window, evaluations."""
