@@ -139,7 +139,7 @@ def _pairs_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str
 
 
 def _ablation_claim(results: Results, claim: str, paper: str, pairs: list[tuple[str, str]], task: str = "coverage",
-                       eta: str = "0.00") -> Claim:
+                    eta: str = "0.00") -> Claim:
     """Every (a, b) of `pairs`: a covers more than b, the two read at one recipe revision, the newest both have
     results at: an ablation holds the learner fixed (docs/claims.md). A newer revision of one curve without
     a partner at it is named, not paired."""
