@@ -107,13 +107,14 @@ def test_variance_claim_needs_training_seeds_then_compares_their_spread(tmp_path
     row = _row(claims(tmp_path), "RL only varies more")
     assert row.verdict.startswith("not tested: needs 3 training seeds of RL only and IL+RL (seeds: RL Map+RGB 1,")
     _seeds(tmp_path, "il_rl_map_rgb_r2", "ppo-last", [100.0, 101.0, 102.0])
-    _seeds(tmp_path, "rl_map_rgb_r2", "ppo-last", [40.0, 60.0, 80.0])
+    _seeds(tmp_path, "rl_map_rgb_r3", "ppo-last", [40.0, 60.0, 80.0])
     row = _row(claims(tmp_path), "RL only varies more")
     assert row.ours == "Map+RGB: per-seed range RL 40.0 vs IL+RL 2.0 m²"
-    assert row.verdict == "holds: Map+RGB: RL only's variance larger (F test p = 0.005); not tested for RGB, Map (one seed)"
-    _seeds(tmp_path, "rl_map_rgb_r2", "ppo-last", [57.0, 60.0, 63.0])  # wider, but not beyond chance with 3 seeds
+    assert row.verdict == ("holds: Map+RGB: RL only's variance larger (F test p = 0.005); not tested for RGB, Map (one seed); "
+                           "compares RL Map+RGB (revision 3, 3 seeds), IL+RL Map+RGB (revision 2, 3 seeds)")
+    _seeds(tmp_path, "rl_map_rgb_r3", "ppo-last", [57.0, 60.0, 63.0])  # wider, but not beyond chance with 3 seeds
     assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("not shown: Map+RGB: RL only's variance larger (F test p = 0.")
-    _seeds(tmp_path, "rl_map_rgb_r2", "ppo-last", [60.0, 60.05, 60.1])
+    _seeds(tmp_path, "rl_map_rgb_r3", "ppo-last", [60.0, 60.05, 60.1])
     assert _row(claims(tmp_path), "RL only varies more").verdict.startswith("does not hold: Map+RGB: RL only's variance smaller (F test p = 0.005")
 
 

@@ -415,7 +415,8 @@ def _variance_claim(results: Results) -> Claim:
     else:
         verdict = "holds: " + "; ".join(shown)
     untested = [x for x in INPUTS if x not in seeded]
-    return Claim(claim, paper, "; ".join(parts), verdict + (f"; not tested for {', '.join(untested)} (one seed)" if untested else ""), rule)
+    verdict += f"; not tested for {', '.join(untested)} (one seed)" if untested else ""
+    return Claim(claim, paper, "; ".join(parts), verdict + _mix(results.members(f"{p} {x}") for x in seeded for p in ("RL", "IL+RL")), rule)
 
 
 def _variance(values) -> float:

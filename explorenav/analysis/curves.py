@@ -29,7 +29,7 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL Map+RGB": ("il_map_rgb-bc-best", "il_rl_map_rgb-bc-best"),
     "IL RGB": ("il_rgb-bc-best", "il_rl_rgb-bc-best"),
     "IL Map": ("il_map-bc-best", "il_rl_map-bc-best"),
-    "RL Map+RGB": ("rl_map_rgb_r2_s0-ppo-last", "rl_map_rgb-ppo-last"),
+    "RL Map+RGB": ("rl_map_rgb_r3_s0-ppo-last", "rl_map_rgb_r2_s0-ppo-last", "rl_map_rgb-ppo-last"),  # newest revision first
     "RL RGB": ("rl_rgb-ppo-last",),
     "RL Map": ("rl_map-ppo-last",),
     "IL+RL extrinsic 1/m²": ("il_rl_extrinsic_1-ppo-last",),
@@ -53,18 +53,18 @@ def seed_labels(run: str, stage: str) -> tuple[str, ...]:
 
 
 # Curves trained with several seeds (recipes/study/revision2.yaml), with their recipe revision: judged on
-# every seed once all have results, else on the first single run of CURVES that has (revision 2's seed 0
-# before revision 1). BC has no revision-2 change, so
-# IL Map+RGB's seed 0 is the shipped BC stage.
+# every seed once all have results, else on the first single run of CURVES that has (the newest revision's
+# seed 0 first). BC has no revision-2 change, so IL Map+RGB's seed 0 is the shipped BC stage. RL only's seeds
+# are revision 3 (1e-4: revision 2's 3e-4 did not hold up at full length; docs/learning.md).
 SEEDED: dict[str, tuple[tuple[str, ...], int]] = {
     "IL+RL Map+RGB": (seed_labels("il_rl_map_rgb_r2", "ppo-last"), 2),
     "IL Map+RGB": (("il_rl_map_rgb-bc-best", "il_map_rgb_s1-bc-best", "il_map_rgb_s2-bc-best"), 1),
-    "RL Map+RGB": (seed_labels("rl_map_rgb_r2", "ppo-last"), 2),
+    "RL Map+RGB": (seed_labels("rl_map_rgb_r3", "ppo-last"), 3),
 }
 # The recipe revision of the single-run labels that are not revision 1.
 REVISIONS: dict[str, int] = {"il_rl_curiosity_r2-ppo-last": 2, "il_rl_map_rgb_doors_r2-ppo-last": 2,
                              "il_rl_map_rgb_h1000_r2-ppo-last": 2, "il_rl_map_rgb_r2_s0-ppo-last": 2,
-                             "rl_map_rgb_r2_s0-ppo-last": 2}
+                             "rl_map_rgb_r2_s0-ppo-last": 2, "rl_map_rgb_r3_s0-ppo-last": 3}
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,9 @@
 # docs/learning.md), under the names the claims table reads (explorenav/analysis/curves.py, SEEDED and CURVES):
 # il_rl_map_rgb_r2_s{0,1,2} (PPO from the IL seed's bc/best.pt), the door agent il_rl_map_rgb_doors_r2 (PPO
 # with env.door_mode passable from il_map_rgb_doors/bc) and the revised curiosity agent il_rl_curiosity_r2.
-# RL only (rl_map_rgb_r2_s{0,1,2}, recipes/cpu/rl_map_rgb_r2.yaml) uses the rate its decision runs chose (3e-4).
+# RL only: revision 2's seed 0 (rl_map_rgb_r2_s0, recipes/cpu/rl_map_rgb_r2.yaml, 3e-4) did not hold up at full
+# length on the training houses, so its seeds are revision 3 (rl_map_rgb_r3_s{0,1,2}, recipes/cpu/rl_map_rgb_r3.yaml,
+# 1e-4: the full-length decision run of recipes/study/decisions.yaml; docs/learning.md, "RL only at full length").
 name: revision2
 setup:
   houses: {seed: 0, train: 20, test: 20}
@@ -27,10 +29,11 @@ trainings:
   - {name: il_rl_curiosity_r2, recipe: recipes/cpu/il_rl_curiosity_r2.yaml, out: checkpoints/cpu/il_rl_curiosity_r2}
   # beyond the paper (issue 41): the same IL+RL trained on 1000-step episodes
   - {name: il_rl_map_rgb_h1000_r2, recipe: recipes/cpu/il_rl_map_rgb_h1000_r2.yaml, out: checkpoints/cpu/il_rl_map_rgb_h1000_r2}
-  # RL only, from scratch, with the rate its decision runs chose (3e-4)
+  # RL only, from scratch: revision 2's 3e-4 (seed 0 only, shipped), then revision 3's 1e-4 with three seeds
   - {name: rl_map_rgb_r2_s0, recipe: recipes/cpu/rl_map_rgb_r2.yaml, out: checkpoints/cpu/rl_map_rgb_r2_s0}
-  - {name: rl_map_rgb_r2_s1, recipe: recipes/cpu/rl_map_rgb_r2.yaml, out: checkpoints/cpu/rl_map_rgb_r2_s1, set: [seed=1]}
-  - {name: rl_map_rgb_r2_s2, recipe: recipes/cpu/rl_map_rgb_r2.yaml, out: checkpoints/cpu/rl_map_rgb_r2_s2, set: [seed=2]}
+  - {name: rl_map_rgb_r3_s0, recipe: recipes/cpu/rl_map_rgb_r3.yaml, out: checkpoints/cpu/rl_map_rgb_r3_s0}
+  - {name: rl_map_rgb_r3_s1, recipe: recipes/cpu/rl_map_rgb_r3.yaml, out: checkpoints/cpu/rl_map_rgb_r3_s1, set: [seed=1]}
+  - {name: rl_map_rgb_r3_s2, recipe: recipes/cpu/rl_map_rgb_r3.yaml, out: checkpoints/cpu/rl_map_rgb_r3_s2, set: [seed=2]}
   - {name: il_map_rgb_s1, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_s1, set: [seed=1]}
   - {name: il_map_rgb_s2, recipe: recipes/cpu/il_map_rgb.yaml, out: checkpoints/cpu/il_map_rgb_s2, set: [seed=2]}
   # the door agent's IL stage: the same demos replayed with door panels drawn but passable
@@ -50,8 +53,8 @@ evaluations:
     runs: 3
   - task: coverage
     agents: [il_rl_map_rgb_r2_s0/ppo, il_rl_map_rgb_r2_s1/ppo, il_rl_map_rgb_r2_s2/ppo, il_rl_map_rgb_doors_r2/ppo,
-             il_rl_curiosity_r2/ppo, il_rl_map_rgb_h1000_r2/ppo, rl_map_rgb_r2_s0/ppo, rl_map_rgb_r2_s1/ppo,
-             rl_map_rgb_r2_s2/ppo]
+             il_rl_curiosity_r2/ppo, il_rl_map_rgb_h1000_r2/ppo, rl_map_rgb_r2_s0/ppo, rl_map_rgb_r3_s0/ppo,
+             rl_map_rgb_r3_s1/ppo, rl_map_rgb_r3_s2/ppo]
     steps: 1000
     runs: 3
   - task: noise
