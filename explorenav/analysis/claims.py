@@ -146,7 +146,7 @@ def _ablation_claim(results: Results, claim: str, paper: str, pairs: list[tuple[
     parts, tests, missing, held = [], [], [], []
     for a, b in pairs:
         revs = {c: results.revisions(c, task, eta) for c in (a, b)}
-        rev = results.shared_revision(a, b, task, eta)
+        rev = max(revs[a] & revs[b], default=None)  # Results.shared_revision, from the sets already read
         if rev is None:
             missing += _missing(results, [(c, task, eta) for c in (a, b)]) or [f"{a} and {b} at one recipe revision"]
             parts += [f"{c} {results.coverage(c, task, eta)} (unpaired)" for c in (a, b) if revs[c]]

@@ -151,8 +151,7 @@ class Results:
 
     def shared_revision(self, a: str, b: str, task: str = "coverage", eta: str = "0.00") -> int | None:
         """The newest recipe revision at which both curves have results in `task` at `eta`, or None."""
-        common = self.revisions(a, task, eta) & self.revisions(b, task, eta)
-        return max(common) if common else None
+        return max(self.revisions(a, task, eta) & self.revisions(b, task, eta), default=None)
 
     def coverage(self, curve: str, task: str = "coverage", eta: str = "0.00", step: str = "1000",
                  also: tuple[tuple[str, str], ...] = (), revision: int | None = None) -> Stat | None:

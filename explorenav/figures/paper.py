@@ -232,8 +232,7 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
         missing = []
         revision = _panel_revisions(r, k, curves)
         for name in curves:
-            m = r.members(name, "coverage", revision=revision[name]) if revision.get(name) else None
-            s = _series(r, pal, name, "coverage", m=m)
+            s = _series(r, pal, name, "coverage", m=r.members(name, "coverage", revision=revision.get(name)))
             if s is None:
                 missing.append(name)
                 rows.append((title, name, "not measured", "", "", ""))
