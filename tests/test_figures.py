@@ -169,6 +169,31 @@ def test_affordance_draws_the_papers_pair_and_every_agents_loss(fixture_results)
     assert [r["step"] for r in rows if r["agent"] == "straight" and r["doors"] == "open"] == ["not measured"]
 
 
+def _shared_ylims(monkeypatch) -> dict[str, list[tuple]]:
+    """Patch the figures' writer: {figure file name: each panel's y limits} of what gets saved."""
+    limits = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: limits.setdefault(Path(path).stem, [ax.get_ylim() for ax in fig.axes]))
+    return limits
+
+
+def test_no_shared_axis_clips_a_later_panel(fixture_results, monkeypatch):
+    """Panels sharing y reach from 0 to above the highest panel, when that panel is drawn last: the doors
+    figure's passable panel, the training curve's decision-run panel."""
+    results = fixture_results / "results"
+    _write(results, "coverage", "frontier", _coverage(20.0, agent="frontier"))
+    _write(results, "affordance", "frontier", _coverage(150.0, agent="frontier"))  # passable above open
+    decision = fixture_results / "runs" / "cpu" / "decisions" / "high" / "ppo"
+    decision.mkdir(parents=True)
+    (decision / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,180.0\n2,4000,8,200.0\n")
+    (decision.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+    limits = _shared_ylims(monkeypatch)
+    paper.affordance(results, fixture_results / "figs")
+    training.training_curves([fixture_results / "runs"], fixture_results / "figs", results)
+    open_panel, passable_panel = limits["affordance_mismatch"][:2]
+    assert open_panel == passable_panel and open_panel[0] == 0 and open_panel[1] >= 151.0  # 150 m² +1 band
+    assert len(limits["training_curve"]) == 2 and all(lim[0] == 0 and lim[1] >= 200.0 for lim in limits["training_curve"])
+
+
 def _drawn_styles(monkeypatch) -> dict[str, dict[str, tuple]]:
     """Patch the figures' writer: {figure file name: {line gid (the agent): (colour, line style)}} of what gets drawn."""
     import matplotlib.colors

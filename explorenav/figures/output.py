@@ -35,3 +35,11 @@ def legend_below(ax, ncol: int = 1) -> None:
     if not ax.get_legend_handles_labels()[0]:
         return
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), frameon=False, ncol=ncol, handlelength=3)
+
+
+def shared_ylim_from_zero(axes) -> None:
+    """Axes that share y, from 0 to just above every one's data. Call it once, after every panel is drawn:
+    a limit set panel by panel freezes the shared axis at the data drawn so far and clips a later panel."""
+    drawn = [ax.dataLim.y1 for ax in axes if ax.has_data()]
+    if drawn:
+        axes[0].set_ylim(0, 1.05 * max(drawn))

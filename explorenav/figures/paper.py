@@ -24,7 +24,7 @@ from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.analysis.claims import write_claims  # noqa: E402
 from explorenav.analysis.curves import AGENT_ORDER, CURVES, PARADIGMS, Members  # noqa: E402
 from explorenav.figures.houses import house_layouts, map_snapshots  # noqa: E402
-from explorenav.figures.output import legend_below, save_figure_files  # noqa: E402
+from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
 from explorenav.figures.training import training_curves  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND  # noqa: E402
 from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
@@ -150,15 +150,8 @@ def _plot_curve(ax, curve: dict, label: str, s: Series) -> list[tuple]:
 def _coverage_axes(ax, title: str) -> None:
     ax.set_xlabel("time step")
     ax.set_ylabel("coverage (m²)")
-    ax.set_ylim(bottom=0)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-
-
-def _shared_coverage_ylim(axes) -> None:
-    """Panels sharing y, from 0 to above every panel's data: each _coverage_axes fixed the top at its own panel's
-    data, which would clip a higher curve in a later panel."""
-    axes[0].set_ylim(0, 1.05 * max(ax.dataLim.y1 for ax in axes if ax.has_data()))
 
 
 def check_with(results: Path, labels: list[str] | tuple[str, ...]) -> None:
@@ -190,7 +183,7 @@ def coverage_vs_time(results: Path, out: Path, with_agents: tuple[str, ...] = ()
             rows += [(s.key, *row) for row in drawn]
         _coverage_axes(ax, title)
         legend_below(ax)
-    _shared_coverage_ylim(axes[0])
+    shared_ylim_from_zero(axes[0])
     fig.suptitle(f"Coverage on test houses (mean; {BANDS})", fontsize=10)
     return save_figure_files(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
@@ -243,7 +236,7 @@ def ablations(results: Path, out: Path) -> list[Path] | str:
             ax.text(0.02, 0.97, "not measured yet:\n" + "\n".join(missing), transform=ax.transAxes, va="top", fontsize=7, color="0.35")
         _coverage_axes(ax, title)
         legend_below(ax)
-    _shared_coverage_ylim(axes)
+    shared_ylim_from_zero(axes)
     fig.suptitle(f"Ablations: coverage on test houses (mean; {BANDS})", fontsize=10)
     return save_figure_files(fig, out, "ablations", ("panel", "curve", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
@@ -277,7 +270,7 @@ def affordance(results: Path, out: Path) -> list[Path] | str:
         _coverage_axes(ax, "Doors open" if doors == "open" else "Doors drawn but passable")
         legend_below(ax)
     axes[1].sharey(axes[0])
-    axes[1].set_ylim(bottom=0)
+    shared_ylim_from_zero(axes[:2])
     rows += _coverage_lost(axes[2], r, pal, first + others)
     fig.suptitle(f"Doors: open against drawn but passable (mean; {BANDS})", fontsize=10)
     return save_figure_files(fig, out, "affordance_mismatch", ("panel", "agent", "doors", "step", "mean_m2", "min_m2", "max_m2"), rows)

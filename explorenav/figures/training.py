@@ -13,7 +13,7 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from explorenav.figures.inputs import finished_stage_logs  # noqa: E402
-from explorenav.figures.output import legend_below, save_figure_files  # noqa: E402
+from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
 from explorenav.figures.style import Palette, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
 
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
@@ -155,9 +155,9 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("env steps (millions)")
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1e6:g}"))
-        ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
         legend_below(ax)
+    shared_ylim_from_zero(axes[0])
     axes[0][0].set_ylabel("mean coverage at training-episode end (m²)")
     fig.suptitle(f"Training curves on the training houses: running mean of the last {TRAINING_CURVE_WINDOW_EPISODES} episodes "
                  "(faint: each iteration's mean; seeds: their mean and min–max)", fontsize=10)  # fmt: skip
