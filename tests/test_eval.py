@@ -239,3 +239,29 @@ def test_summary_keeps_each_episodes_coverage_at_the_checkpoint_steps_before_the
     short = plan_jobs("random", episodes[:2], root / "short", runs=1, steps=20, etas=(0.0,), door_mode="open")
     run_jobs(short, 1, "x", Console(quiet=True))
     assert "at_by_episode" not in summarise(root / "short", short, {})["by_eta"]["0.00"]  # no checkpoint step before its last
+
+
+def test_each_summary_row_names_its_episode_set_whoever_played_it(bench_set):
+    """by_eta rows carry episodes_digest: equal for two agents on one episode set, different for another
+    length; `compare` pairs two evaluations by it. A current summary from before the digest gets it when
+    its evaluation is run again, with nothing rerun and nothing else changed."""
+    from explorenav.analysis.compare import same_episodes
+
+    root, _ = bench_set
+    base = ["--episodes-file", str(root / "episodes.json"), "--runs", "1", "--episodes", "2", "--workers", "1"]
+    summary = {}
+    for name, agent, steps in (("random", "random", "10"), ("straight", "straight", "10"), ("short", "random", "8")):
+        out = root / "results" / "coverage" / name
+        assert runner.invoke(app, ["eval", "--task", "coverage", "--agent", agent, "--steps", steps, "--out", str(out), *base]).exit_code == 0
+        summary[name] = json.loads((out / "summary.json").read_text())
+    digest = {name: s["by_eta"]["0.00"]["episodes_digest"] for name, s in summary.items()}
+    assert digest["random"] == digest["straight"] != digest["short"]
+    assert same_episodes(summary["random"], summary["straight"]) and not same_episodes(summary["random"], summary["short"])
+    path = root / "results" / "coverage" / "straight" / "summary.json"
+    old = {**summary["straight"], "by_eta": {e: {k: v for k, v in row.items() if k != "episodes_digest"} for e, row in summary["straight"]["by_eta"].items()}}
+    path.write_text(json.dumps(old))  # as summaries were written before the digest
+    for ep in (path.parent / "eta_0.00" / "run0").glob("ep*.json"):
+        ep.unlink()  # a fresh clone: the summary only
+    r = runner.invoke(app, ["eval", "--task", "coverage", "--agent", "straight", "--steps", "10", "--out", str(path.parent), *base])
+    assert r.exit_code == 0 and "nothing to run" in r.output
+    assert json.loads(path.read_text()) == summary["straight"] and not list((path.parent / "eta_0.00" / "run0").glob("ep*.json"))

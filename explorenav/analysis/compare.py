@@ -88,9 +88,14 @@ def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path
 
 
 def same_episodes(a: dict, b: dict) -> bool:
-    """Whether two evaluation summaries ran one episode set: the same episode indices, length and doors, and the
-    same mean coverage at step 0 without noise (the first view of each episode's start, before any action: it
+    """Whether two evaluation summaries ran one episode set without noise: the same episodes_digest of their
+    η = 0 rows when both name one. A row from before the digest: the same episode indices, length and doors,
+    and the same mean coverage at step 0 (the first view of each episode's start, before any action: it
     tells the training houses' episodes from the test houses')."""
+    digests = [s["by_eta"].get("0.00", {}).get("episodes_digest") for s in (a, b)]
+    if None not in digests:
+        return digests[0] == digests[1]
+
     def key(s: dict):
         clean = s["by_eta"].get("0.00", {})
         start = clean.get("curve", {}).get("mean", [None])[0]

@@ -50,7 +50,7 @@ from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
 from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.progress import LiveProgress
 from explorenav.tasks.results import (CHECKPOINT_STEPS, PARTS_DIR, RESULTS_FORMAT, EvalJob, agent_identity, check_results_owner, current_part,
-                                      episode_digest, job_fingerprint, jobs_digest, jobs_to_run, part_from_episodes, part_path, passes)  # fmt: skip
+                                      episode_digest, eta_digests, job_fingerprint, jobs_digest, jobs_to_run, part_from_episodes, part_path, passes)  # fmt: skip
 
 
 def episode_seed(run: int, index: int) -> int:
@@ -341,7 +341,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
     runs = sorted({j.run for j in jobs})
     steps = jobs[0].steps
     by_eta, csv_rows = {}, []
-    by_pass = passes(jobs)
+    by_pass, digests = passes(jobs), eta_digests(jobs)
     for eta in etas:
         if f"{eta:.2f}" in (shared or {}):
             row = by_eta[f"{eta:.2f}"] = shared[f"{eta:.2f}"]
@@ -361,6 +361,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
             return {"mean": round(float(mean[s]), 2), "min": round(float(lo[s]), 2), "max": round(float(hi[s]), 2)}
 
         by_eta[f"{eta:.2f}"] = {
+            "episodes_digest": digests[f"{eta:.2f}"],
             "final": at(steps),
             "at": {str(s): at(s) for s in checkpoint_steps(steps)},
             "collisions_mean": round(float(np.mean(collisions)), 2),

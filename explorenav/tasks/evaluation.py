@@ -121,7 +121,7 @@ def _run_coverage(task: str, agent: str, steps: int, runs: int, etas: tuple[floa
                   episodes_file: Path, house_dir: Path, rotate_deg: float | None, save_frames: bool, console) -> tuple[dict, int, Path]:  # fmt: skip
     """Run what is left of the coverage task's episodes (explorenav.tasks.results.evaluation_status) and summarise them."""
     from explorenav.tasks.evaluate import TASK_DOORS, TIMING_FILE, plan_evaluation, repair_episodes, run_jobs, summarise
-    from explorenav.tasks.results import evaluation_status, results_folder_lock
+    from explorenav.tasks.results import evaluation_status, results_folder_lock, with_episodes_digest
 
     out, jobs = plan_evaluation(task, agent, steps, runs, etas, episodes, out, episodes_file, house_dir, rotate_deg, save_frames)
     check_out(out, "folder")
@@ -129,7 +129,8 @@ def _run_coverage(task: str, agent: str, steps: int, runs: int, etas: tuple[floa
     with results_folder_lock(out):  # the whole run: a second evaluation into `out` is refused
         status = evaluation_status(task, agent, out, jobs, frames=save_frames)
         if status.current:  # made from these very jobs (a fresh clone ships no episode files)
-            ran, summary = repair_episodes(jobs, workers, label, console), json.loads((out / "summary.json").read_text())
+            ran = repair_episodes(jobs, workers, label, console)
+            summary = with_episodes_digest(out, json.loads((out / "summary.json").read_text()), jobs)
             done = f"{ran} damaged episode file(s) rerun" if ran else "nothing to run"
             console.print(f"{out}/summary.json is up to date (made by these {len(jobs)} episode jobs); {done}", highlight=False)
         else:

@@ -32,6 +32,8 @@ from typing import Iterator
 
 import numpy as np
 
+from explorenav.io import canonical_json, write_json_atomic
+
 RESULTS_FORMAT = 2  # 2: episode files carry their job's fingerprint
 CHECKPOINT_STEPS = (500, 1000)  # the steps a summary reports coverage at (the paper's), where episodes reach them
 
@@ -104,8 +106,6 @@ def _policy_digest(path: str, mtime_ns: int, size: int) -> str:
 def episode_digest(ep: dict) -> str:
     """SHA-256 of a benchmark episode: its house file's hash, start pose and index."""
     import hashlib
-
-    from explorenav.io import canonical_json
 
     entry = {"house_sha256": ep["house_sha256"], "start_pose": list(ep["start_pose"]), "index": ep["index"]}
     return hashlib.sha256(canonical_json(entry).encode()).hexdigest()
@@ -185,6 +185,36 @@ def jobs_digest(jobs: list[EvalJob]) -> str:
     import hashlib
 
     return hashlib.sha256("\n".join(j.fingerprint for j in jobs).encode()).hexdigest()
+
+
+def episodes_digest(jobs: list[EvalJob]) -> str:
+    """SHA-256 of the jobs' fingerprints without their agent, in order: which episodes a pass set ran
+    (houses, starts, seeds, runs, steps, noise, doors), whoever played them. Two summary rows with one
+    digest can be paired episode by episode."""
+    import hashlib
+
+    played = [{k: v for k, v in json.loads(j.fingerprint).items() if k != "agent"} for j in jobs]
+    return hashlib.sha256("\n".join(canonical_json(f) for f in played).encode()).hexdigest()
+
+
+def eta_digests(jobs: list[EvalJob]) -> dict[str, str]:
+    """{eta: episodes_digest of that noise level's jobs}, as summary.json's by_eta rows name them."""
+    by_eta: dict[str, list[EvalJob]] = {}
+    for j in jobs:
+        by_eta.setdefault(f"{j.noise_eta:.2f}", []).append(j)
+    return {eta: episodes_digest(group) for eta, group in by_eta.items()}
+
+
+def with_episodes_digest(out: Path, summary: dict, jobs: list[EvalJob]) -> dict:
+    """A current summary made before its rows named their episodes: each by_eta row given its digest and
+    OUT/summary.json rewritten atomically. Sound because the summary's jobs_digest says it was made from
+    exactly `jobs`."""
+    if all("episodes_digest" in row for row in summary["by_eta"].values()):
+        return summary
+    digests = eta_digests(jobs)
+    summary = {**summary, "by_eta": {eta: {**row, "episodes_digest": digests[eta]} for eta, row in summary["by_eta"].items()}}
+    write_json_atomic(Path(out) / "summary.json", summary)
+    return summary
 
 
 def summary_is_current(out: Path, jobs: list[EvalJob]) -> bool:
