@@ -9,6 +9,7 @@ import yaml
 
 from explorenav.errors import ExploreNavError
 from explorenav.analysis.compare import compare_runs, markdown
+from explorenav.analysis.repeats import describe, repeats
 from explorenav.learn.recipe import load_recipe, recipe_dict
 
 COLUMNS = "iteration,steps,true_coverage_m2,collisions,approx_kl,clip_frac,explained_variance"
@@ -99,3 +100,32 @@ def test_evaluations_from_several_roots_pair_only_on_one_episode_set(tmp_path):
     assert far["vs_best"]["p"] is None  # another episode set: not paired
     table = markdown(report)
     assert table.splitlines()[0].endswith("| results |") and "not paired" in table
+
+
+def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    header = "iteration,steps,time_s,steps_per_s,true_coverage_m2,pg_loss"
+
+    def run(name, rows):
+        (tmp_path / name / "ppo").mkdir(parents=True)
+        (tmp_path / name / "ppo" / "metrics.csv").write_text("\n".join([header, *rows]) + "\n")
+        (tmp_path / name / "recipe.resolved.yaml").write_text("seed: 0\nppo: {lr: 0.0001}\n")
+        return tmp_path / name
+
+    ref = run("ref", ["1,8000,37.8,211.5,13.886,-0.0055", "2,16000,76.1,208.6,19.451,-0.0127", "3,24000,114.9,206.4,22.723,-0.0084"])
+    again = run("again", ["1,8000,55.0,145.4,13.886,-0.0055", "2,16000,99.9,160.2,19.451,-0.0127"])  # slower clocks, still training
+    off = run("off", ["1,8000,37.8,211.5,13.886,-0.0055", "2,16000,76.1,208.6,19.452,-0.0127", "3,24000,114.9,206.4,22.723,-0.0084"])
+    report = repeats(again, ref)
+    assert report["identical"] and report["stages"]["ppo"]["compared"] == 2 and report["settings_differ"] == []
+    assert "ppo: identical over 2 rows (2 of the reference's 3 rows" in "\n".join(describe(report))
+    report = repeats(off, ref)
+    assert not report["identical"]
+    assert report["stages"]["ppo"]["first_difference"] == {"row": 2, "key": "iteration 2", "column": "true_coverage_m2", "run": "19.452", "reference": "19.451"}
+    r = CliRunner().invoke(app, ["repeats", str(off), str(ref), "--json"])
+    assert r.exit_code == 1 and json.loads(r.stdout)["stages"]["ppo"]["first_difference"]["row"] == 2
+    assert CliRunner().invoke(app, ["repeats", str(again), str(ref)]).exit_code == 0
+    with pytest.raises(ExploreNavError, match="share no stage with metrics"):
+        repeats(tmp_path / "nothing", ref)

@@ -32,11 +32,12 @@ from explorenav.learn.recipe import Recipe, recipe_dict
 METRIC_COLUMNS = ("true_coverage_m2", "collisions", "approx_kl", "clip_frac", "explained_variance")
 
 
-def _flat(d, prefix: str = "") -> dict[str, object]:
+def flat_settings(d, prefix: str = "") -> dict[str, object]:
+    """A recipe's nested settings as {"ppo.lr": 1e-4, "stages.0.kind": "bc", ...}."""
     if isinstance(d, dict):
-        return {k: v for key, value in d.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
+        return {k: v for key, value in d.items() for k, v in flat_settings(value, f"{prefix}{key}.").items()}
     if isinstance(d, list):
-        return {k: v for i, value in enumerate(d) for k, v in _flat(value, f"{prefix}{i}.").items()}
+        return {k: v for i, value in enumerate(d) for k, v in flat_settings(value, f"{prefix}{i}.").items()}
     return {prefix[:-1]: d}
 
 
@@ -66,7 +67,7 @@ def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path
             raise ExploreNavError(f"{run}: not a PPO run folder (needs recipe.resolved.yaml and ppo/metrics.csv)")
         recipe = recipe_dict(validated(Recipe, yaml.safe_load(path.read_text()), str(path)))  # keys added since: their defaults
         ppo = next(st for st in recipe["stages"] if st["kind"] == "ppo")
-        recipes[run] = _flat({k: v for k, v in recipe.items() if k not in ("stages", "device")} | {"ppo": ppo})
+        recipes[run] = flat_settings({k: v for k, v in recipe.items() if k not in ("stages", "device")} | {"ppo": ppo})
     keys = sorted({k for r in recipes.values() for k in r} - {"device"})
     differ = [k for k in keys if len({json.dumps(r.get(k)) for r in recipes.values()}) > 1 and k not in ("ppo.init", "ppo.total_steps")]
     rows = []

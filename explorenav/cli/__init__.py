@@ -16,7 +16,7 @@ from explorenav.cli.demos import demos_app
 from explorenav.cli.episodes import evaluate, rollout
 from explorenav.cli.figures import figures
 from explorenav.cli.houses import houses_app
-from explorenav.cli.learn import card_cmd, compare_cmd, train_cmd
+from explorenav.cli.learn import card_cmd, compare_cmd, repeats_cmd, train_cmd
 from explorenav.cli.probe import probe_app
 from explorenav.cli.probe_horizon import horizon_cmd as _probe_horizon  # noqa: F401 (registers `probe horizon`)
 from explorenav.cli.slam import map_app
@@ -55,6 +55,7 @@ app.add_typer(map_app, name="map")
 app.command("train")(train_cmd)
 app.command("card")(card_cmd)
 app.command("compare")(compare_cmd)
+app.command("repeats")(repeats_cmd)
 app.command("figures")(figures)
 app.add_typer(study_app, name="study")
 app.add_typer(bench_app, name="bench")

@@ -75,3 +75,23 @@ def compare_cmd(
         print(json.dumps(report, indent=1))
     else:
         print(markdown(report), end="")
+
+
+def repeats_cmd(
+    run: Path = typer.Argument(..., help="the training run folder to check (explorenav train --out); it may still be training"),
+    reference: Path = typer.Argument(..., help="the run it should repeat: same recipe settings and seed"),
+    json_: bool = typer.Option(False, "--json", help="print only JSON on stdout"),
+) -> None:
+    """Whether RUN repeats REFERENCE: each stage's metrics row for row, wall-clock columns aside. Exit status 1 when a row differs."""
+    import json
+
+    from explorenav.analysis.repeats import describe, repeats
+
+    report = repeats(run, reference)
+    if json_:
+        print(json.dumps(report, indent=1))
+    else:
+        for line in describe(report):
+            console.print(line, highlight=False)
+    if not report["identical"]:
+        raise typer.Exit(1)
