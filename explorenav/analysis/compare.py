@@ -70,21 +70,21 @@ def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path
         recipes[run] = flat_settings({k: v for k, v in recipe.items() if k not in ("stages", "device")} | {"ppo": ppo})
     keys = sorted({k for r in recipes.values() for k in r} - {"device"})
     differ = [k for k in keys if len({json.dumps(r.get(k)) for r in recipes.values()}) > 1 and k not in ("ppo.init", "ppo.total_steps")]
-    rows = []
+    rows, summaries = [], {}
     for run in runs:
         label = f"{run.name}-ppo-last"
         root = next((r for r in roots if (r / label / "summary.json").is_file()), None)
-        summary = None if root is None else root / label / "summary.json"
         evaluation = None
-        if summary is not None:
-            clean = json.loads(summary.read_text())["by_eta"]["0.00"]
+        if root is not None:
+            summaries[str(run)] = json.loads((root / label / "summary.json").read_text())
+            clean = summaries[str(run)]["by_eta"]["0.00"]
             evaluation = {step: clean["at"][step]["mean"] for step in ("500", "1000") if step in clean["at"]}
             if "collisions_mean" in clean:
                 evaluation["collisions"] = clean["collisions_mean"]
         rows.append({"run": str(run), "label": label, "settings": {k: recipes[run].get(k) for k in differ},
                      "train": window_means(run / "ppo" / "metrics.csv", lo, hi, last), "eval": evaluation,
                      "results": None if root is None else str(root)})  # fmt: skip
-    _pair_with_best(rows)
+    _pair_with_best(rows, summaries)
     return {"window": {"last": last} if last is not None else [lo, hi], "settings": differ, "runs": rows}
 
 
@@ -104,9 +104,9 @@ def same_episodes(a: dict, b: dict) -> bool:
     return key(a) == key(b)
 
 
-def _pair_with_best(rows: list[dict]) -> None:
+def _pair_with_best(rows: list[dict], summaries: dict[str, dict]) -> None:
     """Give each evaluated row "vs_best": the best row's lead over it, paired by house (None for the best);
-    not paired (p None) when the two ran different episode sets."""
+    not paired (p None) when the two ran different episode sets. `summaries`: run -> its evaluation summary."""
     evaluated = [r for r in rows if r["eval"] and "1000" in r["eval"]]
     for r in rows:
         r["vs_best"] = None
@@ -115,11 +115,10 @@ def _pair_with_best(rows: list[dict]) -> None:
     best = max(evaluated, key=lambda r: r["eval"]["1000"])
     root = lambda r: Results(Path(r["results"]).parent)  # noqa: E731
     task = lambda r: Path(r["results"]).name  # noqa: E731
-    best_summary = root(best).summary(task(best), best["label"])
     best_houses = root(best).house_means(best["label"], task(best))
     for r in evaluated:
         if r is not best:
-            other = root(r).house_means(r["label"], task(r)) if same_episodes(best_summary, root(r).summary(task(r), r["label"])) else None
+            other = root(r).house_means(r["label"], task(r)) if same_episodes(summaries[best["run"]], summaries[r["run"]]) else None
             t = paired_houses(best["label"], best_houses, r["label"], other)
             r["vs_best"] = {"best": best["run"], "up": t.up, "down": t.down, "p": t.p, "shown": t.shown}
 
