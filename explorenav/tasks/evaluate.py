@@ -334,44 +334,46 @@ def checkpoint_steps(steps: int) -> list[int]:
     return sorted({s for s in CHECKPOINT_STEPS if s <= steps} | {steps})
 
 
+def _eta_row(parts: list[dict], steps: int, indices: list[int], digest: str) -> tuple[dict, np.ndarray]:
+    """One noise level's summary row from its passes' parts (one a run, `part_from_episodes`); with its
+    curve unrounded, (3, steps + 1): the mean, min and max over runs of each step's mean over episodes."""
+    at_runs = [p.get("at_by_episode") for p in parts]  # each episode's coverage at the earlier checkpoint steps (a part of older code has none)
+    costs = [c for p in parts for c in p["posegraph_costs"]]
+    per_run = np.array([p["curve"] for p in parts])  # (runs, steps+1): mean over episodes
+    mean, lo, hi = per_run.mean(axis=0), per_run.min(axis=0), per_run.max(axis=0)
+
+    def at(step: int) -> dict:
+        s = min(step, steps)
+        return {"mean": round(float(mean[s]), 2), "min": round(float(lo[s]), 2), "max": round(float(hi[s]), 2)}
+
+    row = {
+        "episodes_digest": digest,
+        "final": at(steps),
+        "at": {str(s): at(s) for s in checkpoint_steps(steps)},
+        "collisions_mean": round(float(np.mean([p["collisions_mean"] for p in parts])), 2),
+        "final_by_episode": {"index": indices, "runs": [p["finals"] for p in parts]},  # per run, each episode's final coverage (for paired comparisons)
+        **({"at_by_episode": {t: [r[t] for r in at_runs] for t in at_runs[0]}} if all(at_runs) and at_runs[0] else {}),
+        "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},
+    }
+    if costs:
+        row["posegraph_cost"] = posegraph_cost(costs)
+    return row, np.stack([mean, lo, hi])
+
+
 def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict] | None = None) -> dict:
     """Aggregate episode files into summary.json and curve.csv; the rows in `shared` (`shared_rows`) are
     taken as they are instead of from episode files."""
-    etas = sorted({j.noise_eta for j in jobs})
-    runs = sorted({j.run for j in jobs})
-    steps = jobs[0].steps
-    by_eta, csv_rows = {}, []
+    runs, steps, shared = sorted({j.run for j in jobs}), jobs[0].steps, shared or {}
     by_pass, digests = passes(jobs), eta_digests(jobs)
-    for eta in etas:
-        if f"{eta:.2f}" in (shared or {}):
-            row = by_eta[f"{eta:.2f}"] = shared[f"{eta:.2f}"]
-            c = row["curve"]
-            csv_rows += [(f"{eta:.2f}", s, f"{c['mean'][s]:.3f}", f"{c['min'][s]:.3f}", f"{c['max'][s]:.3f}") for s in range(steps + 1)]
-            continue
-        parts = [current_part(by_pass[(eta, run)]) or part_from_episodes(by_pass[(eta, run)]) for run in runs]
-        finals = [p["finals"] for p in parts]  # per run, each episode's final true coverage (for paired comparisons)
-        at_runs = [p.get("at_by_episode") for p in parts]  # the same at the earlier checkpoint steps (a part of older code has none)
-        costs = [c for p in parts for c in p["posegraph_costs"]]
-        collisions = [p["collisions_mean"] for p in parts]
-        per_run = np.array([p["curve"] for p in parts])  # (runs, steps+1): mean over episodes
-        mean, lo, hi = per_run.mean(axis=0), per_run.min(axis=0), per_run.max(axis=0)
-
-        def at(step: int) -> dict:
-            s = min(step, steps)
-            return {"mean": round(float(mean[s]), 2), "min": round(float(lo[s]), 2), "max": round(float(hi[s]), 2)}
-
-        by_eta[f"{eta:.2f}"] = {
-            "episodes_digest": digests[f"{eta:.2f}"],
-            "final": at(steps),
-            "at": {str(s): at(s) for s in checkpoint_steps(steps)},
-            "collisions_mean": round(float(np.mean(collisions)), 2),
-            "final_by_episode": {"index": [j.index for j in jobs if j.noise_eta == eta and j.run == runs[0]], "runs": finals},
-            **({"at_by_episode": {t: [r[t] for r in at_runs] for t in at_runs[0]}} if all(at_runs) and at_runs[0] else {}),
-            "curve": {"mean": np.round(mean, 3).tolist(), "min": np.round(lo, 3).tolist(), "max": np.round(hi, 3).tolist()},
-        }
-        if costs:
-            by_eta[f"{eta:.2f}"]["posegraph_cost"] = posegraph_cost(costs)
-        csv_rows += [(f"{eta:.2f}", s, f"{mean[s]:.3f}", f"{lo[s]:.3f}", f"{hi[s]:.3f}") for s in range(steps + 1)]
+    by_eta, csv_rows = {}, []
+    for eta in sorted({j.noise_eta for j in jobs}):
+        key = f"{eta:.2f}"
+        if key in shared:
+            by_eta[key], curve = shared[key], np.array([shared[key]["curve"][k] for k in ("mean", "min", "max")])
+        else:
+            parts = [current_part(by_pass[(eta, run)]) or part_from_episodes(by_pass[(eta, run)]) for run in runs]
+            by_eta[key], curve = _eta_row(parts, steps, [j.index for j in by_pass[(eta, runs[0])]], digests[key])
+        csv_rows += [(key, s, *(f"{v:.3f}" for v in curve[:, s])) for s in range(steps + 1)]
     summary = {**meta, "agent_identity": json.loads(jobs[0].fingerprint)["agent"], "format": RESULTS_FORMAT, "jobs_digest": jobs_digest(jobs), "runs": len(runs), "steps": steps,
                "episodes": len({j.index for j in jobs}), "by_eta": by_eta}  # fmt: skip
     write_json_atomic(out / "summary.json", summary)
@@ -380,8 +382,6 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
 
         shutil.rmtree(out / PARTS_DIR)  # summary.json now holds every pass
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("eta", "step", "mean_m2", "min_m2", "max_m2"))
-    w.writerows(csv_rows)
+    csv.writer(buf, lineterminator="\n").writerows([("eta", "step", "mean_m2", "min_m2", "max_m2"), *csv_rows])
     write_text_atomic(out / "curve.csv", buf.getvalue())
     return summary
