@@ -159,3 +159,33 @@ def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
             if not parent.is_dir():
                 raise ExploreNavError(f"{option} {out}: {parent} is a file, not a folder")
             break
+
+
+DOWNSTREAM_RESULT_TASKS = ("localization", "spl")  # results/TASK*/ whose summaries hold no by_eta rows
+
+
+def read_summary(path: str | os.PathLike) -> dict:
+    """An evaluation's results/TASK/LABEL/summary.json, read and checked; a one-line ExploreNavError naming
+    the file when it is not JSON, not an object, or (a coverage task's) has no by_eta rows, each with its
+    final mean or an `at` table of means by step (what the readers of a row take). Readers of shipped or hand-made
+    results then never stop on a traceback."""
+    from explorenav.errors import ExploreNavError
+
+    path = Path(path)
+    fix = "run its evaluation again, or remove it"
+    try:
+        s = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ExploreNavError(f"{path}: not a readable results summary ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else e}); {fix}") from None
+    if not isinstance(s, dict):
+        raise ExploreNavError(f"{path}: not a results summary (a JSON {type(s).__name__}, not an object); {fix}")
+    if path.parent.parent.name.startswith(DOWNSTREAM_RESULT_TASKS):
+        return s
+    rows = s.get("by_eta")
+    mean = lambda v: isinstance(v, dict) and isinstance(v.get("mean"), (int, float))  # noqa: E731
+    table = lambda v: isinstance(v, dict) and all(map(mean, v.values()))  # noqa: E731
+    good = lambda r: isinstance(r, dict) and ("at" in r or "final" in r) and ("at" not in r or table(r["at"])) \
+        and ("final" not in r or mean(r["final"]))  # noqa: E731
+    if not isinstance(rows, dict) or not rows or not all(good(r) for r in rows.values()):
+        raise ExploreNavError(f"{path}: not a coverage results summary (no by_eta rows, each with its final mean or an `at` table of means by step); {fix}")
+    return s

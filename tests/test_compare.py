@@ -30,7 +30,7 @@ def test_runs_compare_at_equal_env_steps_whatever_their_batch(tmp_path):
     b = _run(tmp_path, "b", 1e-5, 4000, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])  # steps 4k ... 24k
     results = tmp_path / "results"
     (results / "a-ppo-last").mkdir(parents=True)
-    (results / "a-ppo-last" / "summary.json").write_text(json.dumps({"by_eta": {"0.00": {"at": {"500": {"mean": 50.0}, "1000": {"mean": 70.0}}}}}))
+    (results / "a-ppo-last" / "summary.json").write_text(json.dumps({"by_eta": {"0.00": {"final": {"mean": 70.0}, "at": {"500": {"mean": 50.0}, "1000": {"mean": 70.0}}}}}))
     report = compare_runs([a, b], 8000, 24000, results)
     assert report["settings"] == ["ppo.lr"]  # the only setting that differs
     ta, tb = (r["train"] for r in report["runs"])
@@ -61,7 +61,7 @@ def _summary(final_by_house: list[float], at_1000: float, collisions: float) -> 
     from explorenav.analysis.curves import STARTS_PER_HOUSE
 
     finals = [v for v in final_by_house for _ in range(STARTS_PER_HOUSE)]
-    return {"by_eta": {"0.00": {"at": {"500": {"mean": at_1000 / 2}, "1000": {"mean": at_1000}}, "collisions_mean": collisions,
+    return {"by_eta": {"0.00": {"final": {"mean": at_1000}, "at": {"500": {"mean": at_1000 / 2}, "1000": {"mean": at_1000}}, "collisions_mean": collisions,
                                 "final_by_episode": {"index": list(range(len(finals))), "runs": [finals]}}}}
 
 
@@ -129,3 +129,11 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
     assert CliRunner().invoke(app, ["repeats", str(again), str(ref)]).exit_code == 0
     with pytest.raises(ExploreNavError, match="share no stage with metrics"):
         repeats(tmp_path / "nothing", ref)
+
+
+def test_a_damaged_evaluation_summary_is_a_one_line_error(tmp_path):
+    run = _run(tmp_path, "a", 1e-4, 8000, [10.0, 20.0, 30.0])
+    (tmp_path / "results" / "a-ppo-last").mkdir(parents=True)
+    (tmp_path / "results" / "a-ppo-last" / "summary.json").write_text('{"by_eta": ')
+    with pytest.raises(ExploreNavError, match="a-ppo-last/summary.json: not a readable results summary"):
+        compare_runs([run], 0, 24000, tmp_path / "results")

@@ -319,6 +319,22 @@ def test_figures_command_refuses_an_unknown_with_label(fixture_results):
     assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith("--with nobody: no results")
 
 
+@pytest.mark.parametrize("damage", ['{"by_eta": ', "[1, 2]", '{"agent": "x"}', '{"by_eta": {"0.00": {"collisions_mean": 1.0}}}',
+                                    '{"by_eta": {"0.00": {"at": {"1000": {"mean": "many"}}}}}'],
+                         ids=["truncated", "not an object", "no rows", "row without coverage", "mean not a number"])
+def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_results, damage):
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    bad = fixture_results / "results" / "coverage" / "random" / "summary.json"
+    bad.write_text(damage)
+    r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
+                                 "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
+    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(f"{bad}: not a") and "\n" not in str(r.exception)
+    assert not (fixture_results / "figs").exists()  # nothing drawn
+
+
 def test_maps_tell_unexplored_inside_from_outside_and_name_the_rooms():
     from explorenav.houses.raster import house_raster, room_mask
     from explorenav.houses.topdown import MAP_COLOURS, OUTSIDE_RGB, UNSEEN_INSIDE_RGB, house_figure, map_image, rollout_figure

@@ -27,6 +27,7 @@ from explorenav.analysis.claims import paired_houses
 from explorenav.analysis.curves import Results
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
+from explorenav.io import read_summary
 from explorenav.learn.recipe import Recipe, recipe_dict
 
 METRIC_COLUMNS = ("true_coverage_m2", "collisions", "approx_kl", "clip_frac", "explained_variance")
@@ -76,7 +77,7 @@ def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path
         root = next((r for r in roots if (r / label / "summary.json").is_file()), None)
         evaluation = None
         if root is not None:
-            summaries[str(run)] = json.loads((root / label / "summary.json").read_text())
+            summaries[str(run)] = read_summary(root / label / "summary.json")
             clean = summaries[str(run)]["by_eta"]["0.00"]
             evaluation = {step: clean["at"][step]["mean"] for step in ("500", "1000") if step in clean["at"]}
             if "collisions_mean" in clean:

@@ -8,10 +8,10 @@ per curve: its members, its coverage, its per-house means.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from explorenav.io import read_summary
 from explorenav.tasks.episodes import STARTS_PER_HOUSE
 # The baselines first, in this order, wherever results are listed.
 AGENT_ORDER = ("random", "straight", "frontier", "frontier_tuned", "frontier_pg", "oracle")
@@ -115,7 +115,7 @@ class Results:
 
     def summary(self, task: str, label: str) -> dict | None:
         path = self.root / task / label / "summary.json"
-        return json.loads(path.read_text()) if path.is_file() else None
+        return read_summary(path) if path.is_file() else None
 
     def has_results(self, task: str, label: str, eta: str, step: str) -> bool:
         """Whether `label` has `task` results at `eta` reaching `step` (a hook: the figures accept any length)."""
@@ -206,6 +206,6 @@ def _house_means(summary: dict, eta: str, step: str | None = None) -> dict[int, 
 
 def task_summaries(results: Path, task: str) -> dict[str, dict]:
     """agent label -> summary.json of results/TASK/AGENT, in a stable order."""
-    found = {p.parent.name: json.loads(p.read_text()) for p in sorted((results / task).glob("*/summary.json"))}
+    found = {p.parent.name: read_summary(p) for p in sorted((results / task).glob("*/summary.json"))}
     rank = {a: i for i, a in enumerate(AGENT_ORDER)}
     return dict(sorted(found.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))

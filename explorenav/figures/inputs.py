@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from explorenav.io import file_sha256
+from explorenav.io import file_sha256, read_summary
 
 INPUTS_FILE = "inputs.json"
 NOISE_BEYOND = "noise_high"  # results folder of the sweep past the paper's 10% (η = 15-30%), drawn with the noise figure
@@ -39,3 +39,11 @@ def finished_stage_logs(root: Path, stage: str) -> list[Path]:
         if done:
             logs.append(metrics)
     return logs
+
+
+def check_summaries(results: Path) -> None:
+    """Before anything is drawn: every summary the figures read is one (io.read_summary), so a damaged or
+    foreign file stops `explorenav figures` with a line naming it and nothing half redrawn."""
+    for task in DRAWN_TASKS:
+        for path in sorted((Path(results) / task).glob("*/summary.json")):
+            read_summary(path)

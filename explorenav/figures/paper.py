@@ -26,7 +26,7 @@ from explorenav.analysis.curves import AGENT_ORDER, CURVES, PARADIGMS, Members  
 from explorenav.figures.houses import house_layouts, map_snapshots  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
 from explorenav.figures.training import training_curves  # noqa: E402
-from explorenav.figures.inputs import NOISE_BEYOND  # noqa: E402
+from explorenav.figures.inputs import NOISE_BEYOND, check_summaries  # noqa: E402
 from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
 
 if TYPE_CHECKING:
@@ -379,5 +379,6 @@ def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, wi
     """Draw every figure it can; a string value names what is missing. `with_agents`: results labels drawn
     beside the paper's agents in the coverage and noise figures (check_with first); `snapshots`: the episode
     of the map snapshots (explorenav.tasks.snapshots.snapshot_episode)."""
+    check_summaries(results)
     check_with(results, with_agents)
     return {name: fn(results, houses, runs, out) for name, fn in _figures(tuple(with_agents), snapshots).items()}

@@ -118,7 +118,7 @@ def agent_of(folder: str, summary_path: Path | None) -> str:
     try:
         spec = json.loads(summary_path.read_text()).get("agent") if summary_path is not None else None
         agent = agent_label(spec) if spec else folder
-    except (OSError, ValueError, ExploreNavError):  # unreadable, or a spec this version cannot read
+    except (OSError, ValueError, AttributeError, ExploreNavError):  # unreadable, not an object, or a spec this version cannot read
         return folder
     return agent if curve_of(agent) is not None else folder
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import yaml
 
 from explorenav.errors import ExploreNavError
-from explorenav.io import write_text_atomic
+from explorenav.io import read_summary, write_text_atomic
 
 TRAIN_COVERAGE_LAST_ITERS = 10  # a run too short for the curve table: coverage of its first and last this many iterations
 CURVE_EVERY_ITERS = 100  # the training-curve table has a column every this many iterations
@@ -164,7 +164,7 @@ def _curve_lines(rows: list[dict]) -> list[str]:
 
 def _summary(results: Path, task: str, label: str) -> dict | None:
     path = results / task / label / "summary.json"
-    return json.loads(path.read_text()) if path.is_file() else None
+    return read_summary(path) if path.is_file() else None
 
 
 def _runs(runs: int) -> tuple[str, str]:
