@@ -129,6 +129,9 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
     assert CliRunner().invoke(app, ["repeats", str(again), str(ref)]).exit_code == 0
     with pytest.raises(ExploreNavError, match="share no stage with metrics"):
         repeats(tmp_path / "nothing", ref)
+    (off / "ppo" / "metrics.csv").write_bytes(b"\xff\xfe\x00iteration")
+    with pytest.raises(ExploreNavError, match="off/ppo/metrics.csv: cannot read it as CSV"):
+        repeats(off, ref)
 
 
 def test_a_damaged_evaluation_summary_is_a_one_line_error(tmp_path):
