@@ -188,7 +188,7 @@ def jobs_digest(jobs: list[EvalJob]) -> str:
 
 
 def episodes_digest(jobs: list[EvalJob]) -> str:
-    """SHA-256 of the jobs' fingerprints without their agent, in order: which episodes a pass set ran
+    """SHA-256 of the jobs' fingerprints without their agent, in order: which episodes the jobs ran
     (houses, starts, seeds, runs, steps, noise, doors), whoever played them. Two summary rows with one
     digest can be paired episode by episode."""
     import hashlib
