@@ -44,7 +44,7 @@ def repeat_stage(run_csv: Path, reference_csv: Path) -> dict:
     for i in range(compared):
         column = next((c for c in columns if run_rows[i][c] != ref_rows[i][c]), None)
         if column is not None:
-            key = ref_cols[0]
+            key = next((c for c in ("iteration", "epoch") if c in ref_cols), ref_cols[0])
             first = {"row": i + 1, "key": f"{key} {ref_rows[i][key]}", "column": column, "run": run_rows[i][column], "reference": ref_rows[i][column]}
             break
     return {"rows": len(run_rows), "reference_rows": len(ref_rows), "compared": compared, "columns": columns,
