@@ -70,6 +70,7 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     assert "within 1 m 0.250 / 0.500, within 2 m 0.500 / 0.750; top-1 within 1 m per house 0.00–0.50" in text
     assert "success within 0.20 m (2 test houses, 4 queries): 0.700 (per house 0.500–0.900; without exploration 0.600)" in text
     assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
+    assert "- trained in: 1 listed house, open doorways, 80-step episodes, odometry noise η = 0" in text  # the world it met
     with pytest.raises(ExploreNavError, match="not a training run folder"):
         write_model_card(tmp_path / "nowhere", results)
 

@@ -226,6 +226,18 @@ def _eval_lines(results: Path, label: str) -> list[str]:
     return lines or ["- not evaluated yet"]
 
 
+def _world_line(env: dict, bc_stage: dict | None) -> str:
+    """What the run was trained in: training houses, door mode, episode length and odometry noise (and the demos)."""
+    from explorenav.config import EnvConfig
+
+    field = lambda key: env.get(key, EnvConfig.model_fields[key].default)  # noqa: E731
+    doors = {"open": "open doorways", "passable": "door panels drawn but passable", "closed": "closed doors"}.get(field("door_mode"), field("door_mode"))
+    demos = f"; demos `{bc_stage['demos']}`" if bc_stage and bc_stage.get("demos") else ""
+    n = len(env.get("houses") or [])
+    houses = f"{n} listed house{'s' * (n != 1)}" if n else f"{field('split')} houses"
+    return f"- trained in: {houses}, {doors}, {field('max_steps')}-step episodes, odometry noise η = {float(field('noise_eta')):g}{demos}"
+
+
 def _continued_from(ppo_stage: dict | None) -> Path | None:
     """The checkpoint a ppo stage continues (ppo.init_mode continue), else None."""
     if ppo_stage and ppo_stage.get("init_mode") == "continue":  # train.preflight: then init names a ppo checkpoint
@@ -252,6 +264,7 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
         f"- model: variant {model['variant']}, encoder {model['encoder']}; stages: "
         + ", ".join(f"{k} ({meta['stages'].get(k, {}).get('status', '?')})" for k in stages),
         f"- code version: {meta.get('code_version')}; created {meta.get('created')}, updated {meta.get('updated')}",
+        _world_line(recipe.get("env", {}), stages.get("bc")),
         "",
         "## Where its settings depart from the paper's (or exp4nav's, where the paper is silent)",
         *departure_lines(recipe),
