@@ -37,6 +37,7 @@ CURVES: dict[str, tuple[str, ...]] = {
     "IL+RL Map+RGB, trained with 10% noise": ("il_rl_map_rgb_noise10-ppo-last",),
     "IL+RL Map+RGB, 3.2M PPO steps": ("il_rl_map_rgb_3m2-ppo-last",),
     "IL+RL Map+RGB, trained with doors": ("il_rl_map_rgb_doors_r2-ppo-last",),
+    "IL Map+RGB, trained with doors": ("il_map_rgb_doors-bc-best",),  # its BC stage: demos replayed with passable doors
     # beyond the paper: the same learner trained on 1000-step episodes (recipes/cpu/il_rl_map_rgb_h1000_r2.yaml)
     "IL+RL Map+RGB, 1000-step training": ("il_rl_map_rgb_h1000_r2-ppo-last",),
 }

@@ -61,6 +61,7 @@ AGENT_STYLES: dict[str, Style] = {
     "IL+RL Map+RGB, trained with 10% noise": Style("#6a51a3", "--"),
     "IL+RL Map+RGB, 3.2M PPO steps": Style("#08519c", (0, (5, 1, 1, 1))),
     "IL+RL Map+RGB, trained with doors": Style("#ff1493"),
+    "IL Map+RGB, trained with doors": Style("#ff1493", "--"),
     "IL+RL Map+RGB, 1000-step training": Style("#6baed6", (0, (3, 1))),
 }
 OTHER_MEMBER_LINESTYLE = "-."
