@@ -120,7 +120,7 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
     off = run("off", ["1,8000,37.8,211.5,13.886,-0.0055", "2,16000,76.1,208.6,19.452,-0.0127", "3,24000,114.9,206.4,22.723,-0.0084"])
     report = repeats(again, ref)
     assert report["identical"] and report["stages"]["ppo"]["compared"] == 2 and report["settings_differ"] == []
-    assert "ppo: identical over 2 rows (2 of the reference's 3 rows" in "\n".join(describe(report))
+    assert "ppo: identical over 2 rows (2 rows here, 3 in the reference;" in "\n".join(describe(report))
     report = repeats(off, ref)
     assert not report["identical"]
     assert report["stages"]["ppo"]["first_difference"] == {"row": 2, "key": "iteration 2", "column": "true_coverage_m2", "run": "19.452", "reference": "19.451"}

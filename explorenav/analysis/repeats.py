@@ -78,7 +78,7 @@ def describe(report: dict) -> list[str]:
     lines = [f"{report['run']} against {report['reference']}",
              "recipes: " + (f"differ in {', '.join(report['settings_differ'])}" if report["settings_differ"] else "the same settings")]  # fmt: skip
     for stage, s in report["stages"].items():
-        length = f"{s['rows']} of the reference's {s['reference_rows']} rows" if s["rows"] != s["reference_rows"] else f"{s['rows']} rows"
+        length = f"{s['rows']} rows here, {s['reference_rows']} in the reference" if s["rows"] != s["reference_rows"] else f"{s['rows']} rows in each"
         if s["first_difference"] is not None:
             d = s["first_difference"]
             lines.append(f"{stage}: differs at {d['key']} (row {d['row']}), {d['column']}: {d['run']} against {d['reference']} ({length})")
