@@ -176,7 +176,7 @@ def read_summary(path: str | os.PathLike) -> dict:
     try:
         s = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise ExploreNavError(f"{path}: not a readable results summary ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else e}); {fix}") from None
+        raise ExploreNavError(f"{path}: not a readable results summary ({type(e).__name__}: {e}); {fix}") from None
     if not isinstance(s, dict):
         raise ExploreNavError(f"{path}: not a results summary (a JSON {type(s).__name__}, not an object); {fix}")
     if path.parent.parent.name.startswith(DOWNSTREAM_RESULT_TASKS):

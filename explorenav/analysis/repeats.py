@@ -55,8 +55,8 @@ def _settings(run: Path) -> dict[str, object]:
     path = run / "recipe.resolved.yaml"
     try:
         return flat_settings(yaml.safe_load(path.read_text()) or {})
-    except (OSError, yaml.YAMLError):
-        return {}
+    except (OSError, yaml.YAMLError) as e:
+        raise ExploreNavError(f"{path}: cannot read the run's resolved recipe ({type(e).__name__}); is {run} a training run folder?") from None
 
 
 def repeats(run: Path, reference: Path) -> dict:

@@ -44,8 +44,8 @@ def figures(
 ) -> None:
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
     from explorenav.figures.downstream import draw_downstream_figures
-    from explorenav.figures.inputs import INPUTS_FILE, check_summaries, figure_inputs
-    from explorenav.figures.paper import check_with, make_all
+    from explorenav.figures.inputs import INPUTS_FILE, figure_inputs
+    from explorenav.figures.paper import check_inputs, make_all
     from explorenav.io import write_json_atomic
     from explorenav.tasks.snapshots import snapshot_episode
 
@@ -56,8 +56,7 @@ def figures(
     with tempfile.TemporaryDirectory(prefix="explorenav-results-") as tmp:
         # several roots: the figures read one tree of links, and inputs.json names the files linked to
         root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
-        check_summaries(root)
-        check_with(root, with_agents)  # both before the snapshot episode is played
+        check_inputs(root, with_agents)  # before the snapshot episode is played
         snapshots = snapshot_episode(houses)
         drawn = {**make_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
         inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))

@@ -154,6 +154,12 @@ def _coverage_axes(ax, title: str) -> None:
     ax.grid(alpha=0.3)
 
 
+def check_inputs(results: Path, labels: list[str] | tuple[str, ...]) -> None:
+    """Before anything is drawn: every summary is readable (check_summaries) and each `--with` label has results."""
+    check_summaries(results)
+    check_with(results, labels)
+
+
 def check_with(results: Path, labels: list[str] | tuple[str, ...]) -> None:
     """`figures --with LABEL`: each label must have results for the coverage or noise figure."""
     for label in labels:
@@ -377,8 +383,7 @@ def _figures(with_agents: tuple[str, ...], snapshots: "SnapshotEpisode | str") -
 def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = (),
              snapshots: "SnapshotEpisode | str" = "no snapshot episode given") -> dict[str, list[Path] | str]:  # fmt: skip
     """Draw every figure it can; a string value names what is missing. `with_agents`: results labels drawn
-    beside the paper's agents in the coverage and noise figures (check_with first); `snapshots`: the episode
+    beside the paper's agents in the coverage and noise figures (check_inputs first); `snapshots`: the episode
     of the map snapshots (explorenav.tasks.snapshots.snapshot_episode)."""
-    check_summaries(results)
-    check_with(results, with_agents)
+    check_inputs(results, with_agents)
     return {name: fn(results, houses, runs, out) for name, fn in _figures(tuple(with_agents), snapshots).items()}
