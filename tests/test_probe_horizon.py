@@ -78,6 +78,19 @@ def test_windows_are_what_the_hand_made_trajectory_implies(fixture):
     assert set(ag["per_house"]) == set(bg["per_house"]) == {"two_rooms"}
 
 
+def test_run_reads_only_that_runs_episodes(fixture):
+    _, houses, a, _, path = fixture
+    second = {**episode(path, "two_rooms", X_B, COV_B, [0] * 9), "run": 1}  # run 1 of agent A stays in the start room
+    write_json_atomic(a / "eta_0.00" / "run1" / "ep000.json", second)
+    assert report(a, "--house-dir", houses)["agents"][0]["episodes"] == 2
+    only0 = report(a, "--house-dir", houses, "--run", "0")
+    assert only0["runs"] == [0] and only0["agents"][0]["episodes"] == 1 and only0["agents"][0]["rooms_entered"]["mean"] == 2
+    only1 = report(a, "--house-dir", houses, "--run", "1")["agents"][0]
+    assert only1["rooms_entered"]["mean"] == 1
+    assert "no episode files (eta_0.00/run{2}/ep*.json" in cli_error(["probe", "horizon", a, "--house-dir", houses, "--run", "2"])
+    assert "--run must be a run number" in cli_error(["probe", "horizon", a, "--house-dir", houses, "--run", "-1"])
+
+
 def test_json_prints_only_json_and_out_is_the_same_report(fixture):
     tmp, houses, a, _, _ = fixture
     out = tmp / "probe" / "h.json"

@@ -72,8 +72,10 @@ class Episodes:
         return self.coverage.shape[1] - 1
 
 
-def episode_paths(folder: Path, eta: float = 0.0) -> list[Path]:
-    return sorted(Path(folder).glob(f"eta_{eta:.2f}/run*/ep*.json"))
+def episode_paths(folder: Path, eta: float = 0.0, runs: tuple[int, ...] = ()) -> list[Path]:
+    """The episode files at noise `eta`, of every run or of `runs` only."""
+    patterns = [f"eta_{eta:.2f}/run{r}/ep*.json" for r in runs] if runs else [f"eta_{eta:.2f}/run*/ep*.json"]
+    return sorted(p for pattern in patterns for p in Path(folder).glob(pattern))
 
 
 def _replay_hint(folder: Path, eta: float) -> str:
@@ -91,14 +93,15 @@ def _replay_hint(folder: Path, eta: float) -> str:
             f" --agent {agent} --steps {steps} --runs {runs} --episodes {episodes}{noise}{split} --out {out}` (the same seeds give the same episodes)")
 
 
-def load_episodes(folder: str | Path, eta: float = 0.0) -> Episodes:
-    """Every episode file of `folder` at noise `eta` (all runs); a one-line error on anything unreadable."""
+def load_episodes(folder: str | Path, eta: float = 0.0, runs: tuple[int, ...] = ()) -> Episodes:
+    """Every episode file of `folder` at noise `eta` (of every run, or of `runs`); a one-line error on anything unreadable."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ExploreNavError(f"{folder}: no such results folder")
-    paths = episode_paths(folder, eta)
+    paths = episode_paths(folder, eta, runs)
     if not paths:
-        raise ExploreNavError(f"{folder}: no episode files (eta_{eta:.2f}/run*/ep*.json; an `explorenav eval` results folder)" + _replay_hint(folder, eta))
+        where = f"eta_{eta:.2f}/run{'{' + ','.join(map(str, runs)) + '}' if runs else '*'}/ep*.json"
+        raise ExploreNavError(f"{folder}: no episode files ({where}; an `explorenav eval` results folder)" + _replay_hint(folder, eta))
     cov, coll, xy, houses, records, agents = [], [], [], [], [], set()
     for p in paths:
         try:
@@ -335,13 +338,14 @@ def analyse(eps: Episodes, rooms_of: dict[str, Rooms], window: int = WINDOW_STEP
 
 
 def horizon_report(folders: list[str | Path], house_dir: str | Path = "data/houses", window: int = WINDOW_STEPS,
-                   cell_m: float = CELL_M, eta: float = 0.0) -> dict:  # fmt: skip
-    """The report of every folder (read and checked first: bad input fails before anything is computed)."""
+                   cell_m: float = CELL_M, eta: float = 0.0, runs: tuple[int, ...] = ()) -> dict:  # fmt: skip
+    """The report of every folder, on the episodes of `runs` (empty: every run); every folder is read and checked
+    first, so bad input fails before anything is computed."""
     if window < 1:
         raise ExploreNavError(f"window must be at least 1 step, got {window}")
     if not cell_m > 0:
         raise ExploreNavError(f"cell size must be positive, got {cell_m}")
-    all_eps = [load_episodes(f, eta) for f in folders]
+    all_eps = [load_episodes(f, eta, runs) for f in folders]
     house_dir = Path(house_dir)
     cache: dict[Path, Rooms] = {}
     rooms_per_folder = []
@@ -359,6 +363,7 @@ def horizon_report(folders: list[str | Path], house_dir: str | Path = "data/hous
         "window_steps": window,
         "cell_m": cell_m,
         "noise_eta": eta,
+        "runs": list(runs),  # empty: every run
         "house_dir": str(house_dir),
         "agents": [analyse(eps, rooms_of, window, cell_m) for eps, rooms_of in zip(all_eps, rooms_per_folder)],
     }

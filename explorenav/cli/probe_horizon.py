@@ -73,6 +73,8 @@ def horizon_cmd(
     window: int = typer.Option(100, help="steps per window"),
     cell_m: float = typer.Option(0.5, help="grid cell of the fine revisit measure, m"),
     eta: float = typer.Option(0.0, help="noise level whose episodes are read (the folder's eta_ETA/)"),
+    run: Optional[list[int]] = typer.Option(None, metavar="N", help="read only run N's episodes (eta_ETA/runN/), repeatable, so that folders "
+                                                                     "with different numbers of runs are read alike [default: every run]"),
     out: Optional[Path] = typer.Option(None, help="also write the report to this JSON file"),
     plot: Optional[Path] = typer.Option(None, help="also draw the paths and coverage curves of --plot-episode into this folder "
                                                    "(horizon_trajectories.png, .pdf, .csv)"),
@@ -90,15 +92,18 @@ def horizon_cmd(
         fail(f"--cell-m must be positive, got {cell_m}")
     if mark_step < 0:
         fail(f"--mark-step must be 0 (none) or a step, got {mark_step}")
+    if any(r < 0 for r in run or ()):
+        fail(f"--run must be a run number (0, 1, ...), got {min(run)}")
     if plot_episode and plot is None:
         fail("--plot-episode needs --plot DIR")
     check_out(out, "file")
     check_out(plot, "folder", "--plot")
-    report = horizon_report(results, house_dir, window, cell_m, eta)  # bad input fails here, before anything is written
+    runs = tuple(sorted(set(run or ())))
+    report = horizon_report(results, house_dir, window, cell_m, eta, runs)  # bad input fails here, before anything is written
     if plot is not None:
         from explorenav.figures.trajectories import trajectories_figure
 
-        all_eps = [load_episodes(f, eta) for f in results]
+        all_eps = [load_episodes(f, eta, runs) for f in results]
         written = trajectories_figure(all_eps, [Path(f).name for f in results], house_dir, list(plot_episode or (0, 5, 10)), plot,
                                       mark_step or None)  # fmt: skip
         if not json_:
