@@ -71,6 +71,7 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     assert "success within 0.20 m (2 test houses, 4 queries): 0.700 (per house 0.500–0.900; without exploration 0.600)" in text
     assert text.rstrip().endswith("hand-written") and "bc (done), ppo (done)" in text
     assert "- trained in: 1 listed house, open doorways, 80-step episodes, odometry noise η = 0" in text  # the world it met
+    assert "- ppo starts from this run's BC stage (`bc/best.pt`)" in text
     with pytest.raises(ExploreNavError, match="not a training run folder"):
         write_model_card(tmp_path / "nowhere", results)
 
@@ -92,6 +93,16 @@ def test_model_card_training_curve_is_window_means_of_the_metrics():
     short = "\n".join(_ppo_lines(rows[:24], None))  # too short for one window: first and last 10 iterations instead
     assert "iterations |" not in short and "first 5.5 m², last 19.5 m²" in short
     assert "first 5.5" not in text  # the table says it when there is one
+
+
+def test_card_names_where_ppo_starts():
+    from explorenav.learn.card import _ppo_start_line
+
+    assert _ppo_start_line({"init": "scratch", "init_mode": "weights"}, has_bc=False) == "- ppo starts from random weights"
+    assert _ppo_start_line({"init": "previous"}, has_bc=False) == "- ppo starts from random weights"  # no stage before it
+    assert _ppo_start_line({"init": "previous"}, has_bc=True) == "- ppo starts from this run's BC stage (`bc/best.pt`)"
+    assert _ppo_start_line({"init": "runs/a/bc/best.pt", "init_mode": "weights"}, has_bc=False) == "- ppo starts from the weights of `runs/a/bc/best.pt`"
+    assert _ppo_start_line({"init": "runs/a/ppo/last.pt", "init_mode": "continue"}, has_bc=False) is None  # its own "continues" line
 
 
 def test_card_lists_where_a_recipe_departs_from_the_papers_settings():

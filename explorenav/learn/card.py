@@ -238,6 +238,19 @@ def _world_line(env: dict, bc_stage: dict | None) -> str:
     return f"- trained in: {houses}, {doors}, {field('max_steps')}-step episodes, odometry noise η = {float(field('noise_eta')):g}{demos}"
 
 
+def _ppo_start_line(ppo_stage: dict, has_bc: bool) -> str | None:
+    """Where a ppo stage's weights start: this run's BC stage, random, or another run's checkpoint (None when it
+    continues one: that has its own line)."""
+    init = ppo_stage.get("init", "previous")
+    if ppo_stage.get("init_mode") == "continue":
+        return None
+    if init == "scratch" or (init == "previous" and not has_bc):
+        return "- ppo starts from random weights"
+    if init == "previous":
+        return "- ppo starts from this run's BC stage (`bc/best.pt`)"
+    return f"- ppo starts from the weights of `{init}`"
+
+
 def _continued_from(ppo_stage: dict | None) -> Path | None:
     """The checkpoint a ppo stage continues (ppo.init_mode continue), else None."""
     if ppo_stage and ppo_stage.get("init_mode") == "continue":  # train.preflight: then init names a ppo checkpoint
@@ -276,6 +289,7 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     start = _continued_from(stages.get("ppo"))
     if "ppo" in stages:
         rows = _rows(run / "ppo" / "metrics.csv")
+        out += [line for line in [_ppo_start_line(stages["ppo"], "bc" in stages)] if line]
         if start is not None:  # the curve and speeds are the whole run's: the earlier folder's iterations first
             earlier = [r for r in _rows(start.parent / "metrics.csv") if not rows or int(r["iteration"]) < int(rows[0]["iteration"])]
             out.append(f"- continues `{start}` (ppo.init_mode continue): its {len(earlier)} iterations "
