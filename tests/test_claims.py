@@ -165,6 +165,9 @@ def test_doors_claim_pairs_the_coverage_lost_and_keeps_the_agent_that_never_saw_
     never = _row(claims(tmp_path), "The same, with the learned policy that never saw")
     assert never.verdict.startswith("does not hold: Frontier's loss / 2 × IL+RL Map+RGB's")  # 85% against 73%
     assert "2 × IL+RL Map+RGB's" in never.rule
+    # beside each verdict, how the two compare with the doors drawn: the door agent ahead, the other level with Frontier
+    assert trained.ours.endswith("with doors drawn, IL+RL Map+RGB, trained with doors / Frontier: higher in 20, lower in 0 houses (sign test p = 1.9e-06)")
+    assert never.ours.endswith("with doors drawn, IL+RL Map+RGB / Frontier: higher in 0, lower in 0 houses (sign test p = 1)")
 
 
 def _spl_summary(root, per_house: list[tuple[float, float]]):

@@ -22,7 +22,7 @@ from __future__ import annotations
 import csv
 import io
 import statistics
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from explorenav.analysis.curves import INPUTS, PARADIGMS, Results
@@ -348,7 +348,12 @@ def _noise_cost_claim(results: Results, claim: str | None = None, learned: str =
 def _doors_claim(results: Results, learned: str, claim: str) -> Claim:
     paper = "frontier collapses, learned barely changes"
     # "much more": more than twice the learned policy's share, per house
-    return _loss_claim(results, claim, paper, learned, ("coverage", "0.00"), ("affordance", "0.00"), "when open doorways get passable door panels", 2.0)
+    row = _loss_claim(results, claim, paper, learned, ("coverage", "0.00"), ("affordance", "0.00"), "when open doorways get passable door panels", 2.0)
+    with_doors = paired(results, learned, "Frontier", "affordance")
+    if row.verdict.startswith("not measured") or with_doors.p is None:
+        return row
+    # beside the verdict: a share kept says nothing of how much either covers with the doors drawn
+    return replace(row, ours=f"{row.ours}; with doors drawn, {with_doors}")
 
 
 NOISE_TRAINING_SHARE = 98.9 / 117.4  # the paper: trained with 10% noise 98.9 m², "only a minor degradation from 117.4"
