@@ -45,7 +45,7 @@ def figures(
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
     from explorenav.figures.downstream import draw_downstream_figures
     from explorenav.figures.inputs import INPUTS_FILE, figure_inputs
-    from explorenav.figures.paper import check_inputs, make_all
+    from explorenav.figures.paper import check_inputs, draw_all
     from explorenav.io import write_json_atomic
     from explorenav.tasks.snapshots import snapshot_episode
 
@@ -58,7 +58,7 @@ def figures(
         root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
         check_inputs(root, with_agents)  # before the snapshot episode is played
         snapshots = snapshot_episode(houses)
-        drawn = {**make_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
+        drawn = {**draw_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
         inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
     write_json_atomic(out / INPUTS_FILE, inputs)  # last: what these figures were drawn from
     t = Table(title=f"figures → {out} (results from {', '.join(str(r) for r in results)}, training runs from {', '.join(str(r) for r in runs)})")

@@ -382,8 +382,14 @@ def _figures(with_agents: tuple[str, ...], snapshots: "SnapshotEpisode | str") -
 
 def make_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = (),
              snapshots: "SnapshotEpisode | str" = "no snapshot episode given") -> dict[str, list[Path] | str]:  # fmt: skip
-    """Draw every figure it can; a string value names what is missing. `with_agents`: results labels drawn
-    beside the paper's agents in the coverage and noise figures (check_inputs first); `snapshots`: the episode
-    of the map snapshots (explorenav.tasks.snapshots.snapshot_episode)."""
+    """check_inputs, then draw_all."""
     check_inputs(results, with_agents)
+    return draw_all(results, houses, runs, out, with_agents, snapshots)
+
+
+def draw_all(results: Path, houses: Path, runs: Path | list[Path], out: Path, with_agents: tuple[str, ...] = (),
+             snapshots: "SnapshotEpisode | str" = "no snapshot episode given") -> dict[str, list[Path] | str]:  # fmt: skip
+    """Draw every figure it can from inputs check_inputs has passed; a string value names what is missing.
+    `with_agents`: results labels drawn beside the paper's agents in the coverage and noise figures;
+    `snapshots`: the episode of the map snapshots (explorenav.tasks.snapshots.snapshot_episode)."""
     return {name: fn(results, houses, runs, out) for name, fn in _figures(tuple(with_agents), snapshots).items()}
