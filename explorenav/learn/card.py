@@ -289,7 +289,8 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     start = _continued_from(stages.get("ppo"))
     if "ppo" in stages:
         rows = _rows(run / "ppo" / "metrics.csv")
-        out += [line for line in [_ppo_start_line(stages["ppo"], "bc" in stages)] if line]
+        if (begins := _ppo_start_line(stages["ppo"], "bc" in stages)) is not None:
+            out.append(begins)
         if start is not None:  # the curve and speeds are the whole run's: the earlier folder's iterations first
             earlier = [r for r in _rows(start.parent / "metrics.csv") if not rows or int(r["iteration"]) < int(rows[0]["iteration"])]
             out.append(f"- continues `{start}` (ppo.init_mode continue): its {len(earlier)} iterations "

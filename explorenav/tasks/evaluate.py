@@ -50,7 +50,7 @@ from explorenav.io import append_jsonl, write_json_atomic, write_text_atomic
 from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.progress import LiveProgress
 from explorenav.tasks.results import (CHECKPOINT_STEPS, PARTS_DIR, RESULTS_FORMAT, EvalJob, agent_identity, check_results_owner, current_part,
-                                      episode_digest, episodes_digest, job_fingerprint, jobs_digest, jobs_to_run, part_from_episodes, part_path, passes)  # fmt: skip
+                                      episode_digest, eta_digests, job_fingerprint, jobs_digest, jobs_to_run, part_from_episodes, part_path, passes)  # fmt: skip
 
 
 def episode_seed(run: int, index: int) -> int:
@@ -364,7 +364,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
     """Aggregate episode files into summary.json and curve.csv; the rows in `shared` (`shared_rows`) are
     taken as they are instead of from episode files."""
     runs, steps, shared = sorted({j.run for j in jobs}), jobs[0].steps, shared or {}
-    by_pass = passes(jobs)
+    by_pass, digests = passes(jobs), eta_digests([j for j in jobs if f"{j.noise_eta:.2f}" not in shared])  # a shared row keeps its own
     by_eta, csv_rows = {}, []
     for eta in sorted({j.noise_eta for j in jobs}):
         key = f"{eta:.2f}"
@@ -372,8 +372,7 @@ def summarise(out: Path, jobs: list[EvalJob], meta: dict, shared: dict[str, dict
             by_eta[key], curve = shared[key], np.array([shared[key]["curve"][k] for k in ("mean", "min", "max")])
         else:
             parts = [current_part(by_pass[(eta, run)]) or part_from_episodes(by_pass[(eta, run)]) for run in runs]
-            digest = episodes_digest([j for j in jobs if f"{j.noise_eta:.2f}" == key])  # a shared row keeps its own
-            by_eta[key], curve = _eta_row(parts, steps, [j.index for j in by_pass[(eta, runs[0])]], digest)
+            by_eta[key], curve = _eta_row(parts, steps, [j.index for j in by_pass[(eta, runs[0])]], digests[key])
         csv_rows += [(key, s, *(f"{v:.3f}" for v in curve[:, s])) for s in range(steps + 1)]
     summary = {**meta, "agent_identity": json.loads(jobs[0].fingerprint)["agent"], "format": RESULTS_FORMAT, "jobs_digest": jobs_digest(jobs), "runs": len(runs), "steps": steps,
                "episodes": len({j.index for j in jobs}), "by_eta": by_eta}  # fmt: skip
