@@ -350,9 +350,9 @@ def _doors_claim(results: Results, learned: str, claim: str) -> Claim:
     # "much more": more than twice the learned policy's share, per house
     row = _loss_claim(results, claim, paper, learned, ("coverage", "0.00"), ("affordance", "0.00"), "when open doorways get passable door panels", 2.0)
     with_doors = paired(results, learned, "Frontier", "affordance")
-    if row.verdict.startswith("not measured") or with_doors.p is None:
+    if with_doors.p is None:  # no paired affordance results
         return row
-    # beside the verdict: a share kept says nothing of how much either covers with the doors drawn
+    # beside the verdict, measured on its own: a share kept says nothing of how much either covers with the doors drawn
     return replace(row, ours=f"{row.ours}; with doors drawn, {with_doors}")
 
 

@@ -242,7 +242,7 @@ def _ppo_start_line(ppo_stage: dict, has_bc: bool) -> str | None:
     """Where a ppo stage's weights start: this run's BC stage, random, or another run's checkpoint (None when it
     continues one: that has its own line)."""
     init = ppo_stage.get("init", "previous")
-    if ppo_stage.get("init_mode") == "continue":
+    if _continued_from(ppo_stage) is not None:
         return None
     if init == "scratch" or (init == "previous" and not has_bc):
         return "- ppo starts from random weights"
