@@ -189,3 +189,22 @@ def read_summary(path: str | os.PathLike) -> dict:
     if not isinstance(rows, dict) or not rows or not all(good(r) for r in rows.values()):
         raise ExploreNavError(f"{path}: not a coverage results summary (no by_eta rows, each with its final mean or an `at` table of means by step); {fix}")
     return s
+
+
+def load_torch_file(path: str | os.PathLike, what: str, kind: str) -> Any:
+    """`torch.load` of tensors and plain data only, on the CPU; a one-line ExploreNavError naming `what` and
+    `kind` ("checkpoint", "torch state dict") when the file is corrupt, truncated, or holds other objects."""
+    import pickle
+
+    import torch  # here: io is imported by modules that never need torch
+
+    from explorenav.errors import ExploreNavError
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError:  # torch's refusal to unpickle anything but tensors and plain data
+        raise ExploreNavError(f"{what} {path}: not a readable {kind} (not a torch file, or it holds objects other than tensors "
+                              "and plain data; files are loaded weights-only, never as arbitrary pickles)") from None
+    except Exception as err:  # noqa: BLE001 - corrupt or truncated files
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ExploreNavError(f"{what} {path}: not a readable {kind} (corrupt or truncated: {first[:160]})") from None

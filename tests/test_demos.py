@@ -187,6 +187,27 @@ def test_dataset_windows_and_segments(world):
         next(ds.segments("test"))
 
 
+def test_a_damaged_chunk_gives_a_one_line_error_naming_it(world, tmp_path):
+    import shutil
+
+    for damage in ("truncate", "flip"):
+        copy = tmp_path / damage
+        shutil.copytree(world["dataset"], copy)
+        ds = DemoDataset(copy)
+        entry = ds.demos("train")[0]
+        chunk = copy / entry["chunks"][0]
+        data = bytearray(chunk.read_bytes())
+        if damage == "truncate":
+            data = data[: len(data) // 2]
+        else:  # inside the first member's compressed bytes, past its local header
+            for i in range(200, 400):
+                data[i] ^= 0xFF
+        chunk.write_bytes(bytes(data))
+        with pytest.raises(ExploreNavError, match="unreadable dataset chunk") as err:
+            ds.steps(entry, 0, 10)
+        assert str(chunk) in str(err.value) and "\n" not in str(err.value)
+
+
 def test_replay_is_atomic_and_refuses_to_clobber(world, tmp_path, monkeypatch):
     import explorenav.demos.replay as replay_module
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import json
 from pathlib import Path
 
@@ -229,6 +230,15 @@ def test_policy_agent_errors_are_one_line(tmp_path):
     with pytest.raises(ExploreNavError) as err:
         PolicyAgent(bad)
     assert "not a readable checkpoint" in str(err.value) and "\n" not in str(err.value)
+    path, _ = _checkpoint(tmp_path)
+    (tmp_path / "truncated.pt").write_bytes(path.read_bytes()[:4000])
+    with pytest.raises(ExploreNavError, match="corrupt or truncated") as err:
+        PolicyAgent(tmp_path / "truncated.pt")
+    assert "\n" not in str(err.value)
+    torch.save({"format": 1, "hook": collections.OrderedDict, "code": Path("x")}, tmp_path / "objects.pt")
+    with pytest.raises(ExploreNavError, match="objects other than tensors") as err:
+        PolicyAgent(tmp_path / "objects.pt")
+    assert "\n" not in str(err.value) and "weights_only" not in str(err.value)
     torch.save({"weights": torch.zeros(3)}, tmp_path / "foreign.pt")
     with pytest.raises(ExploreNavError, match="not an ExploreNav policy checkpoint"):
         PolicyAgent(tmp_path / "foreign.pt")

@@ -38,6 +38,8 @@ wants several reader processes.
 from __future__ import annotations
 
 import json
+import zipfile
+import zlib
 from collections import OrderedDict
 from pathlib import Path
 from typing import Iterator
@@ -149,7 +151,7 @@ class DemoDataset:
             with np.load(self.path / file) as z:
                 wanted = z.files if keys is None else [k for k in missing if k in z.files]
                 data = {**data, **{k: z[k] for k in wanted}}
-        except (OSError, ValueError, KeyError) as err:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as err:  # missing, truncated, bit-rotten
             raise ExploreNavError(f"{self.path / file}: unreadable dataset chunk ({err.__class__.__name__}: {err})") from None
         if keys is None:
             data["_all"] = True

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from explorenav.errors import ExploreNavError
-from explorenav.io import atomic_path
+from explorenav.io import atomic_path, load_torch_file
 
 CHECKPOINT_FORMAT = "explorenav-policy/1"
 
@@ -97,11 +97,7 @@ def load_checkpoint(path: str | Path, what: str = "checkpoint") -> dict:
     path = Path(path)
     if not path.is_file():
         raise ExploreNavError(f"{what} {path}: no such file")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - corrupt or truncated files, foreign pickles
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise ExploreNavError(f"{what} {path}: not a readable checkpoint ({first[:160]})") from None
+    data = load_torch_file(path, what, "checkpoint")
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise ExploreNavError(f"{what} {path}: not an ExploreNav policy checkpoint (format {CHECKPOINT_FORMAT} expected)")
     for key in ("model_config", "model"):

@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from explorenav.errors import ExploreNavError
+from explorenav.io import load_torch_file
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -116,10 +117,7 @@ def load_imagenet_weights(model: ResNet18, path: str | Path) -> ResNet18:
             f"ImageNet weights {path}: no such file (save torchvision's resnet18 ImageNet state dict there, "
             "or set the weights to null for random initialisation)"
         )
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - any unreadable file is the user's to fix
-        raise ExploreNavError(f"ImageNet weights {path}: not a readable torch state dict ({type(err).__name__}: {err})".splitlines()[0]) from None
+    state = load_torch_file(path, "ImageNet weights", "torch state dict")
     if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
         state = state["state_dict"]
     if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
