@@ -138,3 +138,7 @@ def test_figures_list_what_they_wrote_and_take_several_results_roots(fixture_res
     inputs = json.loads((root / "figs" / "inputs.json").read_text())
     assert str(mine / "coverage/random/summary.json") in inputs and str(root / "results/coverage/frontier_tuned/summary.json") in inputs
     assert str(root / "results/coverage/random/summary.json") not in inputs and not any("explorenav-results-" in k for k in inputs)
+    broken = mine / "coverage/straight/summary.json"
+    broken.write_text('{"agent": "straight", "broken')
+    r = runner.invoke(app, [str(a) for a in args])
+    assert r.exit_code != 0 and str(broken) in str(r.exception) and "explorenav-results-" not in str(r.exception)

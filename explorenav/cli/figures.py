@@ -11,6 +11,7 @@ from rich.table import Table
 
 from explorenav.cli.common import check_out, console, progress_console
 from explorenav.config import DEFAULT_HOUSE_ROOT
+from explorenav.errors import ExploreNavError
 
 
 def merged_results(roots: list[Path], into: Path) -> dict[str, str]:
@@ -32,6 +33,13 @@ def merged_results(roots: list[Path], into: Path) -> dict[str, str]:
         link.symlink_to(summary.resolve())
         links[str(link)] = str(summary)
     return links
+
+
+def _unlinked(message: str, links: dict[str, str]) -> str:
+    """`message` with every link of `merged_results` replaced by the summary it links to."""
+    for link, summary in sorted(links.items(), key=lambda kv: -len(kv[0])):
+        message = message.replace(link, summary)
+    return message
 
 
 def figures(
@@ -56,10 +64,13 @@ def figures(
     with tempfile.TemporaryDirectory(prefix="explorenav-results-") as tmp:
         # several roots: the figures read one tree of links, and inputs.json names the files linked to
         root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
-        check_inputs(root, with_agents)  # before the snapshot episode is played
-        snapshots = snapshot_episode(houses)
-        drawn = {**draw_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
-        inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
+        try:
+            check_inputs(root, with_agents)  # before the snapshot episode is played
+            snapshots = snapshot_episode(houses)
+            drawn = {**draw_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
+            inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
+        except ExploreNavError as err:  # name the user's file, not its link in the temporary tree
+            raise ExploreNavError(_unlinked(str(err), links)) from None
     write_json_atomic(out / INPUTS_FILE, inputs)  # last: what these figures were drawn from
     t = Table(title=f"figures → {out} (results from {', '.join(str(r) for r in results)}, training runs from {', '.join(str(r) for r in runs)})")
     t.add_column("figure")
