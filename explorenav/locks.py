@@ -19,7 +19,7 @@ import json
 import os
 import socket
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Iterator
 
@@ -121,3 +121,18 @@ def held(path: str | Path, what: str) -> Iterator[None]:
         yield
     finally:
         release(path)
+
+
+@contextmanager
+def folder_held(folder: str | Path, lock_name: str, what: str) -> Iterator[None]:
+    """`held` on FOLDER/`lock_name` for the block; a folder made only for the lock is removed again when
+    nothing was left in it (a refused or failed run leaves no empty output folder behind)."""
+    folder = Path(folder)
+    made = not folder.exists()
+    try:
+        with held(folder / lock_name, what):
+            yield
+    finally:
+        if made:
+            with suppress(OSError):
+                folder.rmdir()

@@ -142,3 +142,29 @@ def test_figures_list_what_they_wrote_and_take_several_results_roots(fixture_res
     broken.write_text('{"agent": "straight", "broken')
     r = runner.invoke(app, [str(a) for a in args])
     assert r.exit_code != 0 and str(broken) in str(r.exception) and "explorenav-results-" not in str(r.exception)
+
+
+def test_figures_refuse_a_folder_another_figures_run_is_writing(fixture_results):
+    import socket
+    import subprocess
+    import time
+
+    from explorenav.figures.inputs import FIGURES_LOCK
+
+    out = fixture_results / "busy"
+    out.mkdir()
+    other = subprocess.Popen(["sleep", "60"])
+    try:
+        (out / FIGURES_LOCK).write_text(json.dumps({"pid": other.pid, "host": socket.gethostname(), "started": time.strftime("%Y")}))
+        args = ["figures", "--results", fixture_results / "results", "--houses", fixture_results / "houses", "--out", out]
+        r = runner.invoke(app, [str(a) for a in args])
+        assert r.exit_code != 0 and f"figures folder {out} is in use by pid {other.pid}" in str(r.exception)
+        assert sorted(p.name for p in out.iterdir()) == [FIGURES_LOCK]  # nothing drawn, the other run's lock kept
+    finally:
+        other.kill()
+        other.wait()
+    fresh, broken = fixture_results / "fresh", fixture_results / "broken/coverage/random/summary.json"
+    broken.parent.mkdir(parents=True)
+    broken.write_text("{")
+    r = runner.invoke(app, ["figures", "--results", str(fixture_results / "broken"), "--houses", str(fixture_results / "houses"), "--out", str(fresh)])
+    assert r.exit_code != 0 and not fresh.exists()  # a failed run leaves no folder behind

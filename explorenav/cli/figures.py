@@ -51,8 +51,9 @@ def figures(
     with_agents: list[str] = typer.Option([], "--with", metavar="LABEL", help="results label of another agent (yours: `eval --label`) to draw beside the paper's agents in the coverage and noise figures, not in their 'other agents' panel; repeatable"),
 ) -> None:
     """Regenerate every paper figure (PNG, PDF and CSV) from measured results."""
+    from explorenav import locks
     from explorenav.figures.downstream import draw_downstream_figures
-    from explorenav.figures.inputs import INPUTS_FILE, figure_inputs
+    from explorenav.figures.inputs import FIGURES_LOCK, INPUTS_FILE, figure_inputs
     from explorenav.figures.paper import check_inputs, draw_all
     from explorenav.io import write_json_atomic
     from explorenav.tasks.snapshots import snapshot_episode
@@ -61,17 +62,19 @@ def figures(
     for root in results:
         if not root.is_dir():
             progress_console.print(f"no results folder at {root.resolve()}: only the figures that need none are drawn (give --results)", highlight=False)
-    with tempfile.TemporaryDirectory(prefix="explorenav-results-") as tmp:
-        # several roots: the figures read one tree of links, and inputs.json names the files linked to
-        root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
-        try:
-            check_inputs(root, with_agents)  # before the snapshot episode is played
-            snapshots = snapshot_episode(houses)
-            drawn = {**draw_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
-            inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
-        except ExploreNavError as err:  # name the user's file, not its link in the temporary tree
-            raise ExploreNavError(_unlinked(str(err), links)) from None
-    write_json_atomic(out / INPUTS_FILE, inputs)  # last: what these figures were drawn from
+    # one run at a time: two into one folder would mix their figures under one inputs.json
+    with locks.folder_held(out, FIGURES_LOCK, f"figures folder {out}"):
+        with tempfile.TemporaryDirectory(prefix="explorenav-results-") as tmp:
+            # several roots: the figures read one tree of links, and inputs.json names the files linked to
+            root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
+            try:
+                check_inputs(root, with_agents)  # before the snapshot episode is played
+                snapshots = snapshot_episode(houses)
+                drawn = {**draw_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
+                inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
+            except ExploreNavError as err:  # name the user's file, not its link in the temporary tree
+                raise ExploreNavError(_unlinked(str(err), links)) from None
+        write_json_atomic(out / INPUTS_FILE, inputs)  # last: what these figures were drawn from
     t = Table(title=f"figures → {out} (results from {', '.join(str(r) for r in results)}, training runs from {', '.join(str(r) for r in runs)})")
     t.add_column("figure")
     t.add_column("status")

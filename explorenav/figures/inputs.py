@@ -12,6 +12,7 @@ from pathlib import Path
 from explorenav.io import file_sha256, read_summary
 
 INPUTS_FILE = "inputs.json"
+FIGURES_LOCK = ".figures.lock"  # OUT/.figures.lock: held while `explorenav figures` writes OUT (explorenav.locks)
 NOISE_BEYOND = "noise_high"  # results folder of the sweep past the paper's 10% (η = 15-30%), drawn with the noise figure
 # the results folders the figures and the claims table read (not the SLAM tables, benchmarks or checks of docs/)
 DRAWN_TASKS = ("coverage", "noise", NOISE_BEYOND, "affordance", "localization", "spl")

@@ -25,7 +25,7 @@ from __future__ import annotations
 import functools
 import json
 import os
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -169,15 +169,8 @@ def results_folder_lock(out: Path) -> Iterator[None]:
     lock is removed again when nothing was written in it."""
     from explorenav import locks
 
-    out = Path(out)
-    made = not out.exists()
-    try:
-        with locks.held(out / EVAL_LOCK, f"results folder {out}"):
-            yield
-    finally:
-        if made:
-            with suppress(OSError):
-                out.rmdir()
+    with locks.folder_held(out, EVAL_LOCK, f"results folder {out}"):
+        yield
 
 
 def jobs_digest(jobs: list[EvalJob]) -> str:
