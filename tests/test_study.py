@@ -72,6 +72,10 @@ def test_study_file_errors_are_one_line(tmp_path, monkeypatch):
         load_study(path)
     with pytest.raises(ExploreNavError, match="no such file"):
         load_study(tmp_path / "missing.yaml")
+    path = _write_study(tmp_path, STUDY.replace("out: runs/tiny}", "out: runs/tiny, set: [seed=-2]}"))
+    with pytest.raises(ExploreNavError, match=r"^training tiny: recipe tiny.yaml with --set overrides: seed: ") as err:
+        expand(load_study(path))
+    assert "\n" not in str(err.value)
 
 
 @pytest.mark.parametrize(

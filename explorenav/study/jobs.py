@@ -134,10 +134,18 @@ def stage_rate_class(recipe, stage) -> str:
     return cls + (f":{stage.reward.kind}" if stage.kind == "ppo" else "")
 
 
-def _training_jobs(t: Training) -> list[Job]:
+def _recipe_of(t: Training):
+    """The training's recipe with its `set` overrides; an error names the training."""
     from explorenav.learn.train import resolve_recipe
 
-    recipe = resolve_recipe(t.recipe, t.set)
+    try:
+        return resolve_recipe(t.recipe, t.set)
+    except ExploreNavError as err:
+        raise ExploreNavError(f"training {t.name}: {err}") from None
+
+
+def _training_jobs(t: Training) -> list[Job]:
+    recipe = _recipe_of(t)
     houses = _norm(Path(recipe.env.house_dir) / recipe.env.split) if not recipe.env.houses else None
     jobs = []
     for stage in recipe.stages:
@@ -229,9 +237,7 @@ def _agent_class(study: Study, spec: str) -> str:
     name, _, _ = path.partition("/")
     t = next((t for t in study.trainings if t.name == name), None)
     if t is not None:
-        from explorenav.learn.train import resolve_recipe
-
-        model = resolve_recipe(t.recipe, t.set).model
+        model = _recipe_of(t).model
         return f"policy:{model.variant}:{model.encoder}"
     return "policy" if is_checkpoint_spec(spec) else spec
 
