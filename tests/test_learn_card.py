@@ -76,6 +76,40 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
         write_model_card(tmp_path / "nowhere", results)
 
 
+@pytest.mark.parametrize(
+    "file,damage,message",
+    [
+        ("meta.json", lambda t: t[: len(t) // 2], "meta.json: unreadable run meta (JSONDecodeError)"),
+        ("meta.json", lambda t: "[1]", "meta.json: not a run meta (no stages by kind)"),
+        ("recipe.resolved.yaml", lambda t: "stages: [1\n", "recipe.resolved.yaml: unreadable resolved recipe (ParserError)"),
+        ("recipe.resolved.yaml", lambda t: "stages: 3\n", "recipe.resolved.yaml: not a resolved recipe"),
+        ("bc/metrics.csv", lambda t: t[: t.index("\n", t.index("\n") + 1) + 9], "bc/metrics.csv line 3: "),
+        ("bc/metrics.csv", lambda t: t.replace("\n1,", "\n1,x", 1), "bc/metrics.csv line 2: updates is "),
+        ("bc/metrics.csv", lambda t: t.replace("val_accuracy", "val_acc", 1), "bc/metrics.csv: metrics file lacks column 'val_accuracy'"),
+    ],
+    ids=["meta-truncated", "meta-shape", "recipe-yaml", "recipe-shape", "metrics-truncated", "metrics-not-a-number", "metrics-column"],
+)
+def test_a_damaged_run_file_gives_a_one_line_error_and_no_card(tmp_path, file, damage, message):
+    import shutil
+
+    from explorenav.learn.card import ship_run, write_model_card
+
+    shipped, run = ROOT / "checkpoints/cpu/il_map_rgb_s1", tmp_path / "run"
+    for name in ("meta.json", "recipe.resolved.yaml", "bc/metrics.csv"):
+        (run / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(shipped / name, run / name)
+    write_model_card(run, tmp_path / "results")  # the intact copy makes a card
+    (run / "MODEL_CARD.md").unlink()
+    (run / file).write_text(damage((run / file).read_text()))
+    with pytest.raises(ExploreNavError, match="^" + str(run)) as err:
+        write_model_card(run, tmp_path / "results")
+    assert message in str(err.value) and "\n" not in str(err.value)
+    assert not (run / "MODEL_CARD.md").exists()
+    if file != "bc/metrics.csv":
+        with pytest.raises(ExploreNavError, match=message.split(":")[0]):
+            ship_run(run)
+
+
 def test_model_card_training_curve_is_window_means_of_the_metrics():
     """Columns every 100 iterations, each the mean of 25, plus the last 25; a metric the run does not log has no row."""
     from explorenav.learn.card import _ppo_lines

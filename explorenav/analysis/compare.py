@@ -17,7 +17,6 @@ or (`last`) each run's own last N env steps, so runs of other lengths compare at
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from explorenav.analysis.curves import Results
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.io import read_summary
+from explorenav.learn.metrics import read_metrics
 from explorenav.learn.recipe import Recipe, recipe_dict
 
 METRIC_COLUMNS = ("true_coverage_m2", "collisions", "approx_kl", "clip_frac", "explained_variance")
@@ -45,8 +45,7 @@ def flat_settings(d, prefix: str = "") -> dict[str, object]:
 def window_means(metrics_csv: Path, lo: int | None, hi: int | None, last: int | None = None) -> dict[str, float]:
     """Mean of METRIC_COLUMNS over the rows with lo < steps <= hi, or (`last`) over the run's last `last`
     env steps; with the window's bounds ("lo", "hi"). A one-line error when no row falls in it."""
-    with metrics_csv.open() as f:
-        every = list(csv.DictReader(f))
+    every = read_metrics(metrics_csv, ("steps", *METRIC_COLUMNS))
     if last is not None:
         hi = max((int(r["steps"]) for r in every), default=0)
         lo = hi - last

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import matplotlib
@@ -15,7 +14,9 @@ import numpy as np  # noqa: E402
 from explorenav.figures.inputs import finished_stage_logs  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
 from explorenav.figures.style import Palette, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
+from explorenav.learn.metrics import read_metrics  # noqa: E402
 
+TRAINING_CURVE_COLUMNS = ("iteration", "steps", "episodes", "true_coverage_m2")  # what the curve reads of ppo/metrics.csv
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
 # The panels of the training curve, by paradigm as the ablation figure splits them.
 OTHER_REWARDS = ("IL+RL Curiosity", "IL+RL extrinsic 1/m²", "IL+RL extrinsic 4/m²")
@@ -84,8 +85,7 @@ def _training_lines(files: list[tuple[Path, Path, Path]]) -> dict[str, list]:
     run: {group: [(run, run_dir, label, steps, per-iteration coverage m², its running mean)]}."""
     lines: dict[str, list] = {}
     for f, run, run_dir in files:
-        with open(f) as fh:
-            data = [(int(r["iteration"]), int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in csv.DictReader(fh)]
+        data = [(int(r["iteration"]), int(r["steps"]), int(r["episodes"]), float(r["true_coverage_m2"])) for r in read_metrics(f, TRAINING_CURVE_COLUMNS)]
         if not data:
             continue
         iterations, steps, episodes, cov = (np.array(col) for col in zip(*data))

@@ -17,15 +17,12 @@ RUN/NOTES.md, when present, is appended verbatim (the findings a person wrote).
 
 from __future__ import annotations
 
-import csv
-import json
 import statistics
 from pathlib import Path
 
-import yaml
-
 from explorenav.errors import ExploreNavError
 from explorenav.io import read_summary, write_text_atomic
+from explorenav.learn.metrics import BC_COLUMNS, PPO_COLUMNS, read_metrics, read_run_files
 
 TRAIN_COVERAGE_LAST_ITERS = 10  # a run too short for the curve table: coverage of its first and last this many iterations
 CURVE_EVERY_ITERS = 100  # the training-curve table has a column every this many iterations
@@ -92,11 +89,6 @@ def departure_lines(recipe: dict) -> list[str]:
     return lines or ["- none of " + ", ".join(f"{sec}.{key}" for sec, key, _, _ in PAPER_SETTINGS)]
 
 
-def _rows(path: Path) -> list[dict]:
-    if not path.is_file():
-        return []
-    with path.open(newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def _hms(seconds: float) -> str:
@@ -263,11 +255,7 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
     from explorenav.agents import agent_label
 
     run = Path(run_dir)
-    recipe_file, meta_file = run / "recipe.resolved.yaml", run / "meta.json"
-    if not recipe_file.is_file() or not meta_file.is_file():
-        raise ExploreNavError(f"{run}: not a training run folder (no recipe.resolved.yaml / meta.json)")
-    recipe = yaml.safe_load(recipe_file.read_text())
-    meta = json.loads(meta_file.read_text())
+    recipe, meta = read_run_files(run)
     stages = {s["kind"]: s for s in recipe["stages"]}
     model = recipe["model"]
     out = [
@@ -285,14 +273,14 @@ def model_card(run_dir: str | Path, results: str | Path = "results") -> str:
         "## Training (measured, from the run's metrics files)",
     ]
     if "bc" in stages:
-        out += _bc_lines(_rows(run / "bc" / "metrics.csv"))
+        out += _bc_lines(read_metrics(run / "bc" / "metrics.csv", BC_COLUMNS))
     start = _continued_from(stages.get("ppo"))
     if "ppo" in stages:
-        rows = _rows(run / "ppo" / "metrics.csv")
+        rows = read_metrics(run / "ppo" / "metrics.csv", PPO_COLUMNS)
         if (begins := _ppo_start_line(stages["ppo"], "bc" in stages)) is not None:
             out.append(begins)
         if start is not None:  # the curve and speeds are the whole run's: the earlier folder's iterations first
-            earlier = [r for r in _rows(start.parent / "metrics.csv") if not rows or int(r["iteration"]) < int(rows[0]["iteration"])]
+            earlier = [r for r in read_metrics(start.parent / "metrics.csv", PPO_COLUMNS) if not rows or int(r["iteration"]) < int(rows[0]["iteration"])]
             out.append(f"- continues `{start}` (ppo.init_mode continue): its {len(earlier)} iterations "
                        f"({int(earlier[-1]['steps']) if earlier else 0:,} steps, from {start.parent / 'metrics.csv'}) are the first of the figures below")
             rows = earlier + rows
@@ -336,13 +324,11 @@ def ship_run(run_dir: str | Path) -> list[str]:
     from explorenav.learn.train import TRAIN_LOCK
 
     run = Path(run_dir)
-    meta_file = run / "meta.json"
-    if not meta_file.is_file():
-        raise ExploreNavError(f"{run}: not a training run folder (no meta.json)")
+    _, meta = read_run_files(run)
     busy = locks.holder(run / TRAIN_LOCK)
     if busy is not None:
         raise ExploreNavError(f"{run} is being trained by {locks.describe(busy)}; ship it when the run has stopped")
-    done = {k for k, v in json.loads(meta_file.read_text())["stages"].items() if v.get("status") == "done"}
+    done = {k for k, v in meta["stages"].items() if v.get("status") == "done"}
     changes = []
     for kind, name in (("bc", "best.pt"), ("ppo", "last.pt")):
         path = run / kind / name

@@ -18,6 +18,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from explorenav.errors import ExploreNavError
 from explorenav.io import write_text_atomic
 
 
@@ -89,3 +90,69 @@ class MetricsLog:
     def close(self) -> None:
         if self.tb is not None:
             self.tb.close()
+
+
+BC_COLUMNS = ("epoch", "updates", "time_s", "train_accuracy", "val_accuracy")
+PPO_COLUMNS = ("iteration", "steps", "episodes", "time_s", "steps_per_s", "true_coverage_m2")
+
+
+def read_metrics(path: str | Path, required: tuple[str, ...] = ()) -> list[dict[str, str]]:
+    """The rows of a metrics.csv that MetricsLog wrote, as the CSV's strings, checked: every cell a number
+    or empty (a column this row did not log), every row as long as the header, and each `required` column
+    in the header and set in every row. [] when the file is missing; a one-line ExploreNavError naming the
+    file and line when it is unreadable, truncated or edited."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    try:
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            header = reader.fieldnames
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise ExploreNavError(f"{path}: unreadable metrics file ({type(err).__name__}: {err})") from None
+    if header is None:
+        raise ExploreNavError(f"{path}: empty metrics file (no header)")
+    if missing := [c for c in required if c not in header]:
+        raise ExploreNavError(f"{path}: metrics file lacks column {missing[0]!r}")
+    for line, row in enumerate(rows, start=2):
+        if None in row or None in row.values():
+            fields = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None) or [])
+            raise ExploreNavError(f"{path} line {line}: {fields} fields for a header of {len(header)} (a truncated or edited metrics file)")
+        for column, value in row.items():
+            if value == "" and column in required:
+                raise ExploreNavError(f"{path} line {line}: no value for {column!r}")
+            try:
+                value == "" or float(value)
+            except ValueError:
+                raise ExploreNavError(f"{path} line {line}: {column} is {value[:40]!r}, not a number") from None
+    return rows
+
+
+RUN_META_FILE = "meta.json"  # RUN/meta.json: the run's stages, counters and resumes
+RUN_RECIPE_FILE = "recipe.resolved.yaml"  # RUN/recipe.resolved.yaml: the recipe RUN trains, overrides applied
+
+
+def read_run_files(run: str | Path) -> tuple[dict, dict]:
+    """(resolved recipe, meta) of the training run folder `run`, as the trainer wrote them; a one-line
+    ExploreNavError when either is missing, unreadable, or not of their shape (stages by kind)."""
+    import yaml
+
+    run = Path(run)
+    recipe_file, meta_file = run / RUN_RECIPE_FILE, run / RUN_META_FILE
+    if not recipe_file.is_file() or not meta_file.is_file():
+        raise ExploreNavError(f"{run}: not a training run folder (no {RUN_RECIPE_FILE} / {RUN_META_FILE})")
+    try:
+        recipe = yaml.safe_load(recipe_file.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise ExploreNavError(f"{recipe_file}: unreadable resolved recipe ({type(err).__name__})") from None
+    try:
+        meta = json.loads(meta_file.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ExploreNavError(f"{meta_file}: unreadable run meta ({type(err).__name__})") from None
+    stages = recipe.get("stages") if isinstance(recipe, dict) else None
+    if not isinstance(stages, list) or not all(isinstance(st, dict) and "kind" in st for st in stages) or "model" not in recipe:
+        raise ExploreNavError(f"{recipe_file}: not a resolved recipe (no model, or stages without a kind)")
+    if not isinstance(meta, dict) or not isinstance(meta.get("stages"), dict) or not all(isinstance(v, dict) for v in meta["stages"].values()):
+        raise ExploreNavError(f"{meta_file}: not a run meta (no stages by kind)")
+    return recipe, meta

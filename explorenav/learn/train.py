@@ -26,19 +26,16 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable
 
-import yaml
-
 from explorenav import locks
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.learn.metrics import RUN_META_FILE, RUN_RECIPE_FILE, read_run_files
 from explorenav.learn.recipe import Recipe, load_recipe, recipe_dict, recipe_yaml
 from explorenav.learn.stage import StageRun
 
 DEFAULT_RUNS_ROOT = "runs"
 TRAIN_LOCK = ".train.lock"  # OUT/.train.lock: held while a process trains in OUT (explorenav.locks)
-RUN_META_FILE = "meta.json"  # OUT/meta.json: the run's stages, counters and resumes
-RUN_RECIPE_FILE = "recipe.resolved.yaml"  # OUT/recipe.resolved.yaml: the recipe OUT trains, overrides applied
 
 
 def resolve_recipe(recipe_path: str | Path, sets: list[str] | tuple[str, ...] = (), device: str | None = None) -> Recipe:
@@ -282,14 +279,11 @@ def train(
 def _reopen_run(recipe: Recipe, out: Path, version: str, need_demos: bool) -> "RunMeta":
     """The run in `out` to resume with `recipe`: its meta.json, with this resumption (and any allowed
     recipe change, rewritten into recipe.resolved.yaml) logged under "resumed"."""
-    meta_path, saved_recipe = out / RUN_META_FILE, out / RUN_RECIPE_FILE
     try:
-        old = yaml.safe_load(saved_recipe.read_text())
-        import json
-
-        meta = RunMeta(meta_path, json.loads(meta_path.read_text()))
-    except (OSError, ValueError, yaml.YAMLError) as err:
-        raise ExploreNavError(f"{out}: cannot resume, run files unreadable ({type(err).__name__})") from None
+        old, meta_data = read_run_files(out)
+    except ExploreNavError as err:
+        raise ExploreNavError(f"cannot resume: {err}") from None
+    meta = RunMeta(out / RUN_META_FILE, meta_data)
     new = recipe_dict(recipe)
     changes = resume_changes(old, new, meta.data["stages"], out)
     bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
@@ -298,7 +292,7 @@ def _reopen_run(recipe: Recipe, out: Path, version: str, need_demos: bool) -> "R
     entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
     if changes:
         entry["changes"] = changes
-        write_text_atomic(saved_recipe, recipe_yaml(recipe))
+        write_text_atomic(out / RUN_RECIPE_FILE, recipe_yaml(recipe))
     meta.data.setdefault("resumed", []).append(entry)
     meta.write()
     return meta
