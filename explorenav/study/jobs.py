@@ -174,22 +174,19 @@ def _training_jobs(t: Training) -> list[Job]:
 
 def _stage_state(t: Training, kind: str, units: int, recipe) -> State:
     """A training stage's state from its run folder (meta.json, recipe.resolved.yaml)."""
-    import yaml
-
+    from explorenav.learn.metrics import RUN_META_FILE, read_run_files
     from explorenav.learn.recipe import recipe_dict
-    from explorenav.learn.train import RUN_META_FILE, RUN_RECIPE_FILE, resume_changes
+    from explorenav.learn.train import resume_changes
 
     out = Path(t.out)
-    meta_path = out / RUN_META_FILE
-    if not meta_path.is_file():
+    if not (out / RUN_META_FILE).is_file():
         start = _continued_steps(recipe) if kind == "ppo" else 0
         return State("ready", f"not started; continues from {start:,} steps" if start else "not started", units - start)
     try:
-        meta = json.loads(meta_path.read_text())
-        saved = yaml.safe_load((out / RUN_RECIPE_FILE).read_text())
-        stages = meta["stages"]
-    except (OSError, ValueError, KeyError, yaml.YAMLError) as err:
-        return State("stale", f"{out}: run files unreadable ({type(err).__name__})", units, runnable=False)
+        saved, meta = read_run_files(out)
+    except ExploreNavError as err:
+        return State("stale", f"run files unreadable: {err}", units, runnable=False)
+    stages = meta["stages"]
     try:
         resume_changes(saved, recipe_dict(recipe), stages, out)
     except ExploreNavError as err:
