@@ -188,7 +188,33 @@ def read_summary(path: str | os.PathLike) -> dict:
         and ("final" not in r or mean(r["final"]))  # noqa: E731
     if not isinstance(rows, dict) or not rows or not all(good(r) for r in rows.values()):
         raise ExploreNavError(f"{path}: not a coverage results summary (no by_eta rows, each with its final mean or an `at` table of means by step); {fix}")
+    for eta, row in rows.items():
+        if (why := _per_episode_problem(row)) is not None:
+            raise ExploreNavError(f"{path}: by_eta {eta}: {why}; {fix}")
     return s
+
+
+def _per_episode_problem(row: dict) -> str | None:
+    """What is wrong with a by_eta row's per-episode tables (final_by_episode, at_by_episode), which the
+    paired tests read; None when they are absent or whole: distinct episode indices >= 0, and per run one
+    number per index."""
+    per = row.get("final_by_episode")
+    if per is None:
+        return None if "at_by_episode" not in row else "at_by_episode without final_by_episode"
+    index = per.get("index") if isinstance(per, dict) else None
+    if not isinstance(index, list) or not all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in index) \
+            or len(set(index)) != len(index):  # fmt: skip
+        return "final_by_episode.index is not a list of distinct episode indices"
+    tables = {"final_by_episode.runs": per.get("runs")}
+    at = row.get("at_by_episode", {})
+    if not isinstance(at, dict):
+        return "at_by_episode is not a table by step"
+    tables |= {f"at_by_episode.{step}": runs for step, runs in at.items()}
+    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
+    for name, runs in tables.items():
+        if not isinstance(runs, list) or not runs or not all(isinstance(r, list) and len(r) == len(index) and all(map(number, r)) for r in runs):
+            return f"{name} is not, per run, one number for each of the {len(index)} episodes"
+    return None
 
 
 def load_torch_file(path: str | os.PathLike, what: str, kind: str) -> Any:

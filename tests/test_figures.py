@@ -319,9 +319,16 @@ def test_figures_command_refuses_an_unknown_with_label(fixture_results):
     assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith("--with nobody: no results")
 
 
+_ROW = '{"by_eta": {"0.00": {"final": {"mean": 1.0}, "final_by_episode": %s%s}}}'
+
+
 @pytest.mark.parametrize("damage", ['{"by_eta": ', "[1, 2]", '{"agent": "x"}', '{"by_eta": {"0.00": {"collisions_mean": 1.0}}}',
-                                    '{"by_eta": {"0.00": {"at": {"1000": {"mean": "many"}}}}}'],
-                         ids=["truncated", "not an object", "no rows", "row without coverage", "mean not a number"])
+                                    '{"by_eta": {"0.00": {"at": {"1000": {"mean": "many"}}}}}',
+                                    _ROW % ('{"index": [0, 1], "runs": [[1.0]]}', ""), _ROW % ('{"index": [0, 1], "runs": [[1.0, "x"]]}', ""),
+                                    _ROW % ('{"index": [0, 0], "runs": [[1.0, 2.0]]}', ""),
+                                    _ROW % ('{"index": [0, 1], "runs": [[1.0, 2.0]]}', ', "at_by_episode": {"500": [[1.0]]}')],
+                         ids=["truncated", "not an object", "no rows", "row without coverage", "mean not a number",
+                              "episodes short", "episode not a number", "index repeated", "at_by_episode short"])
 def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_results, damage):
     from typer.testing import CliRunner
 
@@ -331,7 +338,8 @@ def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_res
     bad.write_text(damage)
     r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
                                  "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
-    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(f"{bad}: not a") and "\n" not in str(r.exception)
+    expected = f"{bad}: by_eta 0.00: " if "final_by_episode" in damage else f"{bad}: not a"
+    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(expected) and "\n" not in str(r.exception)
     assert not (fixture_results / "figs").exists()  # nothing drawn
 
 
