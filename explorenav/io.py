@@ -164,6 +164,46 @@ def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
 DOWNSTREAM_RESULT_TASKS = ("localization", "spl")  # results/TASK*/ whose summaries hold no by_eta rows
 
 
+NUMBER, WHOLE, TEXT, NUMBERS = "number", "whole number", "text", "list of numbers"
+_RADIUS_ROW = {"spl": NUMBER, "success_rate": NUMBER, "path_ratio_mean": NUMBER}
+_TOP = {"top1": NUMBER, "top5": NUMBER}
+# What the readers of a downstream summary take (figures.downstream, analysis.claims, learn.card); a dict
+# of one "*" key is a table whose every value has that shape.
+_DOWNSTREAM_SHAPES = {
+    "spl": {"houses": WHOLE, "queries": WHOLE, "max_steps": WHOLE, "default_radius": TEXT,
+            "no_exploration": {"by_radius": {"*": _RADIUS_ROW}}, "with_exploration": {"by_radius": {"*": _RADIUS_ROW}},
+            "per_house": {"*": {"with_spl": NUMBER, "none_spl": NUMBER}}},
+    "localization": {"by_features": {"*": {"houses": WHOLE, "queries": WHOLE, "explore_coverage_m2_mean": NUMBER,
+                                           "curve": {"thresholds_m": NUMBERS, "top1": NUMBERS, "top5": NUMBERS},
+                                           "at": {"1.0": _TOP, "2.0": _TOP}, "per_house": {"*": {"top1_1m": NUMBER}}}}},
+}
+
+
+def _shape_problem(value: Any, shape: Any, where: str = "") -> str | None:
+    """Where `value` departs from `shape` (see _DOWNSTREAM_SHAPES), e.g. "per_house.test_003.with_spl is not a
+    number"; None when it fits. Keys the shape does not name are not looked at."""
+    here = where or "the top level"
+    if isinstance(shape, dict):
+        if not isinstance(value, dict):
+            return f"{here} is not an object"
+        if list(shape) == ["*"]:
+            if not value:
+                return f"{here} is empty"
+            items = [(k, shape["*"]) for k in value]
+        else:
+            if missing := [k for k in shape if k not in value]:
+                return f"{where + '.' if where else ''}{missing[0]} is missing"
+            items = list(shape.items())
+        for key, sub in items:
+            if (problem := _shape_problem(value[key], sub, f"{where}.{key}" if where else str(key))) is not None:
+                return problem
+        return None
+    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
+    fits = {NUMBER: number(value), WHOLE: isinstance(value, int) and not isinstance(value, bool), TEXT: isinstance(value, str),
+            NUMBERS: isinstance(value, list) and all(map(number, value))}[shape]  # fmt: skip
+    return None if fits else f"{here} is not a {shape}"
+
+
 def read_summary(path: str | os.PathLike) -> dict:
     """An evaluation's results/TASK/LABEL/summary.json, read and checked; a one-line ExploreNavError naming
     the file when it is not JSON, not an object, or (a coverage task's) has no by_eta rows, each with its
@@ -180,6 +220,11 @@ def read_summary(path: str | os.PathLike) -> dict:
     if not isinstance(s, dict):
         raise ExploreNavError(f"{path}: not a results summary (a JSON {type(s).__name__}, not an object); {fix}")
     if path.parent.parent.name.startswith(DOWNSTREAM_RESULT_TASKS):
+        task = next(t for t in DOWNSTREAM_RESULT_TASKS if path.parent.parent.name.startswith(t))
+        if (where := _shape_problem(s, _DOWNSTREAM_SHAPES[task])) is not None:
+            raise ExploreNavError(f"{path}: not a {task} results summary ({where}); {fix}")
+        if task == "spl" and not all(s["default_radius"] in s[c]["by_radius"] for c in ("no_exploration", "with_exploration")):
+            raise ExploreNavError(f"{path}: not a spl results summary (default_radius {s['default_radius']!r} has no by_radius row); {fix}")
         return s
     rows = s.get("by_eta")
     mean = lambda v: isinstance(v, dict) and isinstance(v.get("mean"), (int, float))  # noqa: E731

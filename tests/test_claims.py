@@ -174,8 +174,9 @@ def _spl_summary(root, per_house: list[tuple[float, float]]):
     d = root / "spl" / "il_rl_map_rgb-ppo-last"
     d.mkdir(parents=True, exist_ok=True)
     mean = lambda k: sum(h[k] for h in per_house) / len(per_house)  # noqa: E731
-    cond = lambda v: {"by_radius": {"0.20": {"spl": v}}}  # noqa: E731
+    cond = lambda v: {"by_radius": {"0.20": {"spl": v, "success_rate": 0.9, "path_ratio_mean": 1.1}}}  # noqa: E731
     (d / "summary.json").write_text(json.dumps({
+        "houses": len(per_house), "queries": 5, "max_steps": 500,
         "default_radius": "0.20", "no_exploration": cond(mean(0)), "with_exploration": cond(mean(1)),
         "per_house": {f"test_{i:03d}": {"none_spl": a, "with_spl": b} for i, (a, b) in enumerate(per_house)}}))  # fmt: skip
 
@@ -206,7 +207,10 @@ def _localization_summary(root, label, per_house: list[float]):
     d.mkdir(parents=True, exist_ok=True)
     houses = {f"test_{h:03d}": {"top1_1m": v} for h, v in enumerate(per_house)}
     top1 = sum(per_house) / len(per_house)
-    (d / "summary.json").write_text(json.dumps({"by_features": {"colour-layout": {"at": {"1.0": {"top1": top1}}, "per_house": houses}}}))
+    at = {"1.0": {"top1": top1, "top5": top1}, "2.0": {"top1": top1, "top5": top1}}
+    curve = {"thresholds_m": [1.0], "top1": [top1], "top5": [top1]}
+    (d / "summary.json").write_text(json.dumps({"by_features": {"colour-layout": {
+        "houses": len(per_house), "queries": 5, "explore_coverage_m2_mean": 50.0, "curve": curve, "at": at, "per_house": houses}}}))
 
 
 def test_localization_claim_reports_what_is_measured_and_pairs_by_house(tmp_path):

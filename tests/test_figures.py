@@ -48,7 +48,10 @@ def _spl(no_spl: float, with_spl: float) -> dict:
 def _localization() -> dict:
     """A summary as explorenav.tasks.downstream.summarise_localization writes it."""
     curve = {"thresholds_m": [0.0, 1.0, 5.0], "top1": [0.0, 0.4, 0.7], "top5": [0.0, 0.6, 0.9]}
-    return {"by_features": {"colour-layout": {"houses": 2, "queries": 10, "curve": curve}}}
+    at = {"1.0": {"top1": 0.4, "top5": 0.6}, "2.0": {"top1": 0.5, "top5": 0.7}}
+    per_house = {f"test_{i:03d}": {"top1_1m": 0.4, "top5_1m": 0.6} for i in range(2)}
+    return {"by_features": {"colour-layout": {"houses": 2, "queries": 10, "explore_coverage_m2_mean": 50.0, "curve": curve, "at": at,
+                                              "per_house": per_house}}}
 
 
 @pytest.fixture
@@ -341,6 +344,29 @@ def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_res
     expected = f"{bad}: by_eta 0.00: " if "final_by_episode" in damage else f"{bad}: not a"
     assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(expected) and "\n" not in str(r.exception)
     assert not (fixture_results / "figs").exists()  # nothing drawn
+
+
+@pytest.mark.parametrize("task,damage,where", [
+    ("spl", lambda s: s.pop("with_exploration"), "with_exploration is missing"),
+    ("spl", lambda s: s["per_house"].__setitem__("test_001", "x"), "per_house.test_001 is not an object"),
+    ("spl", lambda s: s["no_exploration"]["by_radius"]["0.20"].__setitem__("spl", "high"), "no_exploration.by_radius.0.20.spl is not a number"),
+    ("spl", lambda s: s.__setitem__("default_radius", "0.36"), "default_radius '0.36' has no by_radius row"),
+    ("localization", lambda s: s["by_features"]["colour-layout"]["curve"]["top1"].append(None), "curve.top1 is not a list of numbers"),
+    ("localization", lambda s: s["by_features"]["colour-layout"].pop("per_house"), "colour-layout.per_house is missing"),
+], ids=["spl-condition", "spl-house", "spl-value", "spl-radius", "localization-curve", "localization-houses"])
+def test_figures_refuse_a_damaged_downstream_summary_in_one_line(fixture_results, task, damage, where):
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    summary = _spl(0.7712, 0.7905) if task == "spl" else _localization()
+    damage(summary)
+    bad = fixture_results / "results" / task / "straight" / "summary.json"
+    bad.write_text(json.dumps(summary))
+    r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
+                                 "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
+    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(f"{bad}: not a {task} results summary")
+    assert where in str(r.exception) and "\n" not in str(r.exception) and not (fixture_results / "figs").exists()
 
 
 def test_maps_tell_unexplored_inside_from_outside_and_name_the_rooms():

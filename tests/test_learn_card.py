@@ -48,11 +48,13 @@ def test_model_card_reports_the_run_and_its_evaluation(two_rooms_path, tmp_path,
     (results / "affordance" / label).mkdir(parents=True)
     (results / "affordance" / label / "summary.json").write_text(json.dumps({**summary, "task": "affordance", "by_eta": {"0.00": {"at": {"1000": {"mean": 9.5, "min": 9.0, "max": 10.0}}}}}))
     at = {"1.0": {"top1": 0.25, "top5": 0.5}, "2.0": {"top1": 0.5, "top5": 0.75}}
-    localization = {"by_features": {"colour-layout": {"at": at, "houses": 2, "explore_coverage_m2_mean": 30.0,
+    curve = {"thresholds_m": [1.0, 2.0], "top1": [0.25, 0.5], "top5": [0.5, 0.75]}
+    localization = {"by_features": {"colour-layout": {"at": at, "houses": 2, "queries": 2, "explore_coverage_m2_mean": 30.0, "curve": curve,
                                                       "per_house": {"a": {"top1_1m": 0.0}, "b": {"top1_1m": 0.5}}}}}  # fmt: skip
-    spl = {"default_radius": "0.20", "houses": 2, "queries": 4, "per_house": {"a": {"with_spl": 0.5}, "b": {"with_spl": 0.9}},
-           "no_exploration": {"by_radius": {"0.20": {"spl": 0.6, "success_rate": 0.75}}},
-           "with_exploration": {"by_radius": {"0.20": {"spl": 0.7, "success_rate": 1.0}}}}  # fmt: skip
+    spl = {"default_radius": "0.20", "houses": 2, "queries": 4, "max_steps": 500,
+           "per_house": {"a": {"with_spl": 0.5, "none_spl": 0.5}, "b": {"with_spl": 0.9, "none_spl": 0.7}},
+           "no_exploration": {"by_radius": {"0.20": {"spl": 0.6, "success_rate": 0.75, "path_ratio_mean": 1.2}}},
+           "with_exploration": {"by_radius": {"0.20": {"spl": 0.7, "success_rate": 1.0, "path_ratio_mean": 1.1}}}}  # fmt: skip
     for task, payload in (("localization", localization), ("spl", spl)):
         (results / task / label).mkdir(parents=True)
         (results / task / label / "summary.json").write_text(json.dumps(payload))
