@@ -62,6 +62,20 @@ def test_starts_are_seeded_and_reachable(two_rooms_path):
     assert min(p[0] for p in starts) < 4.0 < max(p[0] for p in starts)
 
 
+@pytest.mark.parametrize("pose,message", [
+    ((40.0, 1.5, 0.0), "lies outside every room of the house"),  # beyond the walls, where nothing collides
+    ((-0.5, -0.5, 0.0), "lies outside every room of the house"),
+    ((float("nan"), 1.5, 0.0), "is not finite"),
+    ((0.02, 1.5, 0.0), "collides with the house"),  # inside the room, in the wall's thickness
+])
+def test_a_given_start_pose_must_be_free_floor_inside_the_house(two_rooms_path, pose, message):
+    env = ExploreNavEnv(houses=(str(two_rooms_path),))
+    with pytest.raises(ExploreNavError, match=message):
+        env.reset(seed=0, options={"start_pose": pose})
+    obs, info = env.reset(seed=0, options={"start_pose": (1.0, 1.5, 0.0)})  # the env is still usable
+    assert info["pose"] == (1.0, 1.5, 0.0)
+
+
 def test_async_vector_env(two_rooms_path):
     envs = gym.vector.AsyncVectorEnv(
         [lambda: gym.make("ExploreNav-v0", houses=(str(two_rooms_path),), max_steps=5) for _ in range(2)]

@@ -30,6 +30,23 @@ def test_episode_set_is_fixed_and_checked(bench_set):
         load_episode_set(root / "episodes.json")
 
 
+@pytest.mark.parametrize("edit,message", [
+    (lambda d: d["episodes"][1].__setitem__("index", 0), r"episodes\[1\] has index 0, not a distinct episode index"),
+    (lambda d: d["episodes"][0].__setitem__("start_pose", [1.0, 2.0]), "episode 0 has start_pose"),
+    (lambda d: d["episodes"][0].__setitem__("start_pose", [1.0, "x", 0.0]), "episode 0 has start_pose"),
+    (lambda d: d["episodes"][2].pop("house_file"), r"episodes\[2\] lacks its house_file"),
+    (lambda d: d.__setitem__("episodes", []), "no episodes in the episode set"),
+], ids=["index-repeated", "pose-short", "pose-text", "no-house", "empty"])
+def test_an_edited_episode_set_is_refused_in_one_line(bench_set, tmp_path, edit, message):
+    root, _ = bench_set
+    data = json.loads((root / "episodes.json").read_text())
+    edit(data)
+    (tmp_path / "edited.json").write_text(json.dumps(data))
+    with pytest.raises(ExploreNavError, match=message) as err:
+        load_episode_set(tmp_path / "edited.json")
+    assert "\n" not in str(err.value)
+
+
 def test_results_resume_after_interruption(bench_set):
     from rich.console import Console
 

@@ -156,3 +156,11 @@ def rotated_pose(pose: tuple[float, float, float], house: House, angle_rad: floa
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     dx, dy = pose[0] - cx, pose[1] - cy
     return (cx + c * dx - s * dy, cy + s * dx + c * dy, math.remainder(pose[2] + angle_rad, 2 * math.pi))
+
+
+def in_some_room(house: House, x_m: float, y_m: float) -> bool:
+    """Whether the point (x_m, y_m) lies inside one of the house's room polygons, or on an edge."""
+    import cv2
+
+    point = (float(x_m), float(y_m))
+    return any(cv2.pointPolygonTest(np.asarray(room.polygon, np.float32).reshape(-1, 1, 2), point, False) >= 0 for room in house.rooms)

@@ -7,6 +7,7 @@ import numpy as np
 from explorenav.camera import CameraModel
 from explorenav.constants import AGENT_RADIUS_M
 from explorenav.errors import ExploreNavError
+from explorenav.houses.geometry import in_some_room
 from explorenav.houses.schema import House
 from explorenav.houses.world import World
 from explorenav.sim.actions import MOTION, Action
@@ -42,6 +43,10 @@ class Simulator:
         return self.world.house
 
     def reset(self, pose: Pose2) -> None:
+        if not all(np.isfinite(pose)):
+            raise ExploreNavError(f"start pose {tuple(pose)} is not finite")
+        if not in_some_room(self.house, pose.x_m, pose.y_m):
+            raise ExploreNavError(f"start pose {tuple(round(v, 3) for v in pose)} lies outside every room of the house")
         if not self.collider.is_free(pose.x_m, pose.y_m):
             raise ExploreNavError(f"start pose {tuple(round(v, 3) for v in pose)} collides with the house")
         self.pose = Pose2(*map(float, pose))

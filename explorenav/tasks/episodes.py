@@ -9,6 +9,7 @@ changing the benchmark.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from explorenav.errors import ExploreNavError
@@ -56,7 +57,12 @@ def read_pinned_set(path: Path, schema: str, version: int, what: str, entries_ke
         raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno}: {err.msg}") from None
     if not isinstance(data, dict) or data.get("schema") != schema or data.get("version") != version:
         raise ExploreNavError(f"{path}: not an ExploreNav {what} of this version (schema {schema} v{version}); delete it to rebuild it")
-    for entry in data[entries_key]:
+    entries = data.get(entries_key)
+    if not isinstance(entries, list) or not entries:
+        raise ExploreNavError(f"{path}: no {entries_key} in the {what}; delete it to rebuild it")
+    for k, entry in enumerate(entries):
+        if not isinstance(entry, dict) or not all(isinstance(entry.get(key), str) for key in ("house_file", "house_id", "house_sha256")):
+            raise ExploreNavError(f"{path}: {entries_key}[{k}] lacks its house_file, house_id or house_sha256; delete the set to rebuild it")
         house = Path(entry["house_file"])
         if not house.exists():
             raise ExploreNavError(f"{path}: house {entry['house_id']} needs {house}, which is missing (run `explorenav houses generate`)")
@@ -67,7 +73,16 @@ def read_pinned_set(path: Path, schema: str, version: int, what: str, entries_ke
 
 def load_episode_set(path: Path) -> list[dict]:
     """Read and check an episode set; every house must still match its recorded hash."""
-    return read_pinned_set(path, EPISODES_SCHEMA, EPISODES_VERSION, "episode set", "episodes")["episodes"]
+    episodes = read_pinned_set(path, EPISODES_SCHEMA, EPISODES_VERSION, "episode set", "episodes")["episodes"]
+    seen = set()
+    for k, ep in enumerate(episodes):
+        index, pose = ep.get("index"), ep.get("start_pose")
+        if not isinstance(index, int) or isinstance(index, bool) or index < 0 or index in seen:
+            raise ExploreNavError(f"{path}: episodes[{k}] has index {index!r}, not a distinct episode index >= 0; delete the set to rebuild it")
+        seen.add(index)
+        if not isinstance(pose, list) or len(pose) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
+            raise ExploreNavError(f"{path}: episode {index} has start_pose {pose!r}, not (x_m, y_m, yaw_rad); delete the set to rebuild it")
+    return episodes
 
 
 def ensure_episode_set(path: Path, house_dir: Path) -> list[dict]:
