@@ -89,8 +89,6 @@ def departure_lines(recipe: dict) -> list[str]:
     return lines or ["- none of " + ", ".join(f"{sec}.{key}" for sec, key, _, _ in PAPER_SETTINGS)]
 
 
-
-
 def _hms(seconds: float) -> str:
     s = int(round(seconds))
     return f"{s // 3600}h{s % 3600 // 60:02d}m{s % 60:02d}s"
