@@ -164,6 +164,10 @@ def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
 DOWNSTREAM_RESULT_TASKS = ("localization", "spl")  # results/TASK*/ whose summaries hold no by_eta rows
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 NUMBER, WHOLE, TEXT, NUMBERS = "number", "whole number", "text", "list of numbers"
 _RADIUS_ROW = {"spl": NUMBER, "success_rate": NUMBER, "path_ratio_mean": NUMBER}
 _TOP = {"top1": NUMBER, "top5": NUMBER}
@@ -198,9 +202,8 @@ def _shape_problem(value: Any, shape: Any, where: str = "") -> str | None:
             if (problem := _shape_problem(value[key], sub, f"{where}.{key}" if where else str(key))) is not None:
                 return problem
         return None
-    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
-    fits = {NUMBER: number(value), WHOLE: isinstance(value, int) and not isinstance(value, bool), TEXT: isinstance(value, str),
-            NUMBERS: isinstance(value, list) and all(map(number, value))}[shape]  # fmt: skip
+    fits = {NUMBER: _is_number(value), WHOLE: isinstance(value, int) and not isinstance(value, bool), TEXT: isinstance(value, str),
+            NUMBERS: isinstance(value, list) and all(map(_is_number, value))}[shape]  # fmt: skip
     return None if fits else f"{here} is not a {shape}"
 
 
@@ -255,9 +258,8 @@ def _per_episode_problem(row: dict) -> str | None:
     if not isinstance(at, dict):
         return "at_by_episode is not a table by step"
     tables |= {f"at_by_episode.{step}": runs for step, runs in at.items()}
-    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)  # noqa: E731
     for name, runs in tables.items():
-        if not isinstance(runs, list) or not runs or not all(isinstance(r, list) and len(r) == len(index) and all(map(number, r)) for r in runs):
+        if not isinstance(runs, list) or not runs or not all(isinstance(r, list) and len(r) == len(index) and all(map(_is_number, r)) for r in runs):
             return f"{name} is not, per run, one number for each of the {len(index)} episodes"
     return None
 
