@@ -397,10 +397,23 @@ def test_a_revision_2_run_standing_for_a_paper_curve_says_so(fixture_results, mo
     monkeypatch.setattr(output, "save_figure", lambda fig, path: panels.setdefault(
         Path(path).stem, [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]))
     paper.coverage_vs_time(results, fixture_results / "figs")
-    paper_panel, other_panel = panels["coverage_vs_time"]
+    paper_panel, other_panel = panels["coverage_vs_time"][0], panels["coverage_vs_time"][-1]
     assert any(t.startswith("IL+RL Map+RGB (revision 2) (") for t in paper_panel), paper_panel
     assert any(t.startswith("IL+RL Map+RGB (revision 1) (") for t in other_panel), other_panel  # the older run beside it
     plt.close("all")
+
+
+def test_the_coverage_figure_draws_ablation_agents_apart_from_variants(fixture_results):
+    """Three panels: the paper's curves, the ablation figure's agents, every other agent or run; the CSV
+    names each row's panel."""
+    results = fixture_results / "results"
+    _write(results, "coverage", "rl_map-ppo-last", _coverage(40.0, agent="rl_map-ppo-last"))
+    _write(results, "coverage", "oracle", _coverage(95.0, agent="oracle"))
+    paper.coverage_vs_time(results, fixture_results / "figs")
+    panel_of = {r["agent"]: r["panel"] for r in _rows(fixture_results / "figs" / "coverage_vs_time.csv")}
+    assert panel_of["random"] == paper.COVERAGE_PANELS[0] and panel_of["il_rl_map_rgb-ppo-last"] == paper.COVERAGE_PANELS[0]
+    assert panel_of["rl_map-ppo-last"] == paper.COVERAGE_PANELS[1]  # RL Map: an ablation agent
+    assert panel_of["oracle"] == panel_of["frontier_tuned"] == paper.COVERAGE_PANELS[2]
 
 
 def test_a_noise_line_is_one_set_of_agents_from_end_to_end(fixture_results):
@@ -481,7 +494,7 @@ def test_the_1000_step_agent_is_drawn_among_the_other_agents(fixture_results, mo
         Path(path).stem, [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]))
     paper.coverage_vs_time(results, fixture_results / "figs")
     paper.coverage_vs_noise(results, fixture_results / "figs")
-    paper_panel, other_panel = panels["coverage_vs_time"]
+    paper_panel, other_panel = panels["coverage_vs_time"][0], panels["coverage_vs_time"][-1]
     assert not any("1000-step training" in t for t in paper_panel)
     assert any(t.startswith("IL+RL Map+RGB, 1000-step training (") for t in other_panel), other_panel
     assert any("1000-step training" in t for panel in panels["coverage_vs_noise"] for t in panel), panels["coverage_vs_noise"]

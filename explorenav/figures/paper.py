@@ -173,25 +173,33 @@ BANDS = "band: min–max over runs; with training seeds, mean over seeds and min
 PAPER_COVERAGE_CURVES = ("Random", "Straight", "IL+RL Curiosity", "IL+RL RGB", "IL+RL Map+RGB", "Frontier")
 
 
+COVERAGE_PANELS = ("The paper's curves", "The ablation agents", "Variants, references and other runs")
+
+
 def coverage_vs_time(results: Path, out: Path, with_agents: tuple[str, ...] = ()) -> list[Path] | str:
-    """Left, the paper's curves and the agents of `with_agents` (results labels); right, every other agent."""
+    """Left, the paper's curves and the agents of `with_agents` (results labels); centre, the ablation
+    figure's agents (ABLATION_PANELS) at what stands for each; right, every other agent and run (the
+    baselines beyond the paper, variants, older revisions, a seed before all seeds have results)."""
     r, pal = DrawnResults(results), palette(results)
     first, others = _agents(r, [("coverage", "0.00")], (*PAPER_COVERAGE_CURVES, *with_agents))
     if not first and not others:
         return f"no results in {Path(results) / 'coverage'} (run `explorenav eval --task coverage --agent NAME`)"
-    panels = [(p, keys) for p, keys in (("The paper's curves" + (" and yours" if with_agents else ""), first), ("Other agents", others)) if keys]
+    ablation = {c for _, curves in ABLATION_PANELS for c in curves}
+    grouped = (first, [k for k in others if k in ablation], [k for k in others if k not in ablation])
+    titles = (COVERAGE_PANELS[0] + (" and yours" if with_agents else ""), *COVERAGE_PANELS[1:])
+    panels = [(title, keys) for title, keys in zip(titles, grouped) if keys]
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.4), sharey=True, squeeze=False)
     rows = []
     for ax, (title, keys) in zip(axes[0], panels):
         for key in keys:
             s = _series(r, pal, key, "coverage")
             drawn = _plot_curve(ax, _time_curve(r, "coverage", s), f"{s.name} ({_summary_counts(r, 'coverage', s)})", s)
-            rows += [(s.key, *row) for row in drawn]
+            rows += [(title, s.key, *row) for row in drawn]
         _coverage_axes(ax, title)
         legend_below(ax)
     shared_ylim_from_zero(axes[0])
     fig.suptitle(f"Coverage on test houses (mean; {BANDS})", fontsize=10)
-    return save_figure_files(fig, out, "coverage_vs_time", ("agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
+    return save_figure_files(fig, out, "coverage_vs_time", ("panel", "agent", "step", "mean_m2", "min_m2", "max_m2"), rows)
 
 
 # The paper's ablation figure (§4.3): left, the RGB input (Map+RGB against Map) and centre, the map input
