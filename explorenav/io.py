@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import re
 import tempfile
@@ -164,8 +165,9 @@ def check_out(out: Path | None, kind: str, option: str = "--out") -> None:
 DOWNSTREAM_RESULT_TASKS = ("localization", "spl")  # results/TASK*/ whose summaries hold no by_eta rows
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+def is_finite_number(v: Any) -> bool:
+    """A JSON number that is one: int or float, not bool, not NaN or infinite (Python's json reads both)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 NUMBER, WHOLE, TEXT, NUMBERS = "number", "whole number", "text", "list of numbers"
@@ -202,8 +204,8 @@ def _shape_problem(value: Any, shape: Any, where: str = "") -> str | None:
             if (problem := _shape_problem(value[key], sub, f"{where}.{key}" if where else str(key))) is not None:
                 return problem
         return None
-    fits = {NUMBER: _is_number(value), WHOLE: isinstance(value, int) and not isinstance(value, bool), TEXT: isinstance(value, str),
-            NUMBERS: isinstance(value, list) and all(map(_is_number, value))}[shape]  # fmt: skip
+    fits = {NUMBER: is_finite_number(value), WHOLE: isinstance(value, int) and not isinstance(value, bool), TEXT: isinstance(value, str),
+            NUMBERS: isinstance(value, list) and all(map(is_finite_number, value))}[shape]  # fmt: skip
     return None if fits else f"{here} is not a {shape}"
 
 
@@ -259,7 +261,7 @@ def _per_episode_problem(row: dict) -> str | None:
         return "at_by_episode is not a table by step"
     tables |= {f"at_by_episode.{step}": runs for step, runs in at.items()}
     for name, runs in tables.items():
-        if not isinstance(runs, list) or not runs or not all(isinstance(r, list) and len(r) == len(index) and all(map(_is_number, r)) for r in runs):
+        if not isinstance(runs, list) or not runs or not all(isinstance(r, list) and len(r) == len(index) and all(map(is_finite_number, r)) for r in runs):
             return f"{name} is not, per run, one number for each of the {len(index)} episodes"
     return None
 

@@ -130,7 +130,7 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
     with pytest.raises(ExploreNavError, match="share no stage with metrics"):
         repeats(tmp_path / "nothing", ref)
     (off / "ppo" / "metrics.csv").write_bytes(b"\xff\xfe\x00iteration")
-    with pytest.raises(ExploreNavError, match="off/ppo/metrics.csv: cannot read it as CSV"):
+    with pytest.raises(ExploreNavError, match="off/ppo/metrics.csv: unreadable metrics file"):
         repeats(off, ref)
 
 

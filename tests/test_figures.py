@@ -328,10 +328,10 @@ _ROW = '{"by_eta": {"0.00": {"final": {"mean": 1.0}, "final_by_episode": %s%s}}}
 @pytest.mark.parametrize("damage", ['{"by_eta": ', "[1, 2]", '{"agent": "x"}', '{"by_eta": {"0.00": {"collisions_mean": 1.0}}}',
                                     '{"by_eta": {"0.00": {"at": {"1000": {"mean": "many"}}}}}',
                                     _ROW % ('{"index": [0, 1], "runs": [[1.0]]}', ""), _ROW % ('{"index": [0, 1], "runs": [[1.0, "x"]]}', ""),
-                                    _ROW % ('{"index": [0, 0], "runs": [[1.0, 2.0]]}', ""),
+                                    _ROW % ('{"index": [0, 0], "runs": [[1.0, 2.0]]}', ""), _ROW % ('{"index": [0, 1], "runs": [[1.0, NaN]]}', ""),
                                     _ROW % ('{"index": [0, 1], "runs": [[1.0, 2.0]]}', ', "at_by_episode": {"500": [[1.0]]}')],
                          ids=["truncated", "not an object", "no rows", "row without coverage", "mean not a number",
-                              "episodes short", "episode not a number", "index repeated", "at_by_episode short"])
+                              "episodes short", "episode not a number", "index repeated", "episode NaN", "at_by_episode short"])
 def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_results, damage):
     from typer.testing import CliRunner
 
@@ -343,6 +343,22 @@ def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_res
                                  "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
     expected = f"{bad}: by_eta 0.00: " if "final_by_episode" in damage else f"{bad}: not a"
     assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(expected) and "\n" not in str(r.exception)
+    assert not (fixture_results / "figs").exists()  # nothing drawn
+
+
+@pytest.mark.parametrize("damage", ['{"stages": ', '{"stages": {"ppo": "done"}}', "[]"], ids=["truncated", "stage not an object", "not an object"])
+def test_figures_refuse_a_damaged_run_meta_in_one_line_before_drawing(fixture_results, damage):
+    """A finished run's meta.json decides whether its training curve is drawn: damaged, it is named, not
+    read as 'still training'."""
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    bad = fixture_results / "runs" / "cpu" / "il_rl_map_rgb" / "meta.json"
+    bad.write_text(damage)
+    r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
+                                 "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
+    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(f"{bad}: ") and "\n" not in str(r.exception)
     assert not (fixture_results / "figs").exists()  # nothing drawn
 
 

@@ -2,7 +2,7 @@
 
 Two runs of one recipe and seed on one code version log the same metrics row for row, whatever machine
 load did to their clocks. For each stage both runs have (bc/, ppo/), this reads the two metrics.csv
-files as written and compares every row they share, value by value as text, leaving out the wall-clock
+files as written (learn.metrics checks them) and compares every row they share, value by value as text, leaving out the wall-clock
 columns (TIME_COLUMNS). A run still training is checked over the rows it has. The recipes' differing
 settings are listed, not judged: a decision run and the shipped recipe that adopts its setting may differ
 in name and revision only.
@@ -10,7 +10,6 @@ in name and revision only.
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
@@ -18,26 +17,18 @@ import yaml
 
 from explorenav.analysis.compare import flat_settings
 from explorenav.errors import ExploreNavError
+from explorenav.learn.metrics import read_metrics_table
 
 TIME_COLUMNS = ("time_s", "steps_per_s")  # wall-clock: no two runs share them
 STAGES = ("bc", "ppo")
-
-
-def _rows(path: Path) -> tuple[list[str], list[dict[str, str]]]:
-    try:
-        with path.open(newline="") as f:
-            reader = csv.DictReader(f)
-            return list(reader.fieldnames or []), list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise ExploreNavError(f"{path}: cannot read it as CSV ({e})") from None
 
 
 def repeat_stage(run_csv: Path, reference_csv: Path) -> dict:
     """One stage: {"rows", "reference_rows", "compared", "columns", "only_in_one", "identical", "first_difference"}.
     first_difference: the first shared row and column whose values differ, {row, key, column, run, reference};
     identical: at least one row compared and none differs."""
-    run_cols, run_rows = _rows(run_csv)
-    ref_cols, ref_rows = _rows(reference_csv)
+    run_cols, run_rows = read_metrics_table(run_csv)
+    ref_cols, ref_rows = read_metrics_table(reference_csv)
     columns = [c for c in ref_cols if c in run_cols and c not in TIME_COLUMNS]
     compared = min(len(run_rows), len(ref_rows))
     first = None

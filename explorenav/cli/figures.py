@@ -69,9 +69,10 @@ def figures(
             root, links = (results[0], {}) if len(results) == 1 else (Path(tmp), merged_results(results, Path(tmp)))
             try:
                 check_inputs(root, with_agents)  # before the snapshot episode is played
+                # read before anything is drawn: a damaged run meta.json stops here
+                inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
                 snapshots = snapshot_episode(houses)
                 drawn = {**draw_all(root, houses, runs, out, tuple(with_agents), snapshots), **draw_downstream_figures(root, out)}
-                inputs = dict(sorted((links.get(path, path), sha) for path, sha in figure_inputs(root, houses, runs).items()))
             except ExploreNavError as err:  # name the user's file, not its link in the temporary tree
                 raise ExploreNavError(_unlinked(str(err), links)) from None
         write_json_atomic(out / INPUTS_FILE, inputs)  # last: what these figures were drawn from

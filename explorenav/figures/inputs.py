@@ -6,10 +6,10 @@ done while the digests still match (explorenav.study.jobs).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from explorenav.io import file_sha256, read_summary
+from explorenav.learn.metrics import RUN_META_FILE, read_run_meta
 
 INPUTS_FILE = "inputs.json"
 FIGURES_LOCK = ".figures.lock"  # OUT/.figures.lock: held while `explorenav figures` writes OUT (explorenav.locks)
@@ -29,15 +29,12 @@ def figure_inputs(results: Path, houses: Path, runs: list[Path]) -> dict[str, st
 
 def finished_stage_logs(root: Path, stage: str) -> list[Path]:
     """RUN/STAGE/metrics.csv of every run under `root` (at any depth) whose meta.json says that stage is done:
-    a run still training, or killed, is left out, so figures change only when a stage finishes."""
+    a run still training, or killed, is left out, so figures change only when a stage finishes; a damaged
+    meta.json is a one-line error naming it (learn.metrics.read_run_meta)."""
     logs = []
     for metrics in sorted(Path(root).glob(f"**/{stage}/metrics.csv")):
-        meta = metrics.parent.parent / "meta.json"
-        try:
-            done = json.loads(meta.read_text())["stages"][stage]["status"] == "done"
-        except (OSError, ValueError, KeyError, TypeError):
-            done = False
-        if done:
+        run = metrics.parent.parent
+        if (run / RUN_META_FILE).is_file() and read_run_meta(run)["stages"].get(stage, {}).get("status") == "done":
             logs.append(metrics)
     return logs
 

@@ -101,9 +101,14 @@ def read_metrics(path: str | Path, required: tuple[str, ...] = ()) -> list[dict[
     or empty (a column this row did not log), every row as long as the header, and each `required` column
     in the header and set in every row. [] when the file is missing; a one-line ExploreNavError naming the
     file and line when it is unreadable, truncated or edited."""
+    return read_metrics_table(path, required)[1]
+
+
+def read_metrics_table(path: str | Path, required: tuple[str, ...] = ()) -> tuple[list[str], list[dict[str, str]]]:
+    """(header, rows) of a metrics.csv, checked as read_metrics does; ([], []) when the file is missing."""
     path = Path(path)
     if not path.is_file():
-        return []
+        return [], []
     try:
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
@@ -126,7 +131,7 @@ def read_metrics(path: str | Path, required: tuple[str, ...] = ()) -> list[dict[
                 value == "" or float(value)
             except ValueError:
                 raise ExploreNavError(f"{path} line {line}: {column} is {value[:40]!r}, not a number") from None
-    return rows
+    return list(header), rows
 
 
 RUN_META_FILE = "meta.json"  # RUN/meta.json: the run's stages, counters and resumes
@@ -146,13 +151,20 @@ def read_run_files(run: str | Path) -> tuple[dict, dict]:
         recipe = yaml.safe_load(recipe_file.read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
         raise ExploreNavError(f"{recipe_file}: unreadable resolved recipe ({type(err).__name__})") from None
+    stages = recipe.get("stages") if isinstance(recipe, dict) else None
+    if not isinstance(stages, list) or not all(isinstance(st, dict) and "kind" in st for st in stages) or "model" not in recipe:
+        raise ExploreNavError(f"{recipe_file}: not a resolved recipe (no model, or stages without a kind)")
+    return recipe, read_run_meta(run)
+
+
+def read_run_meta(run: str | Path) -> dict:
+    """RUN/meta.json, checked to be a run meta (stages by kind); a one-line ExploreNavError when it is
+    unreadable or of another shape. The caller checks that it exists."""
+    meta_file = Path(run) / RUN_META_FILE
     try:
         meta = json.loads(meta_file.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise ExploreNavError(f"{meta_file}: unreadable run meta ({type(err).__name__})") from None
-    stages = recipe.get("stages") if isinstance(recipe, dict) else None
-    if not isinstance(stages, list) or not all(isinstance(st, dict) and "kind" in st for st in stages) or "model" not in recipe:
-        raise ExploreNavError(f"{recipe_file}: not a resolved recipe (no model, or stages without a kind)")
     if not isinstance(meta, dict) or not isinstance(meta.get("stages"), dict) or not all(isinstance(v, dict) for v in meta["stages"].values()):
         raise ExploreNavError(f"{meta_file}: not a run meta (no stages by kind)")
-    return recipe, meta
+    return meta

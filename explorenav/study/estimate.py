@@ -24,13 +24,14 @@ jobs that leaves out instead of guessing.
 
 from __future__ import annotations
 
-import csv
 import json
 import socket
 import time
 from pathlib import Path
 
+from explorenav.errors import ExploreNavError
 from explorenav.io import append_jsonl
+from explorenav.learn.metrics import read_metrics
 from explorenav.study.jobs import Job, stage_rate_class
 
 
@@ -58,14 +59,13 @@ def append_record(path: Path, job: Job, units: float, wall_s: float, node: str) 
 
 
 def _metrics_rate(csv_path: Path, unit_column: str) -> tuple[float, float] | None:
-    """(units, wall seconds) of a training log: its last row's counter and time_s."""
+    """(units, wall seconds) of a training log: its last row's counter and time_s; None without rows or when
+    the log is damaged (an estimate does without it; the job's own state names the file)."""
     try:
-        with open(csv_path) as f:
-            rows = list(csv.DictReader(f))
-        last = rows[-1]
-        return float(last[unit_column]), float(last["time_s"])
-    except (OSError, IndexError, KeyError, ValueError):
+        rows = read_metrics(csv_path, required=(unit_column, "time_s"))
+    except ExploreNavError:
         return None
+    return (float(rows[-1][unit_column]), float(rows[-1]["time_s"])) if rows else None
 
 
 def _own_measurements(job: Job) -> list[tuple[float, float]]:

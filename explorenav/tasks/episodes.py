@@ -14,7 +14,7 @@ from pathlib import Path
 
 from explorenav.errors import ExploreNavError
 from explorenav.houses.schema import house_files
-from explorenav.io import file_sha256, write_json_atomic
+from explorenav.io import file_sha256, is_finite_number, write_json_atomic
 
 EPISODES_SCHEMA = "explorenav.episodes"
 EPISODES_VERSION = 2  # 2: start poses from the env's own start stream (explorenav.seeding)
@@ -80,7 +80,7 @@ def load_episode_set(path: Path) -> list[dict]:
         if not isinstance(index, int) or isinstance(index, bool) or index < 0 or index in seen:
             raise ExploreNavError(f"{path}: episodes[{k}] has index {index!r}, not a distinct episode index >= 0; delete the set to rebuild it")
         seen.add(index)
-        if not isinstance(pose, list) or len(pose) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
+        if not isinstance(pose, list) or len(pose) != 3 or not all(map(is_finite_number, pose)):
             raise ExploreNavError(f"{path}: episode {index} has start_pose {pose!r}, not (x_m, y_m, yaw_rad); delete the set to rebuild it")
     return episodes
 
