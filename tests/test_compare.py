@@ -112,7 +112,7 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
     def run(name, rows):
         (tmp_path / name / "ppo").mkdir(parents=True)
         (tmp_path / name / "ppo" / "metrics.csv").write_text("\n".join([header, *rows]) + "\n")
-        (tmp_path / name / "recipe.resolved.yaml").write_text("seed: 0\nppo: {lr: 0.0001}\n")
+        (tmp_path / name / "recipe.resolved.yaml").write_text("seed: 0\nmodel: {}\nstages: [{kind: ppo, lr: 0.0001}]\n")
         return tmp_path / name
 
     ref = run("ref", ["1,8000,37.8,211.5,13.886,-0.0055", "2,16000,76.1,208.6,19.451,-0.0127", "3,24000,114.9,206.4,22.723,-0.0084"])
@@ -129,6 +129,9 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
     assert CliRunner().invoke(app, ["repeats", str(again), str(ref)]).exit_code == 0
     with pytest.raises(ExploreNavError, match="share no stage with metrics"):
         repeats(tmp_path / "nothing", ref)
+    (again / "recipe.resolved.yaml").write_text("seed: 0\nppo: {lr: 0.0001}\n")  # no stages: not a resolved recipe
+    with pytest.raises(ExploreNavError, match="again/recipe.resolved.yaml: not a resolved recipe"):
+        repeats(again, ref)
     (off / "ppo" / "metrics.csv").write_bytes(b"\xff\xfe\x00iteration")
     with pytest.raises(ExploreNavError, match="off/ppo/metrics.csv: unreadable metrics file"):
         repeats(off, ref)

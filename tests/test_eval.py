@@ -131,6 +131,7 @@ def test_training_curve_from_metrics(tmp_path, monkeypatch):
         (folder / "ppo").mkdir(parents=True)
         (folder / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + metrics)
         (folder / "meta.json").write_text(json.dumps({"stages": {"ppo": {"status": status}}}))
+        (folder / "recipe.resolved.yaml").write_text("model: {}\nstages: [{kind: ppo, init: scratch}]\n")
 
     run(tmp_path / "runs" / "cpu" / "il_rl_map_rgb", "1,2000,4,20.0\n2,4000,8,24.0\n3,6000,12,28.0\n")
     run(tmp_path / "checkpoints" / "rl_map", "1,2000,4,10.0\n")

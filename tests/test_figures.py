@@ -23,6 +23,14 @@ REPO = Path(__file__).resolve().parents[1]
 STEPS = 20  # episode length of the fixture results and of the map snapshots
 
 
+def _finished_ppo_run(run: Path, metrics_csv: str, recipe_yaml: str = "model: {}\nstages: [{kind: ppo, init: scratch}]\n") -> None:
+    """A training run folder as the trainer leaves it once PPO is done: its log, meta.json, resolved recipe."""
+    (run / "ppo").mkdir(parents=True)
+    (run / "ppo" / "metrics.csv").write_text(metrics_csv)
+    (run / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+    (run / "recipe.resolved.yaml").write_text(recipe_yaml)
+
+
 def _write(root: Path, task: str, label: str, summary: dict) -> None:
     (root / task / label).mkdir(parents=True, exist_ok=True)
     (root / task / label / "summary.json").write_text(json.dumps(summary))
@@ -70,10 +78,7 @@ def fixture_results(tmp_path):
     for split in ("train", "test"):
         for i, house in enumerate((box_room(), two_rooms(), box_room(6.0, 3.0))):  # test_000, the snapshot house: the box
             write_text_atomic(houses / split / f"{split}_{i:03d}.json", canonical_json(house.to_json_dict()))
-    metrics = tmp_path / "runs" / "cpu" / "il_rl_map_rgb" / "ppo" / "metrics.csv"
-    metrics.parent.mkdir(parents=True)
-    metrics.write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
-    (metrics.parent.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')  # a finished stage: drawn
+    _finished_ppo_run(tmp_path / "runs" / "cpu" / "il_rl_map_rgb", "iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
     return tmp_path
 
 
@@ -185,10 +190,7 @@ def test_no_shared_axis_clips_a_later_panel(fixture_results, monkeypatch):
     results = fixture_results / "results"
     _write(results, "coverage", "frontier", _coverage(20.0, agent="frontier"))
     _write(results, "affordance", "frontier", _coverage(150.0, agent="frontier"))  # passable above open
-    decision = fixture_results / "runs" / "cpu" / "decisions" / "high" / "ppo"
-    decision.mkdir(parents=True)
-    (decision / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,180.0\n2,4000,8,200.0\n")
-    (decision.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+    _finished_ppo_run(fixture_results / "runs" / "cpu" / "decisions" / "high", "iteration,steps,episodes,true_coverage_m2\n1,2000,4,180.0\n2,4000,8,200.0\n")
     limits = _shared_ylims(monkeypatch)
     paper.affordance(results, fixture_results / "figs")
     training.training_curves([fixture_results / "runs"], fixture_results / "figs", results)
@@ -285,11 +287,8 @@ def test_training_curve_is_a_running_mean_over_the_last_episodes(tmp_path):
     assert training.running_mean(values, counts, 8).tolist() == [10.0, 15.0, 25.0, 35.0, 45.0]  # the last 2 iterations' 8 episodes
     assert training.running_mean(values, np.array([2, 2, 8, 2, 2]), 4).tolist() == pytest.approx([10.0, 15.0, 30.0, 32.0, 45.0])  # whole iterations, weighted by episodes
     # a run continuing another (the 3.2M run) logs from iteration 801 with 3200 episodes before it: still smoothed
-    run = tmp_path / "runs" / "long" / "ppo"
-    run.mkdir(parents=True)
     rows = [f"{801 + i},{1602000 + 2000 * i},{3204 + 4 * i},{v}" for i, v in enumerate((10.0, 30.0, 20.0, 40.0))]
-    (run / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n" + "\n".join(rows) + "\n")
-    (run.parent / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+    _finished_ppo_run(tmp_path / "runs" / "long", "iteration,steps,episodes,true_coverage_m2\n" + "\n".join(rows) + "\n")
     training.training_curves([tmp_path / "runs"], tmp_path / "figs")
     smoothed = [float(r["smoothed_m2"]) for r in _rows(tmp_path / "figs" / "training_curve.csv")]
     assert smoothed == pytest.approx([10.0, 20.0, 20.0, 25.0])  # fewer than 100 episodes yet: the mean of all so far
@@ -355,6 +354,21 @@ def test_figures_refuse_a_damaged_run_meta_in_one_line_before_drawing(fixture_re
     from explorenav.cli import app
 
     bad = fixture_results / "runs" / "cpu" / "il_rl_map_rgb" / "meta.json"
+    bad.write_text(damage)
+    r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
+                                 "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
+    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(f"{bad}: ") and "\n" not in str(r.exception)
+    assert not (fixture_results / "figs").exists()  # nothing drawn
+
+
+@pytest.mark.parametrize("damage", ["model: {", "model: {}\nstages: [{init: scratch}]\n", "[]"], ids=["truncated", "stage without a kind", "not a mapping"])
+def test_figures_refuse_a_damaged_run_recipe_in_one_line_before_drawing(fixture_results, damage):
+    """A finished PPO run's resolved recipe places its training curve in a panel: damaged, it is named."""
+    from typer.testing import CliRunner
+
+    from explorenav.cli import app
+
+    bad = fixture_results / "runs" / "cpu" / "il_rl_map_rgb" / "recipe.resolved.yaml"
     bad.write_text(damage)
     r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
                                  "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
@@ -465,11 +479,8 @@ def test_training_curve_panels_decision_runs_apart_and_rl_from_scratch_as_rl_onl
     runs = (("cpu/decisions/rl_lr1e-3", "scratch", 500), ("cpu/my_rl", "scratch", 500), ("cpu/my_il_rl", "some/bc/best.pt", 500),
             ("cpu/my_il_rl_long", "some/bc/best.pt", 1000))  # fmt: skip
     for run, init, max_steps in runs:
-        d = tmp_path / "runs" / run
-        (d / "ppo").mkdir(parents=True)
-        (d / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
-        (d / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
-        (d / "recipe.resolved.yaml").write_text(f"env: {{max_steps: {max_steps}}}\nstages:\n  - {{kind: ppo, init: {init}, reward: {{kind: coverage}}}}\n")
+        _finished_ppo_run(tmp_path / "runs" / run, "iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n",
+                          f"env: {{max_steps: {max_steps}}}\nmodel: {{}}\nstages:\n  - {{kind: ppo, init: {init}, reward: {{kind: coverage}}}}\n")
     training.training_curves(tmp_path / "runs", tmp_path / "figs")
     # coverage over 1000-step episodes is not drawn beside coverage over the paper's 500
     assert panels == {"IL+RL (coverage reward)": ["my_il_rl"], "RL only (coverage reward)": ["my_rl"], "decision runs (training houses)": ["rl_lr1e-3"],
@@ -481,10 +492,7 @@ def test_training_curve_names_the_revision_where_a_curve_has_runs_of_two(tmp_pat
     monkeypatch.setattr(output, "save_figure", lambda fig, path: legends.update(
         {t.get_text(): line.get_linestyle() for ax in fig.axes if ax.get_legend() for t, line in zip(ax.get_legend().get_texts(), ax.get_legend().get_lines())}))
     for run in ("cpu/il_rl_map_rgb", "cpu/il_rl_map_rgb_r2_s0"):
-        d = tmp_path / "runs" / run
-        (d / "ppo").mkdir(parents=True)
-        (d / "ppo" / "metrics.csv").write_text("iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
-        (d / "meta.json").write_text('{"stages": {"ppo": {"status": "done"}}}')
+        _finished_ppo_run(tmp_path / "runs" / run, "iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n")
     training.training_curves(tmp_path / "runs", tmp_path / "figs")
     assert legends == {"IL+RL Map+RGB (revision 1)": "-.", "IL+RL Map+RGB (revision 2, seed 0)": "-"}
 

@@ -20,14 +20,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import yaml
-
 from explorenav.analysis.claims import paired_houses
 from explorenav.analysis.curves import Results
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.io import read_summary
-from explorenav.learn.metrics import read_metrics
+from explorenav.learn.metrics import RUN_RECIPE_FILE, read_metrics, read_run_recipe
 from explorenav.learn.recipe import Recipe, recipe_dict
 
 METRIC_COLUMNS = ("true_coverage_m2", "collisions", "approx_kl", "clip_frac", "explained_variance")
@@ -62,10 +60,9 @@ def compare_runs(runs: list[Path], lo: int | None, hi: int | None, results: Path
     roots = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
     recipes = {}
     for run in runs:
-        path = run / "recipe.resolved.yaml"
-        if not path.is_file() or not (run / "ppo" / "metrics.csv").is_file():
-            raise ExploreNavError(f"{run}: not a PPO run folder (needs recipe.resolved.yaml and ppo/metrics.csv)")
-        recipe = recipe_dict(validated(Recipe, yaml.safe_load(path.read_text()), str(path)))  # keys added since: their defaults
+        if not (run / RUN_RECIPE_FILE).is_file() or not (run / "ppo" / "metrics.csv").is_file():
+            raise ExploreNavError(f"{run}: not a PPO run folder (needs {RUN_RECIPE_FILE} and ppo/metrics.csv)")
+        recipe = recipe_dict(validated(Recipe, read_run_recipe(run), str(run / RUN_RECIPE_FILE)))  # keys added since: their defaults
         ppo = next(st for st in recipe["stages"] if st["kind"] == "ppo")
         recipes[run] = flat_settings({k: v for k, v in recipe.items() if k not in ("stages", "device")} | {"ppo": ppo})
     keys = sorted({k for r in recipes.values() for k in r} - {"device"})

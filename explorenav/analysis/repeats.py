@@ -13,11 +13,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import yaml
-
 from explorenav.analysis.compare import flat_settings
 from explorenav.errors import ExploreNavError
-from explorenav.learn.metrics import read_metrics_table
+from explorenav.learn.metrics import read_metrics_table, read_run_recipe
 
 TIME_COLUMNS = ("time_s", "steps_per_s")  # wall-clock: no two runs share them
 STAGES = ("bc", "ppo")
@@ -43,11 +41,7 @@ def repeat_stage(run_csv: Path, reference_csv: Path) -> dict:
 
 
 def _settings(run: Path) -> dict[str, object]:
-    path = run / "recipe.resolved.yaml"
-    try:
-        return flat_settings(yaml.safe_load(path.read_text()) or {})
-    except (OSError, yaml.YAMLError) as e:
-        raise ExploreNavError(f"{path}: cannot read the run's resolved recipe ({type(e).__name__}); is {run} a training run folder?") from None
+    return flat_settings(read_run_recipe(run))
 
 
 def repeats(run: Path, reference: Path) -> dict:

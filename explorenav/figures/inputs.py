@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from explorenav.io import file_sha256, read_summary
-from explorenav.learn.metrics import RUN_META_FILE, read_run_meta
+from explorenav.learn.metrics import RUN_META_FILE, RUN_RECIPE_FILE, read_run_meta, read_run_recipe
 
 INPUTS_FILE = "inputs.json"
 FIGURES_LOCK = ".figures.lock"  # OUT/.figures.lock: held while `explorenav figures` writes OUT (explorenav.locks)
@@ -19,11 +19,16 @@ DRAWN_TASKS = ("coverage", "noise", NOISE_BEYOND, "affordance", "localization", 
 
 
 def figure_inputs(results: Path, houses: Path, runs: list[Path]) -> dict[str, str]:
-    """{path: SHA-256} of the results summaries, the training logs and the house files, sorted by path."""
+    """{path: SHA-256} of the results summaries, the training logs (with the recipes of the PPO runs, which
+    place their curves), and the house files, sorted by path. A damaged recipe is a one-line error here,
+    before anything is drawn (learn.metrics.read_run_recipe)."""
     files = [p for task in DRAWN_TASKS for p in (Path(results) / task).glob("*/summary.json")]
     files += [*Path(houses).glob("train/*.json"), *Path(houses).glob("test/*.json")]
     for root in runs:
-        files += finished_stage_logs(root, "ppo") + finished_stage_logs(root, "bc")
+        ppo_logs = finished_stage_logs(root, "ppo")
+        for log in ppo_logs:
+            read_run_recipe(log.parent.parent)
+        files += ppo_logs + [log.parent.parent / RUN_RECIPE_FILE for log in ppo_logs] + finished_stage_logs(root, "bc")
     return {str(p): file_sha256(p) for p in sorted(set(files))}
 
 

@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from explorenav.figures.inputs import finished_stage_logs  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
 from explorenav.figures.style import Palette, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
-from explorenav.learn.metrics import read_metrics  # noqa: E402
+from explorenav.learn.metrics import read_metrics, read_run_recipe  # noqa: E402
 
 TRAINING_CURVE_COLUMNS = ("iteration", "steps", "episodes", "true_coverage_m2")  # what the curve reads of ppo/metrics.csv
 TRAINING_CURVE_WINDOW_EPISODES = 100  # smoothing window of the training curve
@@ -42,17 +42,6 @@ def _episodes_per_iteration(iterations: np.ndarray, episodes: np.ndarray) -> np.
     return np.diff(episodes, prepend=episodes[0] - first)
 
 
-def _resolved_recipe(run_dir: Path) -> dict | None:
-    """A run's recipe.resolved.yaml, or None where it cannot be read."""
-    import yaml
-
-    try:
-        recipe = yaml.safe_load((run_dir / "recipe.resolved.yaml").read_text())
-    except (OSError, ValueError):
-        return None
-    return recipe if isinstance(recipe, dict) else None
-
-
 def _training_panel(run: Path, run_dir: Path, curve: str | None) -> str:
     """The TRAINING_PANELS entry of a run (`run`: its folder under the runs root): the decision runs apart, and
     runs trained on episodes of another length than the paper's (their coverage is over other episodes), then
@@ -61,18 +50,17 @@ def _training_panel(run: Path, run_dir: Path, curve: str | None) -> str:
 
     if DECISIONS_DIR in run.parts[:-1]:
         return TRAINING_PANELS[3]
-    recipe = _resolved_recipe(run_dir)
+    recipe = read_run_recipe(run_dir)
     paper_steps = EnvConfig.model_fields["max_steps"].default
-    if recipe is not None and (recipe.get("env") or {}).get("max_steps", paper_steps) != paper_steps:
+    if (recipe.get("env") or {}).get("max_steps", paper_steps) != paper_steps:
         return TRAINING_PANELS[4]
     if curve is not None:
         if curve in OTHER_REWARDS:
             return TRAINING_PANELS[2]
         return TRAINING_PANELS[1] if curve.startswith("RL ") else TRAINING_PANELS[0]
-    try:
-        stages = recipe["stages"]
-        ppo = next(s for s in stages if s["kind"] == "ppo")
-    except (KeyError, TypeError, StopIteration):
+    stages = recipe["stages"]
+    ppo = next((s for s in stages if s["kind"] == "ppo"), None)
+    if ppo is None:
         return TRAINING_PANELS[5]
     if (ppo.get("reward") or {}).get("kind", "coverage") != "coverage":
         return TRAINING_PANELS[2]

@@ -141,12 +141,20 @@ RUN_RECIPE_FILE = "recipe.resolved.yaml"  # RUN/recipe.resolved.yaml: the recipe
 def read_run_files(run: str | Path) -> tuple[dict, dict]:
     """(resolved recipe, meta) of the training run folder `run`, as the trainer wrote them; a one-line
     ExploreNavError when either is missing, unreadable, or not of their shape (stages by kind)."""
+    run = Path(run)
+    if not (run / RUN_RECIPE_FILE).is_file() or not (run / RUN_META_FILE).is_file():
+        raise ExploreNavError(f"{run}: not a training run folder (no {RUN_RECIPE_FILE} / {RUN_META_FILE})")
+    return read_run_recipe(run), read_run_meta(run)
+
+
+def read_run_recipe(run: str | Path) -> dict:
+    """RUN/recipe.resolved.yaml as a dict, checked to be a resolved recipe (a model, stages by kind); a
+    one-line ExploreNavError when it is missing, unreadable or of another shape."""
     import yaml
 
-    run = Path(run)
-    recipe_file, meta_file = run / RUN_RECIPE_FILE, run / RUN_META_FILE
-    if not recipe_file.is_file() or not meta_file.is_file():
-        raise ExploreNavError(f"{run}: not a training run folder (no {RUN_RECIPE_FILE} / {RUN_META_FILE})")
+    recipe_file = Path(run) / RUN_RECIPE_FILE
+    if not recipe_file.is_file():
+        raise ExploreNavError(f"{run}: not a training run folder (no {RUN_RECIPE_FILE})")
     try:
         recipe = yaml.safe_load(recipe_file.read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
@@ -154,7 +162,7 @@ def read_run_files(run: str | Path) -> tuple[dict, dict]:
     stages = recipe.get("stages") if isinstance(recipe, dict) else None
     if not isinstance(stages, list) or not all(isinstance(st, dict) and "kind" in st for st in stages) or "model" not in recipe:
         raise ExploreNavError(f"{recipe_file}: not a resolved recipe (no model, or stages without a kind)")
-    return recipe, read_run_meta(run)
+    return recipe
 
 
 def read_run_meta(run: str | Path) -> dict:
