@@ -345,30 +345,18 @@ def test_figures_refuse_a_damaged_summary_in_one_line_before_drawing(fixture_res
     assert not (fixture_results / "figs").exists()  # nothing drawn
 
 
-@pytest.mark.parametrize("damage", ['{"stages": ', '{"stages": {"ppo": "done"}}', "[]"], ids=["truncated", "stage not an object", "not an object"])
-def test_figures_refuse_a_damaged_run_meta_in_one_line_before_drawing(fixture_results, damage):
-    """A finished run's meta.json decides whether its training curve is drawn: damaged, it is named, not
-    read as 'still training'."""
+@pytest.mark.parametrize("file,damage", [
+    ("meta.json", '{"stages": '), ("meta.json", '{"stages": {"ppo": "done"}}'), ("meta.json", "[]"),
+    ("recipe.resolved.yaml", "model: {"), ("recipe.resolved.yaml", "model: {}\nstages: [{init: scratch}]\n"), ("recipe.resolved.yaml", "[]"),
+], ids=["meta truncated", "meta stage not an object", "meta not an object", "recipe truncated", "recipe stage without a kind", "recipe not a mapping"])
+def test_figures_refuse_a_damaged_run_file_in_one_line_before_drawing(fixture_results, file, damage):
+    """A finished run's meta.json decides whether its training curve is drawn (damaged, it is named, not read
+    as 'still training'); its resolved recipe places the curve in a panel."""
     from typer.testing import CliRunner
 
     from explorenav.cli import app
 
-    bad = fixture_results / "runs" / "cpu" / "il_rl_map_rgb" / "meta.json"
-    bad.write_text(damage)
-    r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
-                                 "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
-    assert isinstance(r.exception, ExploreNavError) and str(r.exception).startswith(f"{bad}: ") and "\n" not in str(r.exception)
-    assert not (fixture_results / "figs").exists()  # nothing drawn
-
-
-@pytest.mark.parametrize("damage", ["model: {", "model: {}\nstages: [{init: scratch}]\n", "[]"], ids=["truncated", "stage without a kind", "not a mapping"])
-def test_figures_refuse_a_damaged_run_recipe_in_one_line_before_drawing(fixture_results, damage):
-    """A finished PPO run's resolved recipe places its training curve in a panel: damaged, it is named."""
-    from typer.testing import CliRunner
-
-    from explorenav.cli import app
-
-    bad = fixture_results / "runs" / "cpu" / "il_rl_map_rgb" / "recipe.resolved.yaml"
+    bad = fixture_results / "runs" / "cpu" / "il_rl_map_rgb" / file
     bad.write_text(damage)
     r = CliRunner().invoke(app, ["figures", "--results", str(fixture_results / "results"), "--houses", str(fixture_results / "houses"),
                                  "--runs", str(fixture_results / "runs"), "--out", str(fixture_results / "figs")])  # fmt: skip
