@@ -438,6 +438,20 @@ def test_ship_keeps_a_curiosity_run_reward_model_without_its_optimiser(two_rooms
     for part in ("phi", "model"):
         assert all(torch.equal(trained[part][k], shipped["extra"]["curiosity"][part][k]) for k in trained[part])
     assert shipped["extra"]["curiosity"]["ret_rms"] == trained["ret_rms"]
+    # `probe curiosity` rebuilds the reward model from the shipped file: it pays what the trained one paid
+    from explorenav.learn.curiosity_probe import Transitions, error_by_group, own_reward_model
+
+    own = own_reward_model(last)
+    size = int(shipped["rgb_size"])
+    rng = np.random.default_rng(0)
+    data = Transitions(rng.integers(0, 256, (6, 2, size, size, 3), dtype=np.uint8), rng.integers(0, 6, (5, 2)), np.zeros((5, 2), bool))
+    from explorenav.learn.curiosity import Curiosity
+    from explorenav.learn.recipe import CuriosityConfig
+
+    fresh = Curiosity(CuriosityConfig(), 0.999, torch.device("cpu"), size)  # the recipe's curiosity settings: the defaults
+    assert error_by_group(own, data, slice(0, 2)) != error_by_group(fresh, data, slice(0, 2))
+    fresh.load_state_dict(trained)  # the run's own state, optimiser included
+    assert error_by_group(own, data, slice(0, 2)) == error_by_group(fresh, data, slice(0, 2))
 
 
 def test_resume_accepts_a_run_saved_before_a_key_existed(two_rooms_path, tmp_path):

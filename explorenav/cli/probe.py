@@ -30,9 +30,10 @@ def curiosity_cmd(
     out: Optional[Path] = typer.Option(None, help="also write the report to this JSON file"),
     json_: bool = typer.Option(False, "--json", help="print only the JSON report on stdout"),
 ) -> None:
-    """Forward-model error (the curiosity reward) by action and by bump on a policy's rollouts."""
+    """Forward-model error (the curiosity reward) by action and by bump on a policy's rollouts: of fresh forward
+    models trained on them as PPO would, and of the agent's own reward model where its checkpoint holds one."""
     from explorenav.config import validated
-    from explorenav.learn.curiosity_probe import load_rollouts, play, probe, save_rollouts
+    from explorenav.learn.curiosity_probe import error_by_group, load_rollouts, own_reward_model, play, probe, save_rollouts
     from explorenav.learn.recipe import CuriosityConfig
 
     for name in features:
@@ -43,6 +44,7 @@ def curiosity_cmd(
     if holdout >= episodes:
         fail(f"--holdout {holdout} leaves none of the {episodes} episodes to train the forward model on")
     cfgs = [validated(CuriosityConfig, {"features": f, "epochs": e, "batch_size": batch_size}, "probe curiosity") for f in features for e in epochs]
+    own = own_reward_model(agent)  # also checks the checkpoint before any episode is played
     data = load_rollouts(rollouts, episodes, steps) if rollouts is not None and rollouts.is_file() else None
     if data is None:
         data = play(str(agent), str(house_dir), split, episodes, steps, seed)
@@ -51,15 +53,22 @@ def curiosity_cmd(
     report = {"agent": str(agent), "split": split, "episodes": episodes, "steps": steps, "batch_size": batch_size,
               "batch_episodes": batch_episodes, "holdout": holdout, "passes": passes,
               "probes": [{"epochs": c.epochs, **probe(data, c, batch_episodes, holdout, passes, seed)} for c in cfgs]}  # fmt: skip
+    if own is not None:  # the reward the agent was paid at the end of its training, on the same held-out episodes
+        report["own_model"] = {"features": own.cfg.features, **error_by_group(own, data, slice(episodes - holdout, episodes))}
     if report_out(report, out, json_):
         return
     for p in report["probes"]:
-        console.print(f"{p['features']} features ({p['feature_ms_per_frame']} ms a frame), {p['epochs']} epochs: "
-                      f"mean forward-model error {p['mean_error']:.4g} over {p['transitions']} held-out transitions")
-        for group in ("by_action", "by_bump", "by_action_bumped"):
-            for name, g in p[group].items():
-                err = "—" if g["mean_error"] is None else f"{g['mean_error']:.4g}"
-                console.print(f"  {name:>12}: error {err:>9}  n {g['count']:>6}  share of reward {100 * g['share_of_reward']:5.1f}%", highlight=False)
+        _print_errors(f"{p['features']} features ({p['feature_ms_per_frame']} ms a frame), {p['epochs']} epochs", p)
+    if own is not None:
+        _print_errors(f"the agent's own forward model ({report['own_model']['features']} features)", report["own_model"])
+
+
+def _print_errors(title: str, p: dict) -> None:
+    console.print(f"{title}: mean forward-model error {p['mean_error']:.4g} over {p['transitions']} held-out transitions")
+    for group in ("by_action", "by_bump", "by_action_bumped"):
+        for name, g in p[group].items():
+            err = "—" if g["mean_error"] is None else f"{g['mean_error']:.4g}"
+            console.print(f"  {name:>12}: error {err:>9}  n {g['count']:>6}  share of reward {100 * g['share_of_reward']:5.1f}%", highlight=False)
 
 
 @probe_app.command("paths")

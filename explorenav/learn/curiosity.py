@@ -143,7 +143,12 @@ class Curiosity:
         return {"phi": self.phi.state_dict(), "model": self.model.state_dict(), "opt": self.opt.state_dict(), "ret_rms": self.ret_rms.state_dict()}
 
     def load_state_dict(self, s: dict) -> None:
+        """A run's whole curiosity state, to resume it (optimiser included)."""
+        self.load_reward_model(s)
+        self.opt.load_state_dict(s["opt"])
+
+    def load_reward_model(self, s: dict) -> None:
+        """What pays the reward: frozen features, forward model, return statistics (a shipped run keeps these)."""
         self.phi.load_state_dict(s["phi"])
         self.model.load_state_dict(s["model"])
-        self.opt.load_state_dict(s["opt"])
         self.ret_rms.load_state_dict(s["ret_rms"])

@@ -100,6 +100,13 @@ def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, holdout:
             feature_s += time.perf_counter() - t0
             cur.update(feats, torch.as_tensor(data.actions[:, cols]), gen)
     kept = slice(train, n)
+    return {"features": cfg.features, **error_by_group(cur, data, kept),
+            "feature_ms_per_frame": round(1000 * feature_s / (passes * train * data.rgb.shape[0]), 3)}
+
+
+def error_by_group(cur: Curiosity, data: Transitions, kept: slice) -> dict:
+    """The forward model's error (the reward before normalisation) on the episodes `kept`: its mean, and by
+    action (name -> mean error, count, share of the summed error), by bump, and by action among moves and bumps."""
     with torch.no_grad():
         err = cur.prediction_error(cur.features(torch.as_tensor(data.rgb[:, kept])), torch.as_tensor(data.actions[:, kept])).numpy()
     acts, bump = data.actions[:, kept], data.bumped[:, kept]
@@ -110,12 +117,27 @@ def probe(data: Transitions, cfg: CuriosityConfig, batch_episodes: int, holdout:
                 "share_of_reward": float(err[mask].sum() / total)}  # fmt: skip
 
     return {
-        "features": cfg.features,
         "transitions": int(err.size),
         "mean_error": float(err.mean()),
         "by_action": {ACTION_NAMES[a]: group(acts == a) for a in range(NUM_ACTIONS)},
         "by_bump": {"bumped": group(bump), "moved": group(~bump)},
         "by_action_moved": {ACTION_NAMES[a]: group((acts == a) & ~bump) for a in range(NUM_ACTIONS)},
         "by_action_bumped": {ACTION_NAMES[a]: group((acts == a) & bump) for a in range(NUM_ACTIONS)},
-        "feature_ms_per_frame": round(1000 * feature_s / (passes * train * data.rgb.shape[0]), 3),
     }
+
+
+def own_reward_model(checkpoint: str | Path) -> Curiosity | None:
+    """The curiosity reward model a PPO checkpoint was trained with (its frozen features, forward model and
+    return statistics, kept by `card --ship`), or None when the checkpoint holds none (a BC stage, another
+    reward). A one-line error when the checkpoint cannot be read."""
+    from explorenav.learn.checkpoint import load_checkpoint
+
+    data = load_checkpoint(checkpoint, "policy checkpoint")
+    state = (data.get("extra") or {}).get("curiosity")
+    if not state:
+        return None
+    ppo = next(st for st in data["recipe"]["stages"] if st["kind"] == "ppo")
+    cfg = CuriosityConfig.model_validate(ppo["reward"]["curiosity"])
+    cur = Curiosity(cfg, gamma=float(ppo["gamma"]), device=torch.device("cpu"), rgb_size=int(data["rgb_size"]))
+    cur.load_reward_model(state)
+    return cur
