@@ -100,6 +100,16 @@ def write_json_atomic(path: str | os.PathLike, obj: Any) -> None:
     write_text_atomic(path, canonical_json(obj))
 
 
+def read_json_object(path: str | os.PathLike) -> dict | None:
+    """The JSON object in file `path`, or None when it is missing, unreadable, not JSON or not an object: for
+    the checks of whether a result file is current, where such a file is simply made again."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def file_sha256(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's bytes: pins the exact house a demo or benchmark refers to."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()

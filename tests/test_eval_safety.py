@@ -179,3 +179,27 @@ def test_a_folder_holding_only_another_agents_summary_is_refused(bench_set):
         check_results_owner(out, agent_identity("straight"))
     check_results_owner(out, agent_identity("random"))  # its own agent may rerun into it
     assert (out / "summary.json").read_bytes() == before
+
+
+@pytest.mark.parametrize("damage", [b"[1, 2]", b'"a string"', b"\xff\xfe\x00\x01"], ids=["JSON array", "JSON string", "not text"])
+def test_a_result_file_that_is_not_a_json_object_is_made_again(bench_set, damage):
+    """An episode, part or summary file that parses to another JSON value, or is not text, counts as not
+    made (its job reruns), never a traceback."""
+    from explorenav.tasks.downstream.house_jobs import result_matches
+    from explorenav.io import write_json_atomic
+    from explorenav.tasks.results import current_part, part_from_episodes, part_path, summary_is_current
+
+    root, episodes = bench_set
+    out = root / "hostile"
+    jobs = plan_jobs("random", episodes[:2], out, runs=1, steps=6, etas=(0.0,), door_mode="open")
+    run_jobs(jobs, 1, "x", quiet)
+    summarise(out, jobs, {"agent": "random"})
+    write_json_atomic(part_path(jobs[0]), part_from_episodes(jobs))  # as a killed evaluation leaves a finished pass
+    assert summary_is_current(out, jobs) and current_part(jobs) is not None and result_matches(jobs[0].path)
+    for path in (jobs[0].path, part_path(jobs[0]), out / "summary.json"):
+        open(path, "wb").write(damage)
+    assert jobs[0].status() == "unreadable" and current_part(jobs) is None and not summary_is_current(out, jobs)
+    assert not result_matches(jobs[0].path)
+    check_results_owner(out, agent_identity("random"))  # the damaged summary names no owner; ep001 still does
+    assert run_jobs(jobs, 1, "x", quiet) == {"unreadable": 1}  # rerun, and made again
+    assert json.loads(open(jobs[0].path).read())["fingerprint"]["steps"] == 6

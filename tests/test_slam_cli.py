@@ -229,3 +229,6 @@ def test_map_study_scores_every_noisy_episode_and_resumes(bench_set):
     open(frames, "wb").write(data + b"\0")  # other bytes: the row is redone (np.load ignores trailing bytes)
     assert run("map", "study", ev, "--out", out).exit_code == 0
     assert [os.stat(p).st_mtime_ns for p in rows][0] == stamps[0] and os.stat(rows[1]).st_mtime_ns != stamps[1]
+    rows[0].write_text("[]")  # JSON, but not a row: redone, not a traceback
+    assert run("map", "study", ev, "--out", out).exit_code == 0
+    assert "frames_sha256" in json.loads(rows[0].read_text())

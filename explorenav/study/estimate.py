@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 from explorenav.errors import ExploreNavError
-from explorenav.io import append_jsonl
+from explorenav.io import append_jsonl, read_json_object
 from explorenav.learn.metrics import read_metrics
 from explorenav.study.jobs import Job, stage_rate_class
 
@@ -80,9 +80,7 @@ def _own_measurements(job: Job) -> list[tuple[float, float]]:
 
         return [(t["episodes"] * t["steps"], t["wall_s"] * t["workers"]) for t in read_records(out / TIMING_FILE) if t.get("episodes")]
     if job.kind in ("spl", "localization"):
-        try:
-            s = json.loads((out / "summary.json").read_text())
-        except (OSError, ValueError):
+        if (s := read_json_object(out / "summary.json")) is None:
             return []
         return [(s["houses_run_now"], s["wall_seconds"] * job.cpus)] if s.get("houses_run_now") and s.get("wall_seconds") else []
     return []

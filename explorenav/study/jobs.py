@@ -25,7 +25,6 @@ others wait for: one agent's pending training holds up no other agent.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import dataclass, field
@@ -33,6 +32,7 @@ from pathlib import Path
 from typing import Callable
 
 from explorenav.errors import ExploreNavError
+from explorenav.io import read_json_object
 from explorenav.study.spec import Evaluation, Study, Training
 from explorenav.tasks import task_folder
 
@@ -349,9 +349,7 @@ def _downstream_state(ev: Evaluation, agent: str, out: Path, setup, houses: int)
     if todo:
         unbuilt = "" if "queries" in jobs[0].entry else "query set to build; "
         return State("ready", f"{unbuilt}{todo} of {len(jobs)} houses to run", todo)
-    try:
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
+    if (summary := read_json_object(out / "summary.json")) is None:
         return State("ready", "summary to write", 0)
     if ev.task == "localization" and jobs[0].features not in summary.get("by_features", {}):
         return State("ready", "summary to write", 0)
@@ -393,9 +391,7 @@ def _figures_job(study: Study, reads: list[str]) -> Job:
     runs = sorted({str(Path(t.out).parent) for t in study.trainings}) or ["checkpoints"]
 
     def check() -> State:
-        try:
-            recorded = json.loads((out / INPUTS_FILE).read_text())
-        except (OSError, ValueError):
+        if (recorded := read_json_object(out / INPUTS_FILE)) is None:
             return State("ready", "not drawn yet", 1)
         now = figure_inputs(Path(study.results), Path("data/houses"), [Path(r) for r in runs])
         return State("done") if recorded == now else State("ready", "results changed since they were drawn", 1)

@@ -32,7 +32,7 @@ from typing import Iterator
 
 import numpy as np
 
-from explorenav.io import canonical_json, write_json_atomic
+from explorenav.io import canonical_json, read_json_object, write_json_atomic
 
 RESULTS_FORMAT = 2  # 2: episode files carry their job's fingerprint
 CHECKPOINT_STEPS = (500, 1000)  # the steps a summary reports coverage at (the paper's), where episodes reach them
@@ -64,10 +64,9 @@ class EvalJob:
         """'done' when the episode file is this job's; else why it must run: missing, unreadable, stale, no frames."""
         if not os.path.exists(self.path):
             return "missing"
-        try:
-            found = json.loads(Path(self.path).read_text()).get("fingerprint")
-        except (OSError, ValueError, AttributeError):
+        if (episode := read_json_object(self.path)) is None:
             return "unreadable"
+        found = episode.get("fingerprint")
         if found != json.loads(self.fingerprint):
             return "stale"
         if self.save_frames and not os.path.exists(self.frames_path):
@@ -134,10 +133,9 @@ def check_results_owner(out: Path, identity: dict) -> None:
         found = (recorded_fingerprint(path) or {}).get("agent")  # None when unreadable: it will be rerun
         if found is not None and owner_key(found) != owner_key(identity):
             raise ExploreNavError(f"{out} holds episodes of another agent ({path.relative_to(out)}: {found}, not {identity}); choose another --out{hint}")
-    try:  # a shipped folder holds only its summary: that is another agent's results too
-        found = json.loads((Path(out) / "summary.json").read_text()).get("agent_identity")
-    except (OSError, ValueError, AttributeError):
-        found = None  # none, unreadable, or written before summaries named their agent
+    # a shipped folder holds only its summary: that is another agent's results too (None: no summary, an
+    # unreadable one, or one written before summaries named their agent)
+    found = (read_json_object(Path(out) / "summary.json") or {}).get("agent_identity")
     if found is not None and owner_key(found) != owner_key(identity):
         raise ExploreNavError(f"{out} holds the summary of another agent ({found}, not {identity}); choose another --out{hint}")
 
@@ -213,11 +211,8 @@ def with_episodes_digest(out: Path, summary: dict, jobs: list[EvalJob]) -> dict:
 def summary_is_current(out: Path, jobs: list[EvalJob]) -> bool:
     """Whether OUT/summary.json was made from exactly these jobs' episodes (its jobs_digest). The
     summary is what ships: a fresh clone holds no episode files, and its results still count."""
-    try:
-        s = json.loads((Path(out) / "summary.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return s.get("format") == RESULTS_FORMAT and s.get("jobs_digest") == jobs_digest(jobs)
+    s = read_json_object(Path(out) / "summary.json")
+    return s is not None and s.get("format") == RESULTS_FORMAT and s.get("jobs_digest") == jobs_digest(jobs)
 
 
 def shared_rows(task: str, agent: str, out: Path, jobs: list[EvalJob]) -> dict[str, dict]:
@@ -289,11 +284,8 @@ def read_episode(job: EvalJob) -> dict:
 
 def current_part(jobs: list[EvalJob]) -> dict | None:
     """The pass's part file when it was made from exactly these jobs, else None."""
-    try:
-        part = json.loads(part_path(jobs[0]).read_text())
-    except (OSError, ValueError):
-        return None
-    return part if part.get("format") == RESULTS_FORMAT and part.get("jobs_digest") == jobs_digest(jobs) else None
+    part = read_json_object(part_path(jobs[0]))
+    return part if part is not None and part.get("format") == RESULTS_FORMAT and part.get("jobs_digest") == jobs_digest(jobs) else None
 
 
 def jobs_to_run(jobs: list[EvalJob], shared: dict[str, dict]) -> list[EvalJob]:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import tempfile
 from pathlib import Path
 from typing import Callable
@@ -24,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from explorenav.errors import ExploreNavError
-from explorenav.io import file_sha256, write_json_atomic, write_text_atomic
+from explorenav.io import file_sha256, read_json_object, write_json_atomic, write_text_atomic
 
 POSE_KINDS = ("true", "estimated", "optimized")
 MAP_KINDS = ("cloud", "occupancy")  # the open3d cloud's 2D map, and the env's own map builder fed the same frames
@@ -117,11 +116,8 @@ def row_file(out: Path, episode: Path) -> Path:
 
 def cached_row(out: Path, episode: Path) -> dict | None:
     """The episode's kept row, if it was made from the frames recorded beside it now."""
-    try:
-        cached = json.loads(row_file(out, episode).read_text())
-    except (OSError, ValueError):
-        return None
-    return cached.get("row") if cached.get("frames_sha256") == file_sha256(episode.with_suffix(".frames.npz")) else None
+    cached = read_json_object(row_file(out, episode))
+    return None if cached is None else cached.get("row") if cached.get("frames_sha256") == file_sha256(episode.with_suffix(".frames.npz")) else None
 
 
 def run_study(eval_out: Path, out: Path, progress: Callable[[int, int], None] | None = None) -> dict:

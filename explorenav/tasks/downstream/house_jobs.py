@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass, field
@@ -12,7 +11,7 @@ from typing import Callable
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.houses.world import World
-from explorenav.io import check_inside
+from explorenav.io import check_inside, read_json_object
 from explorenav.procs import run_each, sigterm_interrupts
 from explorenav.tasks import task_folder
 from explorenav.progress import LiveProgress
@@ -78,13 +77,8 @@ class HouseJob:
 
 def result_matches(path: str | None, **expect) -> bool:
     """Whether the JSON file at `path` exists and records each of `expect`'s values under its key."""
-    if path is None or not os.path.exists(path):
-        return False
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError):
-        return False
-    return all(data.get(k) == v for k, v in expect.items())
+    data = read_json_object(path) if path is not None else None
+    return data is not None and all(data.get(k) == v for k, v in expect.items())
 
 
 def job_done(job: HouseJob) -> bool:
@@ -147,11 +141,8 @@ def run_and_summarise(
         ran = run_house_jobs(jobs, work, workers, title, console)
         meta = {"agent": agent, "label": agent_label(agent), "houses_run_now": ran, "wall_seconds": round(time.perf_counter() - t0, 1)}
         if ran == 0:
-            try:
-                previous = json.loads((Path(out) / "summary.json").read_text())
-                meta.update({k: previous[k] for k in ("houses_run_now", "wall_seconds")})
-            except (OSError, ValueError, KeyError):
-                pass
+            previous = read_json_object(Path(out) / "summary.json") or {}
+            meta.update({k: previous[k] for k in ("houses_run_now", "wall_seconds") if k in previous})
         return summarise(out, jobs, meta)
 
 
