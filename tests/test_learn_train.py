@@ -163,6 +163,16 @@ def test_resume_after_kill_equals_uninterrupted_run(two_rooms_path, tmp_path):
     assert [r["iteration"] for r in _rows(b / "ppo/metrics.jsonl")] == [1, 2, 3]
     meta = json.loads((b / "meta.json").read_text())
     assert meta["stages"]["bc"]["status"] == "done" and meta["stages"]["ppo"]["status"] == "running"
+    log, ckpt, meta_bytes = b / "ppo/metrics.jsonl", (b / "ppo/last.pt").read_bytes(), (b / "meta.json").read_bytes()
+    kept = log.read_bytes()
+    for damage in (b'{"iteration": 2, "st', b"[2]"):  # a damaged row before the checkpoint: one line, nothing touched
+        log.write_bytes(b"\n".join([kept.splitlines()[0], damage, *kept.splitlines()[2:]]) + b"\n")
+        damaged = log.read_bytes()
+        with pytest.raises(ExploreNavError, match=r"metrics.jsonl line 2: not a metrics row") as err:
+            train(recipe, sets, b, resume=True, demo_dataset=ds, progress=False)
+        assert "\n" not in str(err.value) and log.read_bytes() == damaged and (b / "ppo/last.pt").read_bytes() == ckpt
+        assert (b / "meta.json").read_bytes() == meta_bytes
+    log.write_bytes(kept)
     train(recipe, sets, b, resume=True, demo_dataset=ds, progress=False)
 
     for name in ("bc/best.pt", "bc/last.pt", "ppo/last.pt"):

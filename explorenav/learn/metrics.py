@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from explorenav.errors import ExploreNavError
-from explorenav.io import write_text_atomic
+from explorenav.io import is_finite_number, write_text_atomic
 
 
 _HINTED = []
@@ -47,11 +47,7 @@ class MetricsLog:
         self.rows: list[dict[str, Any]] = []
         jsonl = self.dir / "metrics.jsonl"
         if resume_upto is not None and jsonl.is_file():
-            for line in jsonl.read_text().splitlines():
-                if line.strip():
-                    row = json.loads(line)
-                    if row.get(step_key, math.inf) <= resume_upto:
-                        self.rows.append(row)
+            self.rows = read_log_rows(jsonl, step_key, resume_upto)
         self.tb = None
         if tensorboard:
             try:
@@ -90,6 +86,32 @@ class MetricsLog:
     def close(self) -> None:
         if self.tb is not None:
             self.tb.close()
+
+
+STEP_KEYS = {"bc": "epoch", "ppo": "iteration"}  # the counter a stage's log rows (and meta.json's stage entry) are keyed by
+
+
+def read_log_rows(jsonl: str | Path, step_key: str, upto: int) -> list[dict[str, Any]]:
+    """The rows of a MetricsLog's metrics.jsonl up to `step_key` == `upto` (the checkpoint a run resumes
+    from; later rows were logged after it and are dropped); a one-line ExploreNavError naming the file and
+    line when one is not a row."""
+    jsonl = Path(jsonl)
+    try:
+        lines = jsonl.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as err:
+        raise ExploreNavError(f"{jsonl}: unreadable metrics log ({type(err).__name__}); the run cannot resume its log") from None
+    rows = []
+    for number, line in enumerate(lines, 1):
+        if line.strip():
+            try:
+                row = json.loads(line)
+            except ValueError:
+                row = None
+            if not isinstance(row, dict) or not is_finite_number(row.get(step_key)):
+                raise ExploreNavError(f"{jsonl} line {number}: not a metrics row with a numeric {step_key!r}; the run cannot resume its log")
+            if row[step_key] <= upto:
+                rows.append(row)
+    return rows
 
 
 BC_COLUMNS = ("epoch", "updates", "time_s", "train_accuracy", "val_accuracy")

@@ -30,7 +30,7 @@ from explorenav import locks
 from explorenav.config import validated
 from explorenav.errors import ExploreNavError
 from explorenav.io import write_json_atomic, write_text_atomic
-from explorenav.learn.metrics import RUN_META_FILE, RUN_RECIPE_FILE, read_run_files
+from explorenav.learn.metrics import RUN_META_FILE, RUN_RECIPE_FILE, STEP_KEYS, read_log_rows, read_run_files
 from explorenav.learn.recipe import Recipe, load_recipe, recipe_dict, recipe_yaml
 from explorenav.learn.stage import StageRun
 
@@ -288,6 +288,9 @@ def _reopen_run(recipe: Recipe, out: Path, version: str, need_demos: bool) -> "R
     changes = resume_changes(old, new, meta.data["stages"], out)
     bc_done = meta.data["stages"].get("bc", {}).get("status") == "done"
     preflight(recipe, need_demos=need_demos and not bc_done, ppo_started=_ppo_resumes(out, True))  # a finished bc stage needs no demos
+    for kind, info in meta.data["stages"].items():  # the logs the unfinished stages will resume: read before meta.json changes
+        if info.get("status") != "done" and (out / kind / "metrics.jsonl").is_file():
+            read_log_rows(out / kind / "metrics.jsonl", STEP_KEYS[kind], int(info.get(STEP_KEYS[kind], 0)))
     meta.data["device"] = recipe.device
     entry = {"at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "code_version": version}
     if changes:
