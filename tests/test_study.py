@@ -221,9 +221,15 @@ def test_a_class_no_record_of_this_study_measured_takes_its_siblings_speed_on_th
         (root / name).mkdir(parents=True)
         (root / name / "records.jsonl").write_text(json.dumps(
             {"job": "coverage/x", "rate_class": "episodes:frontier", "units": 1000, "wall_s": wall, "cpus": 2, "host": host}) + "\n")
+    with open(root / "paper" / "records.jsonl", "a") as f:  # lines no estimate can use: skipped, not a traceback
+        f.write("[1]\n\"x\"\n" + json.dumps({"rate_class": ["episodes:frontier"], "units": 5, "wall_s": 1, "cpus": 2, "host": socket.gethostname()}) + "\n")
+        f.write(json.dumps({"job": ["coverage/f"], "rate_class": "episodes:frontier", "units": "many", "wall_s": 1, "cpus": 2, "host": socket.gethostname()}) + "\n")
+        f.write('{"job": "coverage/x", "rate_cl')  # torn by a kill
     own = root / "new" / "records.jsonl"
     siblings = sibling_records(own)
-    assert [r["wall_s"] for r in siblings] == [10]  # another machine's speed is left out
+    assert [r["wall_s"] for r in siblings] == [10, 1]  # another machine's speed is left out; so is what is not a record
+    (root / "elsewhere" / "records.jsonl").write_bytes(b"\xff\xfe\x00")  # not text: no records
+    assert sibling_records(own) == siblings  # the record whose class is a list stays, and counts for no class:
     jobs = [job("coverage/f", "episodes:frontier"), job("coverage/p", "episodes:policy")]
     rates = measured_rates(jobs, [], siblings)
     assert job_hours(jobs[0], 3_600_000, rates) == pytest.approx((10.0, 20.0))

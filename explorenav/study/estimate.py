@@ -30,21 +30,29 @@ import time
 from pathlib import Path
 
 from explorenav.errors import ExploreNavError
-from explorenav.io import append_jsonl, read_json_object
+from explorenav.io import append_jsonl, is_finite_number, read_json_object
 from explorenav.learn.metrics import read_metrics
 from explorenav.study.jobs import Job, stage_rate_class
 
 
-def read_records(path: Path) -> list[dict]:
-    """The records file's lines; a torn last line (a kill mid-write) is skipped."""
-    if not Path(path).is_file():
+RECORD_NUMBERS = ("units", "wall_s", "cpus")  # what a study record (append_record) holds as numbers, read by the estimates
+
+
+def read_records(path: Path, numbers: tuple[str, ...] = RECORD_NUMBERS) -> list[dict]:
+    """The JSON-object lines of a records file whose keys `numbers` are finite numbers; any other line (a torn
+    last line after a kill mid-write, a damaged one) is skipped: an estimate does without it."""
+    try:
+        lines = Path(path).read_text().splitlines() if Path(path).is_file() else []
+    except (OSError, UnicodeDecodeError):
         return []
     out = []
-    for line in Path(path).read_text().splitlines():
+    for line in lines:
         try:
-            out.append(json.loads(line))
+            record = json.loads(line)
         except ValueError:
             continue
+        if isinstance(record, dict) and all(is_finite_number(record.get(k)) for k in numbers):
+            out.append(record)
     return out
 
 
@@ -78,7 +86,7 @@ def _own_measurements(job: Job) -> list[tuple[float, float]]:
     if job.kind == "eval":
         from explorenav.tasks.evaluate import TIMING_FILE
 
-        return [(t["episodes"] * t["steps"], t["wall_s"] * t["workers"]) for t in read_records(out / TIMING_FILE) if t.get("episodes")]
+        return [(t["episodes"] * t["steps"], t["wall_s"] * t["workers"]) for t in read_records(out / TIMING_FILE, ("episodes", "steps", "wall_s", "workers")) if t["episodes"]]
     if job.kind in ("spl", "localization"):
         if (s := read_json_object(out / "summary.json")) is None:
             return []
@@ -140,10 +148,10 @@ def measured_rates(jobs: list[Job], records: list[dict], siblings: list[dict] = 
 
     totals: dict[str, list[float]] = {}
     for r in records:
-        if r.get("units", 0) > 0 and r.get("rate_class"):
-            cpu_s = r["wall_s"] * r.get("cpus", 1)
+        if r["units"] > 0 and isinstance(r.get("rate_class"), str):
+            cpu_s = r["wall_s"] * r["cpus"]
             add(totals, r["rate_class"], r["units"], cpu_s)
-            if agent_of.get(r.get("job")):
+            if isinstance(r.get("job"), str) and agent_of.get(r["job"]):
                 add(totals, _agent_key(r["rate_class"], agent_of[r["job"]]), r["units"], cpu_s)
     rates = {key: s / u for key, (u, s) in totals.items() if u > 0}
     own: dict[str, list[float]] = {}
@@ -163,8 +171,8 @@ def measured_rates(jobs: list[Job], records: list[dict], siblings: list[dict] = 
     rates.update({key: s / u for key, (u, s) in logs.items() if u > 0})
     beside: dict[str, list[float]] = {}
     for r in siblings:
-        if r.get("units", 0) > 0 and r.get("rate_class") and r["rate_class"] not in rates:
-            add(beside, r["rate_class"], r["units"], r["wall_s"] * r.get("cpus", 1))
+        if r["units"] > 0 and isinstance(r.get("rate_class"), str) and r["rate_class"] not in rates:
+            add(beside, r["rate_class"], r["units"], r["wall_s"] * r["cpus"])
     rates.update({key: s / u for key, (u, s) in beside.items() if u > 0})
     return rates
 
