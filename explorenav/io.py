@@ -195,10 +195,18 @@ _DOWNSTREAM_SHAPES = {
 }
 
 
-def _shape_problem(value: Any, shape: Any, where: str = "") -> str | None:
+def shape_problem(value: Any, shape: Any, where: str = "") -> str | None:
     """Where `value` departs from `shape` (see _DOWNSTREAM_SHAPES), e.g. "per_house.test_003.with_spl is not a
-    number"; None when it fits. Keys the shape does not name are not looked at."""
+    number"; None when it fits. Keys the shape does not name are not looked at; a shape `[SUB]` is a list
+    whose every item has shape SUB."""
     here = where or "the top level"
+    if isinstance(shape, list):
+        if not isinstance(value, list):
+            return f"{here} is not a list"
+        for i, item in enumerate(value):
+            if (problem := shape_problem(item, shape[0], f"{where}[{i}]")) is not None:
+                return problem
+        return None
     if isinstance(shape, dict):
         if not isinstance(value, dict):
             return f"{here} is not an object"
@@ -211,7 +219,7 @@ def _shape_problem(value: Any, shape: Any, where: str = "") -> str | None:
                 return f"{where + '.' if where else ''}{missing[0]} is missing"
             items = list(shape.items())
         for key, sub in items:
-            if (problem := _shape_problem(value[key], sub, f"{where}.{key}" if where else str(key))) is not None:
+            if (problem := shape_problem(value[key], sub, f"{where}.{key}" if where else str(key))) is not None:
                 return problem
         return None
     fits = {NUMBER: is_finite_number(value), WHOLE: isinstance(value, int) and not isinstance(value, bool), TEXT: isinstance(value, str),
@@ -236,7 +244,7 @@ def read_summary(path: str | os.PathLike) -> dict:
         raise ExploreNavError(f"{path}: not a results summary (a JSON {type(s).__name__}, not an object); {fix}")
     if path.parent.parent.name.startswith(DOWNSTREAM_RESULT_TASKS):
         task = next(t for t in DOWNSTREAM_RESULT_TASKS if path.parent.parent.name.startswith(t))
-        if (where := _shape_problem(s, _DOWNSTREAM_SHAPES[task])) is not None:
+        if (where := shape_problem(s, _DOWNSTREAM_SHAPES[task])) is not None:
             raise ExploreNavError(f"{path}: not a {task} results summary ({where}); {fix}")
         if task == "spl" and not all(s["default_radius"] in s[c]["by_radius"] for c in ("no_exploration", "with_exploration")):
             raise ExploreNavError(f"{path}: not a spl results summary (default_radius {s['default_radius']!r} has no by_radius row); {fix}")

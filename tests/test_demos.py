@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import math
 
 import numpy as np
@@ -206,6 +207,29 @@ def test_a_damaged_chunk_gives_a_one_line_error_naming_it(world, tmp_path):
         with pytest.raises(ExploreNavError, match="unreadable dataset chunk") as err:
             ds.steps(entry, 0, 10)
         assert str(chunk) in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("damage,where", [
+    (lambda i: i.pop("chunk_steps"), "chunk_steps is missing"), (lambda i: i.__setitem__("demos", {}), "demos is not a list"),
+    (lambda i: i["demos"][1].__setitem__("length", "long"), "demos[1].length is not a whole number"),
+    (lambda i: i["demos"][0]["chunks"].append(None), "demos[0].chunks[1] is not a text"), (None, "unreadable demo dataset index"),
+], ids=["no chunk_steps", "demos not a list", "length not a number", "chunk not a name", "not text"])
+def test_a_damaged_dataset_index_is_a_one_line_error(world, tmp_path, damage, where):
+    """What BC reads of index.json is checked on load: a damaged index names itself and the entry."""
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(world["dataset"], copy)
+    index_file = copy / "index.json"
+    if damage is None:
+        index_file.write_bytes(b"\xff\xfe{")
+    else:
+        index = json.loads(index_file.read_text())
+        damage(index)
+        index_file.write_text(json.dumps(index))
+    with pytest.raises(ExploreNavError, match=re.escape(where)) as err:
+        DemoDataset(copy)
+    assert str(index_file) in str(err.value) and "\n" not in str(err.value)
 
 
 def test_replay_is_atomic_and_refuses_to_clobber(world, tmp_path, monkeypatch):

@@ -47,6 +47,7 @@ from typing import Iterator
 import numpy as np
 
 from explorenav.errors import ExploreNavError
+from explorenav.io import TEXT, WHOLE, shape_problem
 
 DATASET_SCHEMA = "explorenav.demo_dataset"
 DATASET_VERSION = 1
@@ -64,6 +65,10 @@ def split_of(key: str, seed: int, val_fraction: float) -> str:
     return "val" if h < val_fraction else "train"
 
 
+# What the readers of an index take (DemoDataset, BC): checked on load, so a damaged index is one line.
+INDEX_SHAPE = {"chunk_steps": WHOLE, "image_size": WHOLE, "demos": [{"id": TEXT, "length": WHOLE, "split": TEXT, "chunks": [TEXT]}]}
+
+
 def load_index(path: str | Path) -> dict:
     path = Path(path)
     index_file = path / INDEX_FILE
@@ -75,10 +80,14 @@ def load_index(path: str | Path) -> dict:
         index = json.loads(index_file.read_text())
     except json.JSONDecodeError as err:
         raise ExploreNavError(f"{index_file}: malformed JSON at line {err.lineno}: {err.msg}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ExploreNavError(f"{index_file}: unreadable demo dataset index ({type(err).__name__})") from None
     if not isinstance(index, dict) or index.get("schema") != DATASET_SCHEMA:
         raise ExploreNavError(f"{index_file}: not a demo dataset index (schema {DATASET_SCHEMA!r} expected)")
     if index.get("version") != DATASET_VERSION:
         raise ExploreNavError(f"{index_file}: unsupported demo dataset version {index.get('version')!r} (this ExploreNav reads {DATASET_VERSION})")
+    if (where := shape_problem(index, INDEX_SHAPE)) is not None:
+        raise ExploreNavError(f"{index_file}: not a demo dataset index ({where}); replay the demos again")
     return index
 
 
