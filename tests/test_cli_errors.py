@@ -71,6 +71,8 @@ def test_eval_refuses_silent_clamps(tmp_path):
     base = ["eval", "--episodes-file", episodes, "--house-dir", houses, "--runs", "1", "--steps", "5", "--out", tmp_path / "res"]
     assert "has only 5" in _error([*base, "--task", "coverage", "--agent", "random", "--episodes", "100000"])
     assert "--noise is empty" in _error([*base, "--task", "noise", "--agent", "random", "--noise", ""])
+    episodes.write_bytes(b"\xff\xfe{")  # a damaged episode set: named, with what to do
+    assert f"{episodes}: unreadable episode set (UnicodeDecodeError); delete it to rebuild it" in _error([*base, "--task", "coverage", "--agent", "random"])
     assert not (tmp_path / "res").exists()
 
 

@@ -55,6 +55,8 @@ def read_pinned_set(path: Path, schema: str, version: int, what: str, entries_ke
         raise ExploreNavError(f"{path}: {what} not found") from None
     except json.JSONDecodeError as err:
         raise ExploreNavError(f"{path}: malformed JSON at line {err.lineno}: {err.msg}") from None
+    except (OSError, UnicodeDecodeError) as err:  # a folder, unreadable, not text
+        raise ExploreNavError(f"{path}: unreadable {what} ({type(err).__name__}); delete it to rebuild it") from None
     if not isinstance(data, dict) or data.get("schema") != schema or data.get("version") != version:
         raise ExploreNavError(f"{path}: not an ExploreNav {what} of this version (schema {schema} v{version}); delete it to rebuild it")
     entries = data.get(entries_key)
