@@ -217,6 +217,24 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
     assert all(p.read_bytes() == b for p, b in summaries.items())
     assert json.loads((root / "spl" / "straight" / "summary.json").read_text())["max_steps"] == 150
+    # a damaged exploration cache is explored again, never a traceback
+    import numpy as np
+
+    from explorenav.tasks.downstream.exploration import explore
+    from explorenav.tasks.downstream.queries import load_query_set
+
+    entry = load_query_set(tmp_path / "q.json")["houses"][0]
+    kept = explore("straight", entry, 40, explore_file)
+    assert os.stat(explore_file).st_mtime_ns == stamps[explore_file]  # read from the cache
+    for damage in ("meta not an object", "spec too short", "truncated"):
+        if damage == "truncated":
+            explore_file.write_bytes(explore_file.read_bytes()[:100])
+        else:
+            spec = np.array([0.0, 0.0, 0.1, 4, 4]) if damage == "meta not an object" else np.array([0.0])
+            with open(explore_file, "wb") as f:
+                np.savez(f, poses=kept.poses, labels=kept.labels, spec=spec, meta=np.array("[1]"))
+        again = explore("straight", entry, 40, explore_file)
+        assert np.array_equal(again.poses, kept.poses) and again.meta["key"] == kept.meta["key"], damage
     with pytest.raises(ExploreNavError, match="--queries must be between 1 and 50"):
         run_spl("straight", replace(common, queries=51))
     with pytest.raises(ExploreNavError, match="unknown agent"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import time
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,10 +59,10 @@ def explore(agent: str, entry: dict, steps: int, cache: Path, door_mode: str = D
     if cache.exists():
         try:
             found = load_exploration(cache)
-            if found.meta.get("key") == key:
+            if isinstance(found.meta, dict) and found.meta.get("key") == key:
                 return found
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile):
-            pass  # unreadable or stale: explore again
+        except (OSError, ValueError, KeyError, IndexError, TypeError, EOFError, zipfile.BadZipFile, zlib.error):
+            pass  # unreadable (truncated, bit-rotten, another file's arrays) or stale: explore again
     t0 = time.perf_counter()
     env = ExploreNavEnv(houses=(entry["house_file"],), door_mode=door_mode, noise_eta=0.0, max_steps=steps)
     try:
