@@ -217,6 +217,16 @@ def test_run_localization_and_spl_resume_and_figures(one_house, tmp_path):
     assert all(os.stat(p).st_mtime_ns == t for p, t in stamps.items())
     assert all(p.read_bytes() == b for p, b in summaries.items())
     assert json.loads((root / "spl" / "straight" / "summary.json").read_text())["max_steps"] == 150
+    # a damaged localization summary holds other feature sets' results: refused in one line, not dropped
+    loc_summary = root / "localization" / "straight" / "summary.json"
+    kept_summary = loc_summary.read_bytes()
+    loc_summary.write_text("[]")
+    with pytest.raises(ExploreNavError, match="not a localization summary .*move it away") as err:
+        run_localization("straight", common)
+    assert "\n" not in str(err.value) and loc_summary.read_text() == "[]"
+    loc_summary.unlink()  # moved away: rebuilt from the kept per-house results
+    assert run_localization("straight", common)["houses_run_now"] == 0 and loc_summary.read_bytes() != b"[]"
+    loc_summary.write_bytes(kept_summary)
     # a damaged exploration cache is explored again, never a traceback
     import numpy as np
 

@@ -42,7 +42,7 @@ import numpy as np
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
 from explorenav.houses.world import World
-from explorenav.io import write_json_atomic, write_text_atomic
+from explorenav.io import read_json_object, write_json_atomic, write_text_atomic
 from explorenav.tasks.downstream.exploration import explore
 from explorenav.tasks.downstream.house_jobs import DownstreamSetup, HouseJob, check_job_paths, result_folder, run_and_summarise, threads_per_worker
 
@@ -314,8 +314,11 @@ def summarise_localization(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
         },
     }
     summary_path = out / "summary.json"
-    old = json.loads(summary_path.read_text()) if summary_path.exists() else {}
-    by_features = {**old.get("by_features", {}), jobs[0].features: entry}
+    old = read_json_object(summary_path) if summary_path.exists() else {"by_features": {}}
+    if old is None or not isinstance(old.get("by_features"), dict):  # it holds the other feature sets' results: not dropped silently
+        raise ExploreNavError(f"{summary_path}: not a localization summary (no by_features table); move it away and run again "
+                              "(the per-house results are kept, so each feature set's summary is rebuilt without rerunning them)")
+    by_features = {**old["by_features"], jobs[0].features: entry}
     summary = {"task": "localization", **{k: v for k, v in meta.items()}, "by_features": dict(sorted(by_features.items()))}
     write_json_atomic(summary_path, summary)
     buf = io.StringIO()
