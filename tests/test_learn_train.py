@@ -462,6 +462,10 @@ def test_ship_keeps_a_curiosity_run_reward_model_without_its_optimiser(two_rooms
     assert error_by_group(own, data, slice(0, 2)) != error_by_group(fresh, data, slice(0, 2))
     fresh.load_state_dict(trained)  # the run's own state, optimiser included
     assert error_by_group(own, data, slice(0, 2)) == error_by_group(fresh, data, slice(0, 2))
+    damaged = dict(shipped, extra={"curiosity": {**shipped["extra"]["curiosity"], "model": {}}})  # a foreign reward model
+    torch.save(damaged, tmp_path / "damaged.pt")
+    with pytest.raises(ExploreNavError, match="damaged.pt: its curiosity reward model does not load"):
+        own_reward_model(tmp_path / "damaged.pt")
 
 
 def test_resume_accepts_a_run_saved_before_a_key_existed(two_rooms_path, tmp_path):

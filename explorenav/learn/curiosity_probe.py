@@ -136,8 +136,13 @@ def own_reward_model(checkpoint: str | Path) -> Curiosity | None:
     state = (data.get("extra") or {}).get("curiosity")
     if not state:
         return None
-    ppo = next(st for st in data["recipe"]["stages"] if st["kind"] == "ppo")
-    cfg = CuriosityConfig.model_validate(ppo["reward"]["curiosity"])
-    cur = Curiosity(cfg, gamma=float(ppo["gamma"]), device=torch.device("cpu"), rgb_size=int(data["rgb_size"]))
-    cur.load_reward_model(state)
+    from pydantic import ValidationError
+
+    try:
+        ppo = next(st for st in data["recipe"]["stages"] if st["kind"] == "ppo")
+        cfg = CuriosityConfig.model_validate(ppo["reward"]["curiosity"])
+        cur = Curiosity(cfg, gamma=float(ppo["gamma"]), device=torch.device("cpu"), rgb_size=int(data["rgb_size"]))
+        cur.load_reward_model(state)
+    except (KeyError, TypeError, ValueError, StopIteration, RuntimeError, ValidationError) as err:
+        raise ExploreNavError(f"{checkpoint}: its curiosity reward model does not load ({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
     return cur
