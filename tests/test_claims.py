@@ -190,6 +190,7 @@ def test_spl_claim_needs_a_gain_in_most_houses(tmp_path):
     _spl_summary(tmp_path, [(0.5, 0.99)] * 2 + [(0.8, 0.79)] * 18)  # a mean gain from two houses, lower in 18: reversed
     row = _row(claims(tmp_path), "A map from exploration raises SPL")
     assert row.verdict.startswith("does not hold: with exploration / without: higher in 2, lower in 18 houses") and "higher in 2 of 20 houses" in row.ours
+    assert row.ours.endswith("; agents: learned = il_rl_map_rgb-ppo-last (revision 1)")
     _spl_summary(tmp_path, [(0.70, 0.75)] * 12 + [(0.70, 0.69)] * 8)  # more up than down, but not beyond chance
     assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == (
         "not shown: with exploration / without: higher in 12, lower in 8 houses (sign test p = 0.5)")
@@ -218,7 +219,8 @@ def test_localization_claim_reports_what_is_measured_and_pairs_by_house(tmp_path
     _localization_summary(tmp_path, "random", [0.04] * 20)
     row = _row(claims(tmp_path), "Localisation is better")
     assert row.verdict == "not measured yet: localization with curiosity (il_rl_curiosity-ppo-last)"
-    assert row.ours == "learned 0.100, random 0.040 (top-1 within 1 m, colour-layout)"
+    assert row.ours == ("learned 0.100, random 0.040 (top-1 within 1 m, colour-layout); agents: learned = il_rl_map_rgb-ppo-last (revision 1), "
+                        "curiosity = il_rl_curiosity-ppo-last (revision 1)")  # the revision it judges, whatever the coverage rows judge
     # curiosity: lower on the mean, but higher in 8 of the 20 houses
     _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.12] * 8 + [0.02] * 12)
     assert _row(claims(tmp_path), "Localisation is better").verdict == (

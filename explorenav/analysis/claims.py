@@ -25,7 +25,7 @@ import statistics
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from explorenav.analysis.curves import INPUTS, PARADIGMS, Results
+from explorenav.analysis.curves import AGENT_ORDER, INPUTS, PARADIGMS, REVISIONS, Results
 from explorenav.io import write_text_atomic
 from explorenav.stats import sign_test_p
 
@@ -430,6 +430,13 @@ def _variance(values) -> float:
     return sum((v - mean) ** 2 for v in values) / (len(values) - 1)
 
 
+def _trained_agents(labels: dict[str, str]) -> str:
+    """'; agents: NAME = LABEL (revision R), ...' for the trained agents of a downstream row, which reads fixed
+    results labels (not the curves' newest revision): the row says which revision it judges."""
+    named = [f"{name} = {label} (revision {REVISIONS.get(label, 1)})" for name, label in labels.items() if label not in AGENT_ORDER]
+    return "; agents: " + ", ".join(named) if named else ""
+
+
 def _spl_claim(results: Results) -> Claim:
     """SPL with the exploration map is higher than without it, paired by house; the gain's size is reported
     beside the paper's."""
@@ -442,7 +449,8 @@ def _spl_claim(results: Results) -> Claim:
     none, with_ = s["no_exploration"]["by_radius"][radius]["spl"], s["with_exploration"]["by_radius"][radius]["spl"]
     houses = s["per_house"]
     test = paired_houses("with exploration", {h: v["with_spl"] for h, v in houses.items()}, "without", {h: v["none_spl"] for h, v in houses.items()})
-    ours = f"SPL {none:.2f} without, {with_:.2f} with ({with_ - none:+.2f}; success within {radius} m); higher in {test.up} of {len(houses)} houses"
+    ours = (f"SPL {none:.2f} without, {with_:.2f} with ({with_ - none:+.2f}; success within {radius} m); higher in {test.up} of {len(houses)} houses"
+            + _trained_agents({"learned": "il_rl_map_rgb-ppo-last"}))
     verdict = judge([test])
     if test.shown:
         verdict += f", with a gain {with_ - none:.2f} against the paper's 0.18"
@@ -457,7 +465,7 @@ def _localization_claim(results: Results) -> Claim:
     found = {k: results.summary("localization", v) for k, v in labels.items()}
     feats = next(iter(found["learned"]["by_features"])) if found["learned"] else None
     top1 = {k: s["by_features"][feats]["at"]["1.0"]["top1"] for k, s in found.items() if s is not None and feats in s["by_features"]}
-    ours = (", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})") if top1 else "—"
+    ours = (", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})" + _trained_agents(labels)) if top1 else "—"
     missing = [f"{k} ({labels[k]})" for k in labels if k not in top1]
     per = {k: {h: v["top1_1m"] for h, v in found[k]["by_features"][feats]["per_house"].items()} for k in top1}
     tests = [paired_houses("learned", per["learned"], k, per[k]) for k in ("curiosity", "random") if "learned" in per and k in per]
