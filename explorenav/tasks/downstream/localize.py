@@ -282,8 +282,22 @@ def run_localization(
     RESULTS/localization/AGENT). Returns the summary (also written to OUT/summary.json, curves to OUT/curve.csv).
     """
     out, jobs = plan_localization(agent, setup, features=features, weights=weights, console=console)
+    previous_by_features(out)  # a damaged summary is refused before any house runs
     title = f"localization: {agent_label(agent)} ({jobs[0].features})"
     return run_and_summarise(agent, out, jobs, localize_house, summarise_localization, title, setup.workers, console)
+
+
+def previous_by_features(out: Path) -> dict:
+    """The by_features table of OUT/summary.json ({} when there is none): the other feature sets' results, which a
+    run keeps. A damaged summary is a one-line error, never dropped silently."""
+    summary_path = Path(out) / "summary.json"
+    if not summary_path.exists():
+        return {}
+    old = read_json_object(summary_path)
+    if old is None or not isinstance(old.get("by_features"), dict):
+        raise ExploreNavError(f"{summary_path}: not a localization summary (no by_features table); move it away and run again "
+                              "(the per-house results are kept, so each feature set's summary is rebuilt without rerunning them)")
+    return old["by_features"]
 
 
 def summarise_localization(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
@@ -314,11 +328,7 @@ def summarise_localization(out: Path, jobs: list[HouseJob], meta: dict) -> dict:
         },
     }
     summary_path = out / "summary.json"
-    old = read_json_object(summary_path) if summary_path.exists() else {"by_features": {}}
-    if old is None or not isinstance(old.get("by_features"), dict):  # it holds the other feature sets' results: not dropped silently
-        raise ExploreNavError(f"{summary_path}: not a localization summary (no by_features table); move it away and run again "
-                              "(the per-house results are kept, so each feature set's summary is rebuilt without rerunning them)")
-    by_features = {**old["by_features"], jobs[0].features: entry}
+    by_features = {**previous_by_features(out), jobs[0].features: entry}
     summary = {"task": "localization", **{k: v for k, v in meta.items()}, "by_features": dict(sorted(by_features.items()))}
     write_json_atomic(summary_path, summary)
     buf = io.StringIO()
