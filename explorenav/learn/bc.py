@@ -36,7 +36,7 @@ from explorenav.errors import ExploreNavError
 from explorenav.io import remove_stale_temps
 from explorenav.learn.checkpoint import save_checkpoint
 from explorenav.learn.demo_stream import WindowStream, open_demo_dataset
-from explorenav.learn.metrics import MetricsLog
+from explorenav.learn.metrics import STEP_KEYS, MetricsLog
 from explorenav.progress import LiveProgress
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.stage import StageRun, StageTrainer, make_adam, stream_seed
@@ -85,7 +85,7 @@ class BCTrainer(StageTrainer):
             self.epoch, self.updates, self.best_val, self.best_epoch, self.elapsed_s = (
                 c["epoch"], c["updates"], c["best_val_accuracy"], c["best_epoch"], c["elapsed_s"]
             )
-        self.metrics = MetricsLog(self.dir, "epoch", resume_upto=self.epoch if resumed else None)
+        self.metrics = MetricsLog(self.dir, STEP_KEYS["bc"], resume_upto=self.epoch if resumed else None)
         self.keys = tuple(k for k in self.net.obs_keys)
 
     # -- checkpoints ---------------------------------------------------------------------------------

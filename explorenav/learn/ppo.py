@@ -52,7 +52,7 @@ from explorenav.env.explore_env import observation_space
 from explorenav.learn.acting import EpisodeColumns, PoolGroup, action_seeds, play_rollout, state_arrays
 from explorenav.learn.checkpoint import load_checkpoint, save_checkpoint
 from explorenav.learn.envpool import EnvPool
-from explorenav.learn.metrics import MetricsLog
+from explorenav.learn.metrics import STEP_KEYS, MetricsLog
 from explorenav.progress import LiveProgress
 from explorenav.learn.policy import PolicyNet
 from explorenav.learn.speed import small_batch_kernels
@@ -175,7 +175,7 @@ class PPOTrainer(StageTrainer):
         self.total_steps = self.n_iterations * self.iter_steps
         resumed = run.resume and self.ckpt_path.is_file()
         self._build(init_checkpoint, resumed)
-        self.metrics = MetricsLog(self.dir, "iteration", resume_upto=self.iteration if resumed else None)
+        self.metrics = MetricsLog(self.dir, STEP_KEYS["ppo"], resume_upto=self.iteration if resumed else None)
         if not resumed:
             self.metrics.flush()
         keys = set(self.net.obs_keys) | {"bump"}
