@@ -170,8 +170,8 @@ def test_doors_claim_pairs_the_coverage_lost_and_keeps_the_agent_that_never_saw_
     assert never.ours.endswith("with doors drawn, IL+RL Map+RGB / Frontier: higher in 0, lower in 0 houses (sign test p = 1)")
 
 
-def _spl_summary(root, per_house: list[tuple[float, float]]):
-    d = root / "spl" / "il_rl_map_rgb-ppo-last"
+def _spl_summary(root, per_house: list[tuple[float, float]], label: str = "il_rl_map_rgb-ppo-last"):
+    d = root / "spl" / label
     d.mkdir(parents=True, exist_ok=True)
     mean = lambda k: sum(h[k] for h in per_house) / len(per_house)  # noqa: E731
     cond = lambda v: {"by_radius": {"0.20": {"spl": v, "success_rate": 0.9, "path_ratio_mean": 1.1}}}  # noqa: E731
@@ -190,7 +190,7 @@ def test_spl_claim_needs_a_gain_in_most_houses(tmp_path):
     _spl_summary(tmp_path, [(0.5, 0.99)] * 2 + [(0.8, 0.79)] * 18)  # a mean gain from two houses, lower in 18: reversed
     row = _row(claims(tmp_path), "A map from exploration raises SPL")
     assert row.verdict.startswith("does not hold: with exploration / without: higher in 2, lower in 18 houses") and "higher in 2 of 20 houses" in row.ours
-    assert row.ours.endswith("; agents: learned = il_rl_map_rgb-ppo-last (revision 1)")
+    assert row.ours.endswith("; agents: learned = IL+RL Map+RGB (revision 1, 1 seed)")
     _spl_summary(tmp_path, [(0.70, 0.75)] * 12 + [(0.70, 0.69)] * 8)  # more up than down, but not beyond chance
     assert _row(claims(tmp_path), "A map from exploration raises SPL").verdict == (
         "not shown: with exploration / without: higher in 12, lower in 8 houses (sign test p = 0.5)")
@@ -218,9 +218,9 @@ def test_localization_claim_reports_what_is_measured_and_pairs_by_house(tmp_path
     _localization_summary(tmp_path, "il_rl_map_rgb-ppo-last", [0.10] * 20)
     _localization_summary(tmp_path, "random", [0.04] * 20)
     row = _row(claims(tmp_path), "Localisation is better")
-    assert row.verdict == "not measured yet: localization with curiosity (il_rl_curiosity-ppo-last)"
-    assert row.ours == ("learned 0.100, random 0.040 (top-1 within 1 m, colour-layout); agents: learned = il_rl_map_rgb-ppo-last (revision 1), "
-                        "curiosity = il_rl_curiosity-ppo-last (revision 1)")  # the revision it judges, whatever the coverage rows judge
+    assert row.verdict == "not measured yet: localization with curiosity (IL+RL Curiosity)"
+    assert row.ours == ("learned 0.100, random 0.040 (top-1 within 1 m, colour-layout); "
+                        "agents: learned = IL+RL Map+RGB (revision 1, 1 seed)")  # the revision it judges, whatever the coverage rows judge
     # curiosity: lower on the mean, but higher in 8 of the 20 houses
     _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.12] * 8 + [0.02] * 12)
     assert _row(claims(tmp_path), "Localisation is better").verdict == (
@@ -230,6 +230,33 @@ def test_localization_claim_reports_what_is_measured_and_pairs_by_house(tmp_path
     _localization_summary(tmp_path, "il_rl_curiosity-ppo-last", [0.2] * 20)
     assert _row(claims(tmp_path), "Localisation is better").verdict == (
         "does not hold: learned / curiosity: higher in 0, lower in 20 houses (sign test p = 1.9e-06)")
+
+
+def test_downstream_rows_judge_the_newest_revision_on_its_seeds(tmp_path):
+    # revision 1's single runs, then revision 2's seed 0 alone: seed 0 stands for the curve
+    _spl_summary(tmp_path, [(0.70, 0.60)] * 20)
+    _spl_summary(tmp_path, [(0.70, 0.80)] * 20, "il_rl_map_rgb_r2_s0-ppo-last")
+    row = _row(claims(tmp_path), "A map from exploration raises SPL")
+    assert row.verdict.startswith("holds") and row.ours.endswith("agents: learned = IL+RL Map+RGB (revision 2, 1 seed)")
+    # all three seeds: judged per house on the mean over seeds (a lead in seed 0 alone, undone by seeds 1 and 2)
+    _spl_summary(tmp_path, [(0.70, 0.65)] * 20, "il_rl_map_rgb_r2_s1-ppo-last")
+    _spl_summary(tmp_path, [(0.70, 0.62)] * 20, "il_rl_map_rgb_r2_s2-ppo-last")
+    row = _row(claims(tmp_path), "A map from exploration raises SPL")
+    assert row.ours.startswith("SPL 0.70 without, 0.69 with (3 seeds: 0.80, 0.65, 0.62) (-0.01;")
+    assert row.ours.endswith("agents: learned = IL+RL Map+RGB (revision 2, 3 seeds)")
+    assert row.verdict.startswith("does not hold: with exploration / without: higher in 0, lower in 20 houses")
+    # a seed over other houses: nothing to pair, never a verdict from part of the seeds
+    _spl_summary(tmp_path, [(0.70, 0.62)] * 19, "il_rl_map_rgb_r2_s2-ppo-last")
+    assert "no per-episode results to pair" in _row(claims(tmp_path), "A map from exploration raises SPL").verdict
+    # localisation: revision 2's seeds and curiosity revision 2 stand for their curves once they have results
+    for label, value in (("il_rl_map_rgb-ppo-last", 0.02), ("il_rl_curiosity-ppo-last", 0.20), ("random", 0.04),
+                         ("il_rl_map_rgb_r2_s0-ppo-last", 0.10), ("il_rl_map_rgb_r2_s1-ppo-last", 0.12),
+                         ("il_rl_map_rgb_r2_s2-ppo-last", 0.11), ("il_rl_curiosity_r2-ppo-last", 0.05)):
+        _localization_summary(tmp_path, label, [value] * 20)
+    row = _row(claims(tmp_path), "Localisation is better")
+    assert row.ours == ("learned 0.110 (3 seeds: 0.100, 0.120, 0.110), curiosity 0.050, random 0.040 (top-1 within 1 m, colour-layout); "
+                        "agents: learned = IL+RL Map+RGB (revision 2, 3 seeds), curiosity = IL+RL Curiosity (revision 2, 1 seed)")
+    assert row.verdict.startswith("holds (paired by house")
 
 
 def test_write_claims_writes_markdown_and_csv(tmp_path):

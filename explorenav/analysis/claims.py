@@ -25,7 +25,7 @@ import statistics
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from explorenav.analysis.curves import AGENT_ORDER, INPUTS, PARADIGMS, REVISIONS, Results
+from explorenav.analysis.curves import INPUTS, PARADIGMS, Members, Results
 from explorenav.io import write_text_atomic
 from explorenav.stats import sign_test_p
 
@@ -430,44 +430,69 @@ def _variance(values) -> float:
     return sum((v - mean) ** 2 for v in values) / (len(values) - 1)
 
 
-def _trained_agents(labels: dict[str, str]) -> str:
-    """'; agents: NAME = LABEL (revision R), ...' for the trained agents of a downstream row, which reads fixed
-    results labels (not the curves' newest revision): the row says which revision it judges."""
-    named = [f"{name} = {label} (revision {REVISIONS.get(label, 1)})" for name, label in labels.items() if label not in AGENT_ORDER]
+def _trained_agents(members: dict[str, Members]) -> str:
+    """'; agents: NAME = CURVE (revision R, N seeds), ...' for the trained agents of a downstream row, whose
+    agents are chosen by the downstream results they have (not the coverage rows' agents)."""
+    named = [f"{name} = {m.describe()}" for name, m in members.items() if not m.baseline]
     return "; agents: " + ", ".join(named) if named else ""
 
 
+def _seed_values(values: list[float], digits: int) -> str:
+    """' (N seeds: v1, v2, ...)' after a mean over training seeds; '' for one seed."""
+    return f" ({len(values)} seeds: {', '.join(f'{v:.{digits}f}' for v in values)})" if len(values) > 1 else ""
+
+
+def _mean_by_house(per_seed: list[dict[str, float]]) -> dict[str, float] | None:
+    """Per house, the mean over training seeds; None when the seeds cover different houses (nothing to pair)."""
+    if any(set(h) != set(per_seed[0]) for h in per_seed):
+        return None
+    return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
+
+
+SPL_LEARNED = "IL+RL Map+RGB"
+
+
 def _spl_claim(results: Results) -> Claim:
-    """SPL with the exploration map is higher than without it, paired by house; the gain's size is reported
-    beside the paper's."""
+    """SPL with the exploration map is higher than without it, paired by house (the mean over the learned
+    agent's training seeds); the gain's size is reported beside the paper's."""
     claim, paper = "A map from exploration raises SPL (learned policy's exploration)", "SPL 0.69 without, 0.87 with exploration (+0.18)"
     rule = "per house, SPL with the exploration map > without it"
-    s = results.summary("spl", "il_rl_map_rgb-ppo-last")
-    if s is None:
-        return Claim(claim, paper, "—", "not measured yet: spl with il_rl_map_rgb-ppo-last", rule)
-    radius = s["default_radius"]  # the headline: Habitat's 0.2 m from the agent's centre; per_house is at it
-    none, with_ = s["no_exploration"]["by_radius"][radius]["spl"], s["with_exploration"]["by_radius"][radius]["spl"]
-    houses = s["per_house"]
-    test = paired_houses("with exploration", {h: v["with_spl"] for h, v in houses.items()}, "without", {h: v["none_spl"] for h, v in houses.items()})
-    ours = (f"SPL {none:.2f} without, {with_:.2f} with ({with_ - none:+.2f}; success within {radius} m); higher in {test.up} of {len(houses)} houses"
-            + _trained_agents({"learned": "il_rl_map_rgb-ppo-last"}))
+    learned = results.downstream_members(SPL_LEARNED, "spl")
+    if learned is None:
+        return Claim(claim, paper, "—", f"not measured yet: spl with {SPL_LEARNED}", rule)
+    summaries = [results.summary("spl", label) for label in learned.labels]
+    radius = summaries[0]["default_radius"]  # the headline: Habitat's 0.2 m from the agent's centre; per_house is at it
+    none_by_seed = [s["no_exploration"]["by_radius"][radius]["spl"] for s in summaries]
+    with_by_seed = [s["with_exploration"]["by_radius"][radius]["spl"] for s in summaries]
+    none, with_ = statistics.fmean(none_by_seed), statistics.fmean(with_by_seed)
+    with_houses = _mean_by_house([{h: v["with_spl"] for h, v in s["per_house"].items()} for s in summaries])
+    none_houses = _mean_by_house([{h: v["none_spl"] for h, v in s["per_house"].items()} for s in summaries])
+    test = paired_houses("with exploration", with_houses, "without", none_houses)
+    ours = (f"SPL {none:.2f} without, {with_:.2f} with{_seed_values(with_by_seed, 2)} ({with_ - none:+.2f}; success within {radius} m); "
+            f"higher in {test.up} of {len(with_houses or {})} houses" + _trained_agents({"learned": learned}))
     verdict = judge([test])
     if test.shown:
         verdict += f", with a gain {with_ - none:.2f} against the paper's 0.18"
     return Claim(claim, paper, ours, verdict, rule)
 
 
+LOCALIZATION_CURVES = {"learned": "IL+RL Map+RGB", "curiosity": "IL+RL Curiosity", "random": "Random"}
+
+
 def _localization_claim(results: Results) -> Claim:
-    """The learned policy's top-1 success within 1 m is higher than curiosity's and random's, paired by house."""
+    """The learned policy's top-1 success within 1 m is higher than curiosity's and random's, paired by house
+    (each agent's value per house the mean over its training seeds), on the learned agent's feature set."""
     claim, paper = "Localisation is better after the learned policy's exploration than after curiosity or random", "learned > curiosity, random (top-1)"
     rule = "per house, top-1 success within 1 m: learned > curiosity, learned > random"
-    labels = {"learned": "il_rl_map_rgb-ppo-last", "curiosity": "il_rl_curiosity-ppo-last", "random": "random"}
-    found = {k: results.summary("localization", v) for k, v in labels.items()}
-    feats = next(iter(found["learned"]["by_features"])) if found["learned"] else None
-    top1 = {k: s["by_features"][feats]["at"]["1.0"]["top1"] for k, s in found.items() if s is not None and feats in s["by_features"]}
-    ours = (", ".join(f"{k} {v:.3f}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})" + _trained_agents(labels)) if top1 else "—"
-    missing = [f"{k} ({labels[k]})" for k in labels if k not in top1]
-    per = {k: {h: v["top1_1m"] for h, v in found[k]["by_features"][feats]["per_house"].items()} for k in top1}
+    first = results.downstream_members(LOCALIZATION_CURVES["learned"], "localization")
+    feats = next(iter(results.summary("localization", first.labels[0])["by_features"])) if first else None
+    members = {k: results.downstream_members(c, "localization", has=lambda s: feats in s["by_features"]) for k, c in LOCALIZATION_CURVES.items()}
+    found = {k: [results.summary("localization", label)["by_features"][feats] for label in m.labels] for k, m in members.items() if m}
+    top1 = {k: [s["at"]["1.0"]["top1"] for s in seeds] for k, seeds in found.items()}
+    ours = (", ".join(f"{k} {statistics.fmean(v):.3f}{_seed_values(v, 3)}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})"
+            + _trained_agents({k: m for k, m in members.items() if m})) if top1 else "—"
+    missing = [f"{k} ({LOCALIZATION_CURVES[k]})" for k in LOCALIZATION_CURVES if k not in top1]
+    per = {k: _mean_by_house([{h: v["top1_1m"] for h, v in s["per_house"].items()} for s in seeds]) for k, seeds in found.items()}
     tests = [paired_houses("learned", per["learned"], k, per[k]) for k in ("curiosity", "random") if "learned" in per and k in per]
     verdict = judge(tests, ["localization with " + ", ".join(missing)] if missing else [])
     return Claim(claim, paper, ours, verdict, rule)

@@ -8,6 +8,7 @@ per curve: its members, its coverage, its per-house means.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -134,6 +135,15 @@ class Results:
             if revision not in (None, rev):
                 continue
             if all(self.has_results(t, label, e, step) for label in labels for t, e in needs):
+                return Members(curve, labels, rev)
+        return None
+
+    def downstream_members(self, curve: str, task: str, has: Callable[[dict], bool] = lambda summary: True) -> Members | None:
+        """The labels that stand for `curve` in a task with one summary an agent and no noise levels or steps
+        (localization, spl): its seeds when every one has a summary for which `has` holds, else the first label
+        of CURVES that has; None when none has."""
+        for labels, rev in self._candidates(curve):
+            if all((s := self.summary(task, label)) is not None and has(s) for label in labels):
                 return Members(curve, labels, rev)
         return None
 

@@ -81,4 +81,11 @@ evaluations:
     steps: 1000
     runs: 1
     results: coverage_train
+  # Downstream at revision 2, after the trainings: localisation and SPL after the explorations of IL+RL Map+RGB's
+  # three seeds and curiosity revision 2, as recipes/study/paper.yaml ran them for revision 1 (20 test houses x 50
+  # queries); the claims rows take these agents once they have results (docs/claims.md, "Seeds and revisions").
+  - task: localization
+    agents: [il_rl_map_rgb_r2_s0/ppo, il_rl_map_rgb_r2_s1/ppo, il_rl_map_rgb_r2_s2/ppo, il_rl_curiosity_r2/ppo]
+  - task: spl
+    agents: [il_rl_map_rgb_r2_s0/ppo, il_rl_map_rgb_r2_s1/ppo, il_rl_map_rgb_r2_s2/ppo, il_rl_curiosity_r2/ppo]
 figures: null
