@@ -137,6 +137,33 @@ def test_repeats_checks_a_rerun_row_for_row_with_the_clocks_aside(tmp_path):
         repeats(off, ref)
 
 
+def test_repeats_compares_the_policies_of_a_stage_both_runs_finished(tmp_path):
+    import torch
+
+    from explorenav.learn.checkpoint import save_checkpoint
+
+    def run(name, weight, status="done"):
+        (tmp_path / name / "ppo").mkdir(parents=True)
+        (tmp_path / name / "ppo" / "metrics.csv").write_text("iteration,steps,true_coverage_m2\n1,8000,13.886\n")
+        (tmp_path / name / "recipe.resolved.yaml").write_text("seed: 0\nmodel: {}\nstages: [{kind: ppo}]\n")
+        (tmp_path / name / "meta.json").write_text(json.dumps({"stages": {"ppo": {"status": status}}}))
+        save_checkpoint(tmp_path / name / "ppo" / "last.pt", {"model_config": {"hidden": 2}, "model": {"w": torch.tensor([1.0, weight])}})
+        return tmp_path / name
+
+    ref, same, other, training = run("ref", 2.0), run("same", 2.0), run("other", 2.0 + 2.5e-7), run("training", 3.0, "running")
+    report = repeats(same, ref)
+    assert report["identical"] and report["stages"]["ppo"]["policies"] == {"last.pt": True}
+    assert "ppo: finished in both; the same policy, bit for bit: ppo/last.pt" in describe(report)
+    report = repeats(other, ref)  # the same metrics rows, another last weight: not a repeat
+    assert not report["identical"] and report["stages"]["ppo"]["first_difference"] is None
+    assert "ppo: finished in both; another policy: ppo/last.pt" in describe(report)
+    report = repeats(training, ref)  # its last.pt is a mid-training save: not compared
+    assert report["identical"] and report["stages"]["ppo"]["policies"] is None
+    (ref / "ppo" / "last.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ExploreNavError, match="ref/ppo/last.pt"):
+        repeats(same, ref)
+
+
 def test_a_damaged_evaluation_summary_is_a_one_line_error(tmp_path):
     run = _run(tmp_path, "a", 1e-4, 8000, [10.0, 20.0, 30.0])
     (tmp_path / "results" / "a-ppo-last").mkdir(parents=True)
