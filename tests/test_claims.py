@@ -343,6 +343,8 @@ def test_input_rows_pair_each_paradigm_at_one_recipe_revision(tmp_path, monkeypa
     row = _row(claims(tmp_path), "The RGB input helps")
     assert row.ours.startswith("revision 1: RL Map+RGB 60.0 (58.0–62.0, 3 runs); RL Map 59.0")
     assert "(RL Map+RGB revision 2 not paired: RL Map has none)" in row.ours
+    _summary(tmp_path, "coverage", "rl_map_rgb_r3_s0-ppo-last", {"0.00": 45.0})  # two newer revisions: named once
+    assert "(RL Map+RGB revisions 2, 3 not paired: RL Map has none)" in _row(claims(tmp_path), "The RGB input helps").ours
     assert row.verdict.startswith("not measured yet:") and "RL Map+RGB / RL Map" not in row.verdict  # 10 up, 10 down: no reverse
     assert row.rule.startswith("per house, final coverage, each pair at one recipe revision")
     # once RL Map has a revision 2, the pair moves to it, and its reverse is shown there

@@ -152,7 +152,8 @@ def _ablation_claim(results: Results, claim: str, paper: str, pairs: list[tuple[
             parts += [f"{c} {results.coverage(c, task, eta)} (unpaired)" for c in (a, b) if revs[c]]
             continue
         stat = {c: results.coverage(c, task, eta, revision=rev) for c in (a, b)}
-        unpaired = [f"{c} revision {r} not paired: {b if c == a else a} has none" for c in (a, b) for r in sorted(revs[c]) if r > rev]
+        newer = {c: [str(r) for r in sorted(revs[c]) if r > rev] for c in (a, b)}
+        unpaired = [f"{c} revision{'s' if len(rs) > 1 else ''} {', '.join(rs)} not paired: {b if c == a else a} has none" for c, rs in newer.items() if rs]
         parts.append(f"revision {rev}: {a} {stat[a]}; {b} {stat[b]}" + "".join(f" ({u})" for u in unpaired))
         tests.append(paired_houses(a, results.house_means(a, task, eta, revision=rev), b, results.house_means(b, task, eta, revision=rev)))
         held += [results.members(c, task, eta, revision=rev) for c in (a, b)]
