@@ -25,7 +25,7 @@ import statistics
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from explorenav.analysis.curves import INPUTS, PARADIGMS, Members, Results
+from explorenav.analysis.curves import INPUTS, PARADIGMS, Members, Results, mean_over_seeds
 from explorenav.io import write_text_atomic
 from explorenav.stats import sign_test_p
 
@@ -443,13 +443,6 @@ def _seed_values(values: list[float], digits: int) -> str:
     return f" ({len(values)} seeds: {', '.join(f'{v:.{digits}f}' for v in values)})" if len(values) > 1 else ""
 
 
-def _mean_by_house(per_seed: list[dict[str, float]]) -> dict[str, float] | None:
-    """Per house, the mean over training seeds; None when the seeds cover different houses (nothing to pair)."""
-    if any(set(h) != set(per_seed[0]) for h in per_seed):
-        return None
-    return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
-
-
 SPL_LEARNED = "IL+RL Map+RGB"
 
 
@@ -466,8 +459,8 @@ def _spl_claim(results: Results) -> Claim:
     none_by_seed = [s["no_exploration"]["by_radius"][radius]["spl"] for s in summaries]
     with_by_seed = [s["with_exploration"]["by_radius"][radius]["spl"] for s in summaries]
     none, with_ = statistics.fmean(none_by_seed), statistics.fmean(with_by_seed)
-    with_houses = _mean_by_house([{h: v["with_spl"] for h, v in s["per_house"].items()} for s in summaries])
-    none_houses = _mean_by_house([{h: v["none_spl"] for h, v in s["per_house"].items()} for s in summaries])
+    with_houses = mean_over_seeds([{h: v["with_spl"] for h, v in s["per_house"].items()} for s in summaries])
+    none_houses = mean_over_seeds([{h: v["none_spl"] for h, v in s["per_house"].items()} for s in summaries])
     test = paired_houses("with exploration", with_houses, "without", none_houses)
     ours = (f"SPL {none:.2f} without, {with_:.2f} with{_seed_values(with_by_seed, 2)} ({with_ - none:+.2f}; success within {radius} m); "
             f"higher in {test.up} of {len(with_houses or {})} houses" + _trained_agents({"learned": learned}))
@@ -493,7 +486,7 @@ def _localization_claim(results: Results) -> Claim:
     ours = (", ".join(f"{k} {statistics.fmean(v):.3f}{_seed_values(v, 3)}" for k, v in top1.items()) + f" (top-1 within 1 m, {feats})"
             + _trained_agents({k: m for k, m in members.items() if m})) if top1 else "—"
     missing = [f"{k} ({LOCALIZATION_CURVES[k]})" for k in LOCALIZATION_CURVES if k not in top1]
-    per = {k: _mean_by_house([{h: v["top1_1m"] for h, v in s["per_house"].items()} for s in seeds]) for k, seeds in found.items()}
+    per = {k: mean_over_seeds([{h: v["top1_1m"] for h, v in s["per_house"].items()} for s in seeds]) for k, seeds in found.items()}
     tests = [paired_houses("learned", per["learned"], k, per[k]) for k in ("curiosity", "random") if "learned" in per and k in per]
     verdict = judge(tests, ["localization with " + ", ".join(missing)] if missing else [])
     return Claim(claim, paper, ours, verdict, rule)

@@ -189,9 +189,15 @@ class Results:
         if m is None:
             return None
         per_seed = [_house_means(self.summary(task, label), eta, step) for label in m.labels]
-        if any(h is None for h in per_seed) or any(set(h) != set(per_seed[0]) for h in per_seed):
-            return None
-        return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
+        return None if any(h is None for h in per_seed) else mean_over_seeds(per_seed)
+
+
+def mean_over_seeds(per_seed: list[dict]) -> dict | None:
+    """Per house, the mean of the seeds' values ({house: value} each); None when the seeds cover different
+    houses (nothing to pair)."""
+    if any(set(h) != set(per_seed[0]) for h in per_seed):
+        return None
+    return {house: sum(h[house] for h in per_seed) / len(per_seed) for house in per_seed[0]}
 
 
 def _house_means(summary: dict, eta: str, step: str | None = None) -> dict[int, float] | None:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from explorenav.analysis.compare import flat_settings
 from explorenav.errors import ExploreNavError
-from explorenav.learn.metrics import RUN_META_FILE, read_metrics_table, read_run_meta, read_run_recipe
+from explorenav.learn.metrics import read_metrics_table, read_run_recipe, stage_finished
 
 TIME_COLUMNS = ("time_s", "steps_per_s")  # wall-clock: no two runs share them
 STAGES = ("bc", "ppo")
@@ -43,16 +43,12 @@ def repeat_stage(run_csv: Path, reference_csv: Path) -> dict:
             "only_in_one": sorted(set(run_cols) ^ set(ref_cols)), "identical": compared > 0 and first is None, "first_difference": first}  # fmt: skip
 
 
-def _finished(run: Path, stage: str) -> bool:
-    return (run / RUN_META_FILE).is_file() and read_run_meta(run)["stages"].get(stage, {}).get("status") == "done"
-
-
 def repeat_policies(run: Path, reference: Path, stage: str) -> dict[str, bool] | None:
     """{file: the two policies are the same} for each of POLICY_FILES that both runs' finished `stage` holds;
     None when the stage is not finished in both (a policy saved mid-training is not the end of the run)."""
     from explorenav.learn.checkpoint import policy_digest
 
-    if not (_finished(run, stage) and _finished(reference, stage)):
+    if not (stage_finished(run, stage) and stage_finished(reference, stage)):
         return None
     files = [f for f in POLICY_FILES if (run / stage / f).is_file() and (reference / stage / f).is_file()]
     return {f: policy_digest(run / stage / f) == policy_digest(reference / stage / f) for f in files}

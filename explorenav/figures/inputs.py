@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from explorenav.io import file_sha256, read_summary
-from explorenav.learn.metrics import RUN_META_FILE, RUN_RECIPE_FILE, read_run_meta, read_run_recipe
+from explorenav.learn.metrics import RUN_RECIPE_FILE, read_run_recipe, stage_finished
 
 INPUTS_FILE = "inputs.json"
 FIGURES_LOCK = ".figures.lock"  # OUT/.figures.lock: held while `explorenav figures` writes OUT (explorenav.locks)
@@ -39,7 +39,7 @@ def finished_stage_logs(root: Path, stage: str) -> list[Path]:
     logs = []
     for metrics in sorted(Path(root).glob(f"**/{stage}/metrics.csv")):
         run = metrics.parent.parent
-        if (run / RUN_META_FILE).is_file() and read_run_meta(run)["stages"].get(stage, {}).get("status") == "done":
+        if stage_finished(run, stage):
             logs.append(metrics)
     return logs
 

@@ -187,6 +187,12 @@ def read_run_recipe(run: str | Path) -> dict:
     return recipe
 
 
+def stage_finished(run: str | Path, stage: str) -> bool:
+    """Whether RUN/meta.json exists and says `stage` (a kind: bc, ppo) is done; a damaged meta.json is a
+    one-line error (read_run_meta)."""
+    return (Path(run) / RUN_META_FILE).is_file() and read_run_meta(run)["stages"].get(stage, {}).get("status") == "done"
+
+
 def read_run_meta(run: str | Path) -> dict:
     """RUN/meta.json, checked to be a run meta (stages by kind); a one-line ExploreNavError when it is
     unreadable or of another shape. The caller checks that it exists."""
