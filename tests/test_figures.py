@@ -485,6 +485,30 @@ def test_training_curve_names_the_revision_where_a_curve_has_runs_of_two(tmp_pat
     assert legends == {"IL+RL Map+RGB (revision 1)": "-.", "IL+RL Map+RGB (revision 2, seed 0)": "-"}
 
 
+def test_each_revision_of_a_curve_is_drawn_in_a_style_of_its_own(tmp_path, monkeypatch):
+    # RL Map+RGB has runs of revisions 1, 2 and 3: the newest keeps the curve's style, the others get their own dashes
+    dashes = {}
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: dashes.update(
+        {line.get_label(): line._unscaled_dash_pattern for ax in fig.axes for line in ax.get_lines() if not line.get_label().startswith("_")}))
+    for run in ("cpu/rl_map_rgb", "cpu/rl_map_rgb_r2_s0", "cpu/rl_map_rgb_r3_s0"):
+        _finished_ppo_run(tmp_path / "runs" / run, "iteration,steps,episodes,true_coverage_m2\n1,2000,4,20.0\n2,4000,8,24.0\n",
+                          "env: {max_steps: 500}\nmodel: {}\nstages:\n  - {kind: ppo, init: scratch, reward: {kind: coverage}}\n")
+    training.training_curves(tmp_path / "runs", tmp_path / "figs")
+    assert sorted(dashes) == ["RL Map+RGB (revision 1)", "RL Map+RGB (revision 2)", "RL Map+RGB (revision 3, seed 0)"]
+    assert dashes["RL Map+RGB (revision 3, seed 0)"] == (0, None)  # solid: the curve's own style
+    assert len(set(dashes.values())) == 3, dashes
+
+
+def test_labels_beside_what_stands_for_their_curve_never_look_alike():
+    from explorenav.figures.style import AGENT_STYLES, Palette, curve_labels
+
+    pal = Palette()
+    for curve in ("RL Map+RGB", "IL+RL Map+RGB", "IL Map+RGB", "IL+RL Curiosity"):
+        others = [pal.style(label, stands_in=False) for label in curve_labels(curve)[1:]]
+        assert len(set(others)) == len(others), curve
+        assert AGENT_STYLES[curve] not in others and all(s.colour == AGENT_STYLES[curve].colour for s in others)
+
+
 def test_every_curve_has_a_style_of_its_own():
     from explorenav.analysis.curves import CURVES
     from explorenav.figures.style import AGENT_STYLES, EXTRA_CURVES

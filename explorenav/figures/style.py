@@ -9,7 +9,8 @@ style comes from AGENT_STYLES whatever the figure:
   so that the ablation figure reads as the paper's while each agent stays one style;
 - an agent's training seeds share its style (a curve with seeds is drawn as their mean);
 - a results label that is not what stands for its curve (an older recipe revision,
-  the seeds before all of them have results) keeps the curve's colour with OTHER_MEMBER_LINESTYLE;
+  the seeds before all of them have results) keeps the curve's colour with a line style of
+  OTHER_MEMBER_LINESTYLES, chosen by its place among the curve's labels, so that two of them never look alike;
 - an agent ExploreNav does not know (an outside agent, `--agent file.py:factory`)
   gets a colour of OUTSIDE_COLOURS, in the sorted order of such labels under the
   results root, so that it too keeps one colour in every figure.
@@ -64,7 +65,8 @@ AGENT_STYLES: dict[str, Style] = {
     "IL Map+RGB, trained with doors": Style("#ff1493", "--"),
     "IL+RL Map+RGB, 1000-step training": Style("#6baed6", (0, (3, 1))),
 }
-OTHER_MEMBER_LINESTYLE = "-."
+# Dash patterns of the labels drawn beside what stands for their curve; none is an agent's own (AGENT_STYLES)
+OTHER_MEMBER_LINESTYLES = ("-.", (0, (3, 1, 1, 1, 1, 1)), (0, (8, 2, 1, 2)), (0, (6, 2)), (0, (1, 3)))
 # Outside agents, in turn: colours no agent of AGENT_STYLES has (tab10's saturated ones are taken)
 OUTSIDE_COLOURS = ("#e6550d", "#31a354", "#3182bd", "#756bb1", "#636363", "#f0027f", "#bf5b17", "#666600", "#1b9e77", "#d95f02")
 
@@ -83,6 +85,11 @@ def curve_of(label: str) -> str | None:
     if seeded is not None:
         return seeded[0]
     return next((name for name, labels in {**CURVES, **EXTRA_CURVES}.items() if label in labels), None)
+
+
+def curve_labels(curve: str) -> tuple[str, ...]:
+    """Every results label ExploreNav knows for `curve`: its revisions (newest first), then its training seeds."""
+    return tuple(dict.fromkeys((*CURVES.get(curve, EXTRA_CURVES.get(curve, ())), *SEEDED.get(curve, ((), 0))[0])))
 
 
 def revision_of(label: str) -> int:
@@ -105,7 +112,10 @@ class Palette:
         if curve is None:
             return Style(self.outside.get(label, OUTSIDE_COLOURS[0]))
         base = AGENT_STYLES[curve]
-        return base if stands_in else Style(base.colour, OTHER_MEMBER_LINESTYLE)
+        if stands_in:
+            return base
+        place = curve_labels(curve).index(label)  # 0 is the newest revision, which stands for the curve once it has all seeds
+        return Style(base.colour, OTHER_MEMBER_LINESTYLES[(place - 1) % len(OTHER_MEMBER_LINESTYLES)])
 
 
 def palette(results: Path) -> Palette:

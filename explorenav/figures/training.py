@@ -84,16 +84,16 @@ def _training_lines(files: list[tuple[Path, Path, Path]]) -> dict[str, list]:
     return lines
 
 
-def _draw_run_group(ax, group: list, pal: Palette, revised: set) -> list[tuple]:
+def _draw_run_group(ax, group: list, pal: Palette, revised: dict[str, int]) -> list[tuple]:
     """One curve's training runs (`group`: its seeds, or one run) on `ax`: the seeds' mean and min–max band
     where they log the same steps, else each run's running mean over its faint per-iteration means.
     Returns the CSV rows (run, steps, true coverage, smoothed)."""
     run, _, label, steps, cov, smooth = group[0]
     style, name = pal.style(label), legend_name(label) if curve_of(label) is not None else run.name
-    if curve_of(label) in revised:  # a curve with runs of two revisions: each says which, the older one dash-dotted
+    if curve_of(label) in revised:  # a curve with a revised recipe: each run says its revision, older ones in their own dashes
         seed = seed_of(label)
         name += f" (revision {revision_of(label)}" + (f", seed {seed[1]})" if seed and len(group) == 1 else ")")
-        style = pal.style(label, stands_in=revision_of(label) > 1)
+        style = pal.style(label, stands_in=revision_of(label) == revised[curve_of(label)])
     if len(steps) > 1 and steps[0] > steps[1] - steps[0]:  # the log starts mid-training: a run continuing another
         name += f" (continued from {(steps[0] - (steps[1] - steps[0])) / 1e6:g}M steps)"
     same_steps = all(np.array_equal(g[3], steps) for g in group)
@@ -130,7 +130,10 @@ def training_curves(runs: Path | list[Path], out: Path, results: Path | None = N
     labels = {line[2] for group in lines.values() for line in group}
     known = list(palette(results).outside) if results is not None else []
     pal = Palette([*known, *sorted(labels - set(known))])  # the results' agents first: their colours stay theirs
-    revised = {curve_of(label) for label in labels if revision_of(label) > 1 and curve_of(label) is not None}
+    revised = {}  # curve with a revised recipe -> the newest revision drawn, which keeps the curve's own style
+    for label in labels:
+        if curve_of(label) is not None and revision_of(label) > 1:
+            revised[curve_of(label)] = max(revised.get(curve_of(label), 0), revision_of(label))
     panels: dict[str, list] = {}
     for group in lines.values():
         panels.setdefault(_training_panel(group[0][0], group[0][1], curve_of(group[0][2])), []).append(group)
