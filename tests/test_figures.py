@@ -153,12 +153,17 @@ def test_an_ablation_pair_is_drawn_at_one_revision_and_no_panel_clips_its_curves
     results = fixture_results / "results"
     _write(results, "coverage", "il_rl_map_rgb_r2_s0-ppo-last", _coverage(150.0, agent="il_rl_map_rgb_r2_s0-ppo-last"))
     _write(results, "coverage", "il_rl_map-ppo-last", _coverage(55.0, agent="il_rl_map-ppo-last"))
-    saved = {}
+    saved, legends = {}, []
     monkeypatch.setattr(output, "save_figure", lambda fig, path: saved.setdefault("ylim", fig.axes[0].get_ylim()))
+    plot = paper._plot_curve
+    monkeypatch.setattr(paper, "_plot_curve", lambda ax, curve, label, s: legends.append(label) or plot(ax, curve, label, s))
     paper.ablations(results, fixture_results / "figs")
     rows = _rows(fixture_results / "figs" / "ablations.csv")
     final = {(r["panel"], r["curve"]): float(r["mean_m2"]) for r in rows if r["step"] == str(STEPS)}
     assert final[("RGB input: Map+RGB vs Map", "IL+RL Map+RGB")] == 60.0  # revision 1, as its partner
+    # revision 1 drawn where revision 2 exists says which; IL+RL Map, which has revision 1 only, needs not
+    assert legends == ["IL+RL Map+RGB (revision 1) (4 ep. × 3 runs)", "IL+RL Map (4 ep. × 3 runs)",
+                       "IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)", "IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)"]
     assert final[("Map input: Map+RGB vs RGB", "IL+RL Map+RGB")] == 150.0
     assert saved["ylim"][0] == 0 and saved["ylim"][1] >= 151.0  # the map panel's 150 m² (+1 band) is inside the shared axis
 

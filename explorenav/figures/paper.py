@@ -75,8 +75,8 @@ def _series(results: DrawnResults, pal: Palette, key: str, task: str, eta: str =
     alone = key not in CURVES and curve_of(agent) in CURVES  # drawn beside what stands for its curve
     if first != agent:
         name += f" ({first})"
-    elif not alone and m.revision > 1:  # what stands for a paper curve says when it is not revision 1
-        name += f" (revision {m.revision})"
+    elif not alone and (m.revision > 1 or m.revision < max(results.revisions(key, task, eta), default=1)):
+        name += f" (revision {m.revision})"  # a paper curve says its revision unless it is revision 1, the only one drawn
     elif alone:
         seed = seed_of(agent)
         name += f" (revision {revision_of(agent)}" + (f", seed {seed[1]})" if seed else ")")
