@@ -144,7 +144,7 @@ def test_an_ablation_curve_drawn_from_revision_2_says_so_in_its_legend(fixture_r
     plot = paper._plot_curve
     monkeypatch.setattr(paper, "_plot_curve", lambda ax, curve, label, s: legends.append(label) or plot(ax, curve, label, s))
     paper.ablations(results, fixture_results / "figs")
-    assert legends.count("IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)") == 3  # in each panel
+    assert legends.count("IL+RL Map+RGB (revision 2, seed 0) (4 ep. × 3 runs)") == 3  # in each panel
 
 
 def test_an_ablation_pair_is_drawn_at_one_revision_and_no_panel_clips_its_curves(fixture_results, monkeypatch):
@@ -163,7 +163,7 @@ def test_an_ablation_pair_is_drawn_at_one_revision_and_no_panel_clips_its_curves
     assert final[("RGB input: Map+RGB vs Map", "IL+RL Map+RGB")] == 60.0  # revision 1, as its partner
     # revision 1 drawn where revision 2 exists says which; IL+RL Map, which has revision 1 only, needs not
     assert legends == ["IL+RL Map+RGB (revision 1) (4 ep. × 3 runs)", "IL+RL Map (4 ep. × 3 runs)",
-                       "IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)", "IL+RL Map+RGB (revision 2) (4 ep. × 3 runs)"]
+                       "IL+RL Map+RGB (revision 2, seed 0) (4 ep. × 3 runs)", "IL+RL Map+RGB (revision 2, seed 0) (4 ep. × 3 runs)"]
     assert final[("Map input: Map+RGB vs RGB", "IL+RL Map+RGB")] == 150.0
     assert saved["ylim"][0] == 0 and saved["ylim"][1] >= 151.0  # the map panel's 150 m² (+1 band) is inside the shared axis
 
@@ -411,7 +411,7 @@ def test_maps_tell_unexplored_inside_from_outside_and_name_the_rooms():
     assert {room.type.replace("_", " ") for room in house.rooms} <= {t.get_text() for t in fig.axes[0].texts}
 
 
-def test_a_revision_2_run_standing_for_a_paper_curve_says_so(fixture_results, monkeypatch):
+def test_a_revision_2_seed_standing_for_a_paper_curve_says_its_revision_and_seed(fixture_results, monkeypatch):
     import matplotlib.pyplot as plt
 
     results = fixture_results / "results"
@@ -421,8 +421,13 @@ def test_a_revision_2_run_standing_for_a_paper_curve_says_so(fixture_results, mo
         Path(path).stem, [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes if ax.get_legend()]))
     paper.coverage_vs_time(results, fixture_results / "figs")
     paper_panel, other_panel = panels["coverage_vs_time"][0], panels["coverage_vs_time"][-1]
-    assert any(t.startswith("IL+RL Map+RGB (revision 2) (") for t in paper_panel), paper_panel
+    assert any(t.startswith("IL+RL Map+RGB (revision 2, seed 0) (") for t in paper_panel), paper_panel
     assert any(t.startswith("IL+RL Map+RGB (revision 1) (") for t in other_panel), other_panel  # the older run beside it
+    for seed in (1, 2):  # with all its seeds, the curve is their mean and names no seed
+        _write(results, "coverage", f"il_rl_map_rgb_r2_s{seed}-ppo-last", _coverage(70.0 + seed, agent=f"il_rl_map_rgb_r2_s{seed}-ppo-last"))
+    panels.clear()
+    paper.coverage_vs_time(results, fixture_results / "figs")
+    assert "IL+RL Map+RGB (revision 2) (3 seeds × 4 ep. × 3 runs)" in panels["coverage_vs_time"][0], panels["coverage_vs_time"][0]
     plt.close("all")
 
 

@@ -75,9 +75,12 @@ def _series(results: DrawnResults, pal: Palette, key: str, task: str, eta: str =
     alone = key not in CURVES and curve_of(agent) in CURVES  # drawn beside what stands for its curve
     if first != agent:
         name += f" ({first})"
-    elif not alone and (m.revision > 1 or m.revision < max(results.revisions(key, task, eta), default=1)):
-        name += f" (revision {m.revision})"  # a paper curve says its revision unless it is revision 1, the only one drawn
-    elif alone:
+    elif not alone:  # a paper curve says its revision unless it is revision 1 with no newer one, and its seed if one stands for it
+        seed = seed_of(agent) if len(m.labels) == 1 else None
+        said = ([f"revision {m.revision}"] if m.revision > 1 or m.revision < max(results.revisions(key, task, eta), default=1) else []) + (
+            [f"seed {seed[1]}"] if seed else [])
+        name += f" ({', '.join(said)})" if said else ""
+    else:
         seed = seed_of(agent)
         name += f" (revision {revision_of(agent)}" + (f", seed {seed[1]})" if seed else ")")
     return Series(m.labels, agent, name, pal.style(agent, stands_in=not alone))
