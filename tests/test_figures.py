@@ -306,6 +306,37 @@ def test_spl_table_has_the_papers_row(fixture_results):
     assert {r["agent"] for r in rows} == {"straight", "frontier_tuned", PAPER_ROW}
 
 
+def test_downstream_figures_draw_a_curves_seeds_as_their_mean_and_name_each_other_run(fixture_results, monkeypatch):
+    results, seeds = fixture_results / "results", ("il_rl_map_rgb_r2_s0-ppo-last", "il_rl_map_rgb_r2_s1-ppo-last", "il_rl_map_rgb_r2_s2-ppo-last")
+    _write(results, "spl", "il_rl_map_rgb-ppo-last", _spl(0.7712, 0.80))
+    _write(results, "spl", seeds[0], _spl(0.7712, 0.81))
+    legends = []
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: legends.extend(
+        t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()))
+
+    def spl_rows() -> dict:
+        draw_downstream_figures(results, fixture_results / "figs")
+        return {r["agent"]: float(r["spl"]) for r in _rows(fixture_results / "figs" / "spl_table.csv") if r["condition"] == "with_exploration"}
+
+    # seeds 1 and 2 lack results: seed 0 stands for the curve, revision 1 is drawn beside it, each named
+    assert spl_rows() == {"straight": 0.7905, "frontier_tuned": 0.9242, seeds[0]: 0.81, "il_rl_map_rgb-ppo-last": 0.80, PAPER_ROW: 0.87}
+    for label, spl, top1_1m in zip(seeds[1:], (0.83, 0.85), (0.2, 0.6)):
+        _write(results, "spl", label, _spl(0.7712, spl))
+        loc = _localization()
+        loc["by_features"]["colour-layout"]["curve"]["top1"] = [0.0, top1_1m, 0.8]
+        _write(results, "localization", label, loc)
+    rows = spl_rows()
+    assert rows["+".join(seeds)] == pytest.approx((0.81 + 0.83 + 0.85) / 3) and rows["il_rl_map_rgb-ppo-last"] == 0.80
+    # seed 0 has no localisation: neither do the seeds stand for the curve there; seeds 1 and 2 are drawn alone, named
+    assert "IL+RL Map+RGB (revision 2, seed 1) (2×5)" in legends and "IL+RL Map+RGB (revision 2, seed 2) (2×5)" in legends, legends
+    legends.clear()
+    _write(results, "localization", seeds[0], _localization())  # top1 at 1 m: 0.4, 0.2, 0.6 -> their mean
+    draw_downstream_figures(results, fixture_results / "figs")
+    top1 = {(r["agent"], r["threshold_m"]): float(r["top1"]) for r in _rows(fixture_results / "figs" / "localization_success.csv")}
+    assert top1["+".join(seeds), "1.0"] == pytest.approx((0.4 + 0.2 + 0.6) / 3)
+    assert "IL+RL Map+RGB (revision 2) (3 seeds × 2×5)" in legends, legends
+
+
 @pytest.mark.skipif(not (REPO / snapshots.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
 def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):
     monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", REPO / snapshots.SNAPSHOT_CHECKPOINT)  # wherever pytest runs

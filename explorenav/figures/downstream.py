@@ -14,10 +14,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from explorenav.analysis.curves import task_summaries  # noqa: E402
+import numpy as np  # noqa: E402
+
+from explorenav.analysis.curves import CURVES, task_summaries  # noqa: E402
 from explorenav.figures.output import save_figure_files  # noqa: E402
-from explorenav.figures.style import legend_name  # noqa: E402
-from explorenav.figures.style import palette  # noqa: E402
+from explorenav.figures.style import DrawnResults, Style, alone_name, curve_labels, curve_of, legend_name, palette, revision_of, stand_in_name  # noqa: E402
+from explorenav.errors import ExploreNavError  # noqa: E402
 from explorenav.tasks.downstream import NO_EXPLORATION  # noqa: E402
 from explorenav.tasks.downstream.localize import DEFAULT_FEATURES  # noqa: E402
 
@@ -30,6 +32,38 @@ PAPER_ROW = "Paper (Chen et al., 2019)"
 def _agent_summaries(results: Path, task: str) -> dict[str, dict]:
     """The agents' summaries of `task`, without the agent-independent no-exploration folder."""
     return {a: s for a, s in task_summaries(Path(results), task).items() if a != NO_EXPLORATION}
+
+
+def _lines(results: Path, task: str, summaries: dict[str, dict], has=lambda summary: True) -> list[tuple[str, tuple[str, ...], Style]]:
+    """(name, labels, style) of each line (or table row) of a downstream figure, for the agents of `summaries`
+    whose summary `has`: what stands for a paper curve as the claims choose it (Results.downstream_members: its
+    seeds, drawn as their mean, once every seed has results), then each other label of that curve on its own,
+    named by its revision and seed; an agent ExploreNav does not know, by its label."""
+    drawn, pal = DrawnResults(results), palette(results)
+    present = [label for label, s in summaries.items() if has(s)]
+    lines, placed = [], set()
+    for label in present:
+        curve = curve_of(label)
+        if label in placed:
+            continue
+        if curve not in CURVES:
+            lines.append((legend_name(label), (label,), pal.style(label)))
+            placed.add(label)
+            continue
+        m = drawn.downstream_members(curve, task, has)  # None when only seeds beyond seed 0 have results
+        if m is not None:
+            newest = max(revision_of(other) for other in present if curve_of(other) == curve)
+            lines.append((stand_in_name(m, newest), m.labels, pal.style(m.labels[0])))
+        stands = m.labels if m is not None else ()
+        others = [other for other in curve_labels(curve) if other in present and other not in stands]
+        lines += [(alone_name(other), (other,), pal.style(other, stands_in=False)) for other in others]
+        placed.update(stands, others)
+    return lines
+
+
+def _count(labels: tuple[str, ...], houses: int, queries: int) -> str:
+    """'20×50', or '3 seeds × 20×50' for a curve drawn as the mean of its seeds."""
+    return (f"{len(labels)} seeds × " if len(labels) > 1 else "") + _per_house(houses, queries)
 
 
 def _pick_features(summaries: dict[str, dict]) -> str:
@@ -51,17 +85,18 @@ def localization_figure(results: Path, out: Path) -> list[Path] | str:
     summaries = _agent_summaries(results, "localization")
     if not summaries:
         return f"no results in {Path(results) / 'localization'} (run `explorenav eval --task localization --agent NAME`)"
-    features, pal = _pick_features(summaries), palette(results)
+    features = _pick_features(summaries)
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.3), sharey=True)
     rows = []
-    for agent, s in summaries.items():
-        e = s["by_features"].get(features)
-        if e is None:
-            continue
-        c = e["curve"]
+    for name, labels, style in _lines(results, "localization", summaries, has=lambda s: features in s["by_features"]):
+        entries = [summaries[label]["by_features"][features] for label in labels]
+        e, thresholds = entries[0], entries[0]["curve"]["thresholds_m"]
+        if any(x["curve"]["thresholds_m"] != thresholds for x in entries):
+            raise ExploreNavError(f"localisation results of {', '.join(labels)} use different success thresholds; rerun them with one")
+        top = {key: np.mean([x["curve"][key] for x in entries], axis=0).tolist() for key in ("top1", "top5")}  # mean over seeds
         for ax, key in zip(axes, ("top1", "top5")):
-            ax.plot(c["thresholds_m"], c[key], label=f"{legend_name(agent)} ({_per_house(e['houses'], e['queries'])})", gid=agent, **pal.style(agent).kw())
-        rows += [(agent, features, e["houses"], e["queries"], t, a, b) for t, a, b in zip(c["thresholds_m"], c["top1"], c["top5"])]
+            ax.plot(thresholds, top[key], label=f"{name} ({_count(labels, e['houses'], e['queries'])})", gid="+".join(labels), **style.kw())
+        rows += [("+".join(labels), features, e["houses"], e["queries"], t, a, b) for t, a, b in zip(thresholds, top["top1"], top["top5"])]
     for ax, title in zip(axes, ("Top-1", "Top-5")):
         ax.set_title(f"{title} localisation ({features})", fontsize=9)
         ax.set_xlabel("success threshold (m)")
@@ -84,14 +119,19 @@ def spl_table_figure(results: Path, out: Path) -> list[Path] | str:
     if not summaries:
         return f"no results in {Path(results) / 'spl'} (run `explorenav eval --task spl --agent NAME`)"
     cells, spls, rows = [], [], []
-    for agent, s in summaries.items():
-        n, w = (s[cond]["by_radius"][s["default_radius"]] for cond in CONDITIONS)
+    for name, labels, _ in _lines(results, "spl", summaries):
+        seeds = [summaries[label] for label in labels]
+        s = seeds[0]
+        if any((x["houses"], x["queries"], x["max_steps"], x["default_radius"]) != (s["houses"], s["queries"], s["max_steps"], s["default_radius"]) for x in seeds):
+            raise ExploreNavError(f"SPL results of {', '.join(labels)} differ in houses, queries, steps or radius; rerun them alike")
+        mean = {(cond, r): {k: float(np.mean([x[cond]["by_radius"][r][k] for x in seeds])) for k in ("spl", "success_rate", "path_ratio_mean")}
+                for cond in CONDITIONS for r in s[cond]["by_radius"]}  # fmt: skip
+        n, w = (mean[cond, s["default_radius"]] for cond in CONDITIONS)
         rates = f"{n['success_rate']:.3f} / {w['success_rate']:.3f}"
-        cells.append([legend_name(agent), _per_house(s["houses"], s["queries"]), f"{n['spl']:.3f}", f"{w['spl']:.3f}", rates])
+        cells.append([name, _count(labels, s["houses"], s["queries"]), f"{n['spl']:.3f}", f"{w['spl']:.3f}", rates])
         spls.append((n["spl"], w["spl"]))
-        for cond in CONDITIONS:
-            for r, v in s[cond]["by_radius"].items():
-                rows.append((agent, cond, r, s["houses"], s["queries"], s["max_steps"], v["spl"], v["success_rate"], v["path_ratio_mean"]))
+        rows += [("+".join(labels), cond, r, s["houses"], s["queries"], s["max_steps"], v["spl"], v["success_rate"], v["path_ratio_mean"])
+                 for (cond, r), v in mean.items()]  # fmt: skip
     # the paper's numbers at its own precision; it reports no success rates
     cells.append([PAPER_ROW, "—", f"{PAPER_SPL['no_exploration']:.2f}", f"{PAPER_SPL['with_exploration']:.2f}", "—"])
     spls.append((PAPER_SPL["no_exploration"], PAPER_SPL["with_exploration"]))

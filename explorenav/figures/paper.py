@@ -27,7 +27,7 @@ from explorenav.figures.houses import house_layouts, map_snapshots  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
 from explorenav.figures.training import training_curves  # noqa: E402
 from explorenav.figures.inputs import NOISE_BEYOND, check_summaries  # noqa: E402
-from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
+from explorenav.figures.style import EXTRA_CURVES, DrawnResults, Palette, Style, agent_of, alone_name, curve_of, legend_name, palette, stand_in_name  # noqa: E402
 
 if TYPE_CHECKING:
     from explorenav.tasks.snapshots import SnapshotEpisode
@@ -71,18 +71,11 @@ def _series(results: DrawnResults, pal: Palette, key: str, task: str, eta: str =
         return None
     first = m.labels[0]
     agent = agent_of(first, results.root / task / first / "summary.json")
-    name = legend_name(agent)
     alone = key not in CURVES and curve_of(agent) in CURVES  # drawn beside what stands for its curve
     if first != agent:
-        name += f" ({first})"
-    elif not alone:  # a paper curve says its revision unless it is revision 1 with no newer one, and its seed if one stands for it
-        seed = seed_of(agent) if len(m.labels) == 1 else None
-        said = ([f"revision {m.revision}"] if m.revision > 1 or m.revision < max(results.revisions(key, task, eta), default=1) else []) + (
-            [f"seed {seed[1]}"] if seed else [])
-        name += f" ({', '.join(said)})" if said else ""
+        name = f"{legend_name(agent)} ({first})"
     else:
-        seed = seed_of(agent)
-        name += f" (revision {revision_of(agent)}" + (f", seed {seed[1]})" if seed else ")")
+        name = alone_name(agent) if alone else stand_in_name(m, max(results.revisions(key, task, eta), default=1))
     return Series(m.labels, agent, name, pal.style(agent, stands_in=not alone))
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from explorenav.agents import agent_label
 from explorenav.errors import ExploreNavError
-from explorenav.analysis.curves import CURVES, REVISIONS, SEEDED, TRAINING_SEEDS, Results
+from explorenav.analysis.curves import CURVES, REVISIONS, SEEDED, TRAINING_SEEDS, Members, Results
 from explorenav.figures.inputs import DRAWN_TASKS
 
 
@@ -172,3 +172,17 @@ def legend_name(label: str) -> str:
     if seeded is not None:
         return seeded[0]
     return next((name for name, labels in CURVES.items() if label in labels), label)
+
+
+def stand_in_name(m: Members, newest_revision: int) -> str:
+    """The legend name of what stands for a paper curve: its revision unless that is revision 1 and no newer one
+    is drawn (`newest_revision`), and its seed where one seed stands for a curve that has seeds."""
+    seed = seed_of(m.labels[0]) if len(m.labels) == 1 else None
+    said = ([f"revision {m.revision}"] if m.revision > 1 or m.revision < newest_revision else []) + ([f"seed {seed[1]}"] if seed else [])
+    return legend_name(m.labels[0]) + (f" ({', '.join(said)})" if said else "")
+
+
+def alone_name(label: str) -> str:
+    """The legend name of a label drawn beside what stands for its curve: its revision, and its seed if it has one."""
+    seed = seed_of(label)
+    return legend_name(label) + f" (revision {revision_of(label)}" + (f", seed {seed[1]})" if seed else ")")
