@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from explorenav.figures.inputs import finished_stage_logs  # noqa: E402
 from explorenav.figures.output import legend_below, save_figure_files, shared_ylim_from_zero  # noqa: E402
-from explorenav.figures.style import Palette, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
+from explorenav.figures.style import Palette, alone_name, curve_of, legend_name, palette, revision_of, seed_of  # noqa: E402
 from explorenav.learn.metrics import read_metrics, read_run_recipe  # noqa: E402
 
 TRAINING_CURVE_COLUMNS = ("iteration", "steps", "episodes", "true_coverage_m2")  # what the curve reads of ppo/metrics.csv
@@ -91,8 +91,7 @@ def _draw_run_group(ax, group: list, pal: Palette, revised: dict[str, int]) -> l
     run, _, label, steps, cov, smooth = group[0]
     style, name = pal.style(label), legend_name(label) if curve_of(label) is not None else run.name
     if curve_of(label) in revised:  # a curve with a revised recipe: each run says its revision, older ones in their own dashes
-        seed = seed_of(label)
-        name += f" (revision {revision_of(label)}" + (f", seed {seed[1]})" if seed and len(group) == 1 else ")")
+        name = alone_name(label) if len(group) == 1 else f"{name} (revision {revision_of(label)})"
         style = pal.style(label, stands_in=revision_of(label) == revised[curve_of(label)])
     if len(steps) > 1 and steps[0] > steps[1] - steps[0]:  # the log starts mid-training: a run continuing another
         name += f" (continued from {(steps[0] - (steps[1] - steps[0])) / 1e6:g}M steps)"
