@@ -497,3 +497,23 @@ def test_a_training_listed_before_the_one_it_starts_from_is_planned_after_it(tmp
     assert ids.index("train/tiny/ppo") < ids.index("train/later/ppo")
     states = {p.job.id: p.state.name for p in plan(load_study(tmp_path / "study.yaml"))}
     assert states["train/later/ppo"] == "waiting" and states["houses/train"] == "ready"
+
+
+def test_a_result_waiting_only_on_regenerated_houses_is_found_done_not_rerun(tmp_path, monkeypatch):
+    """A fresh clone ships results but not the houses: once they are generated again, each
+    evaluation is checked before it starts and counted done, never rerun."""
+    monkeypatch.chdir(tmp_path)
+    text = STUDY.replace("  - {name: tiny, recipe: tiny.yaml, out: runs/tiny}\n", "").replace("trainings:\n", "trainings: []\n")
+    text = text.replace("agents: [random, tiny/ppo]", "agents: [random]")
+    study = load_study(_write_study(tmp_path, text))
+    first = run(study, 1, say=lambda _line: None)
+    assert {"coverage/random", "noise/straight"} <= set(first["ran"])
+    before = _results(tmp_path)
+    for house in (tmp_path / "data/houses").rglob("*"):
+        if house.is_file():
+            house.unlink()
+    lines = []
+    again = run(study, 1, say=lines.append)
+    assert sorted(again["ran"]) == ["houses/test", "houses/train"] and not again["failed"]
+    assert any(line.startswith("done   coverage/random: already done") for line in lines)
+    assert _results(tmp_path) == before  # the same houses again, the results untouched

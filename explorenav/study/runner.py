@@ -364,11 +364,17 @@ class _Schedule:
             if not self.executor.free():
                 break
             self.pending.remove(job)
+            # a job planned as waiting may be done once its inputs exist (a fresh clone's shipped results,
+            # once its houses are generated again): checked here, not rerun
+            if (now := job.check()).name == "done":
+                self._mark_done(job.id)
+                self.say(f"done   {job.id}: already done once its inputs exist")
+                continue
             if (holder := lock_holder(self.study, job)) is not None or not locks.acquire(_lock_path(self.study, job)):
                 self.held[job.id] = time.perf_counter() + HELD_WAIT_S
                 self.say(f"wait   {job.id}: another process runs it ({locks.describe(holder) if holder else 'its lock was just taken'})")
                 continue
-            self.started[job.id] = job.check().units  # the work left now that its inputs exist
+            self.started[job.id] = now.units  # the work left now that its inputs exist
             self.say(f"start  {job.id}: {job.command}  (log {self._log(job.id)})")
             self.executor.submit(job, self.cwd, str(self._log(job.id)))
 
