@@ -512,6 +512,8 @@ def test_a_result_waiting_only_on_regenerated_houses_is_found_done_not_rerun(tmp
     for house in (tmp_path / "data/houses").rglob("*"):
         if house.is_file():
             house.unlink()
+    waiting = plan_json(plan(study))["remaining"]["results_on_disk"]
+    assert sorted(waiting) == ["coverage/random", "noise/straight"]  # the plan says their results exist, to be checked
     lines = []
     again = run(study, 1, say=lines.append)
     assert sorted(again["ran"]) == ["houses/test", "houses/train"] and not again["failed"]

@@ -63,7 +63,9 @@ def study_plan(
     r = report["remaining"]
     counts = ", ".join(f"{n} {k}" for k, n in report["counts"].items())
     console.print(f"{counts}. Left: {r['jobs']} jobs, {r['cpu_hours']:.1f} CPU hours measured ({r['wall_hours_one_at_a_time']:.1f} h one job at a time)"
-                  + (f"; {len(r['jobs_without_estimate'])} jobs never measured: {', '.join(r['jobs_without_estimate'])}" if r["jobs_without_estimate"] else ""),
+                  + (f"; {len(r['jobs_without_estimate'])} jobs never measured: {', '.join(r['jobs_without_estimate'])}" if r["jobs_without_estimate"] else "")
+                  + (f"; {len(r['results_on_disk'])} of these have results on disk that are checked, not rerun, once their houses exist"
+                     " (`explorenav study run` generates them in seconds first)" if r["results_on_disk"] else ""),
                   highlight=False)  # fmt: skip
 
 

@@ -46,6 +46,8 @@ POLL_S = 0.5
 # tasks live on until the cluster notices the driver is gone (seconds to a minute); a job that
 # another runner is really running holds its lock far longer.
 HELD_WAIT_S = 180.0
+# said of a waiting job whose only missing inputs are houses and whose outputs exist (`plan_json` counts them)
+RESULTS_ON_DISK = "; its results are on disk, checked once the houses exist"
 
 
 # -- locks ------------------------------------------------------------------------------------------
@@ -91,7 +93,9 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
             states[job.id] = own  # finished, it needs none of its inputs again (a fresh clone has no demos and no frames)
         elif pending:
             more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
-            states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more, _full_units(job))
+            # a fresh clone ships results but not its houses: they are checked (and likely done) once the houses exist
+            on_disk = RESULTS_ON_DISK if all(d.startswith("houses/") for d in pending) and any(Path(w).exists() for w in job.writes) else ""
+            states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more + on_disk, _full_units(job))
         else:
             states[job.id] = job.check()
     needed_by: dict[str, list[str]] = {}
@@ -131,7 +135,8 @@ def plan_json(planned: list[Planned]) -> dict:
         ],
         "counts": counts,
         "remaining": {"jobs": len(left), "cpu_hours": round(sum(h[1] for h in known), 2), "wall_hours_one_at_a_time": round(sum(h[0] for h in known), 2),
-                      "jobs_without_estimate": [p.job.id for p in left if p.hours is None]},  # fmt: skip
+                      "jobs_without_estimate": [p.job.id for p in left if p.hours is None],
+                      "results_on_disk": [p.job.id for p in left if p.state.detail.endswith(RESULTS_ON_DISK)]},  # fmt: skip
     }
 
 
