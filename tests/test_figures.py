@@ -337,6 +337,28 @@ def test_downstream_figures_draw_a_curves_seeds_as_their_mean_and_name_each_othe
     assert "IL+RL Map+RGB (revision 2) (3 seeds × 2×5)" in legends, legends
 
 
+
+def test_every_spl_table_cell_fits_its_column_at_the_shipped_counts(fixture_results, monkeypatch):
+    """20 houses × 50 queries and three seeds ("3 seeds × 20×50"), beside the longest agent names: no text
+    runs past its cell's edges (it once did, cut off in paper_figures/spl_table.png)."""
+    results = fixture_results / "results"
+    for label in ("il_rl_map_rgb-ppo-last", "il_rl_map_rgb_r2_s0-ppo-last", "il_rl_map_rgb_r2_s1-ppo-last", "il_rl_map_rgb_r2_s2-ppo-last"):
+        _write(results, "spl", label, {**_spl(0.7612, 0.8012), "houses": 20, "queries": 1000})
+    figures = []
+    monkeypatch.setattr(output, "save_figure", lambda fig, path: figures.append(fig))
+    draw_downstream_figures(results, fixture_results / "figs")
+    (table,) = {id(t): t for fig in figures for ax in fig.axes for t in ax.tables}.values()  # saved as PNG and PDF
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(table.figure)
+    canvas.draw()  # places each cell's text
+    renderer = canvas.get_renderer()
+    cells = table.get_celld()
+    assert any(cell.get_text().get_text() == "3 seeds × 20×50" for cell in cells.values())
+    for (row, col), cell in cells.items():
+        box, text = cell.get_window_extent(renderer), cell.get_text().get_window_extent(renderer)
+        assert box.x0 <= text.x0 and text.x1 <= box.x1, (row, col, cell.get_text().get_text())
+
 @pytest.mark.skipif(not (REPO / snapshots.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
 def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):
     monkeypatch.setattr(snapshots, "SNAPSHOT_CHECKPOINT", REPO / snapshots.SNAPSHOT_CHECKPOINT)  # wherever pytest runs

@@ -142,7 +142,7 @@ def spl_table_figure(results: Path, out: Path) -> list[Path] | str:
     table = ax.table(
         cellText=cells,
         colLabels=["exploration\nagent", "houses ×\nqueries", "SPL\n(no exploration)", "SPL\n(with exploration)", "success rate\nno / with"],
-        colWidths=[0.32, 0.12, 0.18, 0.18, 0.2],  # of the axes width; the paper names are long
+        colWidths=[0.3, 0.16, 0.17, 0.17, 0.2],  # of the axes width; the paper names are long, and a seeded count ("3 seeds × 20×50")
         loc="center",
         cellLoc="center",
     )
