@@ -337,7 +337,6 @@ def test_downstream_figures_draw_a_curves_seeds_as_their_mean_and_name_each_othe
     assert "IL+RL Map+RGB (revision 2) (3 seeds × 2×5)" in legends, legends
 
 
-
 def test_every_spl_table_cell_fits_its_column_at_the_shipped_counts(fixture_results, monkeypatch):
     """20 houses × 50 queries and three seeds ("3 seeds × 20×50"), beside the longest agent names: no text
     runs past its cell's edges (it once did, cut off in paper_figures/spl_table.png)."""
@@ -358,6 +357,7 @@ def test_every_spl_table_cell_fits_its_column_at_the_shipped_counts(fixture_resu
     for (row, col), cell in cells.items():
         box, text = cell.get_window_extent(renderer), cell.get_text().get_window_extent(renderer)
         assert box.x0 <= text.x0 and text.x1 <= box.x1, (row, col, cell.get_text().get_text())
+
 
 @pytest.mark.skipif(not (REPO / snapshots.SNAPSHOT_CHECKPOINT).is_file(), reason="the shipped checkpoint is not in this checkout")
 def test_snapshots_show_the_shipped_learned_agent(fixture_results, monkeypatch):

@@ -44,12 +44,14 @@ class State:
     """Where a job stands. name: done, ready (may run now), stale (its outputs were made by something
     else: it reruns them, or cannot run when `runnable` is False), waiting and running (set by the plan),
     blocked (an input no job makes is missing), not needed (set by the plan: every dependent is done).
-    units: the work left, in the job's rate unit."""
+    units: the work left, in the job's rate unit. results_on_disk: waiting only for houses, with its outputs
+    already there (a fresh clone's shipped results: checked, not rerun, once the houses exist)."""
 
     name: str
     detail: str = ""
     units: float = 0.0
     runnable: bool = True
+    results_on_disk: bool = False
 
 
 @dataclass

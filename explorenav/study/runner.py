@@ -46,8 +46,6 @@ POLL_S = 0.5
 # tasks live on until the cluster notices the driver is gone (seconds to a minute); a job that
 # another runner is really running holds its lock far longer.
 HELD_WAIT_S = 180.0
-# said of a waiting job whose only missing inputs are houses and whose outputs exist (`plan_json` counts them)
-RESULTS_ON_DISK = "; its results are on disk, checked once the houses exist"
 
 
 # -- locks ------------------------------------------------------------------------------------------
@@ -80,6 +78,7 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
     an unfinished job whose every dependent is done is not needed (a fresh clone's demos)."""
     jobs = jobs if jobs is not None else expand(study)
     writers = {w for j in jobs for w in j.writes}
+    kinds = {j.id: j.kind for j in jobs}
     states: dict[str, State] = {}
     for job in jobs:  # listed order is a valid dependency order
         holder = lock_holder(study, job)
@@ -94,8 +93,9 @@ def plan(study: Study, jobs: list[Job] | None = None) -> list[Planned]:
         elif pending:
             more = f" and {len(pending) - 3} more" if len(pending) > 3 else ""
             # a fresh clone ships results but not its houses: they are checked (and likely done) once the houses exist
-            on_disk = RESULTS_ON_DISK if all(d.startswith("houses/") for d in pending) and any(Path(w).exists() for w in job.writes) else ""
-            states[job.id] = State("waiting", "needs " + ", ".join(pending[:3]) + more + on_disk, _full_units(job))
+            on_disk = all(kinds[d] == "houses" for d in pending) and any(Path(w).exists() for w in job.writes)
+            detail = "needs " + ", ".join(pending[:3]) + more + ("; its results are on disk, checked once the houses exist" if on_disk else "")
+            states[job.id] = State("waiting", detail, _full_units(job), results_on_disk=on_disk)
         else:
             states[job.id] = job.check()
     needed_by: dict[str, list[str]] = {}
@@ -136,7 +136,7 @@ def plan_json(planned: list[Planned]) -> dict:
         "counts": counts,
         "remaining": {"jobs": len(left), "cpu_hours": round(sum(h[1] for h in known), 2), "wall_hours_one_at_a_time": round(sum(h[0] for h in known), 2),
                       "jobs_without_estimate": [p.job.id for p in left if p.hours is None],
-                      "results_on_disk": [p.job.id for p in left if p.state.detail.endswith(RESULTS_ON_DISK)]},  # fmt: skip
+                      "results_on_disk": [p.job.id for p in left if p.state.results_on_disk]},  # fmt: skip
     }
 
 
